@@ -1,0 +1,47 @@
+"""mofql: multi-objective fuzzy Q-learning for continuous state and action spaces.
+
+The package is organised as the algorithm is:
+
+- :mod:`mofql.pareto`: dominance, the set operators, hypervolume, crowding distance, pruning and
+  the direction choice (all objectives maximised);
+- :mod:`mofql.selection`: the normalised-hypervolume softmax used to explore;
+- :mod:`mofql.fuzzy`: the Takagi-Sugeno fuzzy inference system (partitions, rules, firing).
+"""
+
+from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
+from mofql.pareto import (
+    choose_by_angle,
+    choose_by_weights,
+    crowding_distance,
+    direction_angles,
+    hypervolume,
+    nondominated,
+    nondominated_mask,
+    prune,
+    set_add,
+    set_sub,
+    simplex_lattice,
+)
+from mofql.selection import normalize_hypervolumes, softmax
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CrispPartition",
+    "RuleBase",
+    "TriangularPartition",
+    "__version__",
+    "choose_by_angle",
+    "choose_by_weights",
+    "crowding_distance",
+    "direction_angles",
+    "hypervolume",
+    "nondominated",
+    "nondominated_mask",
+    "normalize_hypervolumes",
+    "prune",
+    "set_add",
+    "set_sub",
+    "simplex_lattice",
+    "softmax",
+]

@@ -1,0 +1,5 @@
+"""``python -m mofql`` runs the command line."""
+
+from mofql.cli import main
+
+raise SystemExit(main())

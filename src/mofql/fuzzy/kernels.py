@@ -1,0 +1,104 @@
+"""Compiled kernels of the fuzzy inference system (numba, nopython mode, cached).
+
+A rule base is described by flat arrays (see :class:`mofql.fuzzy.RuleBase`): the membership
+centres of all inputs laid end to end, ``offsets`` into them, the ``kinds`` of the inputs
+(:data:`TRIANGULAR` or :data:`CRISP`) and the mixed-radix ``strides`` of the rule numbering.
+No input checking happens here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+TRIANGULAR = 0
+CRISP = 1
+
+
+@njit(cache=True)
+def fire(x, centres, offsets, kinds, strides, out_index, out_strength):
+    """Sparse firing of (3): write the fired rules' indices and strengths, return their count.
+
+    Each triangular input has at most two non-zero memberships, (j, 1 - t) and (j + 1, t) with
+    t = (x - c_j) / (c_{j+1} - c_j); beyond the end centres the shoulder gives membership 1. A
+    crisp input fires its own state alone. The fired rules are the product of the inputs'
+    non-zero memberships, written in ascending rule order; strengths are normalised to sum 1.
+    ``out_index`` and ``out_strength`` need room for 2**n_inputs entries.
+    """
+    n = x.shape[0]
+    count = 1
+    out_index[0] = 0
+    out_strength[0] = 1.0
+    for i in range(n):
+        lo = offsets[i]
+        size = offsets[i + 1] - lo
+        stride = strides[i]
+        j = 0
+        mu_low = 1.0
+        mu_high = 0.0
+        if kinds[i] == CRISP:
+            j = int(x[i])
+        elif size == 1 or x[i] <= centres[lo]:
+            j = 0
+        elif x[i] >= centres[lo + size - 1]:
+            j = size - 1
+        else:
+            c = centres[lo : lo + size]
+            j = np.searchsorted(c, x[i], side="right") - 1
+            t = (x[i] - c[j]) / (c[j + 1] - c[j])
+            mu_high = t
+            mu_low = 1.0 - t
+            if mu_low == 0.0:  # t rounded to 1: only the upper function fires
+                j += 1
+                mu_low = 1.0
+                mu_high = 0.0
+        if mu_high == 0.0:
+            for e in range(count):
+                out_index[e] += j * stride
+                out_strength[e] *= mu_low
+        else:
+            # Split every fired rule in two, from the back so nothing is overwritten.
+            for e in range(count - 1, -1, -1):
+                base = out_index[e]
+                s = out_strength[e]
+                out_index[2 * e] = base + j * stride
+                out_strength[2 * e] = s * mu_low
+                out_index[2 * e + 1] = base + (j + 1) * stride
+                out_strength[2 * e + 1] = s * mu_high
+            count *= 2
+    # A product of tiny memberships can underflow to 0: such a rule has not fired.
+    kept = 0
+    total = 0.0
+    for e in range(count):
+        if out_strength[e] > 0.0:
+            out_index[kept] = out_index[e]
+            out_strength[kept] = out_strength[e]
+            total += out_strength[e]
+            kept += 1
+    for e in range(kept):
+        out_strength[e] /= total
+    return kept
+
+
+@njit(cache=True)
+def blend(index, strength, count, rule_values, out):
+    """Takagi-Sugeno output (2): out = sum over fired rules of Phi_l * rule_values[l]."""
+    d = rule_values.shape[1]
+    for k in range(d):
+        out[k] = 0.0
+    for e in range(count):
+        for k in range(d):
+            out[k] += strength[e] * rule_values[index[e], k]
+
+
+@njit(cache=True)
+def vote(index, strength, count, rule_actions, n_actions):
+    """Discrete output: the action of largest total firing strength, lowest index on ties."""
+    totals = np.zeros(n_actions)
+    for e in range(count):
+        totals[rule_actions[index[e]]] += strength[e]
+    best = 0
+    for a in range(1, n_actions):
+        if totals[a] > totals[best]:
+            best = a
+    return best

@@ -1,0 +1,232 @@
+"""Pareto-set math: dominance, the set operators of (23), hypervolume, crowding, directions.
+
+Every objective is maximised. A set of vectors is a float array of shape (m, n_objectives).
+The functions here check their input once and then call the compiled kernels of
+:mod:`mofql.pareto.kernels`, which the learning loop uses directly.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from mofql._validation import (
+    BoolArray,
+    FloatArray,
+    IntArray,
+    as_count,
+    as_points,
+    as_vector,
+)
+from mofql.pareto import kernels
+
+__all__ = [
+    "choose_by_angle",
+    "choose_by_weights",
+    "crowding_distance",
+    "direction_angles",
+    "hypervolume",
+    "nondominated",
+    "nondominated_mask",
+    "prune",
+    "set_add",
+    "set_sub",
+    "simplex_lattice",
+]
+
+
+def nondominated_mask(points: Any) -> BoolArray:
+    """Mark the non-dominated vectors of a set.
+
+    Args:
+        points: array of shape (m, n).
+
+    Returns:
+        Boolean array of shape (m,), True for the rows of ND(points). Of several identical
+        non-dominated rows only the first is marked.
+
+    Notes:
+        u dominates v when u >= v in every objective and u != v. Two objectives take
+        O(m log m) (a sort and one sweep); more take O(m log m + m * k * n) for k kept rows.
+    """
+    out: BoolArray = kernels.nondominated_mask(as_points(points))
+    return out
+
+
+def nondominated(points: Any) -> FloatArray:
+    """ND(points): the non-dominated rows, in their input order, duplicates kept once."""
+    arr = as_points(points)
+    mask: BoolArray = kernels.nondominated_mask(arr)
+    return arr[mask]
+
+
+def _pair(V: Any, W: Any) -> tuple[FloatArray, FloatArray]:
+    v = as_points(V, "V")
+    w = as_points(W, "W")
+    if v.shape[1] != w.shape[1]:
+        raise ValueError(
+            f"V and W must have the same number of objectives, got {v.shape[1]} and {w.shape[1]}"
+        )
+    return v, w
+
+
+def set_add(V: Any, W: Any) -> FloatArray:
+    """V ⊕ W of (23): every row of V plus every row of W.
+
+    Returns:
+        Array of shape (m*h, n); row ``i*h + j`` is ``V[i] + W[j]`` ("for each row of V, for
+        each row of W"), the row order of the paper's example (24).
+    """
+    v, w = _pair(V, W)
+    out: FloatArray = kernels.set_add(v, w)
+    return out
+
+
+def set_sub(V: Any, W: Any) -> FloatArray:
+    """V ⊖ W of (23): row ``i*h + j`` is ``V[i] - W[j]``."""
+    v, w = _pair(V, W)
+    out: FloatArray = kernels.set_sub(v, w)
+    return out
+
+
+def hypervolume(points: Any, ref: Any) -> float:
+    """Exact hypervolume of a set with respect to a reference point (maximisation).
+
+    Args:
+        points: array of shape (m, n); m may be 0.
+        ref: reference point of shape (n,).
+
+    Returns:
+        The Lebesgue measure of the union of the boxes [ref, p] over the rows p. A row that is
+        not strictly above ``ref`` in every objective contributes nothing.
+
+    Notes:
+        Two objectives: one sort and a sweep, O(m log m). More: a dimension sweep along the
+        last objective with the non-dominated filter at every level, exact in any dimension.
+    """
+    arr = as_points(points)
+    r = as_vector(ref, "ref", size=arr.shape[1])
+    return float(kernels.hypervolume(arr, r))
+
+
+def crowding_distance(points: Any) -> FloatArray:
+    """NSGA-II crowding distance of every vector.
+
+    For each objective the vectors are sorted (stably: ties keep their input order); the first
+    and the last get +inf and an interior vector gets (next - prev) / (max - min). The terms are
+    summed over objectives; an objective with max == min adds 0 to every vector, ends included,
+    so a single vector (or a set of identical ones) has distance 0.
+    """
+    out: FloatArray = kernels.crowding_distance(as_points(points))
+    return out
+
+
+def prune(points: Any, k: Any) -> FloatArray:
+    """Reduce a set to ``k`` vectors by crowding distance (SPEC 1).
+
+    While more than ``k`` vectors remain, the one of smallest crowding distance is removed and
+    the distances are updated; among equal distances the one that comes last is removed. The
+    extreme vectors of each objective are therefore kept. The survivors keep their input order.
+    """
+    arr = as_points(points)
+    k_max = as_count(k, "k")
+    mask: BoolArray = kernels.prune_mask(arr, k_max)
+    return arr[mask]
+
+
+def _check_choice_points(points: Any) -> FloatArray:
+    return as_points(points, allow_empty=False)
+
+
+def choose_by_angle(points: Any, angles: Any) -> IntArray:
+    """Choose, for each line angle, the vector nearest to it in angle (SPEC 5.4, two objectives).
+
+    Args:
+        points: array of shape (m, 2), m >= 1.
+        angles: line angles in radians in [0, pi/2]; 0 credits objective 1 alone.
+
+    Returns:
+        Integer array of shape (len(angles),) of row indices into ``points``.
+
+    Notes:
+        Each objective is scaled to [0, 1] by its own min and max (an objective with max == min
+        maps to 0); a scaled vector's angle is atan2(y, x), the origin's pi/4. For each line the
+        vector of smallest |angle - theta| is chosen, ties to the larger scaled norm, then to the
+        lower index. This is the direction choice of (21) and of the policy extraction.
+    """
+    arr = _check_choice_points(points)
+    if arr.shape[1] != 2:
+        raise ValueError(
+            f"choose_by_angle needs two objectives, got {arr.shape[1]}; "
+            "use choose_by_weights for more"
+        )
+    a = as_vector(angles, "angles")
+    if np.any(a < 0.0) or np.any(a > math.pi / 2):
+        raise ValueError("angles must lie in [0, pi/2] radians")
+    out: IntArray = kernels.choose_by_angle(arr, a)
+    return out
+
+
+def choose_by_weights(points: Any, weights: Any) -> IntArray:
+    """Choose, for each weight vector, the vector of largest cosine similarity to it.
+
+    The n-objective form of :func:`choose_by_angle`: points are scaled per objective the same
+    way; a vector scaled to the origin is taken to point along (1, ..., 1). Ties go to the larger
+    scaled norm, then to the lower index. With two objectives the choice for the weight
+    (cos theta, sin theta) is the choice of :func:`choose_by_angle` for theta.
+
+    Args:
+        points: array of shape (m, n), m >= 1.
+        weights: array of shape (h, n) of non-negative, non-zero direction vectors, e.g. a
+            :func:`simplex_lattice`.
+    """
+    arr = _check_choice_points(points)
+    w = as_points(weights, "weights", allow_empty=False)
+    if w.shape[1] != arr.shape[1]:
+        raise ValueError(
+            f"weights must have {arr.shape[1]} columns (one per objective), got {w.shape[1]}"
+        )
+    if np.any(w < 0.0):
+        raise ValueError("weights must be non-negative")
+    if np.any(np.all(w == 0.0, axis=1)):
+        raise ValueError("every weight vector must have a non-zero entry")
+    out: IntArray = kernels.choose_by_weights(arr, w)
+    return out
+
+
+def direction_angles(H: Any) -> FloatArray:
+    """The H line angles of (21): theta_j = j * (pi/2) / (H - 1); H = 1 gives pi/4 alone."""
+    h = as_count(H, "H")
+    if h == 1:
+        return np.array([math.pi / 4])
+    return np.array([j * (math.pi / 2) / (h - 1) for j in range(h)])
+
+
+def simplex_lattice(n_objectives: Any, n_partitions: Any) -> FloatArray:
+    """Das-Dennis weight vectors: entries are multiples of 1/p that sum to 1.
+
+    Args:
+        n_objectives: n >= 1.
+        n_partitions: p >= 1.
+
+    Returns:
+        Array of shape (C(p + n - 1, n - 1), n), ordered from (1, 0, ..., 0) to (0, ..., 0, 1)
+        (descending lexicographic order of the integer compositions).
+    """
+    n = as_count(n_objectives, "n_objectives")
+    p = as_count(n_partitions, "n_partitions")
+    rows = []
+    # Compositions of p into n parts via "stars and bars": choose n-1 bar positions.
+    for bars in combinations(range(p + n - 1), n - 1):
+        parts = []
+        last = -1
+        for b in (*bars, p + n - 1):
+            parts.append(b - last - 1)
+            last = b
+        rows.append(parts)
+    lattice = np.array(rows, dtype=np.float64)
+    order = np.lexsort(lattice.T[::-1])[::-1]  # descending lexicographic
+    return np.ascontiguousarray(lattice[order] / p)

@@ -1,0 +1,350 @@
+"""The Pareto-set math: the paper's examples, properties, and exact references."""
+
+from __future__ import annotations
+
+import math
+
+import moocore
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from mofql import pareto
+from reference import (
+    brute_nondominated_mask,
+    mixed_point_sets,
+    point_sets,
+    reference_crowding,
+    reference_prune,
+)
+
+# ---------------------------------------------------------------------------------------------
+# The paper's numbers
+# ---------------------------------------------------------------------------------------------
+
+
+def test_example_2_corrected_value_function() -> None:
+    # Example 2 of the paper, gamma = 0.9; SPEC 8 gives the correct ND set of V*(s1).
+    gamma = 0.9
+    v2 = pareto.nondominated([[1, 6], [8, 1], [9, 1]])
+    v3 = pareto.nondominated([[6, 7], [8, 4], [7, 1]])
+    v4 = pareto.nondominated([[5, 3], [7, 1], [6, 3]])
+    np.testing.assert_array_equal(v2, [[1, 6], [9, 1]])
+    np.testing.assert_array_equal(v3, [[6, 7], [8, 4]])
+    np.testing.assert_array_equal(v4, [[7, 1], [6, 3]])
+    union = np.vstack(
+        [
+            pareto.set_add([[2, 10]], gamma * v2),
+            pareto.set_add([[7, 1]], gamma * v3),
+            pareto.set_add([[8, 11]], gamma * v4),
+        ]
+    )
+    # The third action's vectors as SPEC 8 computes them.
+    np.testing.assert_allclose(union[4:], [[14.3, 11.9], [13.4, 13.7]])
+    v1 = pareto.nondominated(union)
+    expected = np.array([[2.9, 15.4], [13.4, 13.7], [14.3, 11.9]])
+    np.testing.assert_allclose(v1[np.lexsort(v1.T[::-1])], expected[np.lexsort(expected.T[::-1])])
+
+
+def test_example_3_global_set() -> None:
+    # Example 3: G*_l = ND of the union of the three actions' Q-sets, in input order.
+    q1 = [[10, 1], [9, 3], [5, 4]]
+    q2 = [[6, 1], [8, 3], [2, 4]]
+    q3 = [[9, 7], [8, 8]]
+    g = pareto.nondominated(np.vstack([q1, q2, q3]))
+    np.testing.assert_array_equal(g, [[10, 1], [9, 7], [8, 8]])
+
+
+def test_equation_24_set_addition() -> None:
+    out = pareto.set_add([[2, 3], [4, 6]], [[1, 2], [4, 3], [6, 1]])
+    np.testing.assert_array_equal(out, [[3, 5], [6, 6], [8, 4], [5, 8], [8, 9], [10, 7]])
+
+
+def test_set_sub_row_order_and_inverse() -> None:
+    V = np.array([[2.0, 3.0], [4.0, 6.0]])
+    W = np.array([[1.0, 2.0], [4.0, 3.0], [6.0, 1.0]])
+    diff = pareto.set_sub(V, W)
+    np.testing.assert_array_equal(diff, [[1, 1], [-2, 0], [-4, 2], [3, 4], [0, 3], [-2, 5]])
+    # (V ⊕ W) ⊖ W holds every V[i] at the rows (i*h + j)*h + j.
+    back = pareto.set_sub(pareto.set_add(V, W), W)
+    h = W.shape[0]
+    for i in range(V.shape[0]):
+        for j in range(h):
+            np.testing.assert_array_equal(back[(i * h + j) * h + j], V[i])
+
+
+# ---------------------------------------------------------------------------------------------
+# The non-dominated filter
+# ---------------------------------------------------------------------------------------------
+
+
+@given(mixed_point_sets(max_obj=5))
+def test_filter_equals_brute_force(points: np.ndarray) -> None:
+    np.testing.assert_array_equal(pareto.nondominated_mask(points), brute_nondominated_mask(points))
+
+
+@given(mixed_point_sets(max_obj=4), st.randoms(use_true_random=False))
+def test_filter_properties(points: np.ndarray, rnd: object) -> None:
+    kept = pareto.nondominated(points)
+    # Idempotent.
+    np.testing.assert_array_equal(pareto.nondominated(kept), kept)
+    # A subset with no duplicates and nothing dominated inside.
+    for i, u in enumerate(kept):
+        assert any(np.array_equal(u, p) for p in points)
+        for j, v in enumerate(kept):
+            if i != j:
+                assert not np.all(v >= u), "a kept vector is dominated or duplicated"
+    # Everything left out is dominated by, or equal to, something kept.
+    for p in points:
+        assert any(np.all(u >= p) for u in kept)
+    # Order-invariant as a set.
+    perm = np.random.default_rng(len(points)).permutation(len(points))
+    shuffled = pareto.nondominated(points[perm])
+    key = lambda a: sorted(map(tuple, a))  # noqa: E731
+    assert key(shuffled) == key(kept)
+
+
+@pytest.mark.parametrize("n_obj", [2, 3, 4])
+def test_filter_recovers_known_front_among_dominated_points(n_obj: int) -> None:
+    # MO-Gymnasium's generator: a known front on the simplex, plus points below it.
+    rng = np.random.default_rng(n_obj)
+    front = rng.dirichlet(np.ones(n_obj), size=40)
+    below = front[rng.integers(0, 40, 200)] - rng.uniform(0.0, 0.2, (200, n_obj))
+    below[np.arange(200), rng.integers(0, n_obj, 200)] -= 1e-3  # strictly dominated
+    points = np.vstack([below, front, front[:5]])  # duplicates of front points too
+    perm = rng.permutation(len(points))
+    kept = pareto.nondominated(points[perm])
+    assert sorted(map(tuple, kept)) == sorted(map(tuple, front))
+
+
+def test_filter_keeps_first_of_identical_vectors() -> None:
+    mask = pareto.nondominated_mask([[1, 2], [0, 0], [1, 2], [2, 1], [1, 2]])
+    np.testing.assert_array_equal(mask, [True, False, False, True, False])
+
+
+def test_filter_single_objective_and_empty() -> None:
+    np.testing.assert_array_equal(pareto.nondominated_mask([[1.0], [3.0], [3.0]]), [0, 1, 0])
+    assert pareto.nondominated(np.empty((0, 3))).shape == (0, 3)
+
+
+# ---------------------------------------------------------------------------------------------
+# Hypervolume
+# ---------------------------------------------------------------------------------------------
+
+
+def test_hypervolume_hand_values() -> None:
+    # Staircase of (10,1), (9,7), (8,8) over (0,0): 10*1 + 9*6 + 8*1 = 72.
+    assert pareto.hypervolume([[10, 1], [9, 7], [8, 8]], [0, 0]) == 72.0
+    # A point on or below the reference in one objective adds nothing.
+    assert pareto.hypervolume([[10, 1], [5, 0], [-1, 20]], [0, 0]) == 10.0
+    assert pareto.hypervolume(np.empty((0, 2)), [0, 0]) == 0.0
+    # Two 3-D boxes [0,2]x[0,1]x[0,1] and [0,1]x[0,2]x[0,1]: 2 + 2 - 1 = 3.
+    assert pareto.hypervolume([[2, 1, 1], [1, 2, 1]], [0, 0, 0]) == 3.0
+
+
+@pytest.mark.parametrize("n_obj", [2, 3, 4])
+@pytest.mark.parametrize("seed", range(6))
+def test_hypervolume_equals_moocore(n_obj: int, seed: int) -> None:
+    rng = np.random.default_rng(100 * n_obj + seed)
+    m = int(rng.integers(1, 60))
+    points = rng.normal(size=(m, n_obj))
+    if seed % 2:
+        points = np.round(points, 1)  # ties and duplicates
+    ref = np.full(n_obj, -1.0)
+    expected = moocore.hypervolume(points, ref=ref, maximise=True)
+    assert pareto.hypervolume(points, ref) == pytest.approx(expected, rel=1e-12, abs=1e-14)
+
+
+@given(point_sets(min_rows=1, max_rows=15, max_obj=4, coarse=False))
+def test_hypervolume_matches_moocore_property(points: np.ndarray) -> None:
+    ref = points.min(axis=0) - 1.0
+    expected = moocore.hypervolume(points, ref=ref, maximise=True)
+    assert pareto.hypervolume(points, ref) == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+@given(point_sets(min_rows=0, max_rows=12, max_obj=4), st.data())
+def test_hypervolume_monotone_and_dominated_invariant(
+    points: np.ndarray, data: st.DataObject
+) -> None:
+    n = points.shape[1]
+    ref = np.full(n, -5.0)
+    base = pareto.hypervolume(points, ref)
+    extra = np.array(data.draw(st.lists(st.integers(-4, 4), min_size=n, max_size=n)), float)
+    assert pareto.hypervolume(np.vstack([points, extra]), ref) >= base
+    if len(points):
+        dominated = points[data.draw(st.integers(0, len(points) - 1))] - 0.5
+        assert pareto.hypervolume(np.vstack([points, dominated]), ref) == pytest.approx(base)
+
+
+@given(st.lists(st.floats(-5, 5, allow_nan=False), min_size=1, max_size=5))
+def test_hypervolume_of_one_vector_is_its_box(values: list[float]) -> None:
+    p = np.array([values])
+    ref = p[0] - np.arange(1, len(values) + 1)
+    assert pareto.hypervolume(p, ref) == pytest.approx(math.factorial(len(values)))
+
+
+# ---------------------------------------------------------------------------------------------
+# Crowding distance and pruning
+# ---------------------------------------------------------------------------------------------
+
+
+def test_crowding_distance_hand_values() -> None:
+    # Sorted by objective 1: (0,4) (1,3) (3,1) (4,0); spreads 4 and 4.
+    d = pareto.crowding_distance([[0, 4], [1, 3], [3, 1], [4, 0]])
+    np.testing.assert_array_equal(
+        d, [np.inf, (3 - 0) / 4 + (4 - 1) / 4, (4 - 1) / 4 + (3 - 0) / 4, np.inf]
+    )
+    # An objective with no spread adds 0 to every vector, ends included.
+    np.testing.assert_array_equal(
+        pareto.crowding_distance([[1, 5], [2, 5], [3, 5]]), [np.inf, 1.0, np.inf]
+    )
+    np.testing.assert_array_equal(pareto.crowding_distance([[1, 5]]), [0.0])
+
+
+@given(mixed_point_sets(min_rows=0, max_rows=20, max_obj=4))
+def test_crowding_distance_equals_reference(points: np.ndarray) -> None:
+    np.testing.assert_array_equal(pareto.crowding_distance(points), reference_crowding(points))
+
+
+@given(mixed_point_sets(min_rows=1, max_rows=30, max_obj=4), st.integers(1, 30))
+def test_prune_equals_full_recomputation(points: np.ndarray, k: int) -> None:
+    np.testing.assert_array_equal(pareto.prune(points, k), reference_prune(points, k))
+
+
+@given(point_sets(min_rows=2, max_rows=40, min_obj=2, max_obj=2, coarse=False), st.integers(2, 40))
+def test_prune_keeps_ends_and_size(points: np.ndarray, k: int) -> None:
+    front = pareto.nondominated(points)
+    assume(len(front) >= 2)
+    pruned = pareto.prune(front, k)
+    assert len(pruned) == min(k, len(front))
+    for obj in range(2):
+        assert front[:, obj].max() in pruned[:, obj]
+    # The survivors are a subsequence of the input.
+    positions = [int(np.flatnonzero((front == row).all(axis=1))[0]) for row in pruned]
+    assert positions == sorted(positions)
+
+
+def test_prune_tie_removes_the_last() -> None:
+    # Evenly spaced points: the three interior ones tie; the last of them goes first.
+    pts = np.array([[0, 4], [1, 3], [2, 2], [3, 1], [4, 0]], float)
+    np.testing.assert_array_equal(pareto.prune(pts, 4), pts[[0, 1, 2, 4]])
+    np.testing.assert_array_equal(pareto.prune(pts, 2), pts[[0, 4]])
+    np.testing.assert_array_equal(pareto.prune(pts, 1), pts[[0]])
+
+
+# ---------------------------------------------------------------------------------------------
+# Direction choice
+# ---------------------------------------------------------------------------------------------
+
+
+def reference_choose(points: np.ndarray, angles: np.ndarray) -> list[int]:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    spread = hi - lo
+    unit = np.where(spread > 0, (points - lo) / np.where(spread > 0, spread, 1), 0.0)
+    phi = [math.pi / 4 if (x == 0 and y == 0) else math.atan2(y, x) for x, y in unit]
+    norm = [math.sqrt(x * x + y * y) for x, y in unit]
+    out = []
+    for theta in angles:
+        # Smallest gap, then largest norm, then lowest index.
+        gaps = [abs(p - theta) for p in phi]
+        near = [i for i in range(len(points)) if gaps[i] <= min(gaps) + 1e-12]
+        out.append(min(near, key=lambda i: (-norm[i], i)))
+    return out
+
+
+def test_direction_angles() -> None:
+    np.testing.assert_allclose(pareto.direction_angles(5), np.deg2rad([0, 22.5, 45, 67.5, 90]))
+    np.testing.assert_array_equal(pareto.direction_angles(1), [math.pi / 4])
+    assert pareto.direction_angles(9)[0] == 0.0
+    assert pareto.direction_angles(9)[-1] == math.pi / 2
+
+
+def test_choose_by_angle_example_3() -> None:
+    # G*_l of Example 3 normalised: (1,0), (0.5, 6/7), (0,1). theta=0 -> (10,1); 90 deg -> (8,8).
+    g = np.array([[10, 1], [9, 7], [8, 8]], float)
+    chosen = pareto.choose_by_angle(g, pareto.direction_angles(3))
+    # atan2(6/7, 1/2) = 59.7 deg is nearer 45 than (0,1) at 90 or (1,0) at 0.
+    np.testing.assert_array_equal(chosen, [0, 1, 2])
+
+
+def test_choose_by_angle_ties() -> None:
+    # (1,0) and (0,1) are both 45 degrees from the 45-degree line; (1,1) is on it.
+    pts = np.array([[1, 0], [0, 1]], float)
+    np.testing.assert_array_equal(pareto.choose_by_angle(pts, [math.pi / 4]), [0])
+    # Same angle, larger norm wins: (0.5, 0.5) and (1, 1) after normalisation.
+    pts = np.array([[0, 0], [1, 1], [2, 2], [2, 2]], float)
+    np.testing.assert_array_equal(pareto.choose_by_angle(pts, [0.0, math.pi / 4]), [2, 2])
+    # A single vector normalises to the origin (angle pi/4) and is chosen for every line.
+    np.testing.assert_array_equal(pareto.choose_by_angle([[3, 4]], [0.0, 1.0]), [0, 0])
+
+
+@given(mixed_point_sets(min_rows=1, max_rows=20, min_obj=2, max_obj=2), st.integers(1, 9))
+def test_choose_by_angle_equals_reference(points: np.ndarray, H: int) -> None:
+    angles = pareto.direction_angles(H)
+    assert pareto.choose_by_angle(points, angles).tolist() == reference_choose(points, angles)
+
+
+@given(mixed_point_sets(min_rows=1, max_rows=20, min_obj=2, max_obj=2), st.data())
+def test_weights_choose_as_angles_in_two_objectives(
+    points: np.ndarray, data: st.DataObject
+) -> None:
+    # For n = 2 the weight form is the angle rule at the weights' own angles, ties included.
+    weights = np.array(
+        data.draw(
+            st.lists(
+                st.sampled_from([[1, 0], [0, 1], [1, 1], [2, 1], [1, 3], [0.3, 0.7]]),
+                min_size=1,
+                max_size=6,
+            )
+        ),
+        float,
+    )
+    angles = np.arctan2(weights[:, 1], weights[:, 0])
+    np.testing.assert_array_equal(
+        pareto.choose_by_weights(points, weights), pareto.choose_by_angle(points, angles)
+    )
+
+
+@given(point_sets(min_rows=2, max_rows=25, min_obj=2, max_obj=2, coarse=False), st.integers(1, 9))
+def test_weights_at_line_angles_choose_as_the_lines(points: np.ndarray, H: int) -> None:
+    # Weights (cos theta, sin theta) for the lines of (21) choose what the lines choose. (On
+    # exact ties the 1-ulp error of atan2(sin, cos) could matter; a front of continuous values
+    # has none but at 45 degrees, where the round trip is exact.)
+    front = pareto.nondominated(points)
+    assume(len(front) >= 2)
+    angles = pareto.direction_angles(H)
+    weights = np.c_[np.cos(angles), np.sin(angles)]
+    np.testing.assert_array_equal(
+        pareto.choose_by_weights(front, weights), pareto.choose_by_angle(front, angles)
+    )
+
+
+@given(point_sets(min_rows=2, max_rows=25, min_obj=2, max_obj=2, coarse=False), st.integers(1, 9))
+def test_cosine_rule_in_three_objectives_agrees_with_angle_rule(points: np.ndarray, H: int) -> None:
+    # A constant third objective: the 3-D cosine rule must pick what the 2-D angle rule picks.
+    front = pareto.nondominated(points)
+    assume(len(front) >= 2)
+    angles = pareto.direction_angles(H)
+    weights = np.c_[np.cos(angles), np.sin(angles), np.zeros(H)]
+    lifted = np.c_[front, np.full(len(front), 7.0)]
+    np.testing.assert_array_equal(
+        pareto.choose_by_weights(lifted, weights), pareto.choose_by_angle(front, angles)
+    )
+
+
+def test_choose_by_weights_three_objectives() -> None:
+    pts = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0.6, 0.6, 0.0]], float)
+    w = pareto.simplex_lattice(3, 2)  # (1,0,0) (.5,.5,0) (.5,0,.5) (0,1,0) (0,.5,.5) (0,0,1)
+    # (.5,0,.5) ties (1,0,0) and (0,0,1) at cosine 1/sqrt 2: equal norms, lower index wins.
+    np.testing.assert_array_equal(pareto.choose_by_weights(pts, w), [0, 3, 0, 1, 1, 2])
+
+
+def test_simplex_lattice() -> None:
+    lat = pareto.simplex_lattice(3, 4)
+    assert lat.shape == (math.comb(6, 2), 3)
+    np.testing.assert_allclose(lat.sum(axis=1), 1.0)
+    np.testing.assert_array_equal(lat[0], [1, 0, 0])
+    np.testing.assert_array_equal(lat[-1], [0, 0, 1])
+    assert len({tuple(r) for r in lat}) == len(lat)
+    np.testing.assert_allclose(pareto.simplex_lattice(2, 2), [[1, 0], [0.5, 0.5], [0, 1]])

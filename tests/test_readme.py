@@ -1,0 +1,32 @@
+"""The README stays true: its test command is CI's, and its code example runs."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+CI = ROOT / ".ci" / "run"
+
+pytestmark = pytest.mark.skipif(
+    not (README.exists() and CI.exists()), reason="needs a source checkout"
+)
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    ci_lines = [line for line in CI.read_text().splitlines() if line.startswith("python3 -m venv")]
+    assert len(ci_lines) == 1
+    blocks = re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S)
+    commands = [line for block in blocks for line in block.splitlines() if line.strip()]
+    assert ci_lines[0] in commands
+    assert len(commands) == 2, "the quick start is exactly two commands"
+
+
+def test_readme_python_example_runs() -> None:
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert blocks
+    for block in blocks:
+        exec(compile(block, str(README), "exec"), {})
