@@ -1,4 +1,7 @@
-"""Shared test settings: hypothesis profiles (``HYPOTHESIS_PROFILE``, or ``ci`` under CI)."""
+"""Shared test settings: hypothesis profiles.
+
+Chosen by ``HYPOTHESIS_PROFILE`` (``default``, ``ci`` or ``thorough``); ``ci`` under CI.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +19,7 @@ settings.register_profile(
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
+settings.register_profile("thorough", max_examples=3000, deadline=None)
 settings.load_profile(
     os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
 )

@@ -375,7 +375,7 @@ def choose_by_angle(points, angles):
         x = unit[i, 0]
         y = unit[i, 1]
         phi[i] = QUARTER_PI if (x == 0.0 and y == 0.0) else math.atan2(y, x)
-        norm[i] = math.sqrt(x * x + y * y)
+        norm[i] = math.hypot(x, y)
     h = angles.shape[0]
     chosen = np.empty(h, dtype=np.int64)
     gaps = np.empty(m)
@@ -419,22 +419,30 @@ def choose_by_weights(points, weights):
     norm = np.empty(m)
     direction = np.empty((m, n))
     for i in range(m):
+        # Scale by the largest entry first, so that tiny entries cannot underflow to 0.
+        top = unit[i].max()
+        if top == 0.0:
+            norm[i] = 0.0
+            direction[i, :] = 1.0 / math.sqrt(n)
+            continue
         s = 0.0
         for d in range(n):
-            s += unit[i, d] * unit[i, d]
-        norm[i] = math.sqrt(s)
+            s += (unit[i, d] / top) ** 2
+        root = math.sqrt(s)
+        norm[i] = top * root
         for d in range(n):
-            direction[i, d] = unit[i, d] / norm[i] if norm[i] > 0.0 else 1.0 / math.sqrt(n)
+            direction[i, d] = unit[i, d] / top / root
     chosen = np.empty(h, dtype=np.int64)
     gaps = np.empty(m)
     w_unit = np.empty(n)
     for j in range(h):
-        w_norm = 0.0
+        w_top = weights[j].max()
+        w_sq = 0.0
         for d in range(n):
-            w_norm += weights[j, d] * weights[j, d]
-        w_norm = math.sqrt(w_norm)
+            w_sq += (weights[j, d] / w_top) ** 2
+        w_root = math.sqrt(w_sq)
         for d in range(n):
-            w_unit[d] = weights[j, d] / w_norm
+            w_unit[d] = weights[j, d] / w_top / w_root
         for i in range(m):
             # The angle between unit vectors a and b as 2 atan2(|a - b|, |a + b|): accurate at
             # every angle, unlike acos of the dot product near 0.
