@@ -5,9 +5,11 @@ The package is organised as the algorithm is:
 - :mod:`mofql.pareto`: dominance, the set operators, hypervolume, crowding distance, pruning and
   the direction choice (all objectives maximised);
 - :mod:`mofql.selection`: the normalised-hypervolume softmax used to explore;
-- :mod:`mofql.fuzzy`: the Takagi-Sugeno fuzzy inference system (partitions, rules, firing).
+- :mod:`mofql.fuzzy`: the Takagi-Sugeno fuzzy inference system (partitions, rules, firing);
+- :mod:`mofql.envs`: the paper's reach-avoid game, registered as ``mofql/reach-avoid-v0``.
 """
 
+from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv, register_envs
 from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
 from mofql.pareto import (
     choose_by_angle,
@@ -26,8 +28,12 @@ from mofql.selection import normalize_hypervolumes, softmax
 
 __version__ = "0.1.0"
 
+register_envs()
+
 __all__ = [
+    "REACH_AVOID_ID",
     "CrispPartition",
+    "ReachAvoidEnv",
     "RuleBase",
     "TriangularPartition",
     "__version__",
@@ -40,6 +46,7 @@ __all__ = [
     "nondominated_mask",
     "normalize_hypervolumes",
     "prune",
+    "register_envs",
     "set_add",
     "set_sub",
     "simplex_lattice",
