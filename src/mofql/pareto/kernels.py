@@ -252,14 +252,63 @@ def crowding_distance(points):
 
 
 @njit(cache=True)
+def _heap_less(dist_a, idx_a, dist_b, idx_b):
+    """Pruning order: smaller distance first; among equal distances the later row first."""
+    return dist_a < dist_b or (dist_a == dist_b and idx_a > idx_b)
+
+
+@njit(cache=True)
+def _heap_push(h_dist, h_idx, h_ver, size, dist, idx, ver):
+    pos = size
+    h_dist[pos] = dist
+    h_idx[pos] = idx
+    h_ver[pos] = ver
+    while pos > 0:
+        parent = (pos - 1) // 2
+        if not _heap_less(h_dist[pos], h_idx[pos], h_dist[parent], h_idx[parent]):
+            break
+        h_dist[pos], h_dist[parent] = h_dist[parent], h_dist[pos]
+        h_idx[pos], h_idx[parent] = h_idx[parent], h_idx[pos]
+        h_ver[pos], h_ver[parent] = h_ver[parent], h_ver[pos]
+        pos = parent
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(h_dist, h_idx, h_ver, size):
+    """Remove the root; return the new size (the root's fields are read before the call)."""
+    size -= 1
+    h_dist[0] = h_dist[size]
+    h_idx[0] = h_idx[size]
+    h_ver[0] = h_ver[size]
+    pos = 0
+    while True:
+        left = 2 * pos + 1
+        if left >= size:
+            break
+        child = left
+        right = left + 1
+        if right < size and _heap_less(h_dist[right], h_idx[right], h_dist[left], h_idx[left]):
+            child = right
+        if not _heap_less(h_dist[child], h_idx[child], h_dist[pos], h_idx[pos]):
+            break
+        h_dist[pos], h_dist[child] = h_dist[child], h_dist[pos]
+        h_idx[pos], h_idx[child] = h_idx[child], h_idx[pos]
+        h_ver[pos], h_ver[child] = h_ver[child], h_ver[pos]
+        pos = child
+    return size
+
+
+@njit(cache=True)
 def prune_mask(points, k_max):
     """Rows kept when the most crowded row is removed until ``k_max`` remain.
 
-    Each objective's sorted order is kept as a doubly linked list. Removing an interior row
-    changes the crowding terms of its two neighbours only; removing an end changes the
-    objective's spread, and that objective's terms are recomputed. The distances are always the
-    same sums, in the same order, as a full recomputation, so ties break identically: among
-    equal distances the row that comes last in ``points`` is removed.
+    Each objective's sorted order is kept as a doubly linked list and the distances in a binary
+    heap with lazy deletion. Removing an interior row changes the crowding terms of its two
+    neighbours only; removing an end changes the objective's spread, and that objective's terms
+    are recomputed. The distances are always the same sums, in the same order, as a full
+    recomputation, so ties break identically: among equal distances the row that comes last in
+    ``points`` is removed. O(m n log m) when ends are rarely removed.
     """
     m, n = points.shape
     alive = np.ones(m, dtype=np.bool_)
@@ -278,20 +327,26 @@ def prune_mask(points, k_max):
             nxt[k, order[t]] = order[t + 1] if t < m - 1 else -1
     contrib = _crowding_contributions(points)
     dist = np.empty(m)
+    version = np.zeros(m, dtype=np.int64)
+    capacity = m * (2 * n + 1) + 1
+    h_dist = np.empty(capacity)
+    h_idx = np.empty(capacity, dtype=np.int64)
+    h_ver = np.empty(capacity, dtype=np.int64)
+    size = 0
     for i in range(m):
         dist[i] = _sum_row(contrib, i)
+        size = _heap_push(h_dist, h_idx, h_ver, size, dist[i], i, 0)
 
     remaining = m
     while remaining > k_max:
-        victim = -1
-        best = np.inf
-        for i in range(m):
-            if alive[i] and dist[i] <= best:
-                best = dist[i]
-                victim = i
+        victim = h_idx[0]
+        stale = h_ver[0] != version[victim] or not alive[victim]
+        size = _heap_pop(h_dist, h_idx, h_ver, size)
+        if stale:
+            continue
         alive[victim] = False
         remaining -= 1
-        touched_all = False
+        end_removed = False
         for k in range(n):
             a = prev[k, victim]
             b = nxt[k, victim]
@@ -303,10 +358,10 @@ def prune_mask(points, k_max):
                 prev[k, b] = a
             else:
                 tail[k] = a
+            spread = points[tail[k], k] - points[head[k], k]
             if a < 0 or b < 0:
                 # An end left: the spread of objective k changed, recompute its terms.
-                touched_all = True
-                spread = points[tail[k], k] - points[head[k], k]
+                end_removed = True
                 i = head[k]
                 while i >= 0:
                     if spread == 0.0:
@@ -316,22 +371,29 @@ def prune_mask(points, k_max):
                     else:
                         contrib[i, k] = (points[nxt[k, i], k] - points[prev[k, i], k]) / spread
                     i = nxt[k, i]
-            else:
-                spread = points[tail[k], k] - points[head[k], k]
+            elif spread != 0.0:
+                # The ends keep their inf (or 0 with no spread); interior neighbours change.
                 for i in (a, b):
-                    if i != head[k] and i != tail[k] and spread != 0.0:
+                    if i != head[k] and i != tail[k]:
                         contrib[i, k] = (points[nxt[k, i], k] - points[prev[k, i], k]) / spread
-                    # The ends keep their inf (or 0 with no spread): unchanged.
-        if touched_all:
+        if end_removed:
+            # Rebuild the heap from the alive rows' new distances.
+            size = 0
             for i in range(m):
                 if alive[i]:
                     dist[i] = _sum_row(contrib, i)
+                    version[i] += 1
+                    size = _heap_push(h_dist, h_idx, h_ver, size, dist[i], i, version[i])
         else:
-            # Only the victim's neighbours (its links are left as they were) changed.
+            # Only the victim's neighbours (its own links are left as they were) changed.
             for k in range(n):
                 for i in (prev[k, victim], nxt[k, victim]):
                     if i >= 0 and alive[i]:
-                        dist[i] = _sum_row(contrib, i)
+                        d = _sum_row(contrib, i)
+                        if d != dist[i]:
+                            dist[i] = d
+                            version[i] += 1
+                            size = _heap_push(h_dist, h_idx, h_ver, size, d, i, version[i])
     return alive
 
 
