@@ -348,3 +348,38 @@ def test_simplex_lattice() -> None:
     np.testing.assert_array_equal(lat[-1], [0, 0, 1])
     assert len({tuple(r) for r in lat}) == len(lat)
     np.testing.assert_allclose(pareto.simplex_lattice(2, 2), [[1, 0], [0.5, 0.5], [0, 1]])
+
+
+# ---------------------------------------------------------------------------------------------
+# The two-objective fast paths of the learning loop agree with the general kernels
+# ---------------------------------------------------------------------------------------------
+
+
+@given(mixed_point_sets(min_rows=0, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 30))
+def test_sorted_2d_paths_equal_the_general_kernels(points: np.ndarray, k: int) -> None:
+    from mofql.pareto import kernels
+
+    m = len(points)
+    owner = np.zeros(m, dtype=np.int64)
+    index = np.empty(m, dtype=np.int64)
+    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(points), m, owner, index)
+    front = points[index[:count]]
+    expected = pareto.nondominated(points)
+    np.testing.assert_array_equal(front, expected[np.argsort(expected[:, 0], kind="stable")])
+    assert np.all(np.diff(front[:, 0]) > 0)
+    ref = np.array([-5.0, -5.0])
+    assert kernels.hypervolume_sorted_2d(front, count, ref) == pareto.hypervolume(points, ref)
+    keep = np.empty(count, dtype=np.bool_)
+    kept = kernels.prune_sorted_2d(front, count, k, keep)
+    np.testing.assert_array_equal(front[keep[:count]], pareto.prune(front, k))
+    assert kept == min(k, count)
+
+
+def test_sorted_2d_filter_prefers_the_lowest_owner() -> None:
+    from mofql.pareto import kernels
+
+    pts = np.array([[1.0, 2.0], [1.0, 2.0], [2.0, 1.0], [0.5, 0.5]])
+    owner = np.array([3, 1, 2, 0], dtype=np.int64)
+    index = np.empty(4, dtype=np.int64)
+    count = kernels.nondominated_sorted_2d(pts, 4, owner, index)
+    assert index[:count].tolist() == [1, 2]

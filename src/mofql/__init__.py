@@ -6,9 +6,22 @@ The package is organised as the algorithm is:
   the direction choice (all objectives maximised);
 - :mod:`mofql.selection`: the normalised-hypervolume softmax used to explore;
 - :mod:`mofql.fuzzy`: the Takagi-Sugeno fuzzy inference system (partitions, rules, firing);
+- :mod:`mofql.agents`: MOFQL, FQL and the weighted-sum baseline, policies and evaluation;
 - :mod:`mofql.envs`: the paper's reach-avoid game, registered as ``mofql/reach-avoid-v0``.
 """
 
+from mofql._version import __version__
+from mofql.agents import (
+    FQL,
+    MOFQL,
+    Evaluation,
+    FQLConfig,
+    FuzzyPolicy,
+    History,
+    MOFQLConfig,
+    evaluate_policies,
+    weighted_sum_fql,
+)
 from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv, register_envs
 from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
 from mofql.pareto import (
@@ -26,13 +39,18 @@ from mofql.pareto import (
 )
 from mofql.selection import normalize_hypervolumes, softmax
 
-__version__ = "0.1.0"
-
 register_envs()
 
 __all__ = [
+    "FQL",
+    "MOFQL",
     "REACH_AVOID_ID",
     "CrispPartition",
+    "Evaluation",
+    "FQLConfig",
+    "FuzzyPolicy",
+    "History",
+    "MOFQLConfig",
     "ReachAvoidEnv",
     "RuleBase",
     "TriangularPartition",
@@ -41,6 +59,7 @@ __all__ = [
     "choose_by_weights",
     "crowding_distance",
     "direction_angles",
+    "evaluate_policies",
     "hypervolume",
     "nondominated",
     "nondominated_mask",
@@ -51,4 +70,5 @@ __all__ = [
     "set_sub",
     "simplex_lattice",
     "softmax",
+    "weighted_sum_fql",
 ]

@@ -9,7 +9,8 @@ from typing import NoReturn
 
 import numpy as np
 
-from mofql import __version__, pareto, selection
+from mofql import pareto, selection
+from mofql._version import __version__
 
 
 class _Parser(argparse.ArgumentParser):

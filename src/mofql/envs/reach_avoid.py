@@ -187,6 +187,26 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         self._steps = 0
         self._path: list[tuple[float, float]] = [(self._x, self._y)]
 
+    @property
+    def constructor_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments that make this game again (JSON-ready)."""
+        return {
+            "render_mode": self.render_mode,
+            "speed": self.speed,
+            "axle_length": self.axle_length,
+            "dt": self.dt,
+            "field_size": self.field_size,
+            "target": list(self.target),
+            "pit": list(self.pit),
+            "start": list(self.start),
+            "capture_radius": self.capture_radius,
+            "max_steps": self.max_steps,
+            "pit_radius": self.pit_radius,
+            "steering_limit": self.steering_limit,
+            "random_start": self.random_start,
+            "min_start_distance": self.min_start_distance,
+        }
+
     # ---- argument checks ------------------------------------------------------------------
 
     def _point(self, name: str, value: Any) -> tuple[float, float]:

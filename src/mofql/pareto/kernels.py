@@ -232,7 +232,7 @@ def _crowding_contributions(points):
     return contrib
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sum_row(contrib, i):
     total = 0.0
     for k in range(contrib.shape[1]):
@@ -251,52 +251,60 @@ def crowding_distance(points):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _heap_less(dist_a, idx_a, dist_b, idx_b):
     """Pruning order: smaller distance first; among equal distances the later row first."""
     return dist_a < dist_b or (dist_a == dist_b and idx_a > idx_b)
 
 
-@njit(cache=True)
-def _heap_push(h_dist, h_idx, h_ver, size, dist, idx, ver):
+@njit(cache=True, inline="always")
+def _sift_down(h_dist, h_idx, pos, size):
+    while True:
+        left = 2 * pos + 1
+        if left >= size:
+            return
+        child = left
+        if left + 1 < size and _heap_less(
+            h_dist[left + 1], h_idx[left + 1], h_dist[left], h_idx[left]
+        ):
+            child = left + 1
+        if not _heap_less(h_dist[child], h_idx[child], h_dist[pos], h_idx[pos]):
+            return
+        h_dist[pos], h_dist[child] = h_dist[child], h_dist[pos]
+        h_idx[pos], h_idx[child] = h_idx[child], h_idx[pos]
+        pos = child
+
+
+@njit(cache=True, inline="always")
+def _heap_push(h_dist, h_idx, size, dist, idx):
+    """Add an entry; return the new size. Entries go stale, not away: see prune_mask."""
     pos = size
     h_dist[pos] = dist
     h_idx[pos] = idx
-    h_ver[pos] = ver
     while pos > 0:
         parent = (pos - 1) // 2
         if not _heap_less(h_dist[pos], h_idx[pos], h_dist[parent], h_idx[parent]):
             break
         h_dist[pos], h_dist[parent] = h_dist[parent], h_dist[pos]
         h_idx[pos], h_idx[parent] = h_idx[parent], h_idx[pos]
-        h_ver[pos], h_ver[parent] = h_ver[parent], h_ver[pos]
         pos = parent
     return size + 1
 
 
-@njit(cache=True)
-def _heap_pop(h_dist, h_idx, h_ver, size):
-    """Remove the root; return the new size (the root's fields are read before the call)."""
+@njit(cache=True, inline="always")
+def _heap_pop(h_dist, h_idx, size):
+    """Remove the root (read it before the call); return the new size."""
     size -= 1
     h_dist[0] = h_dist[size]
     h_idx[0] = h_idx[size]
-    h_ver[0] = h_ver[size]
-    pos = 0
-    while True:
-        left = 2 * pos + 1
-        if left >= size:
-            break
-        child = left
-        right = left + 1
-        if right < size and _heap_less(h_dist[right], h_idx[right], h_dist[left], h_idx[left]):
-            child = right
-        if not _heap_less(h_dist[child], h_idx[child], h_dist[pos], h_idx[pos]):
-            break
-        h_dist[pos], h_dist[child] = h_dist[child], h_dist[pos]
-        h_idx[pos], h_idx[child] = h_idx[child], h_idx[pos]
-        h_ver[pos], h_ver[child] = h_ver[child], h_ver[pos]
-        pos = child
+    _sift_down(h_dist, h_idx, 0, size)
     return size
+
+
+@njit(cache=True, inline="always")
+def _heapify(h_dist, h_idx, size):
+    for pos in range(size // 2 - 1, -1, -1):
+        _sift_down(h_dist, h_idx, pos, size)
 
 
 @njit(cache=True)
@@ -304,11 +312,13 @@ def prune_mask(points, k_max):
     """Rows kept when the most crowded row is removed until ``k_max`` remain.
 
     Each objective's sorted order is kept as a doubly linked list and the distances in a binary
-    heap with lazy deletion. Removing an interior row changes the crowding terms of its two
-    neighbours only; removing an end changes the objective's spread, and that objective's terms
-    are recomputed. The distances are always the same sums, in the same order, as a full
-    recomputation, so ties break identically: among equal distances the row that comes last in
-    ``points`` is removed. O(m n log m) when ends are rarely removed.
+    heap with lazy deletion: an entry is current while its row is alive and its distance is the
+    row's distance (a row's distance only grows as its neighbours go). Removing an interior row
+    changes the crowding terms of its two neighbours only; removing an end changes the
+    objective's spread, and that objective's terms are recomputed. The distances are always the
+    same sums, in the same order, as a full recomputation, so ties break identically: among
+    equal distances the row that comes last in ``points`` is removed. O(m n log m) when ends
+    are rarely removed.
     """
     m, n = points.shape
     alive = np.ones(m, dtype=np.bool_)
@@ -327,21 +337,21 @@ def prune_mask(points, k_max):
             nxt[k, order[t]] = order[t + 1] if t < m - 1 else -1
     contrib = _crowding_contributions(points)
     dist = np.empty(m)
-    version = np.zeros(m, dtype=np.int64)
     capacity = m * (2 * n + 1) + 1
     h_dist = np.empty(capacity)
     h_idx = np.empty(capacity, dtype=np.int64)
-    h_ver = np.empty(capacity, dtype=np.int64)
-    size = 0
     for i in range(m):
         dist[i] = _sum_row(contrib, i)
-        size = _heap_push(h_dist, h_idx, h_ver, size, dist[i], i, 0)
+        h_dist[i] = dist[i]
+        h_idx[i] = i
+    size = m
+    _heapify(h_dist, h_idx, size)
 
     remaining = m
     while remaining > k_max:
         victim = h_idx[0]
-        stale = h_ver[0] != version[victim] or not alive[victim]
-        size = _heap_pop(h_dist, h_idx, h_ver, size)
+        stale = not alive[victim] or h_dist[0] != dist[victim]
+        size = _heap_pop(h_dist, h_idx, size)
         if stale:
             continue
         alive[victim] = False
@@ -382,8 +392,10 @@ def prune_mask(points, k_max):
             for i in range(m):
                 if alive[i]:
                     dist[i] = _sum_row(contrib, i)
-                    version[i] += 1
-                    size = _heap_push(h_dist, h_idx, h_ver, size, dist[i], i, version[i])
+                    h_dist[size] = dist[i]
+                    h_idx[size] = i
+                    size += 1
+            _heapify(h_dist, h_idx, size)
         else:
             # Only the victim's neighbours (its own links are left as they were) changed.
             for k in range(n):
@@ -392,8 +404,7 @@ def prune_mask(points, k_max):
                         d = _sum_row(contrib, i)
                         if d != dist[i]:
                             dist[i] = d
-                            version[i] += 1
-                            size = _heap_push(h_dist, h_idx, h_ver, size, d, i, version[i])
+                            size = _heap_push(h_dist, h_idx, size, d, i)
     return alive
 
 
@@ -516,3 +527,147 @@ def choose_by_weights(points, weights):
             gaps[i] = 2.0 * math.atan2(math.sqrt(diff), math.sqrt(summ))
         chosen[j] = _nearest(gaps, norm)
     return chosen
+
+
+# --------------------------------------------------------------------------------------------
+# Two-objective fast paths: sets kept sorted by the first objective
+# --------------------------------------------------------------------------------------------
+#
+# A two-objective non-dominated set without duplicates has strictly increasing first and
+# strictly decreasing second objective once sorted by the first. The learning loop keeps every
+# Q-set in that order, which makes the hypervolume a single sweep, the crowding order the same
+# list in both objectives, and the result of an update independent of the candidates' order.
+
+
+@njit(cache=True)
+def nondominated_sorted_2d(points, m, owner, out_index):
+    """ND of the first ``m`` rows, as row indices in ascending order of objective 1.
+
+    Of identical non-dominated rows the one with the lowest ``owner`` (then the lowest row) is
+    returned. Writes into ``out_index`` and returns the count.
+    """
+    if m == 0:
+        return 0
+    order = np.argsort(points[:m, 0])
+    count = 0
+    best_second = -np.inf
+    t = m - 1
+    while t >= 0:
+        x = points[order[t], 0]
+        # The run of rows sharing this first objective: its best second objective competes.
+        top = t
+        pick = order[t]
+        while t - 1 >= 0 and points[order[t - 1], 0] == x:
+            t -= 1
+        for u in range(t, top + 1):
+            i = order[u]
+            y = points[i, 1]
+            if y > points[pick, 1] or (
+                y == points[pick, 1]
+                and (owner[i] < owner[pick] or (owner[i] == owner[pick] and i < pick))
+            ):
+                pick = i
+        if points[pick, 1] > best_second:
+            out_index[count] = pick
+            count += 1
+            best_second = points[pick, 1]
+        t -= 1
+    # Collected in descending order of objective 1: reverse.
+    for k in range(count // 2):
+        out_index[k], out_index[count - 1 - k] = out_index[count - 1 - k], out_index[k]
+    return count
+
+
+@njit(cache=True)
+def hypervolume_sorted_2d(points, m, ref):
+    """Hypervolume of a 2-D non-dominated set sorted by ascending objective 1 (no sorting)."""
+    area = 0.0
+    top = ref[1]
+    for t in range(m - 1, -1, -1):
+        x = points[t, 0]
+        y = points[t, 1]
+        if x > ref[0] and y > top:
+            area += (x - ref[0]) * (y - top)
+            top = y
+    return area
+
+
+@njit(cache=True, inline="always")
+def _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y):
+    # The same expression, term order and sum as the general crowding distance.
+    total = 0.0
+    total += (points[nxt[i], 0] - points[prev[i], 0]) / spread_x
+    total += (points[prev[i], 1] - points[nxt[i], 1]) / spread_y
+    return total
+
+
+@njit(cache=True, inline="always")
+def _winner(tree, dist, a, b):
+    """Of two rows (or -1 for none), the one pruning removes first."""
+    if a < 0:
+        return b
+    if b < 0:
+        return a
+    return a if _heap_less(dist[a], a, dist[b], b) else b
+
+
+@njit(cache=True, inline="always")
+def _replay(tree, dist, leaf):
+    """Recompute the winners on the path from a leaf to the root of the tournament tree."""
+    pos = leaf >> 1
+    while pos >= 1:
+        tree[pos] = _winner(tree, dist, tree[2 * pos], tree[2 * pos + 1])
+        pos >>= 1
+
+
+@njit(cache=True)
+def prune_sorted_2d(points, m, k_max, keep):
+    """:func:`prune_mask` for a 2-D non-dominated set sorted by ascending objective 1.
+
+    The order of the rows is the order of the set: among equal crowding distances the row
+    that comes last (largest objective 1) is removed. The interior rows sit in a tournament
+    tree whose root is the next to go; a removal replays the paths of the row and of its two
+    neighbours, O(log m) each. Writes ``keep[:m]``; returns the count.
+    """
+    for i in range(m):
+        keep[i] = True
+    if m <= k_max:
+        return m
+    if k_max == 1:
+        # Interior rows go first; of the two ends (both infinite) the last goes.
+        for i in range(1, m):
+            keep[i] = False
+        return 1
+    spread_x = points[m - 1, 0] - points[0, 0]
+    spread_y = points[0, 1] - points[m - 1, 1]
+    prev = np.empty(m, dtype=np.int64)
+    nxt = np.empty(m, dtype=np.int64)
+    dist = np.empty(m)
+    leaves = 1
+    while leaves < m:
+        leaves *= 2
+    tree = np.full(2 * leaves, -1, dtype=np.int64)
+    for i in range(m):
+        prev[i] = i - 1
+        nxt[i] = i + 1
+    for i in range(1, m - 1):  # the ends keep infinity and are never removed (k_max >= 2)
+        dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
+        tree[leaves + i] = i
+    for pos in range(leaves - 1, 0, -1):
+        tree[pos] = _winner(tree, dist, tree[2 * pos], tree[2 * pos + 1])
+    remaining = m
+    while remaining > k_max:
+        victim = tree[1]
+        keep[victim] = False
+        remaining -= 1
+        tree[leaves + victim] = -1
+        _replay(tree, dist, leaves + victim)
+        a = prev[victim]
+        b = nxt[victim]
+        nxt[a] = b
+        prev[b] = a
+        for i in (a, b):
+            if 0 < i < m - 1:
+                dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
+                _replay(tree, dist, leaves + i)
+    return remaining

@@ -1,0 +1,369 @@
+"""What the fuzzy agents share: space set-up, the episode loop, history, save and load."""
+
+from __future__ import annotations
+
+import json
+import time
+import zipfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from mofql._validation import FloatArray
+from mofql._version import __version__
+from mofql.agents import kernels
+from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
+from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv
+from mofql.fuzzy import Partition, RuleBase
+
+MODEL_FORMAT = "mofql-model"
+MODEL_FORMAT_VERSION = 1
+
+
+@dataclass
+class History:
+    """Per-epoch training record, one entry per episode, in order.
+
+    Attributes:
+        epoch: 0-based epoch numbers.
+        steps: environment steps of the episode.
+        returns: undiscounted return vector of the episode (the raw vector reward summed).
+        discounted_returns: its discounted return, sum_t gamma^t r_{t+1}.
+        mean_q_size: mean number of Q-vectors per rule and action at the episode's end (1.0
+            for the scalar FQL).
+        alpha: the learning rate of the epoch.
+        seconds: wall time of the episode, learning included.
+    """
+
+    epoch: list[int] = field(default_factory=list)
+    steps: list[int] = field(default_factory=list)
+    returns: list[FloatArray] = field(default_factory=list)
+    discounted_returns: list[FloatArray] = field(default_factory=list)
+    mean_q_size: list[float] = field(default_factory=list)
+    alpha: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.epoch)
+
+    def row(self, i: int) -> dict[str, Any]:
+        """Entry ``i`` as a flat dict (return components as return_0, return_1, ...)."""
+        out: dict[str, Any] = {"epoch": self.epoch[i], "steps": self.steps[i]}
+        for k, v in enumerate(self.returns[i]):
+            out[f"return_{k}"] = float(v)
+        for k, v in enumerate(self.discounted_returns[i]):
+            out[f"discounted_return_{k}"] = float(v)
+        out["mean_q_size"] = self.mean_q_size[i]
+        out["alpha"] = self.alpha[i]
+        out["seconds"] = self.seconds[i]
+        return out
+
+    def rows(self) -> list[dict[str, Any]]:
+        return [self.row(i) for i in range(len(self))]
+
+
+Callback = Callable[[Any, int, dict[str, Any]], "bool | None"]
+
+
+def env_record(env: gym.Env[Any, Any]) -> dict[str, Any] | None:
+    """How to make the environment again: its registered id and keyword arguments, if known."""
+    record: dict[str, Any] | None = None
+    if env.spec is not None:
+        record = {"id": env.spec.id, "kwargs": dict(env.spec.kwargs)}
+    elif isinstance(env.unwrapped, ReachAvoidEnv):
+        record = {"id": REACH_AVOID_ID, "kwargs": env.unwrapped.constructor_kwargs}
+    if record is None:
+        return None
+    try:
+        json.dumps(record)
+    except TypeError:
+        return None
+    return record
+
+
+class FuzzyAgent:
+    """Base of the fuzzy Q-learning agents (not used directly).
+
+    Sets up the rule base from the observation space and the action set from the action space,
+    seeds everything from one seed, and runs episodes: Python steps the environment, and one
+    compiled call per step does the learning (see :mod:`mofql.agents.kernels`).
+    """
+
+    kind: ClassVar[str] = ""
+    config: Any
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        config: Any,
+        *,
+        seed: int = 0,
+        partitions: Sequence[Partition] | RuleBase | None = None,
+        actions: Any = None,
+    ) -> None:
+        if not isinstance(env, gym.Env):
+            raise ValueError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        self.env = env
+        self.config = config
+        self.seed = int(seed)
+        if isinstance(partitions, RuleBase):
+            self.rule_base = partitions
+            n_obs = (
+                1
+                if isinstance(env.observation_space, gym.spaces.Discrete)
+                else int(np.prod(env.observation_space.shape or (1,)))
+            )
+            if self.rule_base.n_inputs != n_obs:
+                raise ValueError(
+                    f"the rule base has {self.rule_base.n_inputs} inputs, the observation {n_obs}"
+                )
+        else:
+            self.rule_base = build_rule_base(
+                env.observation_space, config.n_memberships, partitions
+            )
+        self.action_values, self.discrete = build_actions(
+            env.action_space, config.n_actions, actions
+        )
+        env_seed, rng_seed = np.random.SeedSequence(self.seed).generate_state(2)
+        self.env_seed = int(env_seed)
+        self.rng = np.random.default_rng(int(rng_seed))
+        self.epochs_trained = 0
+        self._env_seeded = False
+        rb = self.rule_base
+        self._cur_index = np.zeros(rb.max_fired, dtype=np.int64)
+        self._cur_strength = np.zeros(rb.max_fired)
+        self._cur_choice = np.zeros(rb.max_fired, dtype=np.int64)
+        self._cur_count = np.zeros(1, dtype=np.int64)
+        self._next_index = np.zeros(rb.max_fired, dtype=np.int64)
+        self._next_strength = np.zeros(rb.max_fired)
+        self._fparams = np.zeros(kernels.N_FPARAMS)
+        self._iparams = np.zeros(kernels.N_IPARAMS, dtype=np.int64)
+        self._fparams[kernels.F_GAMMA] = config.gamma
+        self._fparams[kernels.F_TAU] = config.tau
+        self._fparams[kernels.F_EPSILON] = config.epsilon
+        self._iparams[kernels.I_DISCRETE] = int(self.discrete)
+
+    # ---- hooks of the concrete agents ---------------------------------------------------
+
+    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        raise NotImplementedError
+
+    def _step(
+        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
+    ) -> None:
+        raise NotImplementedError
+
+    def _learning_reward(self, reward: FloatArray) -> FloatArray:
+        return reward
+
+    def _mean_q_size(self) -> float:
+        return 1.0
+
+    def _on_learned(self) -> None:
+        """Called after training changed the Q-values (e.g. to drop cached policies)."""
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _restore_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def _extra_json(self) -> dict[str, Any]:
+        return {}
+
+    # ---- training -----------------------------------------------------------------------
+
+    def learn(
+        self,
+        epochs: int | None = None,
+        *,
+        callback: Callback | None = None,
+        callback_every: int = 1,
+        progress: bool = False,
+    ) -> History:
+        """Train for ``epochs`` episodes (default: the rest of ``config.epochs``).
+
+        The learning rate of epoch e follows the config's schedule; epochs past
+        ``config.epochs`` keep its last value. The agent writes no files and logs nothing.
+
+        Args:
+            epochs: episodes to run now.
+            callback: called as ``callback(agent, epoch, row)`` after every ``callback_every``
+                epochs and after the last one, ``row`` being the epoch's history entry; if it
+                returns False, training stops there.
+            callback_every: the callback's period in epochs, >= 1.
+            progress: show a progress bar on stderr.
+
+        Returns:
+            The history of the epochs run by this call.
+        """
+        remaining = self.config.epochs - self.epochs_trained if epochs is None else epochs
+        if isinstance(remaining, bool) or not isinstance(remaining, int) or remaining < 0:
+            raise ValueError(f"epochs must be a non-negative integer, got {epochs!r}")
+        if (
+            isinstance(callback_every, bool)
+            or not isinstance(callback_every, int)
+            or callback_every < 1
+        ):
+            raise ValueError(f"callback_every must be an integer >= 1, got {callback_every!r}")
+        history = History()
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=remaining, desc=f"{self.kind} epochs", unit="epoch")
+        env = self.env
+        n_inputs = self.rule_base.n_inputs
+        gamma = float(self.config.gamma)
+        out = np.zeros(self.action_values.shape[1])
+        total_steps = 0
+        started = time.perf_counter()
+        try:
+            for k in range(remaining):
+                epoch = self.epochs_trained
+                alpha = self.config.alpha(min(epoch, self.config.epochs - 1))
+                self._fparams[kernels.F_ALPHA] = alpha
+                t0 = time.perf_counter()
+                if self._env_seeded:
+                    obs, _ = env.reset()
+                else:
+                    obs, _ = env.reset(seed=self.env_seed)
+                    self._env_seeded = True
+                self._begin(observation_vector(obs, n_inputs), out)
+                steps = 0
+                ret = disc = None
+                discount = 1.0
+                while True:
+                    obs, reward, terminated, truncated, _ = env.step(
+                        env_action(out, env.action_space, self.discrete)
+                    )
+                    r = np.asarray(reward, dtype=np.float64).reshape(-1)
+                    ret = r.copy() if ret is None else ret + r
+                    disc = discount * r if disc is None else disc + discount * r
+                    discount *= gamma
+                    steps += 1
+                    done = bool(terminated or truncated)
+                    self._step(
+                        observation_vector(obs, n_inputs),
+                        self._learning_reward(r),
+                        bool(terminated),
+                        done,
+                        out,
+                    )
+                    if done:
+                        break
+                seconds = time.perf_counter() - t0
+                total_steps += steps
+                history.epoch.append(epoch)
+                history.steps.append(steps)
+                history.returns.append(ret)
+                history.discounted_returns.append(disc)
+                history.mean_q_size.append(self._mean_q_size())
+                history.alpha.append(alpha)
+                history.seconds.append(seconds)
+                self.epochs_trained += 1
+                self._on_learned()
+                if bar is not None:
+                    elapsed = time.perf_counter() - started
+                    bar.set_postfix(steps_per_s=f"{total_steps / max(elapsed, 1e-9):,.0f}")
+                    bar.update(1)
+                last = k == remaining - 1
+                due = (k + 1) % callback_every == 0 or last
+                stop = (
+                    callback is not None and due and callback(self, epoch, history.row(k)) is False
+                )
+                if stop:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        return history
+
+    # ---- persistence --------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``<path>.npz`` (arrays) and ``<path>.json`` (config, seed, versions, env).
+
+        Returns:
+            The two files written.
+        """
+        stem = Path(path)
+        if stem.suffix in (".npz", ".json"):
+            stem = stem.with_suffix("")
+        npz_path, json_path = stem.with_suffix(".npz"), stem.with_suffix(".json")
+        arrays = {"action_values": self.action_values, **self._arrays()}
+        import numba
+
+        meta = {
+            "format": MODEL_FORMAT,
+            "format_version": MODEL_FORMAT_VERSION,
+            "agent": self.kind,
+            "config": self.config.to_dict(),
+            "seed": self.seed,
+            "epochs_trained": self.epochs_trained,
+            "env_seeded": self._env_seeded,
+            "rng_state": self.rng.bit_generator.state,
+            "rule_base": self.rule_base.to_dict(),
+            "discrete_actions": self.discrete,
+            "env": env_record(self.env),
+            "versions": {
+                "mofql": __version__,
+                "numpy": np.__version__,
+                "numba": numba.__version__,
+                "gymnasium": gym.__version__,
+            },
+            **self._extra_json(),
+        }
+        with open(npz_path, "wb") as fh:
+            np.savez(fh, allow_pickle=False, **arrays)
+        json_path.write_text(json.dumps(meta, indent=2) + "\n")
+        return npz_path, json_path
+
+    @classmethod
+    def _read(cls, path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        stem = Path(path)
+        if stem.suffix in (".npz", ".json"):
+            stem = stem.with_suffix("")
+        npz_path, json_path = stem.with_suffix(".npz"), stem.with_suffix(".json")
+        for p in (json_path, npz_path):
+            if not p.is_file():
+                raise ValueError(f"model file {p} does not exist")
+        try:
+            meta = json.loads(json_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{json_path} is not a mofql model file (not JSON: {exc})") from None
+        if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
+            raise ValueError(f"{json_path} is not a mofql model file (no '{MODEL_FORMAT}' marker)")
+        if meta.get("format_version") != MODEL_FORMAT_VERSION:
+            raise ValueError(
+                f"{json_path} has model format version {meta.get('format_version')}; this mofql "
+                f"reads version {MODEL_FORMAT_VERSION}"
+            )
+        if meta.get("agent") != cls.kind:
+            raise ValueError(f"{json_path} holds a {meta.get('agent')} model, not {cls.kind}")
+        try:
+            with np.load(npz_path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+            raise ValueError(f"{npz_path} is truncated or not a mofql model file ({exc})") from None
+        return meta, arrays
+
+    @classmethod
+    def _env_from(cls, meta: dict[str, Any], env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:
+        if env is not None:
+            return env
+        record = meta.get("env")
+        if not record:
+            raise ValueError("the model does not record its environment: pass env=...")
+        return gym.make(record["id"], **record.get("kwargs", {}))
+
+    def _restore_common(self, meta: dict[str, Any]) -> None:
+        self.epochs_trained = int(meta["epochs_trained"])
+        self._env_seeded = bool(meta.get("env_seeded", self.epochs_trained > 0))
+        self.rng.bit_generator.state = meta["rng_state"]

@@ -1,0 +1,187 @@
+"""Agent configurations: frozen, validated dataclasses that serialise to JSON."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+SELECTORS = ("hypervolume-softmax", "epsilon-greedy", "cardinality", "pareto")
+PAIRINGS = ("row", "literal")
+FQL_SELECTORS = ("softmax", "epsilon-greedy")
+
+
+def _check_real(name: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    ok = math.isfinite(v) and (v > low if open_low else v >= low) and v <= high
+    if not ok:
+        bracket = "(" if open_low else "["
+        upper = "inf)" if high == math.inf else f"{high:g}]"
+        raise ValueError(f"{name} must lie in {bracket}{low:g}, {upper}, got {value!r}")
+
+
+def _check_int(name: str, value: Any, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ValueError(f"{name} must be >= {low}, got {value}")
+
+
+def _check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+
+
+def _check_learning_rates(alpha_0: Any, alpha_end: Any) -> None:
+    _check_real("alpha_0", alpha_0, 0.0, 1.0, open_low=True)
+    _check_real("alpha_end", alpha_end, 0.0, 1.0, open_low=True)
+    if alpha_end > alpha_0:
+        raise ValueError(
+            f"alpha_end must be <= alpha_0 (0 < alpha_end <= alpha_0), got "
+            f"alpha_end={alpha_end}, alpha_0={alpha_0}"
+        )
+
+
+def learning_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> float:
+    """Geometric decay from alpha_0 at epoch 0 to alpha_end at epoch epochs - 1 (SPEC 5)."""
+    if epochs == 1:
+        return float(alpha_0)
+    return float(alpha_0 * (alpha_end / alpha_0) ** (epoch / (epochs - 1)))
+
+
+class _ConfigIO:
+    """``to_dict`` / ``from_dict`` for the config dataclasses (JSON-ready, unknown keys refused)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)  # type: ignore[call-overload]
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Any:
+        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(
+                f"unknown {cls.__name__} field(s): {', '.join(unknown)}; "
+                f"known: {', '.join(sorted(names))}"
+            )
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class MOFQLConfig(_ConfigIO):
+    """Hyper-parameters of MOFQL (Algorithm 1; SPEC 5 and 6). Defaults are the paper's.
+
+    Attributes:
+        gamma: discount factor, in [0, 1].
+        tau: inverse temperature of the hypervolume softmax (18), >= 0; 0 is uniform.
+        H: number of global Q-functions (direction lines) of (21)-(22), >= 1. With more than
+            two objectives the directions are the simplex lattice with H - 1 partitions.
+        K_max: most Q-vectors kept per rule and action, >= 1.
+        alpha_0, alpha_end: the learning rate decays geometrically from alpha_0 in the first
+            epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
+        epochs: number of episodes, >= 1.
+        selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
+            "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
+            the rule's union); "pareto" (epsilon-greedy, the greedy choice uniform among the
+            actions with a vector in that non-dominated union).
+        epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1].
+        pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
+            the ⊕ of (26) literally and pairs every Q-vector with every row's TD error.
+        selection_ref: a fixed reference point for the selection hypervolumes; None derives one
+            per rule from its Q-sets (SPEC 5.1).
+        n_memberships: triangular membership functions per continuous input, >= 1 (used when no
+            partitions are given to the agent).
+        n_actions: steering values evenly spaced over a one-dimensional Box action space, >= 1
+            (used when no action set is given).
+        n_policies: number of global policies extracted (two objectives), >= 1.
+        policy_angle_max: policies are extracted at angles evenly spaced over
+            [0, policy_angle_max] radians; None means pi/4 for the reach-avoid game (the paper's
+            0 to 45 degrees) and pi/2 elsewhere.
+        policy_partitions: with more than two objectives, policies are extracted along the
+            simplex lattice with this many partitions, >= 1.
+    """
+
+    gamma: float = 0.8
+    tau: float = 2.0
+    H: int = 9
+    K_max: int = 30
+    alpha_0: float = 0.01
+    alpha_end: float = 1e-4
+    epochs: int = 2000
+    selector: str = "hypervolume-softmax"
+    epsilon: float = 0.1
+    pairing: str = "row"
+    selection_ref: tuple[float, ...] | None = None
+    n_memberships: int = 5
+    n_actions: int = 5
+    n_policies: int = 10
+    policy_angle_max: float | None = None
+    policy_partitions: int = 3
+
+    def __post_init__(self) -> None:
+        _check_real("gamma", self.gamma, 0.0, 1.0)
+        _check_real("tau", self.tau, 0.0, math.inf)
+        _check_int("H", self.H, 1)
+        _check_int("K_max", self.K_max, 1)
+        _check_learning_rates(self.alpha_0, self.alpha_end)
+        _check_int("epochs", self.epochs, 1)
+        _check_choice("selector", self.selector, SELECTORS)
+        _check_real("epsilon", self.epsilon, 0.0, 1.0)
+        _check_choice("pairing", self.pairing, PAIRINGS)
+        if self.selection_ref is not None:
+            if not isinstance(self.selection_ref, tuple) or not self.selection_ref:
+                raise ValueError(
+                    f"selection_ref must be a tuple of numbers, got {self.selection_ref!r}"
+                )
+            for i, v in enumerate(self.selection_ref):
+                _check_real(f"selection_ref[{i}]", v, -math.inf, math.inf)
+        _check_int("n_memberships", self.n_memberships, 1)
+        _check_int("n_actions", self.n_actions, 1)
+        _check_int("n_policies", self.n_policies, 1)
+        if self.policy_angle_max is not None:
+            _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
+        _check_int("policy_partitions", self.policy_partitions, 1)
+
+    def alpha(self, epoch: int) -> float:
+        """The learning rate of epoch ``epoch`` (0-based): alpha_0 (alpha_end/alpha_0)^(e/(E-1))."""
+        return learning_rate(self.alpha_0, self.alpha_end, self.epochs, epoch)
+
+
+@dataclass(frozen=True)
+class FQLConfig(_ConfigIO):
+    """Hyper-parameters of single-objective fuzzy Q-learning (SPEC 3, eq. 4 to 10).
+
+    Attributes:
+        gamma, alpha_0, alpha_end, epochs, n_memberships, n_actions: as in :class:`MOFQLConfig`.
+        tau: inverse temperature of the softmax (4) over the rule's q-values, >= 0.
+        selector: "softmax" (4) or "epsilon-greedy" (5).
+        epsilon: exploration rate of epsilon-greedy, in [0, 1].
+    """
+
+    gamma: float = 0.8
+    tau: float = 2.0
+    alpha_0: float = 0.01
+    alpha_end: float = 1e-4
+    epochs: int = 2000
+    selector: str = "softmax"
+    epsilon: float = 0.1
+    n_memberships: int = 5
+    n_actions: int = 5
+
+    def __post_init__(self) -> None:
+        _check_real("gamma", self.gamma, 0.0, 1.0)
+        _check_real("tau", self.tau, 0.0, math.inf)
+        _check_learning_rates(self.alpha_0, self.alpha_end)
+        _check_int("epochs", self.epochs, 1)
+        _check_choice("selector", self.selector, FQL_SELECTORS)
+        _check_real("epsilon", self.epsilon, 0.0, 1.0)
+        _check_int("n_memberships", self.n_memberships, 1)
+        _check_int("n_actions", self.n_actions, 1)
+
+    def alpha(self, epoch: int) -> float:
+        """The learning rate of epoch ``epoch``, as in :meth:`MOFQLConfig.alpha`."""
+        return learning_rate(self.alpha_0, self.alpha_end, self.epochs, epoch)

@@ -1,0 +1,184 @@
+"""Single-objective fuzzy Q-learning (SPEC 3), and the weighted-sum baseline built on it."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mofql._validation import FloatArray, as_points
+from mofql.agents import kernels
+from mofql.agents.base import FuzzyAgent
+from mofql.agents.config import FQL_SELECTORS, FQLConfig
+from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
+from mofql.fuzzy import Partition, RuleBase
+
+
+class FQL(FuzzyAgent):
+    """Fuzzy Q-learning with one scalar q(l, a) per rule and action (eq. 4 to 10).
+
+    With ``weights`` and a vector-reward environment it learns from the weighted sum
+    r = w . r_vec: weighted-sum scalarised FQL, one policy per run.
+
+    Args:
+        env: a Gymnasium environment with a Box or Discrete observation space.
+        config: hyper-parameters.
+        seed: the one seed of everything random.
+        weights: scalarisation weights, one per objective; None for a scalar reward.
+        partitions, actions: as for :class:`mofql.MOFQL`.
+    """
+
+    kind = "FQL"
+    config: FQLConfig
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        config: FQLConfig | None = None,
+        *,
+        seed: int = 0,
+        weights: Any = None,
+        partitions: Sequence[Partition] | RuleBase | None = None,
+        actions: Any = None,
+    ) -> None:
+        cfg = FQLConfig() if config is None else config
+        if not isinstance(cfg, FQLConfig):
+            raise ValueError(f"config must be an FQLConfig, got {type(cfg).__name__}")
+        super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
+        self.weights: FloatArray | None = None
+        if weights is not None:
+            w = np.asarray(weights, dtype=np.float64).reshape(-1)
+            if not np.all(np.isfinite(w)) or w.size == 0:
+                raise ValueError(f"weights must be a non-empty finite vector, got {weights!r}")
+            space = getattr(env.unwrapped, "reward_space", None)
+            if space is not None and tuple(space.shape) != (w.size,):
+                raise ValueError(
+                    f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
+                )
+            self.weights = w
+        self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
+        self._iparams[kernels.I_SELECTOR] = FQL_SELECTORS.index(cfg.selector)
+        self._probs = np.zeros(self.action_values.shape[0])
+        self._reward = np.zeros(1)
+
+    def _learning_reward(self, reward: FloatArray) -> FloatArray:
+        if self.weights is None:
+            if reward.shape[0] != 1:
+                raise ValueError(
+                    f"the environment's reward has {reward.shape[0]} values: give FQL weights "
+                    "to scalarise it"
+                )
+            return reward
+        if reward.shape[0] != self.weights.shape[0]:
+            raise ValueError(
+                f"reward of {reward.shape[0]} values for {self.weights.shape[0]} weights"
+            )
+        self._reward[0] = float(self.weights @ reward)
+        return self._reward
+
+    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        rb = self.rule_base
+        kernels.fql_begin(
+            x, self.q, rb.centres, rb.offsets, rb.kinds, rb.strides, self._cur_index,
+            self._cur_strength, self._cur_choice, self._cur_count, self._fparams,
+            self._iparams, self.action_values, self.rng, self._probs, out,
+        )  # fmt: skip
+
+    def _step(
+        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
+    ) -> None:
+        rb = self.rule_base
+        kernels.fql_step(
+            x, float(reward[0]), terminated, done, self.q, rb.centres, rb.offsets, rb.kinds,
+            rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
+            self._cur_count, self._next_index, self._next_strength, self._fparams,
+            self._iparams, self.action_values, self.rng, self._probs, out,
+        )  # fmt: skip
+
+    def greedy_policy(self) -> FuzzyPolicy:
+        """Each rule's action of largest q (the lowest on ties)."""
+        label = (
+            "greedy"
+            if self.weights is None
+            else ("w=(" + ", ".join(f"{v:.3f}" for v in self.weights) + ")")
+        )
+        return FuzzyPolicy(
+            self.rule_base, np.argmax(self.q, axis=1), self.action_values, self.discrete, label
+        )
+
+    def predict(self, obs: Any) -> Any:
+        """The greedy action for ``obs``."""
+        return self.greedy_policy().predict(obs, self.env.action_space)
+
+    def evaluate(
+        self, env: gym.Env[Any, Any] | None = None, *, ref: Any = None, episodes: int | None = None
+    ) -> Evaluation:
+        """The greedy policy's discounted return vector (and its one-point front)."""
+        return evaluate_policies(
+            self.env if env is None else env, [self.greedy_policy()], float(self.config.gamma),
+            ref=ref, episodes=episodes,
+        )  # fmt: skip
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        out = {"q": self.q}
+        if self.weights is not None:
+            out["weights"] = self.weights
+        return out
+
+    @classmethod
+    def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> FQL:
+        """Load an agent written by :meth:`save`."""
+        meta, arrays = cls._read(path)
+        agent = cls(
+            cls._env_from(meta, env),
+            FQLConfig.from_dict(meta["config"]),
+            seed=int(meta["seed"]),
+            weights=arrays.get("weights"),
+            partitions=RuleBase.from_dict(meta["rule_base"]),
+            actions=None if meta["discrete_actions"] else arrays["action_values"],
+        )
+        if "q" not in arrays or arrays["q"].shape != agent.q.shape:
+            raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
+        agent.q[...] = arrays["q"]
+        agent._restore_common(meta)
+        return agent
+
+
+def weighted_sum_fql(
+    env: gym.Env[Any, Any],
+    weights: Any,
+    config: FQLConfig | None = None,
+    *,
+    seed: int = 0,
+    progress: bool = False,
+    **agent_kwargs: Any,
+) -> list[FQL]:
+    """Train one weighted-sum scalarised FQL per weight vector: the scalarisation baseline.
+
+    Each run gets its own copy of ``env`` and a child seed of
+    ``numpy.random.SeedSequence(seed)``, so runs are independent and reproducible.
+
+    Args:
+        env: a vector-reward environment (copied per run).
+        weights: array of shape (W, n_objectives).
+        config: the FQL hyper-parameters of every run.
+        seed: the root seed.
+        progress: show a progress bar per run.
+        agent_kwargs: passed to :class:`FQL` (partitions, actions).
+
+    Returns:
+        The W trained agents, in the order of ``weights``; ``agent.greedy_policy()`` is each
+        one's policy.
+    """
+    w = as_points(weights, "weights", allow_empty=False)
+    children = np.random.SeedSequence(seed).generate_state(len(w))
+    agents = []
+    for row, child in zip(w, children, strict=True):
+        agent = FQL(copy.deepcopy(env), config, seed=int(child), weights=row, **agent_kwargs)
+        agent.learn(progress=progress)
+        agents.append(agent)
+    return agents

@@ -1,0 +1,527 @@
+"""Compiled learning steps of MOFQL (Algorithm 1) and FQL (eq. 4 to 10).
+
+One call per environment step: the kernel fires the rules at the new state, computes the global
+Q-functions there, updates the rules that fired at the previous state, and (unless the episode
+is over) chooses the rules' actions at the new state and writes the controller's output. Python
+only steps the environment in between.
+
+The Q-sets of MOFQL live in ``q_sets`` of shape (rules, actions, K_max, objectives), the first
+``counts[l, a]`` rows of ``q_sets[l, a]`` being q(l, a). With two objectives every set, and
+every G*_l, is kept sorted by ascending objective 1 (see the fast paths of
+:mod:`mofql.pareto.kernels`), so an update's result does not depend on the order in which its
+candidates were generated. Scalar parameters travel in two small
+arrays (``fparams``, ``iparams``) whose slots are named below; the per-step scratch buffers are
+allocated once by the caller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mofql.fuzzy.kernels import fire
+from mofql.pareto.kernels import (
+    choose_by_angle,
+    choose_by_weights,
+    hypervolume,
+    hypervolume_sorted_2d,
+    nondominated_mask,
+    nondominated_sorted_2d,
+    prune_mask,
+    prune_sorted_2d,
+)
+from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
+
+# Selector codes.
+HV_SOFTMAX = 0
+EPSILON_HV = 1
+CARDINALITY = 2
+PARETO = 3
+# FQL selector codes.
+FQL_SOFTMAX = 0
+FQL_EPSILON = 1
+# TD pairing codes.
+PAIR_ROW = 0
+PAIR_LITERAL = 1
+
+# Slots of fparams.
+F_GAMMA = 0
+F_TAU = 1
+F_EPSILON = 2
+F_ALPHA = 3
+N_FPARAMS = 4
+# Slots of iparams.
+I_SELECTOR = 0
+I_PAIRING = 1
+I_KMAX = 2
+I_FIXED_REF = 3
+I_DISCRETE = 4
+N_IPARAMS = 5
+
+
+# ---------------------------------------------------------------------------------------------
+# Shared pieces
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def sample_index(probs, n, rng):
+    """Draw an index from the first ``n`` probabilities."""
+    u = rng.random()
+    acc = 0.0
+    for i in range(n):
+        acc += probs[i]
+        if u < acc:
+            return i
+    return n - 1
+
+
+@njit(cache=True)
+def argmax_random_tie(values, n, rng):
+    """Index of the largest of the first ``n`` values, uniform among ties."""
+    best = values[0]
+    for i in range(1, n):
+        if values[i] > best:
+            best = values[i]
+    ties = 0
+    for i in range(n):
+        if values[i] == best:
+            ties += 1
+    pick = min(int(rng.random() * ties), ties - 1)
+    for i in range(n):
+        if values[i] == best:
+            if pick == 0:
+                return i
+            pick -= 1
+    return n - 1
+
+
+@njit(cache=True)
+def controller_output(index, strength, count, choice, action_values, discrete, out):
+    """The FLC output (2) for the chosen actions, or the vote for a discrete action space."""
+    n_act, d = action_values.shape
+    if discrete:
+        totals = np.zeros(n_act)
+        for e in range(count):
+            totals[choice[e]] += strength[e]
+        best = 0
+        for a in range(1, n_act):
+            if totals[a] > totals[best]:
+                best = a
+        out[0] = best
+        return
+    for k in range(d):
+        out[k] = 0.0
+    for e in range(count):
+        for k in range(d):
+            out[k] += strength[e] * action_values[choice[e], k]
+
+
+@njit(cache=True)
+def policy_output(
+    x, centres, offsets, kinds, strides, rule_actions, action_values, discrete, index, strength, out
+):
+    """A deterministic fuzzy policy: fire at ``x`` and apply each rule's fixed action."""
+    count = fire(x, centres, offsets, kinds, strides, index, strength)
+    choice = np.empty(count, dtype=np.int64)
+    for e in range(count):
+        choice[e] = rule_actions[index[e]]
+    controller_output(index, strength, count, choice, action_values, discrete, out)
+
+
+# ---------------------------------------------------------------------------------------------
+# MOFQL
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def rule_union(q_sets, counts, rule, union, owner):
+    """Stack q(rule, a) for every action a (action-major); return the row count."""
+    c = 0
+    for a in range(counts.shape[1]):
+        for k in range(counts[rule, a]):
+            union[c, :] = q_sets[rule, a, k, :]
+            owner[c] = a
+            c += 1
+    return c
+
+
+@njit(cache=True)
+def rule_global_set(q_sets, counts, rule, union, owner):
+    """G*_l of (20): ND of the rule's union, and the (lowest) action owning each vector.
+
+    Two objectives: sorted by ascending objective 1; more: in the union's order.
+    """
+    c = rule_union(q_sets, counts, rule, union, owner)
+    if union.shape[1] == 2:
+        index = np.empty(c, dtype=np.int64)
+        k = nondominated_sorted_2d(union, c, owner, index)
+        return union[index[:k]], owner[index[:k]]
+    mask = nondominated_mask(union[:c])
+    return union[:c][mask], owner[:c][mask]
+
+
+@njit(cache=True)
+def choose_directions(front, angles, weights):
+    """Indices into ``front`` of the vector chosen for each direction (SPEC 5.4)."""
+    if front.shape[1] == 2:
+        return choose_by_angle(front, angles)
+    return choose_by_weights(front, weights)
+
+
+@njit(cache=True)
+def cardinalities(union, owner, c, n_actions, out):
+    """How many of each action's vectors lie in ND of the union (as a set)."""
+    for a in range(n_actions):
+        out[a] = 0.0
+    pts = union[:c]
+    mask = nondominated_mask(pts)
+    n = pts.shape[1]
+    for i in range(c):
+        inside = mask[i]
+        if not inside:
+            # A duplicate of a kept vector is in the set too.
+            for k in range(c):
+                if mask[k]:
+                    same = True
+                    for d in range(n):
+                        if pts[k, d] != pts[i, d]:
+                            same = False
+                            break
+                    if same:
+                        inside = True
+                        break
+        if inside:
+            out[owner[i]] += 1.0
+
+
+@njit(cache=True)
+def select_actions(
+    q_sets,
+    counts,
+    index,
+    count,
+    choice,
+    fparams,
+    iparams,
+    fixed_ref,
+    rng,
+    union,
+    owner,
+    scores,
+    probs,
+):
+    """Choose an action for every fired rule with the configured selector (SPEC 5.1)."""
+    n_act = counts.shape[1]
+    n_obj = q_sets.shape[3]
+    selector = iparams[I_SELECTOR]
+    tau = fparams[F_TAU]
+    epsilon = fparams[F_EPSILON]
+    ref = np.empty(n_obj)
+    for e in range(count):
+        rule = index[e]
+        c = rule_union(q_sets, counts, rule, union, owner)
+        if selector in (HV_SOFTMAX, EPSILON_HV):
+            if iparams[I_FIXED_REF]:
+                ref[:] = fixed_ref
+            else:
+                for d in range(n_obj):
+                    lo = union[0, d]
+                    hi = union[0, d]
+                    for i in range(1, c):
+                        v = union[i, d]
+                        if v < lo:
+                            lo = v
+                        if v > hi:
+                            hi = v
+                    ref[d] = lo - 0.1 * (hi - lo)
+            for a in range(n_act):
+                if n_obj == 2:
+                    scores[a] = hypervolume_sorted_2d(q_sets[rule, a], counts[rule, a], ref)
+                else:
+                    scores[a] = hypervolume(q_sets[rule, a, : counts[rule, a]], ref)
+            if selector == HV_SOFTMAX:
+                # (19) into probs, then (18) back into scores: no allocation.
+                normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
+                softmax_kernel(probs[:n_act], tau, scores[:n_act])
+                choice[e] = sample_index(scores, n_act, rng)
+                continue
+        else:
+            cardinalities(union, owner, c, n_act, scores)
+        if rng.random() < epsilon:
+            choice[e] = min(int(rng.random() * n_act), n_act - 1)
+        elif selector == PARETO:
+            for a in range(n_act):
+                scores[a] = 1.0 if scores[a] > 0.0 else 0.0
+            choice[e] = argmax_random_tie(scores, n_act, rng)
+        else:
+            choice[e] = argmax_random_tie(scores, n_act, rng)
+
+
+@njit(cache=True)
+def global_q_star(q_sets, counts, index, strength, count, angles, weights, union, owner, q_star):
+    """The H global Q-functions (22) at a state: sum over fired rules of Phi_l G*_l,theta_j."""
+    q_star[:, :] = 0.0
+    for e in range(count):
+        front, _ = rule_global_set(q_sets, counts, index[e], union, owner)
+        chosen = choose_directions(front, angles, weights)
+        for j in range(q_star.shape[0]):
+            for d in range(q_star.shape[1]):
+                q_star[j, d] += strength[e] * front[chosen[j], d]
+
+
+@njit(cache=True)
+def update_rule(q_sets, counts, rule, action, phi, reward, q_star, fparams, iparams, candidates):
+    """TD update (25)-(26) of q(rule, action), then ND and pruning to K_max."""
+    gamma = fparams[F_GAMMA]
+    step = fparams[F_ALPHA] * phi
+    c = counts[rule, action]
+    h, n = q_star.shape
+    q = q_sets[rule, action]
+    m = 0
+    for j in range(h):
+        for i in range(c):
+            if iparams[I_PAIRING] == PAIR_ROW:
+                for d in range(n):
+                    td_target = reward[d] + gamma * q_star[j, d]
+                    candidates[m, d] = q[i, d] + step * (td_target - q[i, d])
+                m += 1
+            else:
+                for k in range(c):
+                    for d in range(n):
+                        td_target = reward[d] + gamma * q_star[j, d]
+                        candidates[m, d] = q[i, d] + step * (td_target - q[k, d])
+                    m += 1
+    if n == 2:
+        index = np.empty(m, dtype=np.int64)
+        k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
+        front = candidates[index[:k]]
+        keep = np.empty(k, dtype=np.bool_)
+        prune_sorted_2d(front, k, iparams[I_KMAX], keep)
+        kept = front[keep]
+    else:
+        pts = candidates[:m]
+        front = pts[nondominated_mask(pts)]
+        kept = front[prune_mask(front, iparams[I_KMAX])]
+    counts[rule, action] = kept.shape[0]
+    q[: kept.shape[0], :] = kept
+
+
+@njit(cache=True)
+def mofql_begin(
+    x,
+    q_sets,
+    counts,
+    centres,
+    offsets,
+    kinds,
+    strides,
+    cur_index,
+    cur_strength,
+    cur_choice,
+    cur_count,
+    fparams,
+    iparams,
+    fixed_ref,
+    action_values,
+    rng,
+    union,
+    owner,
+    scores,
+    probs,
+    out,
+):
+    """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
+    n = fire(x, centres, offsets, kinds, strides, cur_index, cur_strength)
+    cur_count[0] = n
+    select_actions(
+        q_sets,
+        counts,
+        cur_index,
+        n,
+        cur_choice,
+        fparams,
+        iparams,
+        fixed_ref,
+        rng,
+        union,
+        owner,
+        scores,
+        probs,
+    )
+    controller_output(
+        cur_index, cur_strength, n, cur_choice, action_values, iparams[I_DISCRETE], out
+    )
+
+
+@njit(cache=True)
+def mofql_step(
+    x_next,
+    reward,
+    terminated,
+    done,
+    q_sets,
+    counts,
+    centres,
+    offsets,
+    kinds,
+    strides,
+    cur_index,
+    cur_strength,
+    cur_choice,
+    cur_count,
+    next_index,
+    next_strength,
+    fparams,
+    iparams,
+    fixed_ref,
+    angles,
+    weights,
+    action_values,
+    rng,
+    union,
+    owner,
+    scores,
+    probs,
+    q_star,
+    candidates,
+    out,
+):
+    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``."""
+    n_next = fire(x_next, centres, offsets, kinds, strides, next_index, next_strength)
+    if terminated:
+        q_star[:, :] = 0.0
+    else:
+        global_q_star(
+            q_sets, counts, next_index, next_strength, n_next, angles, weights, union, owner, q_star
+        )
+    for e in range(cur_count[0]):
+        update_rule(
+            q_sets,
+            counts,
+            cur_index[e],
+            cur_choice[e],
+            cur_strength[e],
+            reward,
+            q_star,
+            fparams,
+            iparams,
+            candidates,
+        )
+    cur_count[0] = n_next
+    for e in range(n_next):
+        cur_index[e] = next_index[e]
+        cur_strength[e] = next_strength[e]
+    if not done:
+        select_actions(
+            q_sets,
+            counts,
+            cur_index,
+            n_next,
+            cur_choice,
+            fparams,
+            iparams,
+            fixed_ref,
+            rng,
+            union,
+            owner,
+            scores,
+            probs,
+        )
+        controller_output(
+            cur_index, cur_strength, n_next, cur_choice, action_values, iparams[I_DISCRETE], out
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# FQL
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def fql_select(q, index, count, choice, fparams, iparams, rng, probs):
+    """Softmax (4) or epsilon-greedy (5) over each fired rule's q-values."""
+    n_act = q.shape[1]
+    for e in range(count):
+        rule = index[e]
+        if iparams[I_SELECTOR] == FQL_SOFTMAX:
+            softmax_kernel(q[rule], fparams[F_TAU], probs[:n_act])
+            choice[e] = sample_index(probs, n_act, rng)
+        elif rng.random() < fparams[F_EPSILON]:
+            choice[e] = min(int(rng.random() * n_act), n_act - 1)
+        else:
+            choice[e] = argmax_random_tie(q[rule], n_act, rng)
+
+
+@njit(cache=True)
+def fql_begin(
+    x,
+    q,
+    centres,
+    offsets,
+    kinds,
+    strides,
+    cur_index,
+    cur_strength,
+    cur_choice,
+    cur_count,
+    fparams,
+    iparams,
+    action_values,
+    rng,
+    probs,
+    out,
+):
+    n = fire(x, centres, offsets, kinds, strides, cur_index, cur_strength)
+    cur_count[0] = n
+    fql_select(q, cur_index, n, cur_choice, fparams, iparams, rng, probs)
+    controller_output(
+        cur_index, cur_strength, n, cur_choice, action_values, iparams[I_DISCRETE], out
+    )
+
+
+@njit(cache=True)
+def fql_step(
+    x_next,
+    reward,
+    terminated,
+    done,
+    q,
+    centres,
+    offsets,
+    kinds,
+    strides,
+    cur_index,
+    cur_strength,
+    cur_choice,
+    cur_count,
+    next_index,
+    next_strength,
+    fparams,
+    iparams,
+    action_values,
+    rng,
+    probs,
+    out,
+):
+    """One FQL step: TD (9) with Q_t (7) and Q*_t (8), update (10)."""
+    q_t = 0.0
+    for e in range(cur_count[0]):
+        q_t += cur_strength[e] * q[cur_index[e], cur_choice[e]]
+    n_next = fire(x_next, centres, offsets, kinds, strides, next_index, next_strength)
+    q_star = 0.0
+    if not terminated:
+        for e in range(n_next):
+            q_star += next_strength[e] * q[next_index[e]].max()
+    td_error = reward + fparams[F_GAMMA] * q_star - q_t
+    for e in range(cur_count[0]):
+        q[cur_index[e], cur_choice[e]] += fparams[F_ALPHA] * td_error * cur_strength[e]
+    cur_count[0] = n_next
+    for e in range(n_next):
+        cur_index[e] = next_index[e]
+        cur_strength[e] = next_strength[e]
+    if not done:
+        fql_select(q, cur_index, n_next, cur_choice, fparams, iparams, rng, probs)
+        controller_output(
+            cur_index, cur_strength, n_next, cur_choice, action_values, iparams[I_DISCRETE], out
+        )

@@ -1,0 +1,278 @@
+"""The multi-objective fuzzy Q-learning agent (Algorithm 1 of the paper)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mofql._validation import FloatArray, as_points, as_vector
+from mofql.agents import kernels
+from mofql.agents.base import FuzzyAgent
+from mofql.agents.config import PAIRINGS, SELECTORS, MOFQLConfig
+from mofql.agents.policy import (
+    Evaluation,
+    FuzzyPolicy,
+    default_angle_max,
+    evaluate_policies,
+    policy_angles,
+)
+from mofql.agents.spaces import reward_dimension
+from mofql.fuzzy import Partition, RuleBase
+from mofql.pareto import direction_angles, simplex_lattice
+
+
+class MOFQL(FuzzyAgent):
+    """Multi-objective fuzzy Q-learning: a fuzzy controller whose rules hold Q-vector sets.
+
+    For every rule l and action a, q(l, a) is a set of at most K_max non-dominated Q-vectors,
+    initialised to {0}. Each step chooses an action per fired rule by hypervolume softmax,
+    applies the Takagi-Sugeno output (2), and updates the fired rules' chosen Q-sets toward H
+    global Q-functions (20)-(26). After training, :meth:`global_policies` reads out a front of
+    deterministic controllers, one per direction (Section 4.5).
+
+    Args:
+        env: a Gymnasium environment with a vector reward (``reward_space``, MO-Gymnasium's
+            contract) and a Box or Discrete observation space.
+        config: hyper-parameters; the paper's by default.
+        seed: the one seed of everything random (exploration and the environment's resets).
+        partitions: one partition per observation dimension, or a whole rule base; by default
+            ``config.n_memberships`` triangular functions over each Box dimension's bounds.
+        actions: the action set for a Box action space, shape (|A|, d) or (|A|,); by default
+            ``config.n_actions`` values evenly spaced over a one-value Box.
+
+    Example:
+        >>> import mofql
+        >>> env = mofql.ReachAvoidEnv()
+        >>> agent = mofql.MOFQL(env, mofql.MOFQLConfig(epochs=2), seed=0)
+        >>> history = agent.learn()
+        >>> len(agent.global_policies())
+        10
+    """
+
+    kind = "MOFQL"
+    config: MOFQLConfig
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        config: MOFQLConfig | None = None,
+        *,
+        seed: int = 0,
+        partitions: Sequence[Partition] | RuleBase | None = None,
+        actions: Any = None,
+    ) -> None:
+        cfg = MOFQLConfig() if config is None else config
+        if not isinstance(cfg, MOFQLConfig):
+            raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
+        n_obj = reward_dimension(env)
+        super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
+        self.n_objectives = n_obj
+        rb = self.rule_base
+        n_act = self.action_values.shape[0]
+        self.q_sets = np.zeros((rb.n_rules, n_act, cfg.K_max, n_obj))
+        self.counts = np.ones((rb.n_rules, n_act), dtype=np.int64)
+        self.angles, self.weights = self._directions(cfg.H)
+        self._fixed_ref = np.zeros(n_obj)
+        if cfg.selection_ref is not None:
+            if len(cfg.selection_ref) != n_obj:
+                raise ValueError(
+                    f"selection_ref has {len(cfg.selection_ref)} entries; the environment has "
+                    f"{n_obj} objectives"
+                )
+            self._fixed_ref[:] = cfg.selection_ref
+        self._iparams[kernels.I_SELECTOR] = SELECTORS.index(cfg.selector)
+        self._iparams[kernels.I_PAIRING] = PAIRINGS.index(cfg.pairing)
+        self._iparams[kernels.I_KMAX] = cfg.K_max
+        self._iparams[kernels.I_FIXED_REF] = int(cfg.selection_ref is not None)
+        h = self.weights.shape[0]
+        self._union = np.zeros((n_act * cfg.K_max, n_obj))
+        self._owner = np.zeros(n_act * cfg.K_max, dtype=np.int64)
+        self._scores = np.zeros(n_act)
+        self._probs = np.zeros(n_act)
+        self._q_star = np.zeros((h, n_obj))
+        per_row = cfg.K_max if cfg.pairing == "literal" else 1
+        self._candidates = np.zeros((cfg.K_max * per_row * h, n_obj))
+        self._policies: list[FuzzyPolicy] | None = None
+
+    def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
+        """The H lines of (21): angles for two objectives, simplex weights beyond."""
+        n = self.n_objectives
+        if n == 2:
+            angles = direction_angles(H)
+            return angles, np.c_[np.cos(angles), np.sin(angles)]
+        if n < 2:
+            raise ValueError(f"MOFQL needs at least two objectives, the environment has {n}")
+        weights = np.full((1, n), 1.0 / n) if H == 1 else simplex_lattice(n, H - 1)
+        return np.zeros(weights.shape[0]), weights
+
+    # ---- the learning step ----------------------------------------------------------------
+
+    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        rb = self.rule_base
+        kernels.mofql_begin(
+            x, self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
+            self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
+            self._fparams, self._iparams, self._fixed_ref, self.action_values, self.rng,
+            self._union, self._owner, self._scores, self._probs, out,
+        )  # fmt: skip
+
+    def _step(
+        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
+    ) -> None:
+        rb = self.rule_base
+        if reward.shape[0] != self.n_objectives:
+            raise ValueError(
+                f"the environment returned a reward of {reward.shape[0]} values; its "
+                f"reward_space has {self.n_objectives}"
+            )
+        kernels.mofql_step(
+            x, reward, terminated, done, self.q_sets, self.counts, rb.centres, rb.offsets,
+            rb.kinds, rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
+            self._cur_count, self._next_index, self._next_strength, self._fparams,
+            self._iparams, self._fixed_ref, self.angles, self.weights, self.action_values,
+            self.rng, self._union, self._owner, self._scores, self._probs, self._q_star,
+            self._candidates, out,
+        )  # fmt: skip
+
+    def _mean_q_size(self) -> float:
+        return float(self.counts.mean())
+
+    def _on_learned(self) -> None:
+        self._policies = None
+
+    # ---- reading the sets out ---------------------------------------------------------------
+
+    def q_set(self, rule: int, action: int) -> FloatArray:
+        """A copy of q(rule, action), shape (m, n_objectives)."""
+        if not 0 <= rule < self.rule_base.n_rules or not 0 <= action < self.counts.shape[1]:
+            raise ValueError(f"no rule {rule} / action {action} in this agent")
+        return self.q_sets[rule, action, : self.counts[rule, action]].copy()
+
+    def global_set(self, rule: int) -> tuple[FloatArray, Any]:
+        """G*_l of (20): the rule's non-dominated union, and the action owning each vector."""
+        if not 0 <= rule < self.rule_base.n_rules:
+            raise ValueError(f"rule must be in [0, {self.rule_base.n_rules - 1}], got {rule}")
+        front, owner = kernels.rule_global_set(
+            self.q_sets, self.counts, rule, self._union, self._owner
+        )
+        return front.copy(), owner.copy()
+
+    def extraction_directions(self) -> tuple[FloatArray, FloatArray, list[str]]:
+        """The default policy directions: (angles, weights, labels) (SPEC 6)."""
+        cfg = self.config
+        if self.n_objectives == 2:
+            angle_max = (
+                default_angle_max(self.env)
+                if cfg.policy_angle_max is None
+                else cfg.policy_angle_max
+            )
+            angles = policy_angles(cfg.n_policies, angle_max)
+            labels = [f"{math.degrees(a):.2f} deg" for a in angles]
+            return angles, np.c_[np.cos(angles), np.sin(angles)], labels
+        weights = simplex_lattice(self.n_objectives, cfg.policy_partitions)
+        labels = ["w=(" + ", ".join(f"{v:.2f}" for v in w) + ")" for w in weights]
+        return np.zeros(len(weights)), weights, labels
+
+    def global_policies(self, angles: Any = None, weights: Any = None) -> list[FuzzyPolicy]:
+        """Extract one deterministic policy per direction (Section 4.5, SPEC 6).
+
+        For each rule, the vector of G*_l chosen for the direction (as in the direction choice
+        of (21)) names the rule's action: the action whose Q-set holds it (the lowest one if
+        several do).
+
+        Args:
+            angles: extraction angles in radians (two objectives); default the config's.
+            weights: extraction weight vectors (more than two objectives); default the
+                config's simplex lattice.
+        """
+        if angles is None and weights is None and self._policies is not None:
+            return self._policies
+        default_angles, default_weights, labels = self.extraction_directions()
+        if self.n_objectives == 2:
+            a = default_angles if angles is None else as_vector(angles, "angles")
+            if np.any(a < 0) or np.any(a > math.pi / 2):
+                raise ValueError("angles must lie in [0, pi/2] radians")
+            w = np.c_[np.cos(a), np.sin(a)]
+            if angles is not None:
+                labels = [f"{math.degrees(v):.2f} deg" for v in a]
+        else:
+            w = (
+                default_weights
+                if weights is None
+                else as_points(weights, "weights", allow_empty=False)
+            )
+            a = np.zeros(w.shape[0])
+            if w.shape[1] != self.n_objectives or np.any(w < 0):
+                raise ValueError(f"weights must be non-negative with {self.n_objectives} columns")
+            if weights is not None:
+                labels = ["w=(" + ", ".join(f"{v:.2f}" for v in row) + ")" for row in w]
+        rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
+        for rule in range(self.rule_base.n_rules):
+            front, owner = kernels.rule_global_set(
+                self.q_sets, self.counts, rule, self._union, self._owner
+            )
+            chosen = kernels.choose_directions(front, a, w)
+            rule_actions[:, rule] = owner[chosen]
+        policies = [
+            FuzzyPolicy(
+                self.rule_base, rule_actions[p], self.action_values, self.discrete, labels[p]
+            )
+            for p in range(len(w))
+        ]
+        if angles is None and weights is None:
+            self._policies = policies
+        return policies
+
+    def predict(self, obs: Any, policy: int = 0) -> Any:
+        """The action of global policy ``policy`` (index into :meth:`global_policies`)."""
+        policies = self.global_policies()
+        if not 0 <= policy < len(policies):
+            raise ValueError(f"policy must be in [0, {len(policies) - 1}], got {policy}")
+        return policies[policy].predict(obs, self.env.action_space)
+
+    def evaluate(
+        self, env: gym.Env[Any, Any] | None = None, *, ref: Any = None, episodes: int | None = None
+    ) -> Evaluation:
+        """Discounted returns of the global policies, their front and hypervolume (SPEC 6)."""
+        return evaluate_policies(
+            self.env if env is None else env,
+            self.global_policies(),
+            float(self.config.gamma),
+            ref=ref,
+            episodes=episodes,
+        )
+
+    # ---- persistence --------------------------------------------------------------------
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return {"q_sets": self.q_sets, "counts": self.counts}
+
+    @classmethod
+    def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> MOFQL:
+        """Load an agent written by :meth:`save` (``<path>.npz`` and ``<path>.json``).
+
+        Args:
+            path: the stem (or either file).
+            env: the environment; by default made again from the recorded id and arguments.
+        """
+        meta, arrays = cls._read(path)
+        config = MOFQLConfig.from_dict(meta["config"])
+        agent = cls(
+            cls._env_from(meta, env),
+            config,
+            seed=int(meta["seed"]),
+            partitions=RuleBase.from_dict(meta["rule_base"]),
+            actions=None if meta["discrete_actions"] else arrays["action_values"],
+        )
+        for name in ("q_sets", "counts"):
+            if name not in arrays or arrays[name].shape != getattr(agent, name).shape:
+                raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
+        agent.q_sets[...] = arrays["q_sets"]
+        agent.counts[...] = arrays["counts"]
+        agent._restore_common(meta)
+        return agent

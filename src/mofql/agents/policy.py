@@ -1,0 +1,216 @@
+"""Global policies as deterministic fuzzy controllers, and their evaluation (SPEC 6)."""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
+from mofql.agents import kernels
+from mofql.agents.spaces import env_action, observation_vector
+from mofql.envs.reach_avoid import ReachAvoidEnv
+from mofql.fuzzy import RuleBase
+from mofql.pareto import hypervolume, nondominated_mask
+
+# Evaluation episodes of environments with a random start use these seeds, independent of any
+# training seed.
+EVALUATION_SEED_BASE = 1_000_003
+
+
+@dataclass(frozen=True, eq=False)
+class FuzzyPolicy:
+    """A deterministic fuzzy controller: rule ``l`` always outputs action ``rule_actions[l]``.
+
+    Its output is U(x) = sum_l Phi_l(x) a_l (2), or the vote of the rules for a Discrete action
+    space.
+
+    Attributes:
+        rule_base: the rule grid.
+        rule_actions: one action index per rule, shape (M,).
+        action_values: the action set, shape (|A|, d).
+        discrete: whether actions are combined by vote (Discrete action space).
+        label: a description, e.g. the extraction angle.
+    """
+
+    rule_base: RuleBase
+    rule_actions: IntArray
+    action_values: FloatArray
+    discrete: bool
+    label: str = ""
+    _index: IntArray = field(init=False, repr=False)
+    _strength: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        actions = np.ascontiguousarray(self.rule_actions, dtype=np.int64)
+        if actions.shape != (self.rule_base.n_rules,):
+            raise ValueError(
+                f"rule_actions must have shape ({self.rule_base.n_rules},), got {actions.shape}"
+            )
+        n_act = self.action_values.shape[0]
+        if actions.min() < 0 or actions.max() >= n_act:
+            raise ValueError(f"rule_actions must lie in [0, {n_act - 1}]")
+        object.__setattr__(self, "rule_actions", actions)
+        object.__setattr__(self, "_index", np.empty(self.rule_base.max_fired, dtype=np.int64))
+        object.__setattr__(self, "_strength", np.empty(self.rule_base.max_fired))
+
+    def output(self, obs: Any) -> FloatArray:
+        """The controller output for one observation, shape (d,) (the action index for votes)."""
+        x = observation_vector(obs, self.rule_base.n_inputs)
+        out = np.empty(self.action_values.shape[1])
+        rb = self.rule_base
+        kernels.policy_output(
+            x, rb.centres, rb.offsets, rb.kinds, rb.strides, self.rule_actions,
+            self.action_values, self.discrete, self._index, self._strength, out,
+        )  # fmt: skip
+        return out
+
+    def predict(self, obs: Any, action_space: gym.Space[Any] | None = None) -> Any:
+        """The action for ``obs``: an int for a Discrete space, else an array.
+
+        With ``action_space`` the array is cast and shaped for it.
+        """
+        out = self.output(obs)
+        if self.discrete:
+            return int(out[0])
+        if action_space is not None:
+            return env_action(out, action_space, False)
+        return out
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Discounted returns of a set of policies, their front and its hypervolume.
+
+    Attributes:
+        returns: one discounted return vector per policy, shape (P, n).
+        on_front: which policies' returns are non-dominated, shape (P,).
+        hypervolume: HV(front, ref).
+        ref: the reference point.
+        episodes: evaluation episodes per policy.
+    """
+
+    returns: FloatArray
+    on_front: BoolArray
+    hypervolume: float
+    ref: FloatArray
+    episodes: int
+
+    @property
+    def front(self) -> FloatArray:
+        return self.returns[self.on_front]
+
+
+def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
+    """The lowest possible discounted return, reward_space.low / (1 - gamma) (SPEC 6)."""
+    space = getattr(env.unwrapped, "reward_space", None)
+    low = None if space is None else np.asarray(space.low, dtype=np.float64)
+    if gamma >= 1.0 or low is None or not np.all(np.isfinite(low)):
+        raise ValueError(
+            "no default hypervolume reference point: it is reward_space.low / (1 - gamma), which "
+            "needs gamma < 1 and a bounded reward space; give ref=... explicitly"
+        )
+    return low / (1.0 - gamma)
+
+
+def rollout(
+    env: gym.Env[Any, Any],
+    policy: FuzzyPolicy,
+    gamma: float,
+    *,
+    seed: int | None = None,
+    max_steps: int = 100_000,
+) -> tuple[FloatArray, int]:
+    """Run one episode with ``policy``; return its discounted return vector and its length."""
+    obs, _ = env.reset(seed=seed)
+    total: FloatArray | None = None
+    discount = 1.0
+    steps = 0
+    while steps < max_steps:
+        obs, reward, terminated, truncated, _ = env.step(policy.predict(obs, env.action_space))
+        r = np.asarray(reward, dtype=np.float64).reshape(-1)
+        total = discount * r if total is None else total + discount * r
+        discount *= gamma
+        steps += 1
+        if terminated or truncated:
+            break
+    if total is None:
+        raise ValueError("max_steps must be >= 1")
+    return total, steps
+
+
+def has_random_start(env: gym.Env[Any, Any]) -> bool:
+    """Whether episodes start at random: all environments but the fixed-start reach-avoid game."""
+    unwrapped = env.unwrapped
+    return not (isinstance(unwrapped, ReachAvoidEnv) and not unwrapped.random_start)
+
+
+def evaluate_policies(
+    env: gym.Env[Any, Any],
+    policies: Sequence[FuzzyPolicy],
+    gamma: float,
+    *,
+    ref: Any = None,
+    episodes: int | None = None,
+) -> Evaluation:
+    """Evaluate policies by their discounted returns, without exploration (SPEC 6).
+
+    Each policy runs from the environment's start; where the start is random (any environment
+    but the fixed-start reach-avoid game) its return is the mean over ``episodes`` episodes with
+    fixed evaluation seeds (default 5), the same for every policy. The environment is copied, so
+    evaluating never disturbs its random state.
+
+    Args:
+        env: the environment (not modified).
+        policies: the policies to evaluate.
+        gamma: the discount of the returns, in [0, 1].
+        ref: hypervolume reference point; default :func:`default_reference`.
+        episodes: episodes per policy; default 1 for the fixed-start game, else 5.
+    """
+    if not policies:
+        raise ValueError("no policies to evaluate")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    random_start = has_random_start(env)
+    n_episodes = (5 if random_start else 1) if episodes is None else int(episodes)
+    if n_episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    probe = copy.deepcopy(env)
+    rows = []
+    for policy in policies:
+        episode_returns = [
+            rollout(probe, policy, gamma, seed=EVALUATION_SEED_BASE + k if random_start else None)[
+                0
+            ]
+            for k in range(n_episodes)
+        ]
+        rows.append(np.mean(episode_returns, axis=0))
+    returns = np.array(rows)
+    reference = default_reference(env, gamma) if ref is None else as_vector(ref, "ref")
+    if reference.shape[0] != returns.shape[1]:
+        raise ValueError(f"ref must have {returns.shape[1]} entries, got {reference.shape[0]}")
+    mask = nondominated_mask(returns)
+    return Evaluation(
+        returns=returns,
+        on_front=mask,
+        hypervolume=hypervolume(returns[mask], reference),
+        ref=reference,
+        episodes=n_episodes,
+    )
+
+
+def policy_angles(n_policies: int, angle_max: float) -> FloatArray:
+    """Extraction angles evenly spaced over [0, angle_max] (one policy: angle_max / 2)."""
+    if n_policies == 1:
+        return np.array([angle_max / 2.0])
+    return np.linspace(0.0, angle_max, n_policies)
+
+
+def default_angle_max(env: gym.Env[Any, Any]) -> float:
+    """pi/4 for the reach-avoid game (the paper's 0 to 45 degrees), pi/2 elsewhere."""
+    return math.pi / 4 if isinstance(env.unwrapped, ReachAvoidEnv) else math.pi / 2

@@ -1,0 +1,132 @@
+"""From Gymnasium spaces to a fuzzy rule base and a discrete action set (SPEC 2)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, cast
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mofql._validation import FloatArray
+from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
+
+
+def build_rule_base(
+    observation_space: gym.Space[Any],
+    n_memberships: int,
+    partitions: Sequence[Partition] | None = None,
+) -> RuleBase:
+    """The rule base for an observation space.
+
+    A Box gets ``n_memberships`` evenly spaced triangular functions per dimension, from its low
+    to its high bound; a Discrete space gets the crisp partition (one rule per state). Given
+    ``partitions`` (one per observation dimension) are used as they are, which is required when
+    a Box bound is infinite.
+    """
+    if isinstance(observation_space, spaces.Discrete):
+        if partitions is not None:
+            raise ValueError("a Discrete observation space takes no partitions (it is crisp)")
+        return RuleBase([CrispPartition(int(observation_space.n))])
+    if not isinstance(observation_space, spaces.Box):
+        kind = type(observation_space).__name__
+        raise ValueError(f"the observation space must be a Box or Discrete, got {kind}")
+    if len(observation_space.shape) != 1:
+        raise ValueError(
+            f"the observation Box must be one-dimensional, got shape {observation_space.shape}"
+        )
+    n_inputs = observation_space.shape[0]
+    if partitions is not None:
+        parts = list(partitions)
+        if len(parts) != n_inputs:
+            raise ValueError(
+                f"got {len(parts)} partitions for an observation of {n_inputs} dimensions"
+            )
+        return RuleBase(parts)
+    built: list[Partition] = []
+    for i in range(n_inputs):
+        low = float(observation_space.low[i])
+        high = float(observation_space.high[i])
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise ValueError(
+                f"observation dimension {i} has an infinite bound ({low}, {high}): give its "
+                "membership centres explicitly (partitions=...)"
+            )
+        if n_memberships >= 2 and not high > low:
+            raise ValueError(f"observation dimension {i} has an empty range [{low}, {high}]")
+        built.append(TriangularPartition.from_range(low, high, n_memberships))
+    return RuleBase(built)
+
+
+def build_actions(
+    action_space: gym.Space[Any], n_actions: int, actions: Any = None
+) -> tuple[FloatArray, bool]:
+    """The discrete action set A and whether the space is Discrete.
+
+    Returns:
+        (values, discrete): values of shape (|A|, d). A Box action space of one value gets
+        ``n_actions`` evenly spaced values from low to high, or the given ``actions`` (each
+        within the bounds); a Discrete space's actions are its indices, combined by vote.
+    """
+    if isinstance(action_space, spaces.Discrete):
+        if actions is not None:
+            raise ValueError("a Discrete action space takes no action values")
+        return np.arange(int(action_space.n), dtype=np.float64).reshape(-1, 1), True
+    if not isinstance(action_space, spaces.Box):
+        raise ValueError(
+            f"the action space must be a Box or Discrete, got {type(action_space).__name__}"
+        )
+    d = int(np.prod(action_space.shape))
+    low = np.asarray(action_space.low, dtype=np.float64).reshape(-1)
+    high = np.asarray(action_space.high, dtype=np.float64).reshape(-1)
+    if actions is not None:
+        values = np.asarray(actions, dtype=np.float64)
+        if values.ndim == 1 and d == 1:
+            values = values.reshape(-1, 1)
+        if values.ndim != 2 or values.shape[1] != d or values.shape[0] < 1:
+            raise ValueError(
+                f"actions must have shape (n, {d}) (or (n,) for a one-value action), "
+                f"got {values.shape}"
+            )
+        if not np.all(np.isfinite(values)):
+            raise ValueError("actions must be finite")
+        if np.any(values < low) or np.any(values > high):
+            raise ValueError(f"actions must lie within the action space bounds [{low}, {high}]")
+        return np.ascontiguousarray(values), False
+    if d != 1:
+        raise ValueError(
+            f"the action Box has {d} values: give the action set explicitly (actions=...); "
+            "evenly spaced values are made only for one-value actions"
+        )
+    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
+        raise ValueError("the action Box has an infinite bound: give the action set explicitly")
+    return np.linspace(low[0], high[0], n_actions).reshape(-1, 1), False
+
+
+def reward_dimension(env: gym.Env[Any, Any]) -> int:
+    """The number of objectives: the length of the env's ``reward_space`` (MO-Gymnasium)."""
+    space = getattr(env.unwrapped, "reward_space", None)
+    if space is None or len(getattr(space, "shape", ()) or ()) != 1:
+        raise ValueError(
+            "the environment has no one-dimensional reward_space: a multi-objective environment "
+            "(MO-Gymnasium's contract) is needed"
+        )
+    return int(space.shape[0])
+
+
+def observation_vector(obs: Any, size: int) -> FloatArray:
+    """An observation as a float64 vector of ``size`` entries."""
+    arr = np.asarray(obs, dtype=np.float64).reshape(-1)
+    if arr.shape[0] != size:
+        raise ValueError(f"expected an observation of {size} values, got {arr.shape[0]}")
+    return arr
+
+
+def env_action(values: FloatArray, action_space: gym.Space[Any], discrete: bool) -> Any:
+    """The controller output as the environment expects it."""
+    if discrete:
+        return int(values[0])
+    box = cast(spaces.Box, action_space)
+    return values.astype(box.dtype).reshape(box.shape)

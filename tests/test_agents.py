@@ -1,0 +1,352 @@
+"""MOFQL and FQL: one step by hand, known answers, determinism, persistence, validation."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv, pareto, weighted_sum_fql
+from mofql.agents.policy import evaluate_policies
+from mofql.fuzzy import TriangularPartition
+from toy_envs import ChainEnv, ChoiceEnv, LineEnv
+
+# ---------------------------------------------------------------------------------------------
+# One learning step, computed by hand from SPEC 5 with the (separately tested) set primitives
+# ---------------------------------------------------------------------------------------------
+
+
+def hand_update(agent: MOFQL, x0: float, x1: float, reward: np.ndarray, choice: dict[int, int],
+                pairing: str) -> dict[tuple[int, int], np.ndarray]:  # fmt: skip
+    """The new q(l, a_l) of every rule fired at x0, written straight from SPEC 5 steps 3-7."""
+    cfg = agent.config
+    rb = agent.rule_base
+    idx0, phi0 = rb.fire([x0])
+    idx1, phi1 = rb.fire([x1])
+    angles = pareto.direction_angles(cfg.H)
+    q_star = np.zeros((cfg.H, 2))
+    for rule, phi in zip(idx1, phi1, strict=True):
+        union = np.vstack([agent.q_set(rule, a) for a in range(agent.counts.shape[1])])
+        g = pareto.nondominated(union)
+        g = g[np.argsort(g[:, 0])]  # the agent keeps G* sorted by objective 1
+        q_star += phi * g[pareto.choose_by_angle(g, angles)]
+    out = {}
+    for rule, phi in zip(idx0, phi0, strict=True):
+        a = choice[rule]
+        q = agent.q_set(rule, a)
+        rows = []
+        for j in range(cfg.H):
+            target = reward + cfg.gamma * q_star[j]
+            for i in range(len(q)):
+                if pairing == "row":
+                    rows.append(q[i] + cfg.alpha_0 * phi * (target - q[i]))
+                else:
+                    rows.extend(q[i] + cfg.alpha_0 * phi * (target - q[k]) for k in range(len(q)))
+        front = pareto.nondominated(np.array(rows))
+        front = front[np.argsort(front[:, 0])]
+        out[(rule, a)] = pareto.prune(front, cfg.K_max)
+    return out
+
+
+@pytest.mark.parametrize("pairing", ["row", "literal"])
+def test_one_step_equals_hand_computation(pairing: str) -> None:
+    env = LineEnv()
+    config = MOFQLConfig(gamma=0.7, H=3, K_max=4, alpha_0=0.3, alpha_end=0.3, pairing=pairing)
+    agent = MOFQL(env, config, partitions=[TriangularPartition([0.0, 1.0])], actions=[-0.1, 0.1])
+    assert agent.rule_base.n_rules == 2 and agent.counts.shape == (2, 2)
+    # Hand-made Q-sets (ND, sorted by objective 1), different per rule and action.
+    sets = {
+        (0, 0): [[0.0, 0.5], [0.2, 0.3], [0.4, 0.1]],
+        (0, 1): [[0.1, 0.6], [0.3, 0.2]],
+        (1, 0): [[0.5, 0.5]],
+        (1, 1): [[-0.2, 0.9], [0.1, 0.7], [0.6, -0.1]],
+    }
+    for (rule, a), rows in sets.items():
+        agent.q_sets[rule, a, : len(rows)] = rows
+        agent.counts[rule, a] = len(rows)
+    x0, x1 = 0.25, 0.6
+    out = np.zeros(1)
+    agent._fparams[3] = config.alpha_0
+    agent._begin(np.array([x0]), out)
+    choice = {
+        int(agent._cur_index[e]): int(agent._cur_choice[e]) for e in range(agent._cur_count[0])
+    }
+    # The output is (2) with the chosen actions.
+    expected_u = 0.75 * [-0.1, 0.1][choice[0]] + 0.25 * [-0.1, 0.1][choice[1]]
+    assert out[0] == pytest.approx(expected_u)
+    reward = np.array([0.05, -0.02])
+    expected = hand_update(agent, x0, x1, reward, choice, pairing)
+    agent._step(np.array([x1]), reward, False, False, out)
+    for (rule, a), q in expected.items():
+        np.testing.assert_allclose(agent.q_set(rule, a), q, rtol=0, atol=1e-15)
+    # Untouched sets stay as they were.
+    for (rule, a), rows in sets.items():
+        if choice.get(rule) != a:
+            np.testing.assert_array_equal(agent.q_set(rule, a), rows)
+
+
+def test_terminal_step_bootstraps_nothing() -> None:
+    agent = MOFQL(ChoiceEnv(), MOFQLConfig(alpha_0=0.5, alpha_end=0.5, H=2))
+    out = np.zeros(1)
+    agent._fparams[3] = 0.5
+    agent._begin(np.array([0.0]), out)
+    a = int(agent._cur_choice[0])
+    agent._step(np.array([0.0]), np.array([1.0, 2.0]), True, True, out)
+    # From {0}: 0 + 0.5 (r + 0 - 0) for both lines, the same vector.
+    np.testing.assert_array_equal(agent.q_set(0, a), [[0.5, 1.0]])
+
+
+# ---------------------------------------------------------------------------------------------
+# Known answers
+# ---------------------------------------------------------------------------------------------
+
+
+def test_learns_the_front_of_a_choice_including_its_concave_point() -> None:
+    env = ChoiceEnv()
+    cfg = MOFQLConfig(tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=300, H=3, n_policies=3)
+    agent = MOFQL(env, cfg, seed=1)
+    agent.learn()
+    for a, r in enumerate(env.rewards):
+        np.testing.assert_allclose(agent.q_set(0, a), [r], atol=1e-9)
+    ev = agent.evaluate(ref=[0.0, 0.0])
+    # Policies at 0, 45 and 90 degrees pick (1, 0), (0.4, 0.4) and (0, 1): the whole front.
+    np.testing.assert_allclose(ev.returns, [[1, 0], [0.4, 0.4], [0, 1]], atol=1e-9)
+    assert ev.on_front.all()
+    assert ev.hypervolume == pytest.approx(pareto.hypervolume(env.rewards, [0, 0]))
+
+
+def test_weighted_sums_miss_the_concave_point() -> None:
+    # The baseline the paper argues against: no weight reaches (0.4, 0.4), below the hull.
+    env = ChoiceEnv()
+    weights = np.array([[w, 1 - w] for w in np.linspace(0, 1, 11)])
+    cfg = FQLConfig(tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=300, gamma=0.0)
+    agents = weighted_sum_fql(env, weights, cfg, seed=3)
+    returns = evaluate_policies(env, [a.greedy_policy() for a in agents], 0.0, ref=[0, 0]).returns
+    found = {tuple(np.round(r, 9)) for r in returns}
+    assert (0.4, 0.4) not in found
+    assert found <= {(1.0, 0.0), (0.0, 1.0)}
+
+
+def test_learns_discounted_q_sets_of_a_chain() -> None:
+    gamma = 0.9
+    cfg = MOFQLConfig(gamma=gamma, tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=600, H=3)
+    agent = MOFQL(ChainEnv(), cfg, seed=2)
+    agent.learn()
+    np.testing.assert_allclose(agent.q_set(1, 0), [[0, 1]], atol=1e-9)
+    np.testing.assert_allclose(agent.q_set(1, 1), [[0.5, 0.5]], atol=1e-9)
+    np.testing.assert_allclose(agent.q_set(0, 0), [[1, 0]], atol=1e-9)
+    # Right from s0 is worth gamma times either continuation. The TD updates toward both
+    # lines also leave the mixtures between them, which are non-dominated too: the set is the
+    # segment from gamma (0, 1) to gamma (0.5, 0.5), both ends included.
+    q = agent.q_set(0, 1)
+    np.testing.assert_allclose(q.sum(axis=1), gamma, atol=1e-9)
+    assert np.all(q[:, 0] >= -1e-9) and np.all(q[:, 0] <= 0.45 + 1e-9)
+    np.testing.assert_allclose(q[0], [0, gamma], atol=1e-9)
+    np.testing.assert_allclose(q[-1], [0.5 * gamma, 0.5 * gamma], atol=1e-9)
+
+
+def test_fql_learns_a_scalar_chain() -> None:
+    # Weights (1, 0): left from s0 is worth 1, right 0.9 * 0.5.
+    cfg = FQLConfig(gamma=0.9, tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=600)
+    agent = FQL(ChainEnv(), cfg, weights=[1.0, 0.0], seed=0)
+    agent.learn()
+    np.testing.assert_allclose(agent.q, [[1.0, 0.45], [0.0, 0.5]], atol=1e-9)
+    assert agent.greedy_policy().rule_actions.tolist() == [0, 1]
+
+
+# ---------------------------------------------------------------------------------------------
+# Determinism and persistence
+# ---------------------------------------------------------------------------------------------
+
+
+def small_game_config(**kwargs: object) -> MOFQLConfig:
+    return MOFQLConfig(epochs=3, H=3, K_max=8, **kwargs)  # type: ignore[arg-type]
+
+
+def test_same_seed_same_everything() -> None:
+    runs = []
+    for _ in range(2):
+        agent = MOFQL(ReachAvoidEnv(max_steps=120), small_game_config(), seed=7)
+        history = agent.learn()
+        runs.append((agent, history, agent.evaluate()))
+    (a1, h1, e1), (a2, h2, e2) = runs
+    np.testing.assert_array_equal(a1.q_sets, a2.q_sets)
+    np.testing.assert_array_equal(a1.counts, a2.counts)
+    assert h1.steps == h2.steps and h1.mean_q_size == h2.mean_q_size
+    np.testing.assert_array_equal(np.array(h1.returns), np.array(h2.returns))
+    np.testing.assert_array_equal(e1.returns, e2.returns)
+    other = MOFQL(ReachAvoidEnv(max_steps=120), small_game_config(), seed=8)
+    other.learn()
+    assert not np.array_equal(other.q_sets, a1.q_sets)
+
+
+def test_evaluating_does_not_change_training() -> None:
+    plain = MOFQL(ReachAvoidEnv(max_steps=80, random_start=True), small_game_config(), seed=1)
+    plain.learn()
+    watched = MOFQL(ReachAvoidEnv(max_steps=80, random_start=True), small_game_config(), seed=1)
+    seen = []
+    watched.learn(callback=lambda agent, epoch, row: seen.append(agent.evaluate().hypervolume))
+    assert len(seen) == 3
+    np.testing.assert_array_equal(plain.q_sets, watched.q_sets)
+
+
+def test_callback_every_and_stop() -> None:
+    agent = MOFQL(ReachAvoidEnv(max_steps=30), MOFQLConfig(epochs=10, H=2, K_max=4))
+    calls: list[int] = []
+    agent.learn(callback=lambda a, e, row: calls.append(e), callback_every=4)
+    assert calls == [3, 7, 9]
+    agent = MOFQL(ReachAvoidEnv(max_steps=30), MOFQLConfig(epochs=10, H=2, K_max=4))
+    history = agent.learn(callback=lambda a, e, row: e < 4)
+    assert len(history) == 5 and agent.epochs_trained == 5
+    assert set(history.row(0)) >= {"epoch", "steps", "return_0", "return_1", "alpha", "seconds"}
+
+
+def test_learning_rate_schedule() -> None:
+    cfg = MOFQLConfig(epochs=2000)
+    assert cfg.alpha(0) == pytest.approx(0.01)
+    assert cfg.alpha(1999) == pytest.approx(1e-4)
+    assert cfg.alpha(999.5) == pytest.approx(1e-3)  # type: ignore[arg-type]
+    assert MOFQLConfig(epochs=1).alpha(0) == 0.01
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    agent = MOFQL(
+        ReachAvoidEnv(max_steps=100), small_game_config(selector="epsilon-greedy"), seed=4
+    )
+    agent.learn(2)
+    npz, js = agent.save(tmp_path / "model")
+    assert npz.name == "model.npz" and js.name == "model.json"
+    meta = json.loads(js.read_text())
+    assert meta["config"]["selector"] == "epsilon-greedy" and meta["seed"] == 4
+    assert set(meta["versions"]) >= {"mofql", "numpy", "numba"}
+    loaded = MOFQL.load(tmp_path / "model")  # the env is made again from the record
+    np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
+    for p, q in zip(agent.global_policies(), loaded.global_policies(), strict=True):
+        np.testing.assert_array_equal(p.rule_actions, q.rule_actions)
+    np.testing.assert_array_equal(agent.evaluate().returns, loaded.evaluate().returns)
+    # Training on continues exactly as it would have.
+    agent.learn(1)
+    loaded.learn(1)
+    np.testing.assert_array_equal(agent.q_sets, loaded.q_sets)
+
+
+def test_fql_save_load(tmp_path: Path) -> None:
+    agent = FQL(ReachAvoidEnv(max_steps=60), FQLConfig(epochs=2), weights=[0.5, 0.5], seed=1)
+    agent.learn()
+    agent.save(tmp_path / "fql")
+    loaded = FQL.load(tmp_path / "fql.json")
+    np.testing.assert_array_equal(loaded.q, agent.q)
+    np.testing.assert_array_equal(loaded.weights, [0.5, 0.5])
+    with pytest.raises(ValueError, match="holds a FQL model, not MOFQL"):
+        MOFQL.load(tmp_path / "fql")
+
+
+def test_load_errors_name_the_file(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"model\.json does not exist"):
+        MOFQL.load(tmp_path / "model")
+    agent = MOFQL(ReachAvoidEnv(max_steps=20), small_game_config(), seed=0)
+    agent.save(tmp_path / "model")
+    npz = tmp_path / "model.npz"
+    npz.write_bytes(npz.read_bytes()[:100])  # truncated
+    with pytest.raises(ValueError, match=r"model\.npz is truncated"):
+        MOFQL.load(tmp_path / "model")
+    (tmp_path / "other.json").write_text('{"hello": 1}')
+    (tmp_path / "other.npz").write_bytes(b"x")
+    with pytest.raises(ValueError, match=r"other\.json is not a mofql model"):
+        MOFQL.load(tmp_path / "other")
+    (tmp_path / "bad.json").write_text("not json")
+    (tmp_path / "bad.npz").write_bytes(b"x")
+    with pytest.raises(ValueError, match=r"bad\.json is not a mofql model file \(not JSON"):
+        MOFQL.load(tmp_path / "bad")
+
+
+# ---------------------------------------------------------------------------------------------
+# Configuration and set-up validation
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("gamma", 1.5, r"gamma must lie in \[0, 1\]"),
+        ("gamma", -0.1, "gamma"),
+        ("tau", -1.0, r"tau must lie in \[0, inf\)"),
+        ("tau", math.nan, "tau"),
+        ("H", 0, "H must be >= 1"),
+        ("H", 2.0, "H must be an integer"),
+        ("K_max", 0, "K_max must be >= 1"),
+        ("alpha_0", 0.0, r"alpha_0 must lie in \(0, 1\]"),
+        ("alpha_end", 0.02, "alpha_end must be <= alpha_0"),
+        ("epochs", 0, "epochs must be >= 1"),
+        ("selector", "greedy", "selector must be one of"),
+        ("epsilon", 2.0, "epsilon"),
+        ("pairing", "pairs", "pairing must be one of"),
+        ("selection_ref", (1.0, math.inf), r"selection_ref\[1\]"),
+        ("n_memberships", 0, "n_memberships"),
+        ("n_actions", 0, "n_actions"),
+        ("n_policies", 0, "n_policies"),
+        ("policy_angle_max", 2.0, "policy_angle_max"),
+        ("policy_partitions", 0, "policy_partitions"),
+    ],
+)
+def test_config_validation(field: str, value: object, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        MOFQLConfig(**{field: value})  # type: ignore[arg-type]
+
+
+def test_fql_config_validation_and_round_trip() -> None:
+    with pytest.raises(ValueError, match="selector"):
+        FQLConfig(selector="hypervolume-softmax")
+    cfg = MOFQLConfig(selection_ref=(-1.0, -2.0), tau=4.0)
+    assert MOFQLConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ValueError, match="unknown MOFQLConfig field"):
+        MOFQLConfig.from_dict({"gama": 0.5})
+
+
+def test_setup_validation() -> None:
+    from gymnasium import spaces
+
+    class Unbounded(LineEnv):
+        def __init__(self) -> None:
+            super().__init__()
+            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(1,))
+
+    with pytest.raises(ValueError, match="observation dimension 0 has an infinite bound"):
+        MOFQL(Unbounded())
+    MOFQL(Unbounded(), partitions=[TriangularPartition([-1.0, 0.0, 1.0])])  # explicit: fine
+    with pytest.raises(ValueError, match="got 2 partitions"):
+        MOFQL(LineEnv(), partitions=[TriangularPartition([0.0, 1.0])] * 2)
+    with pytest.raises(ValueError, match="actions must lie within"):
+        MOFQL(LineEnv(), actions=[-1.0, 1.0])
+    with pytest.raises(ValueError, match="selection_ref has 3 entries"):
+        MOFQL(LineEnv(), MOFQLConfig(selection_ref=(0.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match="seed"):
+        MOFQL(LineEnv(), seed=-1)
+    with pytest.raises(ValueError, match="reward_space"):
+        MOFQL(__import__("gymnasium").make("CartPole-v1"))
+    with pytest.raises(ValueError, match="give FQL weights"):
+        FQL(LineEnv(), FQLConfig(epochs=1)).learn()
+
+
+def test_default_reference_needs_gamma_below_one() -> None:
+    agent = MOFQL(ReachAvoidEnv(max_steps=10), MOFQLConfig(gamma=1.0, epochs=1, H=2))
+    agent.learn()
+    with pytest.raises(ValueError, match="give ref"):
+        agent.evaluate()
+    assert agent.evaluate(ref=[-100, -100]).hypervolume > 0
+
+
+@pytest.mark.parametrize(
+    "selector", ["hypervolume-softmax", "epsilon-greedy", "cardinality", "pareto"]
+)
+def test_every_selector_runs_and_extracts(selector: str) -> None:
+    agent = MOFQL(ReachAvoidEnv(max_steps=50), small_game_config(selector=selector), seed=0)
+    history = agent.learn()
+    assert len(history) == 3 and all(s == 50 for s in history.steps)
+    policies = agent.global_policies()
+    assert len(policies) == 10
+    action = agent.predict(np.array([0.1, -0.2, 30.0]), policy=3)
+    assert action.shape == (1,) and abs(action[0]) <= math.pi / 6 + 1e-12

@@ -1,0 +1,86 @@
+"""Tiny deterministic multi-objective environments with known answers, for the agent tests."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class ChoiceEnv(gym.Env[int, int]):
+    """One state, one decision: action a ends the episode with reward ``rewards[a]``."""
+
+    def __init__(self, rewards: Any = ((1.0, 0.0), (0.0, 1.0), (0.4, 0.4))) -> None:
+        self.rewards = np.asarray(rewards, dtype=np.float64)
+        self.observation_space = spaces.Discrete(1)
+        self.action_space = spaces.Discrete(len(self.rewards))
+        self.reward_space = spaces.Box(
+            self.rewards.min(), self.rewards.max(), shape=(self.rewards.shape[1],)
+        )
+        self.reward_dim = self.rewards.shape[1]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        return 0, self.rewards[int(action)].copy(), True, False, {}
+
+
+class ChainEnv(gym.Env[int, int]):
+    """s0 --left--> end with (1, 0); s0 --right--> s1 with (0, 0);
+    s1 --left--> end with (0, 1); s1 --right--> end with (0.5, 0.5).
+
+    With discount gamma the Q-sets of s0 are {(1, 0)} (left) and {gamma (0, 1), gamma (0.5, 0.5)}
+    (right), and those of s1 are {(0, 1)} and {(0.5, 0.5)}.
+    """
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Discrete(2)
+        self.action_space = spaces.Discrete(2)
+        self.reward_space = spaces.Box(0.0, 1.0, shape=(2,))
+        self.reward_dim = 2
+        self.state = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.state = 0
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        if self.state == 0:
+            if action == 0:
+                return 0, np.array([1.0, 0.0]), True, False, {}
+            self.state = 1
+            return 1, np.array([0.0, 0.0]), False, False, {}
+        reward = np.array([0.0, 1.0]) if action == 0 else np.array([0.5, 0.5])
+        return 1, reward, True, False, {}
+
+
+class LineEnv(gym.Env[np.ndarray, np.ndarray]):
+    """A continuous one-input, one-action toy with a two-objective reward, for quick runs."""
+
+    def __init__(self, max_steps: int = 20) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64)
+        self.action_space = spaces.Box(-0.1, 0.1, shape=(1,), dtype=np.float64)
+        self.reward_space = spaces.Box(-0.1, 0.1, shape=(2,), dtype=np.float64)
+        self.reward_dim = 2
+        self.max_steps = max_steps
+        self.x = 0.5
+        self.t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.x = float(self.np_random.uniform(0.2, 0.8))
+        self.t = 0
+        return np.array([self.x]), {}
+
+    def step(self, action: Any) -> Any:
+        move = float(np.clip(np.asarray(action).reshape(-1)[0], -0.1, 0.1))
+        new = min(max(self.x + move, 0.0), 1.0)
+        reward = np.array([new - self.x, self.x - new])  # right pays objective 1, left 2
+        self.x = new
+        self.t += 1
+        return np.array([self.x]), reward, False, self.t >= self.max_steps, {}
