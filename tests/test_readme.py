@@ -25,8 +25,9 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert len(commands) == 2, "the quick start is exactly two commands"
 
 
-def test_readme_python_example_runs() -> None:
+def test_readme_python_examples_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # the examples may write files (agent.save)
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert blocks
+    assert len(blocks) >= 3
     for block in blocks:
         exec(compile(block, str(README), "exec"), {})

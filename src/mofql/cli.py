@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -62,6 +63,21 @@ def run_examples() -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    return value
+
+
+def _real(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="mofql",
@@ -70,7 +86,105 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mofql {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.add_parser("examples", help="print the paper's worked examples as mofql computes them")
+
+    train = sub.add_parser(
+        "train",
+        help="train MOFQL on the reach-avoid game and write a result folder",
+        description="Train MOFQL on the paper's reach-avoid game (defaults: the paper's "
+        "hyper-parameters) and write config, history, front, model, summary and plots.",
+    )
+    train.add_argument("--gamma", type=_real, default=0.8, help="discount factor (0.8)")
+    train.add_argument("--tau", type=_real, default=2.0, help="softmax inverse temperature (2)")
+    train.add_argument("--H", type=_positive_int, default=9, help="global Q-functions (9)")
+    train.add_argument("--kmax", type=_positive_int, default=30, help="Q-vectors kept (30)")
+    train.add_argument("--epochs", type=_positive_int, default=2000, help="episodes (2000)")
+    train.add_argument("--seed", type=_positive_int, default=0, help="the run's seed (0)")
+    train.add_argument(
+        "--selector",
+        default="hypervolume-softmax",
+        help="hypervolume-softmax, epsilon-greedy, cardinality or pareto",
+    )
+    train.add_argument("--pairing", default="row", help="TD pairing: row or literal")
+    train.add_argument(
+        "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
+    )
+    train.add_argument("--out", default=None, help="result folder (default runs/<date>-seed<S>)")
+    train.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    train.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    evaluate = sub.add_parser(
+        "evaluate", help="reload a run's model, replay its policies, print front and HV"
+    )
+    evaluate.add_argument("run", help="a folder written by 'mofql train'")
     return parser
+
+
+def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.agents import MOFQLConfig
+    from mofql.experiments.train import train_run
+
+    try:
+        config = MOFQLConfig(
+            gamma=args.gamma,
+            tau=args.tau,
+            H=args.H,
+            K_max=args.kmax,
+            epochs=args.epochs,
+            selector=args.selector,
+            pairing=args.pairing,
+        )
+        if args.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {args.seed}")
+        out = args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-seed{args.seed}"
+        summary = train_run(
+            out,
+            config,
+            seed=args.seed,
+            eval_every=args.eval_every,
+            progress=not args.quiet,
+            plots=not args.no_plots,
+            force=args.force,
+        )
+    except ValueError as exc:
+        parser.error(str(exc).replace("K_max", "K_max (--kmax)"))
+    ref = ", ".join(f"{v:g}" for v in summary["reference_point"])
+    print(f"wrote {out}")
+    print(
+        f"hypervolume {summary['hypervolume']:.6g} (reference ({ref})), "
+        f"{summary['policies_on_front']}/{summary['policies']} policies on the front"
+    )
+    print(
+        f"{summary['env_steps']:,} env steps in {summary['training_seconds']:.1f} s "
+        f"({summary['steps_per_second']:,.0f} steps/s)"
+    )
+    plots = summary.get("plots")
+    if isinstance(plots, str):
+        print(f"plots {plots} (pip install 'mofql[plot]')")
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.experiments.train import evaluate_run
+
+    try:
+        result = evaluate_run(args.run)
+    except ValueError as exc:
+        parser.error(str(exc))
+    returns = result["returns"]
+    header = "  ".join(f"return_{k:<6}" for k in range(returns.shape[1]))
+    print(f"policy  direction     {header}  on front")
+    for i, (label, ret, on) in enumerate(
+        zip(result["labels"], returns, result["on_front"], strict=True)
+    ):
+        values = "  ".join(f"{v:12.6f}" for v in ret)
+        print(f"{i:6d}  {label:12s}  {values}  {'yes' if on else 'no'}")
+    ref = ", ".join(f"{v:g}" for v in result["reference_point"])
+    print(f"hypervolume {result['hypervolume']:.6g} (reference ({ref}))")
+    recorded = result["recorded_hypervolume"]
+    if recorded is not None and recorded != result["hypervolume"]:
+        print(f"note: the run recorded {recorded:.6g}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -78,6 +192,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command in (None, "examples"):
         return run_examples()
+    if args.command == "train":
+        return run_train(args, parser)
+    if args.command == "evaluate":
+        return run_evaluate(args, parser)
     parser.error(f"unknown command {args.command!r}")  # unreachable: argparse checks choices
 
 

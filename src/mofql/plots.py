@@ -77,8 +77,71 @@ def plot_trajectories(
     if title:
         ax.set_title(title)
     if labels is not None:
-        ax.legend(loc="lower right", fontsize="small")
+        ax.legend(loc="lower right", fontsize="x-small", framealpha=0.6)
     fig.tight_layout()
     fig.savefig(target, dpi=120)
     plt.close(fig)
     return target
+
+
+def plot_front(
+    evaluation: Any,
+    out: str | Path,
+    *,
+    title: str | None = None,
+    objective_names: Sequence[str] = ("objective 1", "objective 2"),
+) -> Path:
+    """Scatter the policies' discounted returns, the non-dominated ones joined (two objectives).
+
+    Args:
+        evaluation: an :class:`mofql.agents.Evaluation`.
+        out: the PNG file to write.
+        title: the figure's title; by default the hypervolume and its reference point.
+        objective_names: the axis labels.
+    """
+    returns = np.asarray(evaluation.returns, dtype=float)
+    if returns.ndim != 2 or returns.shape[1] < 2:
+        raise ValueError(f"returns must have shape (P, n >= 2), got {returns.shape}")
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    on = np.asarray(evaluation.on_front, dtype=bool)
+    ax.scatter(
+        returns[~on, 0], returns[~on, 1], c="lightgray", edgecolors="gray", label="dominated"
+    )
+    front = returns[on]
+    front = front[np.argsort(front[:, 0])]
+    ax.plot(front[:, 0], front[:, 1], "o-", color="tab:blue", label="non-dominated")
+    ax.set_xlabel(objective_names[0])
+    ax.set_ylabel(objective_names[1])
+    ref = ", ".join(f"{v:.3g}" for v in evaluation.ref)
+    ax.set_title(title or f"HV = {evaluation.hypervolume:.5g} (ref = ({ref}))")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return Path(out)
+
+
+def plot_convergence(curve: dict[int, float], out: str | Path, *, title: str | None = None) -> Path:
+    """The global policies' hypervolume against the epoch (Figure 13 style).
+
+    Args:
+        curve: epoch (0-based) -> hypervolume.
+        out: the PNG file to write.
+    """
+    if not curve:
+        raise ValueError("the convergence curve is empty")
+    epochs = np.array(sorted(curve))
+    values = np.array([curve[e] for e in epochs])
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    ax.plot(epochs + 1, values, "-", color="tab:blue")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("hypervolume of the global policies")
+    ax.set_title(title or "Convergence")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return Path(out)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import time
 import zipfile
@@ -13,6 +14,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray
 from mofql._version import __version__
 from mofql.agents import kernels
@@ -320,9 +322,10 @@ class FuzzyAgent:
             },
             **self._extra_json(),
         }
-        with open(npz_path, "wb") as fh:
-            np.savez(fh, allow_pickle=False, **arrays)
-        json_path.write_text(json.dumps(meta, indent=2) + "\n")
+        buffer = io.BytesIO()
+        np.savez(buffer, allow_pickle=False, **arrays)
+        atomic_write_bytes(npz_path, buffer.getvalue())
+        atomic_write_text(json_path, json.dumps(meta, indent=2) + "\n")
         return npz_path, json_path
 
     @classmethod

@@ -1,0 +1,1 @@
+"""The experiment layer: training runs and their result folders (later: sweeps, reports)."""
