@@ -368,7 +368,9 @@ def test_sorted_2d_paths_equal_the_general_kernels(points: np.ndarray, k: int) -
     np.testing.assert_array_equal(front, expected[np.argsort(expected[:, 0], kind="stable")])
     assert np.all(np.diff(front[:, 0]) > 0)
     ref = np.array([-5.0, -5.0])
-    assert kernels.hypervolume_sorted_2d(front, count, ref) == pareto.hypervolume(points, ref)
+    # The same volume; the general sweep may add a tied slab in two pieces (rounding).
+    expected_hv = pareto.hypervolume(points, ref)
+    assert kernels.hypervolume_sorted_2d(front, count, ref) == pytest.approx(expected_hv, rel=1e-12)
     keep = np.empty(count, dtype=np.bool_)
     kept = kernels.prune_sorted_2d(front, count, k, keep)
     np.testing.assert_array_equal(front[keep[:count]], pareto.prune(front, k))

@@ -218,23 +218,32 @@ def select_actions(
     tau = fparams[F_TAU]
     epsilon = fparams[F_EPSILON]
     ref = np.empty(n_obj)
+    lo = np.empty(n_obj)
+    hi = np.empty(n_obj)
     for e in range(count):
         rule = index[e]
-        c = rule_union(q_sets, counts, rule, union, owner)
         if selector in (HV_SOFTMAX, EPSILON_HV):
             if iparams[I_FIXED_REF]:
                 ref[:] = fixed_ref
             else:
+                # ref_l = lo - 0.1 (hi - lo) over the union of the rule's sets.
+                lo[:] = np.inf
+                hi[:] = -np.inf
+                for a in range(n_act):
+                    c = counts[rule, a]
+                    if n_obj == 2:
+                        # Sorted by objective 1, so objective 2 descends: the ends suffice.
+                        lo[0] = min(lo[0], q_sets[rule, a, 0, 0])
+                        hi[0] = max(hi[0], q_sets[rule, a, c - 1, 0])
+                        lo[1] = min(lo[1], q_sets[rule, a, c - 1, 1])
+                        hi[1] = max(hi[1], q_sets[rule, a, 0, 1])
+                    else:
+                        for i in range(c):
+                            for d in range(n_obj):
+                                lo[d] = min(lo[d], q_sets[rule, a, i, d])
+                                hi[d] = max(hi[d], q_sets[rule, a, i, d])
                 for d in range(n_obj):
-                    lo = union[0, d]
-                    hi = union[0, d]
-                    for i in range(1, c):
-                        v = union[i, d]
-                        if v < lo:
-                            lo = v
-                        if v > hi:
-                            hi = v
-                    ref[d] = lo - 0.1 * (hi - lo)
+                    ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])
             for a in range(n_act):
                 if n_obj == 2:
                     scores[a] = hypervolume_sorted_2d(q_sets[rule, a], counts[rule, a], ref)
@@ -247,6 +256,7 @@ def select_actions(
                 choice[e] = sample_index(scores, n_act, rng)
                 continue
         else:
+            c = rule_union(q_sets, counts, rule, union, owner)
             cardinalities(union, owner, c, n_act, scores)
         if rng.random() < epsilon:
             choice[e] = min(int(rng.random() * n_act), n_act - 1)

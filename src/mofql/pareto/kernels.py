@@ -602,22 +602,38 @@ def _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y):
 
 
 @njit(cache=True, inline="always")
-def _winner(tree, dist, a, b):
-    """Of two rows (or -1 for none), the one pruning removes first."""
-    if a < 0:
-        return b
-    if b < 0:
-        return a
-    return a if _heap_less(dist[a], a, dist[b], b) else b
+def _play(tree_d, tree_i, pos):
+    """Node ``pos`` takes the winner of its two children: the row pruning removes first."""
+    left = 2 * pos
+    right = left + 1
+    if tree_i[right] < 0 or (
+        tree_i[left] >= 0 and _heap_less(tree_d[left], tree_i[left], tree_d[right], tree_i[right])
+    ):
+        tree_d[pos] = tree_d[left]
+        tree_i[pos] = tree_i[left]
+    else:
+        tree_d[pos] = tree_d[right]
+        tree_i[pos] = tree_i[right]
 
 
 @njit(cache=True, inline="always")
-def _replay(tree, dist, leaf):
-    """Recompute the winners on the path from a leaf to the root of the tournament tree."""
-    pos = leaf >> 1
-    while pos >= 1:
-        tree[pos] = _winner(tree, dist, tree[2 * pos], tree[2 * pos + 1])
-        pos >>= 1
+def _replay3(tree_d, tree_i, leaf_a, leaf_b, leaf_c):
+    """Recompute the winners above three leaves (leaf_a <= leaf_b <= leaf_c), level by level.
+
+    Neighbouring leaves share most of their paths: each node is played once.
+    """
+    a = leaf_a >> 1
+    b = leaf_b >> 1
+    c = leaf_c >> 1
+    while a >= 1:
+        _play(tree_d, tree_i, a)
+        if b != a:
+            _play(tree_d, tree_i, b)
+        if c != b:
+            _play(tree_d, tree_i, c)
+        a >>= 1
+        b >>= 1
+        c >>= 1
 
 
 @njit(cache=True)
@@ -626,8 +642,8 @@ def prune_sorted_2d(points, m, k_max, keep):
 
     The order of the rows is the order of the set: among equal crowding distances the row
     that comes last (largest objective 1) is removed. The interior rows sit in a tournament
-    tree whose root is the next to go; a removal replays the paths of the row and of its two
-    neighbours, O(log m) each. Writes ``keep[:m]``; returns the count.
+    tree whose root is the next to go; a removal replays the paths above the row and its two
+    neighbours, which soon merge: O(log m). Writes ``keep[:m]``; returns the count.
     """
     for i in range(m):
         keep[i] = True
@@ -646,22 +662,24 @@ def prune_sorted_2d(points, m, k_max, keep):
     leaves = 1
     while leaves < m:
         leaves *= 2
-    tree = np.full(2 * leaves, -1, dtype=np.int64)
+    # Every node holds its winner's (distance, row); -1 marks an empty slot.
+    tree_d = np.empty(2 * leaves)
+    tree_i = np.full(2 * leaves, -1, dtype=np.int64)
     for i in range(m):
         prev[i] = i - 1
         nxt[i] = i + 1
     for i in range(1, m - 1):  # the ends keep infinity and are never removed (k_max >= 2)
         dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
-        tree[leaves + i] = i
+        tree_d[leaves + i] = dist[i]
+        tree_i[leaves + i] = i
     for pos in range(leaves - 1, 0, -1):
-        tree[pos] = _winner(tree, dist, tree[2 * pos], tree[2 * pos + 1])
+        _play(tree_d, tree_i, pos)
     remaining = m
     while remaining > k_max:
-        victim = tree[1]
+        victim = tree_i[1]
         keep[victim] = False
         remaining -= 1
-        tree[leaves + victim] = -1
-        _replay(tree, dist, leaves + victim)
+        tree_i[leaves + victim] = -1
         a = prev[victim]
         b = nxt[victim]
         nxt[a] = b
@@ -669,5 +687,6 @@ def prune_sorted_2d(points, m, k_max, keep):
         for i in (a, b):
             if 0 < i < m - 1:
                 dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
-                _replay(tree, dist, leaves + i)
+                tree_d[leaves + i] = dist[i]
+        _replay3(tree_d, tree_i, leaves + a, leaves + victim, leaves + b)
     return remaining
