@@ -350,3 +350,30 @@ def test_every_selector_runs_and_extracts(selector: str) -> None:
     assert len(policies) == 10
     action = agent.predict(np.array([0.1, -0.2, 30.0]), policy=3)
     assert action.shape == (1,) and abs(action[0]) <= math.pi / 6 + 1e-12
+
+
+def test_fql_epsilon_greedy_learns_the_chain() -> None:
+    cfg = FQLConfig(gamma=0.9, selector="epsilon-greedy", epsilon=0.5, alpha_0=0.3,
+                    alpha_end=0.3, epochs=600)  # fmt: skip
+    agent = FQL(ChainEnv(), cfg, weights=[0.0, 1.0], seed=0)
+    agent.learn()
+    # Weights (0, 1): left from s1 is worth 1, so right from s0 is worth 0.9.
+    np.testing.assert_allclose(agent.q, [[0.0, 0.9], [1.0, 0.5]], atol=1e-6)
+
+
+@pytest.mark.slow
+def test_reach_avoid_learning_improves_the_front() -> None:
+    # A few hundred epochs of the paper's game: the front gets better and the most
+    # target-minded policy reaches the target.
+    env = ReachAvoidEnv()
+    agent = MOFQL(env, MOFQLConfig(epochs=300), seed=0)
+    agent.learn(5)
+    early = agent.evaluate().hypervolume
+    agent.learn()
+    late = agent.evaluate()
+    assert late.hypervolume > early
+    probe = ReachAvoidEnv()
+    from mofql.agents.policy import rollout
+
+    _, steps = rollout(probe, agent.global_policies()[0], 0.8)
+    assert steps < probe.max_steps and probe.distances()[0] < probe.capture_radius
