@@ -224,8 +224,6 @@ class FuzzyAgent:
         n_inputs = self.rule_base.n_inputs
         gamma = float(self.config.gamma)
         out = np.zeros(self.action_values.shape[1])
-        total_steps = 0
-        started = time.perf_counter()
         try:
             for k in range(remaining):
                 epoch = self.epochs_trained
@@ -261,7 +259,6 @@ class FuzzyAgent:
                     if done:
                         break
                 seconds = time.perf_counter() - t0
-                total_steps += steps
                 history.epoch.append(epoch)
                 history.steps.append(steps)
                 history.returns.append(ret)
@@ -272,8 +269,8 @@ class FuzzyAgent:
                 self.epochs_trained += 1
                 self._on_learned()
                 if bar is not None:
-                    elapsed = time.perf_counter() - started
-                    bar.set_postfix(steps_per_s=f"{total_steps / max(elapsed, 1e-9):,.0f}")
+                    # The last epoch's rate: the first one includes compiling the kernels.
+                    bar.set_postfix(steps=steps, steps_per_s=f"{steps / max(seconds, 1e-9):,.0f}")
                     bar.update(1)
                 last = k == remaining - 1
                 due = (k + 1) % callback_every == 0 or last
