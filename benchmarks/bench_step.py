@@ -1,0 +1,263 @@
+"""Benchmark the MOFQL learning step: throughput, cost split by phase, scaling, baseline.
+
+Run from a checkout with the package installed:
+
+    python benchmarks/bench_step.py            # the full report (a few minutes)
+    python benchmarks/bench_step.py --quick    # fewer repeats and a smaller table
+
+Every figure is the median over repeats. The speed-up is against the plain-numpy step of
+``mofql.agents.plain`` (the same results bit for bit), measured in the same run on the same
+machine. Nothing here asserts a time: it prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numba import njit
+
+import mofql
+from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
+from mofql.agents import kernels as ak
+from mofql.agents.plain import PlainMOFQL
+from mofql.fuzzy import TriangularPartition
+from mofql.fuzzy.kernels import fire
+from mofql.pareto.kernels import nondominated_sorted_2d, prune_sorted_2d
+
+PAPER_EPOCHS = 2000
+
+
+def median(values: list[float]) -> float:
+    return float(statistics.median(values))
+
+
+def steps_per_second(agent: MOFQL, epochs: int, repeats: int) -> tuple[float, float]:
+    """Median env steps per second of ``agent.learn`` and the mean steps per epoch."""
+    rates, steps = [], []
+    for _ in range(repeats):
+        history = agent.learn(epochs)
+        rates.append(sum(history.steps) / sum(history.seconds))
+        steps.append(float(np.mean(history.steps)))
+    return median(rates), float(np.mean(steps))
+
+
+def game_agent(cls: type[MOFQL] = MOFQL, seed: int = 0, **cfg: Any) -> MOFQL:
+    config = MOFQLConfig(epochs=PAPER_EPOCHS, **cfg)
+    return cls(ReachAvoidEnv(), config, seed=seed)
+
+
+class ThreeObjectiveLine(gym.Env[np.ndarray, np.ndarray]):
+    """A small synthetic environment with three objectives (two inputs, one action)."""
+
+    def __init__(self, max_steps: int = 200) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+        self.action_space = spaces.Box(-0.1, 0.1, shape=(1,), dtype=np.float64)
+        self.reward_space = spaces.Box(-0.2, 0.2, shape=(3,), dtype=np.float64)
+        self.reward_dim = 3
+        self.max_steps = max_steps
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.s = self.np_random.uniform(0.2, 0.8, size=2)
+        self.t = 0
+        return self.s.copy(), {}
+
+    def step(self, action: Any) -> Any:
+        a = float(np.clip(np.asarray(action).reshape(-1)[0], -0.1, 0.1))
+        new = np.clip(self.s + np.array([a, -a * 0.5]), 0.0, 1.0)
+        d = new - self.s
+        reward = np.array([d[0], -d[0] + d[1], -d[1]])
+        self.s = new
+        self.t += 1
+        return self.s.copy(), reward, False, self.t >= self.max_steps, {}
+
+
+def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
+    """Microseconds per step of each phase, by replaying a recorded trajectory.
+
+    The compiled step is run on the same recorded states with the phases switched on one by
+    one (firing; + G*/Q*; + candidates; + filter; + prune; + selection), so each phase's cost is
+    the difference of two medians. The environment's own step is timed separately.
+    """
+    env = ReachAvoidEnv()
+    obs, _ = env.reset(seed=1)
+    xs, rs = [], []
+    t_env = []
+    rng = np.random.default_rng(0)
+    for _ in range(n_steps):
+        action = np.array([rng.uniform(-0.5, 0.5)])
+        t0 = time.perf_counter()
+        obs, r, term, trunc, _ = env.step(action)
+        t_env.append(time.perf_counter() - t0)
+        xs.append(obs)
+        rs.append(r)
+        if term or trunc:
+            obs, _ = env.reset()
+    x_arr, r_arr = np.array(xs), np.array(rs)
+    q0, c0 = agent.q_sets.copy(), agent.counts.copy()
+    rb = agent.rule_base
+    results: dict[int, float] = {}
+    for stage in range(6):
+        times = []
+        for _ in range(repeats):
+            agent.q_sets[...] = q0
+            agent.counts[...] = c0
+            agent._cur_count[0] = 0
+            t0 = time.perf_counter()
+            _drive(stage, x_arr, r_arr, agent.q_sets, agent.counts, rb.centres, rb.offsets,
+                   rb.kinds, rb.strides, agent._cur_index, agent._cur_strength, agent._cur_choice,
+                   agent._cur_count, agent._next_index, agent._next_strength, agent._fparams,
+                   agent._iparams, agent._fixed_ref, agent.angles, agent.weights, agent.rng,
+                   agent._union, agent._owner, agent._scores, agent._probs, agent._q_star,
+                   agent._candidates)  # fmt: skip
+            times.append((time.perf_counter() - t0) / len(x_arr) * 1e6)
+        results[stage] = median(times)
+    agent.q_sets[...] = q0
+    agent.counts[...] = c0
+    names = ["firing", "G*/Q*", "candidates", "filter", "prune", "selection"]
+    split = {"env (Python)": median([t * 1e6 for t in t_env])}
+    previous = 0.0
+    for stage, name in enumerate(names):
+        split[name] = max(results[stage] - previous, 0.0)
+        previous = results[stage]
+    return split
+
+
+@njit
+def _drive(
+    stage, xs, rs, q_sets, counts, centres, offsets, kinds, strides, cur_index, cur_strength,
+    cur_choice, cur_count, next_index, next_strength, fparams, iparams, fixed_ref, angles,
+    weights, rng, union, owner, scores, probs, q_star, candidates,
+):  # fmt: skip
+    gamma = fparams[ak.F_GAMMA]
+    for t in range(xs.shape[0]):
+        n_next = fire(xs[t], centres, offsets, kinds, strides, next_index, next_strength)
+        if stage >= 1:
+            ak.global_q_star(q_sets, counts, next_index, next_strength, n_next, angles, weights,
+                            union, owner, q_star)  # fmt: skip
+        if stage >= 2:
+            for e in range(cur_count[0]):
+                rule = cur_index[e]
+                action = cur_choice[e]
+                step = fparams[ak.F_ALPHA] * cur_strength[e]
+                c = counts[rule, action]
+                q = q_sets[rule, action]
+                m = 0
+                for j in range(q_star.shape[0]):
+                    for i in range(c):
+                        for d in range(2):
+                            target = rs[t, d] + gamma * q_star[j, d]
+                            candidates[m, d] = q[i, d] + step * (target - q[i, d])
+                        m += 1
+                if stage >= 3:
+                    index = np.empty(m, dtype=np.int64)
+                    k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
+                    front = candidates[index[:k]]
+                    if stage >= 4:
+                        keep = np.empty(k, dtype=np.bool_)
+                        prune_sorted_2d(front, k, iparams[ak.I_KMAX], keep)
+                        kept = front[keep]
+                        counts[rule, action] = kept.shape[0]
+                        q[: kept.shape[0], :] = kept
+        cur_count[0] = n_next
+        for e in range(n_next):
+            cur_index[e] = next_index[e]
+            cur_strength[e] = next_strength[e]
+        if stage >= 5:
+            ak.select_actions(q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams,
+                             fixed_ref, rng, union, owner, scores, probs)  # fmt: skip
+
+
+def compile_seconds() -> tuple[float, float]:
+    """Seconds to import mofql and run one short epoch: with an empty numba cache, then warm."""
+    code = (
+        "import time; t = time.perf_counter(); import mofql; "
+        "a = mofql.MOFQL(mofql.ReachAvoidEnv(max_steps=5), mofql.MOFQLConfig(epochs=1)); "
+        "a.learn(); a.evaluate(); print(time.perf_counter() - t)"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cold = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                    text=True, check=True).stdout)  # fmt: skip
+        warm = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                    text=True, check=True).stdout)  # fmt: skip
+    return cold, warm
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, smaller table")
+    args = parser.parse_args()
+    repeats = 3 if args.quick else 5
+    epochs = 4 if args.quick else 10
+
+    print(f"mofql {mofql.__version__}, numpy {np.__version__}, Python {platform.python_version()}")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores; one core used\n")
+
+    cold, warm = compile_seconds()
+    print("## Start-up (import, compile or load the kernels, one short epoch)")
+    print(f"empty numba cache: {cold:6.1f} s   (the first run only)")
+    print(f"warm numba cache:  {warm:6.1f} s\n")
+
+    print("## The default game (reach-avoid, H = 9, K_max = 30, hypervolume softmax)")
+    agent = game_agent()
+    agent.learn(1)  # compile, and leave the all-zero start
+    fast, steps_per_epoch = steps_per_second(agent, epochs, repeats)
+    plain = game_agent(PlainMOFQL)
+    plain.learn(1)
+    slow, _ = steps_per_second(plain, 1, max(1, repeats // 2))
+    run_seconds = PAPER_EPOCHS * steps_per_epoch / fast
+    print(f"compiled step:      {fast:10,.0f} env steps/s")
+    print(f"plain-numpy step:   {slow:10,.0f} env steps/s")
+    print(f"speed-up:           {fast / slow:10.1f} x")
+    print(f"steps per epoch:    {steps_per_epoch:10.0f} (early epochs; a full run averages ~436)")
+    print(f"2000-epoch run:     {run_seconds:10.0f} s at this rate "
+          f"({PAPER_EPOCHS * 436 / fast:.0f} s for 872k steps)\n")  # fmt: skip
+
+    print("## Cost per step by phase (microseconds, median)")
+    split = phase_split(agent, 400 if args.quick else 1500, repeats)
+    total = sum(split.values())
+    for name, us in split.items():
+        print(f"{name:14s} {us:8.1f}  {100 * us / total:5.1f} %")
+    print(f"{'total':14s} {total:8.1f}\n")
+
+    print("## Scaling (env steps/s, median; reach-avoid unless noted)")
+    rows: list[tuple[str, dict[str, Any]]] = []
+    for H in [1, 5, 9] if args.quick else [1, 3, 5, 7, 9]:
+        rows.append((f"H = {H}", {"H": H}))
+    for k in [5, 60] if args.quick else [5, 15, 30, 60]:
+        rows.append((f"K_max = {k}", {"K_max": k}))
+    for mfs in [3, 7] if args.quick else [3, 5, 7]:
+        rows.append((f"{mfs} MFs/input ({mfs**3} rules)", {"n_memberships": mfs}))
+    for label, cfg in rows:
+        a = game_agent(**cfg)
+        a.learn(1)
+        rate, _ = steps_per_second(a, max(2, epochs // 2), repeats)
+        print(f"{label:26s} {rate:10,.0f}")
+    for n_obj in (2, 3):
+        if n_obj == 2:
+            env: Any = ReachAvoidEnv(max_steps=200)
+            parts = None
+        else:
+            env = ThreeObjectiveLine()
+            parts = [TriangularPartition.from_range(0.0, 1.0, 5)] * 2
+        a = MOFQL(env, MOFQLConfig(epochs=PAPER_EPOCHS, H=5 if n_obj == 2 else 3), partitions=parts)
+        a.learn(1)
+        rate, _ = steps_per_second(a, max(2, epochs // 2), repeats)
+        label = "2 objectives (game, H=5)" if n_obj == 2 else "3 objectives (synthetic, 6 lines)"
+        print(f"{label:26s} {rate:10,.0f}")
+
+
+if __name__ == "__main__":
+    main()
