@@ -19,7 +19,8 @@ pytestmark = pytest.mark.skipif(
 def test_ci_runs_the_readme_test_command() -> None:
     ci_lines = [line for line in CI.read_text().splitlines() if line.startswith("python3 -m venv")]
     assert len(ci_lines) == 1
-    blocks = re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S)
+    quick_start = README.read_text().split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```bash\n(.*?)```", quick_start, flags=re.S)
     commands = [line for block in blocks for line in block.splitlines() if line.strip()]
     assert ci_lines[0] in commands
     assert len(commands) == 2, "the quick start is exactly two commands"

@@ -113,6 +113,21 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    sweep = sub.add_parser(
+        "sweep",
+        help="run a grid of configurations x seeds (resumable), locally or on Dask",
+        description="Run every configuration of a sweep file times its seeds, each into its "
+        "own folder under OUT/runs, with a summary table OUT/summary.csv. Running the same "
+        "command again finishes only what is missing.",
+    )
+    sweep.add_argument("config", help="the sweep file (TOML), e.g. configs/smoke.toml")
+    sweep.add_argument("--out", required=True, help="the sweep folder")
+    sweep.add_argument(
+        "--workers", type=_positive_int, default=None, help="local processes (default: all cores)"
+    )
+    sweep.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+
     evaluate = sub.add_parser(
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
@@ -164,6 +179,26 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     return 0
 
 
+def run_sweep_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.experiments.sweep import SweepError, run_sweep
+
+    try:
+        counts = run_sweep(
+            args.config,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.quiet,
+        )
+    except SweepError as exc:
+        parser.error(str(exc))
+    print(
+        f"{counts['runs']} runs: {counts['already_done']} were done, {counts['done']} done now, "
+        f"{counts['failed']} failed; summary in {args.out}/summary.csv"
+    )
+    return 1 if counts["failed"] else 0
+
+
 def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import evaluate_run
 
@@ -196,6 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_train(args, parser)
     if args.command == "evaluate":
         return run_evaluate(args, parser)
+    if args.command == "sweep":
+        return run_sweep_command(args, parser)
     parser.error(f"unknown command {args.command!r}")  # unreachable: argparse checks choices
 
 

@@ -1,0 +1,360 @@
+"""Sweeps: a grid of configurations times seeds, run locally or on a Dask cluster, resumable.
+
+A sweep is described by a TOML file::
+
+    [sweep]
+    seeds = 4            # runs per configuration
+    root_seed = 0        # child seeds come from numpy.random.SeedSequence(root_seed).spawn
+    eval_every = 50      # epochs between hypervolume measurements in each run
+
+    [base]               # MOFQLConfig fields shared by every run
+    epochs = 2000
+
+    [grid]               # fields to sweep: every combination of these lists
+    gamma = [0.0, 0.2, 0.4, 0.6, 0.8]
+    tau = [0.0, 2.0]
+
+    [[extra]]            # optional single configurations added to the grid
+    K_max = 5
+
+Every run writes its own folder under ``OUT/runs/`` (all files atomically), and a run counts as
+finished once its ``result.json`` exists, which is written last. Running the same sweep again
+skips the finished runs and redoes the rest, so an interrupted sweep loses nothing that was
+done; a run that fails records its error in ``error.json`` and does not stop the others.
+``OUT/summary.csv`` holds one row per run, rewritten (atomically) as runs finish.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import itertools
+import json
+import math
+import os
+import shutil
+import sys
+import time
+import tomllib
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mofql._io import read_json, write_csv, write_json
+from mofql.agents import MOFQLConfig
+
+SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
+CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
+SUMMARY_COLUMNS = [
+    "run",
+    "status",
+    "seed_index",
+    "seed",
+    "gamma",
+    "tau",
+    "H",
+    "K_max",
+    "selector",
+    "pairing",
+    "epochs",
+    "hypervolume",
+    "policies_on_front",
+    "env_steps",
+    "training_seconds",
+    "steps_per_second",
+    "error",
+]
+
+
+class SweepError(ValueError):
+    """A sweep file or folder that cannot be used, with the reason."""
+
+
+def _format_value(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def run_id(config: dict[str, Any], varied: list[str], seed_index: int) -> str:
+    """A readable, stable folder name: the varied fields and the seed index."""
+    parts = [f"{k}={_format_value(config[k])}" for k in varied]
+    return "_".join([*parts, f"seed={seed_index}"])
+
+
+def load_sweep(path: str | Path) -> dict[str, Any]:
+    """Read and validate a sweep file; return the plan (every run's config and seed).
+
+    Raises:
+        SweepError: naming the unknown field or the bad value, before anything runs.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise SweepError(f"sweep file {p} does not exist")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise SweepError(f"{p} is not valid TOML ({exc})") from None
+    unknown_tables = sorted(set(data) - {"sweep", "base", "grid", "extra"})
+    if unknown_tables:
+        raise SweepError(
+            f"{p}: unknown table(s) {', '.join(unknown_tables)}; "
+            "expected [sweep], [base], [grid], [[extra]]"
+        )
+    sweep = dict(data.get("sweep", {}))
+    bad = sorted(set(sweep) - SWEEP_KEYS)
+    if bad:
+        raise SweepError(
+            f"{p}: unknown [sweep] field(s) {', '.join(bad)}; "
+            f"known: {', '.join(sorted(SWEEP_KEYS))}"
+        )
+    n_seeds = sweep.get("seeds", 1)
+    root_seed = sweep.get("root_seed", 0)
+    eval_every = sweep.get("eval_every", 50)
+    for name, value, low in (
+        ("seeds", n_seeds, 1),
+        ("root_seed", root_seed, 0),
+        ("eval_every", eval_every, 0),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise SweepError(f"{p}: [sweep] {name} must be an integer >= {low}, got {value!r}")
+    base = dict(data.get("base", {}))
+    grid = dict(data.get("grid", {}))
+    extras = list(data.get("extra", []))
+    for table, keys in (("base", base), ("grid", grid), *(("extra", e) for e in extras)):
+        unknown = sorted(set(keys) - CONFIG_FIELDS)
+        if unknown:
+            raise SweepError(
+                f"{p}: unknown [{table}] field(s) {', '.join(unknown)}; "
+                f"MOFQLConfig has {', '.join(sorted(CONFIG_FIELDS))}"
+            )
+    for k, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise SweepError(f"{p}: [grid] {k} must be a non-empty list, got {values!r}")
+    combos: list[dict[str, Any]] = []
+    names = list(grid)
+    for values in itertools.product(*(grid[k] for k in names)):
+        combos.append({**base, **dict(zip(names, values, strict=True))})
+    for extra in extras:
+        combos.append({**base, **extra})
+    if not combos:
+        combos = [dict(base)]
+    configs = []
+    for combo in combos:
+        try:
+            configs.append(MOFQLConfig.from_dict(combo).to_dict())
+        except (ValueError, TypeError) as exc:
+            raise SweepError(f"{p}: bad configuration {combo}: {exc}") from None
+    # The fields that differ between runs name the run folders.
+    varied = sorted(k for k in CONFIG_FIELDS if len({repr(c[k]) for c in configs}) > 1)
+    children = np.random.SeedSequence(root_seed).spawn(n_seeds)
+    seeds = [int(child.generate_state(1)[0]) for child in children]
+    runs = []
+    seen: set[str] = set()
+    for full in configs:
+        for k, seed in enumerate(seeds):
+            rid = run_id(full, varied, k)
+            if rid in seen:
+                continue  # an [[extra]] that repeats a grid point
+            seen.add(rid)
+            runs.append(
+                {
+                    "run": rid,
+                    "config": full,
+                    "seed_index": k,
+                    "seed": seed,
+                    "eval_every": eval_every,
+                }
+            )
+    plan = {"root_seed": root_seed, "seeds": seeds, "runs": runs}
+    plan["digest"] = hashlib.sha256(json.dumps(runs, sort_keys=True).encode()).hexdigest()[:16]
+    return plan
+
+
+def run_one(spec: dict[str, Any], runs_dir: str) -> dict[str, Any]:
+    """Run one configuration into its folder (a fresh one); return its summary row.
+
+    Never raises for a failing run: the error goes to ``error.json`` and the row.
+    """
+    from mofql.experiments.train import train_run
+
+    folder = Path(runs_dir) / spec["run"]
+    if folder.exists():
+        shutil.rmtree(folder)  # an unfinished earlier attempt: start it again
+    row = _row(spec)
+    try:
+        summary = train_run(
+            folder,
+            MOFQLConfig.from_dict(spec["config"]),
+            seed=spec["seed"],
+            eval_every=spec["eval_every"],
+            progress=False,
+            plots=False,
+        )
+        row.update(
+            status="done",
+            **{
+                k: summary[k]
+                for k in (
+                    "hypervolume",
+                    "policies_on_front",
+                    "env_steps",
+                    "training_seconds",
+                    "steps_per_second",
+                )
+            },
+        )
+        write_json(folder / "result.json", row)
+    except Exception as exc:
+        folder.mkdir(parents=True, exist_ok=True)
+        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
+        write_json(folder / "error.json", {**row, "traceback": traceback.format_exc()})
+    return row
+
+
+def _row(spec: dict[str, Any]) -> dict[str, Any]:
+    cfg = spec["config"]
+    return {
+        "run": spec["run"],
+        "status": "pending",
+        "seed_index": spec["seed_index"],
+        "seed": spec["seed"],
+        **{k: cfg[k] for k in ("gamma", "tau", "H", "K_max", "selector", "pairing", "epochs")},
+        "error": "",
+    }
+
+
+def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    plan_path = out / "plan.json"
+    if plan_path.exists():
+        old = read_json(plan_path)
+        if old.get("digest") != plan["digest"]:
+            raise SweepError(
+                f"{out} holds a different sweep (plan {old.get('digest')}, this file gives "
+                f"{plan['digest']}): use another --out"
+            )
+    else:
+        write_json(plan_path, plan)
+        write_json(
+            out / "sweep.json",
+            {"source": str(sweep_file), "text": sweep_file.read_text(encoding="utf-8")},
+        )
+    runs_dir = out / "runs"
+    runs_dir.mkdir(exist_ok=True)
+    return runs_dir
+
+
+def finished_rows(out: Path, plan: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The result rows of the plan's finished runs (those whose result.json exists)."""
+    rows = {}
+    for spec in plan["runs"]:
+        marker = out / "runs" / spec["run"] / "result.json"
+        if marker.is_file():
+            try:
+                rows[spec["run"]] = read_json(marker)
+            except ValueError:
+                continue  # unreadable marker: redo the run
+    return rows
+
+
+def write_summary(out: Path, plan: dict[str, Any], rows: dict[str, dict[str, Any]]) -> Path:
+    table = [rows.get(spec["run"], _row(spec)) for spec in plan["runs"]]
+    return write_csv(out / "summary.csv", table, SUMMARY_COLUMNS)
+
+
+def _die_with_parent() -> None:
+    """Worker initialiser: on Linux, end the worker when the sweep process dies (even by
+    SIGKILL), so that no orphan keeps writing into a folder a resumed sweep is redoing."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        pr_set_pdeathsig = 1
+        with suppress(OSError):
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
+@contextmanager
+def _executor(workers: int, scheduler: str | None) -> Iterator[cf.Executor]:
+    if scheduler is None:
+        import multiprocessing as mp
+
+        with cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent
+        ) as ex:
+            yield ex
+        return
+    try:
+        from distributed import Client
+    except ModuleNotFoundError:
+        raise SweepError("--scheduler needs Dask: pip install 'mofql[dask]'") from None
+    client: Any = Client(scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
+
+
+def run_sweep(
+    sweep_file: str | Path,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or finish) a sweep.
+
+    Args:
+        sweep_file: the TOML description.
+        out: the sweep folder; a folder of the same sweep is resumed.
+        workers: local worker processes (default: all cores); ignored with ``scheduler``.
+        scheduler: a Dask scheduler address (``tcp://HOST:PORT``) to run the runs there.
+        progress: a progress bar over the runs.
+        on_result: called with each finished run's row.
+
+    Returns:
+        Counts of the runs: total, already done, done now, failed.
+    """
+    plan = load_sweep(sweep_file)
+    folder = Path(out)
+    runs_dir = _prepare(folder, plan, Path(sweep_file))
+    rows = finished_rows(folder, plan)
+    todo = [spec for spec in plan["runs"] if spec["run"] not in rows]
+    write_summary(folder, plan, rows)
+    counts = {"runs": len(plan["runs"]), "already_done": len(rows), "done": 0, "failed": 0}
+    if not todo:
+        return counts
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if n_workers < 1:
+        raise SweepError(f"--workers must be >= 1, got {n_workers}")
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(plan["runs"]), initial=len(rows), desc="runs", unit="run")
+    started = time.perf_counter()
+    try:
+        with _executor(n_workers, scheduler) as ex:
+            futures = {ex.submit(run_one, spec, str(runs_dir)): spec for spec in todo}
+            for fut in cf.as_completed(futures):
+                row = fut.result()
+                rows[row["run"]] = row
+                counts["done" if row["status"] == "done" else "failed"] += 1
+                write_summary(folder, plan, rows)
+                if on_result is not None:
+                    on_result(row)
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    counts["seconds"] = math.floor(time.perf_counter() - started)
+    return counts

@@ -1,0 +1,137 @@
+"""Sweeps: the same results on 1 and 2 workers, resuming after a kill, Dask, bad files."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mofql.experiments.sweep import SweepError, load_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "configs" / "smoke.toml"
+TIMING = {"training_seconds", "steps_per_second"}
+
+pytestmark = pytest.mark.skipif(not SMOKE.exists(), reason="needs a source checkout")
+
+
+def read_summary(folder: Path) -> list[dict[str, str]]:
+    with open(folder / "summary.csv") as fh:
+        return [{k: v for k, v in row.items() if k not in TIMING} for row in csv.DictReader(fh)]
+
+
+def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path) -> None:
+    one = run_sweep(SMOKE, tmp_path / "one", workers=1)
+    two = run_sweep(SMOKE, tmp_path / "two", workers=2)
+    assert one["done"] == two["done"] == 10 and one["failed"] == two["failed"] == 0
+    rows = read_summary(tmp_path / "one")
+    assert rows == read_summary(tmp_path / "two")
+    assert {r["status"] for r in rows} == {"done"}
+    # Child seeds come from SeedSequence(root).spawn and are recorded per run.
+    plan = load_sweep(SMOKE)
+    assert {r["seed"] for r in rows} == {str(s) for s in plan["seeds"]}
+    for r in rows:
+        folder = tmp_path / "one" / "runs" / r["run"]
+        for name in ("config.json", "history.csv", "front.csv", "model.npz", "summary.json",
+                     "result.json"):  # fmt: skip
+            assert (folder / name).is_file()
+    # Running it again does nothing.
+    again = run_sweep(SMOKE, tmp_path / "one", workers=1)
+    assert again == {"runs": 10, "already_done": 10, "done": 0, "failed": 0}
+
+
+def test_killed_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:
+    sweep = tmp_path / "slow.toml"
+    sweep.write_text(
+        "[sweep]\nseeds = 3\neval_every = 0\n[base]\nepochs = 6\nK_max = 10\nH = 5\n"
+        "[grid]\ngamma = [0.2, 0.4]\n"
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "mofql", "sweep", str(sweep), "--out", str(out),
+           "--workers", "1", "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    markers: list[Path] = []
+    while time.time() < deadline:
+        markers = list(out.glob("runs/*/result.json"))
+        if len(markers) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)  # no chance to clean up: the hardest case
+    proc.wait(timeout=30)
+    time.sleep(1.0)  # the worker dies with its parent; give it a moment
+    done_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("runs/*/result.json")}
+    assert 2 <= len(done_before) < 6, "kill the sweep midway"
+    # Whatever was half-written is not a result.
+    rows = read_summary(out)
+    assert sum(r["status"] == "done" for r in rows) <= len(done_before)
+    counts = run_sweep(sweep, out, workers=1)
+    assert counts["already_done"] == len(done_before)
+    assert counts["done"] == 6 - len(done_before) and counts["failed"] == 0
+    for name, mtime in done_before.items():
+        assert (out / "runs" / name / "result.json").stat().st_mtime_ns == mtime
+    assert {r["status"] for r in read_summary(out)} == {"done"}
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_sweep_on_a_dask_cluster(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    sweep = tmp_path / "tiny.toml"
+    sweep.write_text(
+        "[sweep]\nseeds = 2\n[base]\nepochs = 2\nK_max = 4\nH = 3\n[grid]\ntau = [0.0, 2.0]\n"
+    )
+    local = run_sweep(sweep, tmp_path / "local", workers=1)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        remote = run_sweep(sweep, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    assert local["done"] == remote["done"] == 4
+    assert read_summary(tmp_path / "local") == read_summary(tmp_path / "dask")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[grid]\ngama = [0.1]\n", "unknown \\[grid\\] field\\(s\\) gama"),
+        ("[base]\ntau = -1.0\n", "tau must lie in"),
+        ("[grid]\nH = [3, 0]\n", "H must be >= 1"),
+        ("[sweep]\nseeds = 0\n", "seeds must be an integer >= 1"),
+        ("[sweep]\nworkers = 2\n", "unknown \\[sweep\\] field"),
+        ("[grid]\ngamma = 0.5\n", "must be a non-empty list"),
+        ("[extras]\n", "unknown table"),
+        ("this is = = not toml", "not valid TOML"),
+    ],
+)
+def test_bad_sweep_files_fail_before_any_run(tmp_path: Path, text: str, message: str) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    with pytest.raises(SweepError, match=message):
+        run_sweep(bad, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_a_different_sweep_in_the_same_folder_is_refused(tmp_path: Path) -> None:
+    first = tmp_path / "a.toml"
+    first.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
+    run_sweep(first, tmp_path / "out", workers=1)
+    second = tmp_path / "b.toml"
+    second.write_text("[base]\nepochs = 2\nK_max = 2\nH = 2\n")
+    with pytest.raises(SweepError, match="holds a different sweep"):
+        run_sweep(second, tmp_path / "out", workers=1)
+
+
+def test_cli_sweep_exit_codes(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[grid]\nnope = [1]\n")
+    proc = subprocess.run([sys.executable, "-m", "mofql", "sweep", str(bad), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "nope" in proc.stderr and "Traceback" not in proc.stderr
+    assert os.path.exists(SMOKE)
