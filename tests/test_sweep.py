@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from mofql.experiments.report import make_report
 from mofql.experiments.sweep import SweepError, load_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,6 +45,28 @@ def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path) -> None:
     # Running it again does nothing.
     again = run_sweep(SMOKE, tmp_path / "one", workers=1)
     assert again == {"runs": 10, "already_done": 10, "done": 0, "failed": 0}
+    # The report of the smoke sweep has every table and figure.
+    report = make_report(tmp_path / "one")
+    text = report.read_text()
+    for heading in ("## Table 2", "## Table 3", "## Figures", "## Claims"):
+        assert heading in text
+    for k in range(9, 15):
+        assert (tmp_path / "one" / "figures" / f"figure_{k:02d}.png").stat().st_size > 5000
+        assert f"figures/figure_{k:02d}.png" in text
+    assert "0.4067" in text  # the paper's value beside ours
+    assert "10 of 10 runs" in text
+
+
+def test_report_reference_and_dominance_rules() -> None:
+    import numpy as np
+
+    from mofql.experiments.report import RunResult, common_reference, strictly_dominated
+
+    a = RunResult("a", Path("."), {}, 0, np.array([[1.0, 2.0], [1.0, 2.0], [0.5, 1.0]]))
+    b = RunResult("b", Path("."), {}, 0, np.array([[3.0, -1.0]]))
+    np.testing.assert_allclose(common_reference([a, b]), [0.49, -1.01])
+    # Identical returns do not dominate each other; (0.5, 1) is dominated.
+    assert strictly_dominated(a.returns).tolist() == [False, False, True]
 
 
 def test_killed_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:

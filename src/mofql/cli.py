@@ -128,6 +128,11 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    report = sub.add_parser(
+        "report", help="turn a sweep folder into report.md with the paper's tables and figures"
+    )
+    report.add_argument("sweep", help="a folder written by 'mofql sweep'")
+
     evaluate = sub.add_parser(
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
@@ -199,6 +204,17 @@ def run_sweep_command(args: argparse.Namespace, parser: argparse.ArgumentParser)
     return 1 if counts["failed"] else 0
 
 
+def run_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.experiments.report import make_report
+
+    try:
+        path = make_report(args.sweep)
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(f"wrote {path} and {path.parent / 'figures'}/")
+    return 0
+
+
 def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import evaluate_run
 
@@ -233,6 +249,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_evaluate(args, parser)
     if args.command == "sweep":
         return run_sweep_command(args, parser)
+    if args.command == "report":
+        return run_report(args, parser)
     parser.error(f"unknown command {args.command!r}")  # unreachable: argparse checks choices
 
 

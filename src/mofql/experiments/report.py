@@ -1,0 +1,294 @@
+"""``mofql report``: a finished (or partial) sweep turned into the paper's tables and figures.
+
+Writes ``DIR/report.md`` and ``DIR/figures/*.png``: Table 2 (hypervolume of the global policy,
+H = 9) and Table 3 (training seconds) beside the paper's printed values, Figures 9 to 14, and a
+section that tests each of the paper's claims on these results. Cells whose runs are missing are
+marked; nothing is adjusted to match the paper.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+from collections import defaultdict
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mofql._io import atomic_write_text, read_json
+from mofql.experiments import paper_values as paper
+from mofql.pareto import hypervolume, nondominated_mask
+
+MISSING = "—"
+
+
+@dataclass
+class RunResult:
+    """What the report needs of one finished run."""
+
+    name: str
+    folder: Path
+    config: dict[str, Any]
+    seed_index: int
+    returns: np.ndarray
+    curve: dict[int, float] = field(default_factory=dict)
+    training_seconds: float = math.nan
+
+    @property
+    def key(self) -> tuple[float, float, int, int]:
+        c = self.config
+        return (float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))
+
+
+def load_results(out: str | Path) -> tuple[dict[str, Any], list[RunResult]]:
+    """The sweep's plan and its finished runs (those with a result.json)."""
+    folder = Path(out)
+    plan = read_json(folder / "plan.json")
+    runs = []
+    for spec in plan["runs"]:
+        run_dir = folder / "runs" / spec["run"]
+        if not (run_dir / "result.json").is_file():
+            continue
+        result = read_json(run_dir / "result.json")
+        with open(run_dir / "front.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        n_obj = sum(1 for k in rows[0] if k.startswith("return_"))
+        returns = np.array([[float(r[f"return_{k}"]) for k in range(n_obj)] for r in rows])
+        curve = {}
+        with open(run_dir / "history.csv", newline="") as fh:
+            for r in csv.DictReader(fh):
+                if r.get("hypervolume"):
+                    curve[int(r["epoch"])] = float(r["hypervolume"])
+        runs.append(
+            RunResult(
+                name=spec["run"], folder=run_dir, config=spec["config"],
+                seed_index=int(spec["seed_index"]), returns=returns, curve=curve,
+                training_seconds=float(result.get("training_seconds", math.nan)),
+            )
+        )  # fmt: skip
+    return plan, runs
+
+
+def common_reference(runs: Iterable[RunResult]) -> np.ndarray:
+    """The paper's rule: the componentwise minimum of every evaluated return, minus 0.01."""
+    stacked = np.vstack([r.returns for r in runs])
+    ref: np.ndarray = stacked.min(axis=0) - 0.01
+    return ref
+
+
+def strictly_dominated(returns: np.ndarray) -> np.ndarray:
+    """Which rows some other row dominates (>= everywhere, > somewhere)."""
+    ge = np.all(returns[None, :, :] >= returns[:, None, :], axis=2)
+    gt = np.any(returns[None, :, :] > returns[:, None, :], axis=2)
+    out: np.ndarray = np.any(ge & gt, axis=1)
+    return out
+
+
+def run_hypervolume(run: RunResult, ref: np.ndarray) -> float:
+    front = run.returns[nondominated_mask(run.returns)]
+    return hypervolume(front, ref)
+
+
+def _cells(
+    runs: list[RunResult], value: Callable[[RunResult], float]
+) -> dict[tuple[Any, ...], list[float]]:
+    out: dict[tuple[Any, ...], list[float]] = defaultdict(list)
+    for r in runs:
+        out[r.key].append(value(r))
+    return out
+
+
+def _mean_sd(values: list[float] | None) -> str:
+    if not values:
+        return MISSING
+    v = np.array(values)
+    sd = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+    return f"{v.mean():.4f} ± {sd:.4f} ({len(v)})"
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) < 1e-9
+
+
+def _lookup(cells: dict[tuple[Any, ...], list[float]], gamma: float, tau: float, H: int,
+            K_max: int = 30) -> list[float] | None:  # fmt: skip
+    for (g, t, h, k), v in cells.items():
+        if _close(g, gamma) and _close(t, tau) and h == H and k == K_max:
+            return v
+    return None
+
+
+def table_2(cells: dict[tuple[Any, ...], list[float]]) -> list[str]:
+    lines = [
+        "| gamma | " + " | ".join(f"tau = {t:g}: mofql | paper" for t in paper.TABLE_2_TAUS) + " |"
+    ]
+    lines.append("| --- |" + " --- | --- |" * len(paper.TABLE_2_TAUS))
+    for gamma, printed in paper.TABLE_2.items():
+        row = [f"{gamma:g}"]
+        for tau, value in zip(paper.TABLE_2_TAUS, printed, strict=True):
+            row += [_mean_sd(_lookup(cells, gamma, tau, 9)), f"{value:.4f}"]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def table_3(seconds: dict[tuple[Any, ...], list[float]]) -> list[str]:
+    lines = []
+    for H, block in paper.TABLE_3.items():
+        lines.append(
+            f"\n**H = {H}** (mofql seconds, mean over seeds / the paper's MATLAB seconds)\n"
+        )
+        lines.append("| gamma | " + " | ".join(f"tau = {t:g}" for t in paper.TABLE_3_TAUS) + " |")
+        lines.append("| --- |" + " --- |" * len(paper.TABLE_3_TAUS))
+        for gamma, printed in block.items():
+            row = [f"{gamma:g}"]
+            for tau, value in zip(paper.TABLE_3_TAUS, printed, strict=True):
+                ours = _lookup(seconds, gamma, tau, H)
+                row.append(f"{np.mean(ours):.0f} / {value}" if ours else f"{MISSING} / {value}")
+            lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> list[str]:
+    """One line per claim of the paper (SPEC 7), with the numbers."""
+    out = []
+    if not runs:
+        return ["No finished runs: no claim can be tested."]
+    # 1. The extracted policies' returns are non-dominated (identical returns do not dominate).
+    undominated = [~strictly_dominated(r.returns) for r in runs]
+    all_on = sum(bool(u.all()) for u in undominated)
+    frac = np.mean([u.mean() for u in undominated])
+    verdict = "holds" if all_on == len(runs) else "does not hold in general"
+    out.append(f"- **The fronts are non-dominated**: {verdict}. In {all_on} of {len(runs)} runs "
+               f"every extracted policy is non-dominated; on average {100 * frac:.0f} % of a "
+               "run's policies are on its front (the others are dominated by another policy of "
+               "the same run).")  # fmt: skip
+    mean = {k: float(np.mean(v)) for k, v in hv.items()}
+    # 2. HV grows with gamma (H = 9, K_max = 30), per tau.
+    checks = []
+    for tau in sorted({k[1] for k in mean}):
+        series = [
+            (k[0], v) for k, v in mean.items() if _close(k[1], tau) and k[2] == 9 and k[3] == 30
+        ]
+        series.sort()
+        if len(series) >= 2:
+            checks.append((tau, all(b[1] > a[1] for a, b in itertools.pairwise(series)), series))
+    if checks:
+        good = sum(ok for _, ok, _ in checks)
+        detail = "; ".join(
+            f"tau = {t:g}: " + ", ".join(f"{v:.3f}" for _, v in s) for t, _, s in checks
+        )
+        verdict = "holds" if good == len(checks) else ("partly holds" if good else "does not hold")
+        out.append(f"- **HV grows with gamma** (H = 9): {verdict}, increasing for {good} of "
+                   f"{len(checks)} temperatures ({detail}).")  # fmt: skip
+    else:
+        out.append("- **HV grows with gamma**: not enough finished H = 9 runs to tell.")
+    # 3. tau = 2 gives the best HV for gamma > 0.
+    best = []
+    for g, h in sorted({(k[0], k[2]) for k in mean if k[0] > 0 and k[3] == 30}):
+        cands = {k[1]: v for k, v in mean.items() if _close(k[0], g) and k[2] == h and k[3] == 30}
+        if len(cands) >= 2:
+            best.append((g, h, max(cands, key=lambda t: cands[t])))
+    if best:
+        hits = sum(_close(t, 2.0) for _, _, t in best)
+        detail = ", ".join(f"(gamma {g:g}, H {h}): {t:g}" for g, h, t in best)
+        verdict = "holds" if hits == len(best) else ("partly holds" if hits else "does not hold")
+        out.append(f"- **tau = 2 gives the best HV for gamma > 0**: {verdict}; tau = 2 is best in "
+                   f"{hits} of {len(best)} (gamma, H) cases. Best tau: {detail}.")  # fmt: skip
+    else:
+        out.append("- **tau = 2 gives the best HV for gamma > 0**: not enough runs to tell.")
+    # 4. H barely matters.
+    spreads = []
+    for g, t in sorted({(k[0], k[1]) for k in mean if k[3] == 30}):
+        vals = [v for k, v in mean.items() if _close(k[0], g) and _close(k[1], t) and k[3] == 30]
+        if len(vals) >= 2 and np.mean(vals) > 0:
+            spreads.append((max(vals) - min(vals)) / np.mean(vals))
+    if spreads:
+        med = float(np.median(spreads))
+        verdict = "holds" if med < 0.05 else "does not hold"
+        out.append(f"- **H barely matters with five actions**: {verdict}; across H the mean HV "
+                   f"varies by a median {100 * med:.1f} % (at most {100 * max(spreads):.1f} %) "
+                   f"over {len(spreads)} (gamma, tau) cells.")  # fmt: skip
+    else:
+        out.append("- **H barely matters**: only one H finished per cell; not testable yet.")
+    # 5. Convergence within half the epochs.
+    conv = []
+    for r in runs:
+        if len(r.curve) < 2:
+            continue
+        epochs = sorted(r.curve)
+        final = r.curve[epochs[-1]]
+        half = [e for e in epochs if e < int(r.config["epochs"]) // 2]
+        if half and final > 0:
+            conv.append(abs(r.curve[half[-1]] - final) / final)
+    if conv:
+        within = sum(c <= 0.05 for c in conv)
+        verdict = (
+            "holds"
+            if within == len(conv)
+            else ("mostly holds" if within > len(conv) / 2 else "does not hold")
+        )
+        out.append(f"- **Runs converge within half the epochs**: {verdict}; in {within} of "
+                   f"{len(conv)} runs the HV at mid-run is within 5 % of the final HV (median "
+                   f"gap {100 * float(np.median(conv)):.1f} %).")  # fmt: skip
+    else:
+        out.append("- **Runs converge within half the epochs**: no convergence curves recorded.")
+    return out
+
+
+def make_report(out: str | Path) -> Path:
+    """Write ``out/report.md`` and ``out/figures/``; return the report's path."""
+    from mofql.experiments import report_figures as figs
+
+    folder = Path(out)
+    plan, runs = load_results(folder)
+    figures = folder / "figures"
+    figures.mkdir(exist_ok=True)
+    total = len(plan["runs"])
+    lines = [
+        "# The paper reproduced",
+        "",
+        f"{len(runs)} of {total} runs of the sweep finished"
+        + (
+            f"; {total - len(runs)} are missing and their cells are marked {MISSING}."
+            if len(runs) < total
+            else "."
+        ),
+        "",
+    ]
+    if not runs:
+        lines.append("Nothing to report yet.")
+        atomic_write_text(folder / "report.md", "\n".join(lines) + "\n")
+        return folder / "report.md"
+    ref = common_reference(runs)
+    hv = _cells(runs, lambda r: run_hypervolume(r, ref))
+    seconds = _cells(runs, lambda r: r.training_seconds)
+    lines += [
+        "Hypervolumes use one reference point for all runs, chosen as the paper does: the "
+        "componentwise minimum over every evaluated return of every run here, minus 0.01: "
+        f"**({', '.join(f'{v:.5f}' for v in ref)})** (the paper's was "
+        f"({', '.join(str(v) for v in paper.PAPER_REFERENCE_POINT)})). Values are mean ± "
+        "standard deviation over seeds (count in brackets). Returns are discounted with each "
+        "run's gamma, so cells of different gamma are on different scales, as in the paper.",
+        "",
+        "## Table 2: hypervolume of the global policy, H = 9",
+        "",
+        *table_2(hv),
+        "",
+        "## Table 3: training seconds per run",
+        "",
+        "mofql's seconds are wall time of learning on one core of the machine that ran the sweep; "
+        "the paper's are MATLAB 2019b CPU seconds.",
+        *table_3(seconds),
+        "",
+        "## Figures",
+        "",
+    ]
+    for name, caption in figs.draw_all(runs, ref, figures):
+        lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
+    lines += ["## Claims", "", *claims(runs, hv), ""]
+    atomic_write_text(folder / "report.md", "\n".join(lines) + "\n")
+    return folder / "report.md"
