@@ -87,8 +87,9 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
     """Microseconds per step of each phase, by replaying a recorded trajectory.
 
     The compiled step is run on the same recorded states with the phases switched on one by
-    one (firing; + G*/Q*; + candidates; + filter; + prune; + selection), so each phase's cost is
-    the difference of two medians. The environment's own step is timed separately.
+    one (firing; + selection; + G*/Q*; + candidates; + filter; + prune), so each phase's cost is
+    the difference of two medians. Selection runs from the second stage on, so that the updates
+    see changing actions as in learning. The environment's own step is timed separately.
     """
     env = ReachAvoidEnv()
     obs, _ = env.reset(seed=1)
@@ -125,7 +126,7 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
         results[stage] = median(times)
     agent.q_sets[...] = q0
     agent.counts[...] = c0
-    names = ["firing", "G*/Q*", "candidates", "filter", "prune", "selection"]
+    names = ["firing", "selection", "G*/Q*", "candidates", "filter", "prune"]
     split = {"env (Python)": median([t * 1e6 for t in t_env])}
     previous = 0.0
     for stage, name in enumerate(names):
@@ -143,10 +144,12 @@ def _drive(
     gamma = fparams[ak.F_GAMMA]
     for t in range(xs.shape[0]):
         n_next = fire(xs[t], centres, offsets, kinds, strides, next_index, next_strength)
-        if stage >= 1:
-            ak.global_q_star(q_sets, counts, next_index, next_strength, n_next, angles, weights,
-                            union, owner, q_star)  # fmt: skip
         if stage >= 2:
+            ak.global_q_star(
+                q_sets, counts, next_index, next_strength, n_next, angles, weights, union,
+                owner, q_star,
+            )  # fmt: skip
+        if stage >= 3:
             for e in range(cur_count[0]):
                 rule = cur_index[e]
                 action = cur_choice[e]
@@ -160,11 +163,11 @@ def _drive(
                             target = rs[t, d] + gamma * q_star[j, d]
                             candidates[m, d] = q[i, d] + step * (target - q[i, d])
                         m += 1
-                if stage >= 3:
+                if stage >= 4:
                     index = np.empty(m, dtype=np.int64)
                     k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
                     front = candidates[index[:k]]
-                    if stage >= 4:
+                    if stage >= 5:
                         keep = np.empty(k, dtype=np.bool_)
                         prune_sorted_2d(front, k, iparams[ak.I_KMAX], keep)
                         kept = front[keep]
@@ -174,9 +177,11 @@ def _drive(
         for e in range(n_next):
             cur_index[e] = next_index[e]
             cur_strength[e] = next_strength[e]
-        if stage >= 5:
-            ak.select_actions(q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams,
-                             fixed_ref, rng, union, owner, scores, probs)  # fmt: skip
+        if stage >= 1:
+            ak.select_actions(
+                q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams, fixed_ref, rng,
+                union, owner, scores, probs,
+            )  # fmt: skip
 
 
 def compile_seconds() -> tuple[float, float]:

@@ -601,39 +601,22 @@ def _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y):
     return total
 
 
-@njit(cache=True, inline="always")
-def _play(tree_d, tree_i, pos):
-    """Node ``pos`` takes the winner of its two children: the row pruning removes first."""
-    left = 2 * pos
-    right = left + 1
-    if tree_i[right] < 0 or (
-        tree_i[left] >= 0 and _heap_less(tree_d[left], tree_i[left], tree_d[right], tree_i[right])
-    ):
-        tree_d[pos] = tree_d[left]
-        tree_i[pos] = tree_i[left]
-    else:
-        tree_d[pos] = tree_d[right]
-        tree_i[pos] = tree_i[right]
+PRUNE_BLOCK = 16  # rows per block of the pruning's two-level minimum
 
 
 @njit(cache=True, inline="always")
-def _replay3(tree_d, tree_i, leaf_a, leaf_b, leaf_c):
-    """Recompute the winners above three leaves (leaf_a <= leaf_b <= leaf_c), level by level.
-
-    Neighbouring leaves share most of their paths: each node is played once.
-    """
-    a = leaf_a >> 1
-    b = leaf_b >> 1
-    c = leaf_c >> 1
-    while a >= 1:
-        _play(tree_d, tree_i, a)
-        if b != a:
-            _play(tree_d, tree_i, b)
-        if c != b:
-            _play(tree_d, tree_i, c)
-        a >>= 1
-        b >>= 1
-        c >>= 1
+def _block_minimum(dist, block_d, block_i, block, m):
+    """Smallest distance of one block of rows, and its row (the later one among ties)."""
+    lo = block * PRUNE_BLOCK
+    hi = min(lo + PRUNE_BLOCK, m)
+    best_d = np.inf
+    best_i = -1
+    for i in range(lo, hi):
+        if dist[i] <= best_d:
+            best_d = dist[i]
+            best_i = i
+    block_d[block] = best_d
+    block_i[block] = best_i
 
 
 @njit(cache=True)
@@ -641,9 +624,11 @@ def prune_sorted_2d(points, m, k_max, keep):
     """:func:`prune_mask` for a 2-D non-dominated set sorted by ascending objective 1.
 
     The order of the rows is the order of the set: among equal crowding distances the row
-    that comes last (largest objective 1) is removed. The interior rows sit in a tournament
-    tree whose root is the next to go; a removal replays the paths above the row and its two
-    neighbours, which soon merge: O(log m). Writes ``keep[:m]``; returns the count.
+    that comes last (largest objective 1) is removed. The distances are kept in blocks of
+    PRUNE_BLOCK rows with each block's minimum: the next row to go is found by scanning the
+    block minima, and a removal rescans only the blocks of the row and of its two neighbours
+    (O(sqrt m) per removal, with short branch-predictable loops). Writes ``keep[:m]``; returns
+    the count.
     """
     for i in range(m):
         keep[i] = True
@@ -659,34 +644,44 @@ def prune_sorted_2d(points, m, k_max, keep):
     prev = np.empty(m, dtype=np.int64)
     nxt = np.empty(m, dtype=np.int64)
     dist = np.empty(m)
-    leaves = 1
-    while leaves < m:
-        leaves *= 2
-    # Every node holds its winner's (distance, row); -1 marks an empty slot.
-    tree_d = np.empty(2 * leaves)
-    tree_i = np.full(2 * leaves, -1, dtype=np.int64)
     for i in range(m):
         prev[i] = i - 1
         nxt[i] = i + 1
-    for i in range(1, m - 1):  # the ends keep infinity and are never removed (k_max >= 2)
+    # The ends keep infinity and are never removed (k_max >= 2 and an interior row is left).
+    dist[0] = np.inf
+    dist[m - 1] = np.inf
+    for i in range(1, m - 1):
         dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
-        tree_d[leaves + i] = dist[i]
-        tree_i[leaves + i] = i
-    for pos in range(leaves - 1, 0, -1):
-        _play(tree_d, tree_i, pos)
+    n_blocks = (m + PRUNE_BLOCK - 1) // PRUNE_BLOCK
+    block_d = np.empty(n_blocks)
+    block_i = np.empty(n_blocks, dtype=np.int64)
+    for block in range(n_blocks):
+        _block_minimum(dist, block_d, block_i, block, m)
     remaining = m
     while remaining > k_max:
-        victim = tree_i[1]
+        best = np.inf
+        victim = -1
+        for block in range(n_blocks):  # later blocks win ties: the later row goes
+            if block_d[block] <= best:
+                best = block_d[block]
+                victim = block_i[block]
         keep[victim] = False
         remaining -= 1
-        tree_i[leaves + victim] = -1
+        dist[victim] = np.inf
         a = prev[victim]
         b = nxt[victim]
         nxt[a] = b
         prev[b] = a
-        for i in (a, b):
-            if 0 < i < m - 1:
-                dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
-                tree_d[leaves + i] = dist[i]
-        _replay3(tree_d, tree_i, leaves + a, leaves + victim, leaves + b)
+        if a > 0:
+            dist[a] = _crowding_sorted_2d(points, a, prev, nxt, spread_x, spread_y)
+        if b < m - 1:
+            dist[b] = _crowding_sorted_2d(points, b, prev, nxt, spread_x, spread_y)
+        block_a = a // PRUNE_BLOCK
+        block_v = victim // PRUNE_BLOCK
+        block_b = b // PRUNE_BLOCK
+        _block_minimum(dist, block_d, block_i, block_a, m)
+        if block_v != block_a:
+            _block_minimum(dist, block_d, block_i, block_v, m)
+        if block_b != block_v:
+            _block_minimum(dist, block_d, block_i, block_b, m)
     return remaining
