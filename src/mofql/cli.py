@@ -108,6 +108,22 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
     )
+    train.add_argument(
+        "--env", default=None, help="a Gymnasium / MO-Gymnasium id (default: the reach-avoid game)"
+    )
+    train.add_argument(
+        "--partition",
+        default=None,
+        help="per observation dimension, ';'-separated: N, LOW:HIGH:N or crisp (one item: all)",
+    )
+    train.add_argument(
+        "--actions", default=None, help="K evenly spaced values, or a list V1,V2,... (Box actions)"
+    )
+    train.add_argument(
+        "--ref",
+        default=None,
+        help="hypervolume reference point, e.g. --ref=-200,-200 (default: the lowest return)",
+    )
     train.add_argument("--out", default=None, help="result folder (default runs/<date>-seed<S>)")
     train.add_argument("--force", action="store_true", help="write into a non-empty folder")
     train.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
@@ -156,22 +172,52 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         )
         if args.seed < 0:
             raise ValueError(f"seed must be >= 0, got {args.seed}")
+        env = None
+        partitions = actions = ref = None
+        if args.env is not None:
+            from mofql.experiments.specs import make_env
+
+            env = make_env(args.env)
+        probe = env if env is not None else None
+        if args.partition is not None or args.actions is not None:
+            from mofql.envs import ReachAvoidEnv
+            from mofql.experiments.specs import parse_actions, parse_partition
+
+            probe = probe or ReachAvoidEnv()
+            if args.partition is not None:
+                partitions = parse_partition(args.partition, probe.observation_space)
+            if args.actions is not None:
+                actions = parse_actions(args.actions, probe.action_space)
+        if args.ref is not None:
+            try:
+                ref = [float(v) for v in args.ref.split(",")]
+            except ValueError:
+                raise ValueError(
+                    f"--ref must be numbers separated by commas, got {args.ref!r}"
+                ) from None
         out = args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-seed{args.seed}"
         summary = train_run(
             out,
             config,
             seed=args.seed,
+            env=env,
+            partitions=partitions,
+            actions=actions,
+            ref=ref,
             eval_every=args.eval_every,
             progress=not args.quiet,
             plots=not args.no_plots,
             force=args.force,
         )
     except ValueError as exc:
-        parser.error(str(exc).replace("K_max", "K_max (--kmax)"))
-    ref = ", ".join(f"{v:g}" for v in summary["reference_point"])
+        message = str(exc).replace("K_max", "K_max (--kmax)")
+        message = message.replace("(partitions=...)", "(--partition)")
+        message = message.replace("give the action set explicitly", "give --actions")
+        parser.error(message)
+    ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
     print(f"wrote {out}")
     print(
-        f"hypervolume {summary['hypervolume']:.6g} (reference ({ref})), "
+        f"hypervolume {summary['hypervolume']:.6g} (reference ({ref_text})), "
         f"{summary['policies_on_front']}/{summary['policies']} policies on the front"
     )
     print(

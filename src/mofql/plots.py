@@ -89,9 +89,12 @@ def plot_front(
     out: str | Path,
     *,
     title: str | None = None,
-    objective_names: Sequence[str] = ("objective 1", "objective 2"),
+    objective_names: Sequence[str] | None = None,
 ) -> Path:
-    """Scatter the policies' discounted returns, the non-dominated ones joined (two objectives).
+    """Scatter the policies' discounted returns, the non-dominated ones highlighted.
+
+    Two objectives: one panel, the front joined. More: one panel per pair of objectives
+    (pairwise projections).
 
     Args:
         evaluation: an :class:`mofql.agents.Evaluation`.
@@ -102,21 +105,30 @@ def plot_front(
     returns = np.asarray(evaluation.returns, dtype=float)
     if returns.ndim != 2 or returns.shape[1] < 2:
         raise ValueError(f"returns must have shape (P, n >= 2), got {returns.shape}")
+    n = returns.shape[1]
+    names = list(objective_names) if objective_names else [f"objective {k + 1}" for k in range(n)]
+    if len(names) != n:
+        raise ValueError(f"objective_names needs {n} names, got {len(names)}")
+    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
     on = np.asarray(evaluation.on_front, dtype=bool)
-    ax.scatter(
-        returns[~on, 0], returns[~on, 1], c="lightgray", edgecolors="gray", label="dominated"
-    )
-    front = returns[on]
-    front = front[np.argsort(front[:, 0])]
-    ax.plot(front[:, 0], front[:, 1], "o-", color="tab:blue", label="non-dominated")
-    ax.set_xlabel(objective_names[0])
-    ax.set_ylabel(objective_names[1])
+    for ax, (a, b) in zip(axes[0], pairs, strict=True):
+        ax.scatter(
+            returns[~on, a], returns[~on, b], c="lightgray", edgecolors="gray", label="dominated"
+        )
+        front = returns[on]
+        if n == 2:
+            front = front[np.argsort(front[:, 0])]
+            ax.plot(front[:, a], front[:, b], "o-", color="tab:blue", label="non-dominated")
+        else:
+            ax.scatter(front[:, a], front[:, b], color="tab:blue", label="non-dominated")
+        ax.set_xlabel(names[a])
+        ax.set_ylabel(names[b])
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
     ref = ", ".join(f"{v:.3g}" for v in evaluation.ref)
-    ax.set_title(title or f"HV = {evaluation.hypervolume:.5g} (ref = ({ref}))")
-    ax.legend(fontsize="small")
-    ax.grid(alpha=0.3)
+    fig.suptitle(title or f"HV = {evaluation.hypervolume:.5g} (ref = ({ref}))")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

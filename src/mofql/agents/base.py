@@ -71,11 +71,34 @@ class History:
 Callback = Callable[[Any, int, dict[str, Any]], "bool | None"]
 
 
+_UNSET = object()
+
+
+def _same(a: Any, b: Any) -> bool:
+    if b is _UNSET:
+        return False
+    try:
+        return bool(np.array_equal(a, b)) if isinstance(a, np.ndarray) else bool(a == b)
+    except Exception:  # incomparable values are different
+        return False
+
+
 def env_record(env: gym.Env[Any, Any]) -> dict[str, Any] | None:
     """How to make the environment again: its registered id and keyword arguments, if known."""
     record: dict[str, Any] | None = None
     if env.spec is not None:
-        record = {"id": env.spec.id, "kwargs": dict(env.spec.kwargs)}
+        # Keep only the arguments that differ from the registered ones: gym.make(id) supplies
+        # the rest (some registered arguments, such as maps, are not JSON).
+        try:
+            registered = dict(gym.spec(env.spec.id).kwargs)
+        except gym.error.Error:
+            registered = {}
+        record = {
+            "id": env.spec.id,
+            "kwargs": {
+                k: v for k, v in env.spec.kwargs.items() if not _same(v, registered.get(k, _UNSET))
+            },
+        }
     elif isinstance(env.unwrapped, ReachAvoidEnv):
         record = {"id": REACH_AVOID_ID, "kwargs": env.unwrapped.constructor_kwargs}
     if record is None:
@@ -361,7 +384,9 @@ class FuzzyAgent:
         record = meta.get("env")
         if not record:
             raise ValueError("the model does not record its environment: pass env=...")
-        return gym.make(record["id"], **record.get("kwargs", {}))
+        from mofql.experiments.specs import make_env
+
+        return make_env(record["id"], **record.get("kwargs", {}))
 
     def _restore_common(self, meta: dict[str, Any]) -> None:
         self.epochs_trained = int(meta["epochs_trained"])

@@ -59,6 +59,9 @@ def train_run(
     *,
     seed: int = 0,
     env: gym.Env[Any, Any] | None = None,
+    partitions: Any = None,
+    actions: Any = None,
+    ref: Any = None,
     eval_every: int = 50,
     progress: bool = False,
     plots: bool = True,
@@ -71,6 +74,9 @@ def train_run(
         config: the agent's hyper-parameters.
         seed: the run's seed.
         env: the environment; the default reach-avoid game if None.
+        partitions, actions: passed to :class:`mofql.MOFQL` (needed for unbounded spaces).
+        ref: the hypervolume reference point; default the lowest possible return,
+            reward_space.low / (1 - gamma), which needs a bounded reward space.
         eval_every: measure the global policies' hypervolume every this many epochs (and at
             the end), for the convergence curve; 0 measures at the end only.
         progress: show a progress bar.
@@ -82,10 +88,16 @@ def train_run(
     """
     if isinstance(eval_every, bool) or not isinstance(eval_every, int) or eval_every < 0:
         raise ValueError(f"eval_every must be an integer >= 0, got {eval_every!r}")
-    folder = prepare_out_dir(out, force=force)
+    ref_given = ref
     game = ReachAvoidEnv() if env is None else env
-    agent = MOFQL(game, config, seed=seed)
-    ref = default_reference(game, config.gamma)
+    agent = MOFQL(game, config, seed=seed, partitions=partitions, actions=actions)
+    if ref is None:
+        ref = default_reference(game, config.gamma)
+    else:
+        ref = np.asarray(ref, dtype=np.float64)
+        if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
+            raise ValueError(f"the reference point needs {agent.n_objectives} finite values")
+    folder = prepare_out_dir(out, force=force)
     write_json(
         folder / "config.json",
         {"agent": "MOFQL", "config": config.to_dict(), "seed": seed, "env": env_record(game),
@@ -118,7 +130,9 @@ def train_run(
     summary = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
-        "reference_rule": "reward_space.low / (1 - gamma): the lowest possible return",
+        "reference_rule": "reward_space.low / (1 - gamma): the lowest possible return"
+        if ref_given is None
+        else "given",
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
         "epochs": agent.epochs_trained,
@@ -156,11 +170,7 @@ def draw_run_plots(
         return f"skipped: {exc}"
     try:
         game = isinstance(env.unwrapped, ReachAvoidEnv)
-        names = (
-            ("R1: reach the target", "R2: avoid the pit")
-            if game
-            else ("objective 1", "objective 2")
-        )
+        names = ("R1: reach the target", "R2: avoid the pit") if game else None
         written = [plots.plot_front(evaluation, folder / "front.png", objective_names=names).name]
         if game:
             labels = [p.label for p in agent.global_policies()]

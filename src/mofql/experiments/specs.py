@@ -1,0 +1,128 @@
+"""Command-line specs for the fuzzy partition, the action set and environments.
+
+Partition spec, one item for every observation dimension (``;``-separated), or one item for
+all of them:
+
+- ``N``: N evenly spaced triangular functions between the dimension's bounds;
+- ``LOW:HIGH:N``: N evenly spaced triangular functions between LOW and HIGH;
+- ``crisp``: one crisp set per integer state, for a dimension whose bounds are 0 and n - 1.
+
+Action spec, for a one-value Box action space: ``K`` evenly spaced values between the bounds,
+or an explicit list ``V1,V2,...``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mofql.fuzzy import CrispPartition, Partition, TriangularPartition
+
+
+def _count(text: str, what: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise ValueError(f"{what}: expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise ValueError(f"{what}: the count must be >= 1, got {n}")
+    return n
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"{what}: expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{what}: expected a finite number, got {text!r}")
+    return v
+
+
+def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partition] | None:
+    """Partitions for a Box observation space from a spec (see the module docstring)."""
+    if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+        raise ValueError("--partition needs a one-dimensional Box observation space")
+    n = observation_space.shape[0]
+    items = [s.strip() for s in spec.split(";") if s.strip()]
+    if len(items) == 1:
+        items = items * n
+    if len(items) != n:
+        raise ValueError(f"--partition gives {len(items)} items for {n} observation dimensions")
+    parts: list[Partition] = []
+    for i, item in enumerate(items):
+        what = f"--partition dimension {i} ({item!r})"
+        low = float(observation_space.low[i])
+        high = float(observation_space.high[i])
+        if item.lower() == "crisp":
+            if low != 0.0 or not math.isfinite(high) or high != math.floor(high):
+                raise ValueError(
+                    f"{what}: crisp needs integer bounds 0 to n - 1, got [{low}, {high}]"
+                )
+            parts.append(CrispPartition(int(high) + 1))
+            continue
+        fields = item.split(":")
+        if len(fields) == 1:
+            count = _count(fields[0], what)
+            if not (math.isfinite(low) and math.isfinite(high)):
+                raise ValueError(f"{what}: the dimension's bounds [{low}, {high}] are not finite; "
+                                 "give LOW:HIGH:N")  # fmt: skip
+            lo, hi = low, high
+        elif len(fields) == 3:
+            lo, hi = _number(fields[0], what), _number(fields[1], what)
+            count = _count(fields[2], what)
+        else:
+            raise ValueError(f"{what}: expected N, LOW:HIGH:N or crisp")
+        try:
+            parts.append(TriangularPartition.from_range(lo, hi, count))
+        except ValueError as exc:
+            raise ValueError(f"{what}: {exc}") from None
+    return parts
+
+
+def parse_actions(spec: str, action_space: gym.Space[Any]) -> np.ndarray:
+    """The action set for a one-value Box action space from a spec."""
+    if not isinstance(action_space, spaces.Box) or int(np.prod(action_space.shape)) != 1:
+        raise ValueError("--actions applies to a one-value Box action space only")
+    low = float(np.asarray(action_space.low).reshape(-1)[0])
+    high = float(np.asarray(action_space.high).reshape(-1)[0])
+    items = [s.strip() for s in spec.split(",") if s.strip()]
+    if len(items) == 1 and ":" not in items[0]:
+        try:
+            count = int(items[0])
+        except ValueError:
+            count = 0
+        if count >= 1 and str(count) == items[0]:
+            if not (math.isfinite(low) and math.isfinite(high)):
+                raise ValueError(f"--actions {spec!r}: the action bounds [{low}, {high}] are not "
+                                 "finite; list the values, e.g. 0,10,20")  # fmt: skip
+            return np.linspace(low, high, count)
+    values = np.array([_number(s, f"--actions value {s!r}") for s in items])
+    if len(values) == 0:
+        raise ValueError("--actions is empty")
+    outside = values[(values < low) | (values > high)]
+    if len(outside):
+        raise ValueError(
+            f"--actions value {outside[0]:g} lies outside the action bounds [{low}, {high}]"
+        )
+    return values
+
+
+def make_env(env_id: str, **kwargs: Any) -> gym.Env[Any, Any]:
+    """``gymnasium.make`` that also knows MO-Gymnasium's ids (imported when needed)."""
+    try:
+        return gym.make(env_id, **kwargs)
+    except gym.error.Error as first:
+        try:
+            import mo_gymnasium  # noqa: F401 - registers its environments
+        except ModuleNotFoundError:
+            raise ValueError(f"unknown environment {env_id!r} ({first}); MO-Gymnasium's "
+                             "environments need: pip install 'mofql[mo]'") from None  # fmt: skip
+        try:
+            return gym.make(env_id, disable_env_checker=True, **kwargs)
+        except gym.error.Error as exc:
+            raise ValueError(f"unknown environment {env_id!r} ({exc})") from None

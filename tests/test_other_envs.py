@@ -1,0 +1,108 @@
+"""``mofql train --env``: MO-Gymnasium environments, partition and action specs."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mofql.cli import main
+from mofql.experiments.specs import parse_actions, parse_partition
+from mofql.fuzzy import CrispPartition, TriangularPartition
+
+mo_gym = pytest.importorskip("mo_gymnasium")
+
+ENV_ARGS = {
+    "deep-sea-treasure-v0": ["--partition", "crisp", "--gamma", "0.9"],
+    "deep-sea-treasure-concave-v0": ["--partition", "crisp", "--gamma", "0.9"],
+    "water-reservoir-v0": [
+        "--partition",
+        "0:200:5",
+        "--actions",
+        "0,25,50,75,100",
+        "--ref=-200,-200",
+    ],
+    "mo-mountaincar-timemove-v0": [],
+    "mo-mountaincar-v0": [],
+}
+
+
+@pytest.mark.parametrize("env_id", list(ENV_ARGS))
+def test_each_listed_env_trains_through_the_cli(env_id: str, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        code = main(["train", "--env", env_id, *ENV_ARGS[env_id], "--epochs", "2", "--H", "3",
+                     "--kmax", "6", "--eval-every", "1", "--out", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["epochs"] == 2 and summary["env_steps"] > 0
+    assert np.isfinite(summary["hypervolume"])
+    assert (out / "front.png").is_file() and (out / "model.npz").is_file()
+    config = json.loads((out / "config.json").read_text())
+    assert config["env"]["id"] == env_id
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["evaluate", str(out)]) == 0  # the env is made again from its id
+
+
+def test_partition_specs() -> None:
+    env = mo_gym.make("mo-mountaincar-v0")
+    parts = parse_partition("4", env.observation_space)
+    assert [p.size for p in parts] == [4, 4]
+    low, high = env.observation_space.low, env.observation_space.high
+    assert parts[0] == TriangularPartition.from_range(float(low[0]), float(high[0]), 4)
+    parts = parse_partition("3; -1:1:5", env.observation_space)
+    assert parts[1] == TriangularPartition.from_range(-1.0, 1.0, 5)
+    dst = mo_gym.make("deep-sea-treasure-v0")
+    assert parse_partition("crisp", dst.observation_space) == [CrispPartition(12)] * 2
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("3;4;5", "gives 3 items for 2 observation dimensions"),
+        ("x", "dimension 0 \\('x'\\): expected a whole number"),
+        ("0", "the count must be >= 1"),
+        ("1:1:3", "dimension 0 .*high must be greater than low"),
+        ("1:2", "expected N, LOW:HIGH:N or crisp"),
+        ("crisp", "crisp needs integer bounds 0 to n - 1"),
+    ],
+)
+def test_bad_partition_specs_name_the_problem(spec: str, message: str) -> None:
+    env = mo_gym.make("mo-mountaincar-v0")
+    with pytest.raises(ValueError, match=message):
+        parse_partition(spec, env.observation_space)
+
+
+def test_action_specs() -> None:
+    from mofql.envs import ReachAvoidEnv
+
+    space = ReachAvoidEnv().action_space
+    np.testing.assert_allclose(parse_actions("3", space), [-np.pi / 6, 0, np.pi / 6])
+    np.testing.assert_allclose(parse_actions("-0.1,0,0.1", space), [-0.1, 0, 0.1])
+    with pytest.raises(ValueError, match="outside the action bounds"):
+        parse_actions("0,2", space)
+    with pytest.raises(ValueError, match="expected a number"):
+        parse_actions("a,b", space)
+    with pytest.raises(ValueError, match="one-value Box"):
+        parse_actions("3", mo_gym.make("mo-mountaincar-v0").action_space)
+    reservoir = mo_gym.make("water-reservoir-v0").action_space
+    with pytest.raises(ValueError, match="not finite; list the values"):
+        parse_actions("5", reservoir)
+
+
+def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for args, message in (
+        (["--env", "no-such-env-v0"], "unknown environment"),
+        (["--env", "water-reservoir-v0"], "infinite bound"),
+        (["--env", "water-reservoir-v0", "--partition", "0:200:5"], "give --actions"),
+        (["--ref", "a,b"], "--ref must be numbers"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["train", *args, "--epochs", "1", "--out", str(tmp_path / "x"), "--quiet"])
+        assert exit_info.value.code == 2
+        assert message in capsys.readouterr().err
