@@ -7,6 +7,7 @@ The package is organised as the algorithm is:
 - :mod:`mofql.selection`: the normalised-hypervolume softmax used to explore;
 - :mod:`mofql.fuzzy`: the Takagi-Sugeno fuzzy inference system (partitions, rules, firing);
 - :mod:`mofql.agents`: MOFQL, FQL and the weighted-sum baseline, policies and evaluation;
+- :mod:`mofql.metrics`: IGD and convex-hull support of fronts;
 - :mod:`mofql.envs`: the paper's reach-avoid game, registered as ``mofql/reach-avoid-v0``.
 """
 
