@@ -81,29 +81,28 @@ def nondominated_mask(points):
 
 
 @njit(cache=True)
-def set_add(V, W):
-    """V ⊕ W of (23): row i*h + j is V[i] + W[j]."""
+def _pairwise(V, W, sign):
+    """Row i*h + j is V[i] + sign * W[j] (sign is +1 or -1, so the sum is exact as written)."""
     m, n = V.shape
     h = W.shape[0]
     out = np.empty((m * h, n))
     for i in range(m):
         for j in range(h):
             for d in range(n):
-                out[i * h + j, d] = V[i, d] + W[j, d]
+                out[i * h + j, d] = V[i, d] + sign * W[j, d]
     return out
+
+
+@njit(cache=True)
+def set_add(V, W):
+    """V ⊕ W of (23): row i*h + j is V[i] + W[j]."""
+    return _pairwise(V, W, 1.0)
 
 
 @njit(cache=True)
 def set_sub(V, W):
     """V ⊖ W of (23): row i*h + j is V[i] - W[j]."""
-    m, n = V.shape
-    h = W.shape[0]
-    out = np.empty((m * h, n))
-    for i in range(m):
-        for j in range(h):
-            for d in range(n):
-                out[i * h + j, d] = V[i, d] - W[j, d]
-    return out
+    return _pairwise(V, W, -1.0)
 
 
 # --------------------------------------------------------------------------------------------
