@@ -7,7 +7,9 @@ many weight vectors as MOFQL extracts policies, sharing the same total number of
 steps. Printed per method: hypervolume, number of distinct front points, IGD to the true front
 (where the environment knows it), and wall time; for Deep Sea Treasure also how many of the
 method's front points are true front points that no weighted sum can reach (off the convex
-hull). Results are printed as Markdown tables, whichever way they come out.
+hull). MOFQL's front is read out both by the paper's per-rule angle extraction and by policy
+tracking (``mofql.agents.tracking``). Results are printed as Markdown tables, whichever way
+they come out.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, hypervolume
 from mofql.agents.policy import evaluate_policies
+from mofql.agents.tracking import evaluate_tracking
 from mofql.experiments.specs import make_env, parse_partition
 from mofql.metrics import convex_hull_supported, igd
 from mofql.pareto import nondominated
@@ -83,8 +86,13 @@ def main() -> None:
             seconds = time.perf_counter() - t0
             pts = front_points(result.returns)
             off = sum(tuple(p) in concave for p in pts)
-            print(f"| MOFQL | {seed} | {result.hypervolume:.2f} | {len(pts)} | "
+            print(f"| MOFQL, angle extraction | {seed} | {result.hypervolume:.2f} | {len(pts)} | "
                   f"{igd(pts, truth):.3f} | {off} | {budget:,} | {seconds:.1f} |")  # fmt: skip
+            tracked = evaluate_tracking(agent, ref=ref)
+            pts = front_points(tracked.returns)
+            off = sum(tuple(p) in concave for p in pts)
+            print(f"| MOFQL, policy tracking | {seed} | {tracked.hypervolume:.2f} | {len(pts)} | "
+                  f"{igd(pts, truth):.3f} | {off} | {budget:,} | |")  # fmt: skip
             n_weights = len(agent.global_policies())
             weights = np.array(
                 [[np.cos(a), np.sin(a)] for a in np.linspace(0, np.pi / 2, n_weights)]

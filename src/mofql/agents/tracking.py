@@ -1,0 +1,95 @@
+"""Policy tracking: follow a chosen return vector through the episode (after Pareto Q-learning).
+
+The per-rule angle extraction of the paper (Section 4.5) gives every rule its action on its own,
+which in a tabular world can mix trade-offs along the way. Tracking instead picks a target
+vector V at the start state and, at every step, takes the action whose Q-set holds the vector
+nearest to V, then updates the target to what is left to collect: V <- (V - r) / gamma. This
+is meant for deterministic environments with crisp (tabular) states, where each state fires one
+rule; with fuzzy inputs the rule of largest firing strength stands for the state.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mofql._validation import FloatArray, as_points
+from mofql.agents.kernels import choose_directions
+from mofql.agents.mofql import MOFQL
+from mofql.agents.policy import Evaluation, default_reference
+from mofql.agents.spaces import env_action, observation_vector
+from mofql.pareto import hypervolume, nondominated_mask
+
+
+def _dominant_rule(agent: MOFQL, obs: Any) -> int:
+    index, strength = agent.rule_base.fire(observation_vector(obs, agent.rule_base.n_inputs))
+    return int(index[int(np.argmax(strength))])
+
+
+def default_targets(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+    """The start state's G* vectors chosen by the extraction directions (one per direction,
+    duplicates removed): the same trade-offs the angle extraction aims at."""
+    probe = copy.deepcopy(agent.env if env is None else env)
+    obs, _ = probe.reset()
+    front, _ = agent.global_set(_dominant_rule(agent, obs))
+    angles, weights, _ = agent.extraction_directions()
+    chosen = choose_directions(front, angles, weights)
+    return np.unique(front[chosen], axis=0)
+
+
+def track(
+    agent: MOFQL,
+    target: Any,
+    env: gym.Env[Any, Any] | None = None,
+    *,
+    max_steps: int = 10_000,
+) -> tuple[FloatArray, int]:
+    """Run one episode following ``target``; return its discounted return and its length."""
+    probe = copy.deepcopy(agent.env if env is None else env)
+    goal = np.asarray(target, dtype=np.float64).reshape(-1)
+    if goal.shape != (agent.n_objectives,) or not np.all(np.isfinite(goal)):
+        raise ValueError(f"target must be {agent.n_objectives} finite values")
+    gamma = float(agent.config.gamma)
+    obs, _ = probe.reset()
+    total = np.zeros(agent.n_objectives)
+    discount = 1.0
+    steps = 0
+    while steps < max_steps:
+        rule = _dominant_rule(agent, obs)
+        best_action, best_gap = 0, np.inf
+        for a in range(agent.counts.shape[1]):
+            q = agent.q_set(rule, a)
+            gap = float(np.min(np.sum((q - goal) ** 2, axis=1)))
+            if gap < best_gap:  # ties: the lower action
+                best_action, best_gap = a, gap
+        output = np.array([best_action]) if agent.discrete else agent.action_values[best_action]
+        action = env_action(output.astype(np.float64), probe.action_space, agent.discrete)
+        obs, reward, terminated, truncated, _ = probe.step(action)
+        r = np.asarray(reward, dtype=np.float64).reshape(-1)
+        total += discount * r
+        discount *= gamma
+        steps += 1
+        if terminated or truncated:
+            break
+        if gamma > 0:
+            goal = (goal - r) / gamma
+    return total, steps
+
+
+def evaluate_tracking(
+    agent: MOFQL, env: gym.Env[Any, Any] | None = None, *, targets: Any = None, ref: Any = None
+) -> Evaluation:
+    """Discounted returns of tracking each target (default :func:`default_targets`), their
+    front and its hypervolume."""
+    goals = default_targets(agent, env) if targets is None else as_points(targets, "targets")
+    returns = np.array([track(agent, g, env)[0] for g in goals])
+    reference = (
+        default_reference(agent.env if env is None else env, agent.config.gamma)
+        if ref is None
+        else np.asarray(ref, dtype=np.float64)
+    )
+    mask = nondominated_mask(returns)
+    return Evaluation(returns, mask, hypervolume(returns[mask], reference), reference, 1)

@@ -1,0 +1,41 @@
+"""Policy tracking reaches the trade-off that per-rule angle extraction misses on a chain."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mofql import MOFQL, MOFQLConfig
+from mofql.agents.tracking import default_targets, evaluate_tracking, track
+from toy_envs import ChainEnv
+
+
+def trained_chain() -> MOFQL:
+    cfg = MOFQLConfig(gamma=0.9, tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=600, H=3,
+                      n_policies=5)  # fmt: skip
+    agent = MOFQL(ChainEnv(), cfg, seed=2)
+    agent.learn()
+    return agent
+
+
+def test_tracking_follows_the_chosen_return() -> None:
+    agent = trained_chain()
+    # (0.45, 0.45): right at s0, then right at s1. Tracking gets it exactly.
+    ret, steps = track(agent, [0.45, 0.45])
+    np.testing.assert_allclose(ret, [0.45, 0.45], atol=1e-9)
+    assert steps == 2
+    ret, _ = track(agent, [1.0, 0.0])
+    np.testing.assert_allclose(ret, [1.0, 0.0], atol=1e-9)
+    ret, _ = track(agent, [0.0, 0.9])
+    np.testing.assert_allclose(ret, [0.0, 0.9], atol=1e-9)
+
+
+def test_tracking_front_holds_the_concave_point_angle_extraction_misses() -> None:
+    agent = trained_chain()
+    angle = agent.evaluate(ref=[0, 0], episodes=1).returns
+    # The per-rule choice at s1 ties (0, 1) and (0.5, 0.5) at 45 degrees and takes the former:
+    # no extracted policy returns (0.45, 0.45).
+    assert not np.any(np.all(np.isclose(angle, [0.45, 0.45]), axis=1))
+    tracked = evaluate_tracking(agent, ref=[0, 0])
+    assert np.any(np.all(np.isclose(tracked.returns, [0.45, 0.45]), axis=1))
+    assert tracked.hypervolume > agent.evaluate(ref=[0, 0], episodes=1).hypervolume
+    assert len(default_targets(agent)) >= 3
