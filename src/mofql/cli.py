@@ -222,11 +222,12 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     )
     print(
         f"{summary['env_steps']:,} env steps in {summary['training_seconds']:.1f} s "
-        f"({summary['steps_per_second']:,.0f} steps/s)"
+        f"({summary['steps_per_second']:,.0f} steps/s; the first epoch, "
+        f"{summary['first_epoch_seconds']:.1f} s, includes loading or compiling the kernels)"
     )
     plots = summary.get("plots")
     if isinstance(plots, str):
-        print(f"plots {plots} (pip install 'mofql[plot]')")
+        print(f"plots {plots}")
     return 0
 
 

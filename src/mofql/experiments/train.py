@@ -139,13 +139,23 @@ def train_run(
         "env_steps": steps,
         "training_seconds": learn_seconds,
         "wall_seconds": train_seconds,
-        "steps_per_second": steps / learn_seconds if learn_seconds > 0 else math.nan,
+        # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
+        "first_epoch_seconds": float(history.seconds[0]) if len(history) else math.nan,
+        "steps_per_second": _rate(history.steps, history.seconds),
         "seed": seed,
     }
     write_json(folder / "summary.json", summary)
     if plots:
         summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
     return summary
+
+
+def _rate(steps: list[int], seconds: list[float]) -> float:
+    """Env steps per second, without the first epoch when there are more."""
+    if len(steps) > 1:
+        steps, seconds = steps[1:], seconds[1:]
+    total = float(sum(seconds))
+    return float(sum(steps)) / total if total > 0 else math.nan
 
 
 def write_front(path: Path, agent: MOFQL, evaluation: Evaluation) -> None:
