@@ -181,14 +181,10 @@ def evaluate_policies(
     if n_episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     probe = copy.deepcopy(env)
+    seeds = [EVALUATION_SEED_BASE + k if random_start else None for k in range(n_episodes)]
     rows = []
     for policy in policies:
-        episode_returns = [
-            rollout(probe, policy, gamma, seed=EVALUATION_SEED_BASE + k if random_start else None)[
-                0
-            ]
-            for k in range(n_episodes)
-        ]
+        episode_returns = [rollout(probe, policy, gamma, seed=seed)[0] for seed in seeds]
         rows.append(np.mean(episode_returns, axis=0))
     returns = np.array(rows)
     reference = default_reference(env, gamma) if ref is None else as_vector(ref, "ref")
