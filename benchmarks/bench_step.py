@@ -108,6 +108,9 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
     x_arr, r_arr = np.array(xs), np.array(rs)
     q0, c0 = agent.q_sets.copy(), agent.counts.copy()
     rb = agent.rule_base
+    # The replay draws without refills: give it a buffer long enough for every step.
+    uniforms = agent.rng.random(len(x_arr) * 2 * rb.max_fired + 16)
+    upos = np.zeros(1, dtype=np.int64)
     results: dict[int, float] = {}
     for stage in range(6):
         times = []
@@ -115,11 +118,12 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
             agent.q_sets[...] = q0
             agent.counts[...] = c0
             agent._cur_count[0] = 0
+            upos[0] = 0
             t0 = time.perf_counter()
             _drive(stage, x_arr, r_arr, agent.q_sets, agent.counts, rb.centres, rb.offsets,
                    rb.kinds, rb.strides, agent._cur_index, agent._cur_strength, agent._cur_choice,
                    agent._cur_count, agent._next_index, agent._next_strength, agent._fparams,
-                   agent._iparams, agent._fixed_ref, agent.angles, agent.weights, agent.rng,
+                   agent._iparams, agent._fixed_ref, agent.angles, agent.weights, uniforms, upos,
                    agent._union, agent._owner, agent._scores, agent._probs, agent._q_star,
                    agent._candidates)  # fmt: skip
             times.append((time.perf_counter() - t0) / len(x_arr) * 1e6)
@@ -139,7 +143,7 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
 def _drive(
     stage, xs, rs, q_sets, counts, centres, offsets, kinds, strides, cur_index, cur_strength,
     cur_choice, cur_count, next_index, next_strength, fparams, iparams, fixed_ref, angles,
-    weights, rng, union, owner, scores, probs, q_star, candidates,
+    weights, uniforms, upos, union, owner, scores, probs, q_star, candidates,
 ):  # fmt: skip
     gamma = fparams[ak.F_GAMMA]
     for t in range(xs.shape[0]):
@@ -179,8 +183,8 @@ def _drive(
             cur_strength[e] = next_strength[e]
         if stage >= 1:
             ak.select_actions(
-                q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams, fixed_ref, rng,
-                union, owner, scores, probs,
+                q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams, fixed_ref,
+                uniforms, upos, union, owner, scores, probs,
             )  # fmt: skip
 
 

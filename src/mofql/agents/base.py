@@ -23,6 +23,7 @@ from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv
 from mofql.fuzzy import Partition, RuleBase
 
 MODEL_FORMAT = "mofql-model"
+UNIFORM_BUFFER = 4096
 MODEL_FORMAT_VERSION = 1
 
 
@@ -161,6 +162,9 @@ class FuzzyAgent:
         self.epochs_trained = 0
         self._env_seeded = False
         rb = self.rule_base
+        self._draws_per_step = 2 * rb.max_fired
+        self._uniforms = np.zeros(max(UNIFORM_BUFFER, 4 * self._draws_per_step))
+        self._upos = np.array([len(self._uniforms)], dtype=np.int64)  # empty until first use
         self._cur_index = np.zeros(rb.max_fired, dtype=np.int64)
         self._cur_strength = np.zeros(rb.max_fired)
         self._cur_choice = np.zeros(rb.max_fired, dtype=np.int64)
@@ -173,6 +177,21 @@ class FuzzyAgent:
         self._fparams[kernels.F_TAU] = config.tau
         self._fparams[kernels.F_EPSILON] = config.epsilon
         self._iparams[kernels.I_DISCRETE] = int(self.discrete)
+
+    def _ensure_uniforms(self) -> None:
+        """Top up the uniform buffer so that one step's draws are there (kernels read it).
+
+        The unread values move to the front and new ones from ``self.rng`` follow, so the
+        kernels consume the Generator's stream in order, as if they drew from it directly.
+        """
+        pos = int(self._upos[0])
+        size = len(self._uniforms)
+        if size - pos >= self._draws_per_step:
+            return
+        left = size - pos
+        self._uniforms[:left] = self._uniforms[pos:]
+        self._uniforms[left:] = self.rng.random(size - left)
+        self._upos[0] = 0
 
     # ---- hooks of the concrete agents ---------------------------------------------------
 
@@ -319,7 +338,12 @@ class FuzzyAgent:
         if stem.suffix in (".npz", ".json"):
             stem = stem.with_suffix("")
         npz_path, json_path = stem.with_suffix(".npz"), stem.with_suffix(".json")
-        arrays = {"action_values": self.action_values, **self._arrays()}
+        arrays = {
+            "action_values": self.action_values,
+            "uniforms": self._uniforms,
+            "uniforms_position": self._upos,
+            **self._arrays(),
+        }
         import numba
 
         meta = {
@@ -388,7 +412,13 @@ class FuzzyAgent:
 
         return make_env(record["id"], **record.get("kwargs", {}))
 
-    def _restore_common(self, meta: dict[str, Any]) -> None:
+    def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         self.epochs_trained = int(meta["epochs_trained"])
         self._env_seeded = bool(meta.get("env_seeded", self.epochs_trained > 0))
         self.rng.bit_generator.state = meta["rng_state"]
+        uniforms = arrays.get("uniforms")
+        position = arrays.get("uniforms_position")
+        if uniforms is None or position is None or uniforms.shape != self._uniforms.shape:
+            raise ValueError("the model's random-stream buffer is missing or has the wrong size")
+        self._uniforms[...] = uniforms
+        self._upos[...] = position

@@ -81,22 +81,24 @@ class FQL(FuzzyAgent):
         return self._reward
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        self._ensure_uniforms()
         rb = self.rule_base
         kernels.fql_begin(
             x, self.q, rb.centres, rb.offsets, rb.kinds, rb.strides, self._cur_index,
             self._cur_strength, self._cur_choice, self._cur_count, self._fparams,
-            self._iparams, self.action_values, self.rng, self._probs, out,
+            self._iparams, self.action_values, self._uniforms, self._upos, self._probs, out,
         )  # fmt: skip
 
     def _step(
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:
+        self._ensure_uniforms()
         rb = self.rule_base
         kernels.fql_step(
             x, float(reward[0]), terminated, done, self.q, rb.centres, rb.offsets, rb.kinds,
             rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
             self._cur_count, self._next_index, self._next_strength, self._fparams,
-            self._iparams, self.action_values, self.rng, self._probs, out,
+            self._iparams, self.action_values, self._uniforms, self._upos, self._probs, out,
         )  # fmt: skip
 
     def greedy_policy(self) -> FuzzyPolicy:
@@ -144,7 +146,7 @@ class FQL(FuzzyAgent):
         if "q" not in arrays or arrays["q"].shape != agent.q.shape:
             raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
         agent.q[...] = arrays["q"]
-        agent._restore_common(meta)
+        agent._restore_common(meta, arrays)
         return agent
 
 

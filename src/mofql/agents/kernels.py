@@ -11,7 +11,10 @@ every G*_l, is kept sorted by ascending objective 1 (see the fast paths of
 :mod:`mofql.pareto.kernels`), so an update's result does not depend on the order in which its
 candidates were generated. Scalar parameters travel in two small
 arrays (``fparams``, ``iparams``) whose slots are named below; the per-step scratch buffers are
-allocated once by the caller.
+allocated once by the caller. Random draws come from ``uniforms``, a buffer that the agent
+fills from its ``numpy.random.Generator`` (``upos`` is the next position): the same stream as
+drawing from the Generator one value at a time, without passing the Generator into every call
+(which costs numba several microseconds).
 """
 
 from __future__ import annotations
@@ -64,10 +67,18 @@ N_IPARAMS = 5
 # ---------------------------------------------------------------------------------------------
 
 
+@njit(cache=True, inline="always")
+def next_uniform(uniforms, upos):
+    """The next draw of the agent's uniform stream (filled from its numpy Generator)."""
+    u = uniforms[upos[0]]
+    upos[0] += 1
+    return u
+
+
 @njit(cache=True)
-def sample_index(probs, n, rng):
+def sample_index(probs, n, uniforms, upos):
     """Draw an index from the first ``n`` probabilities."""
-    u = rng.random()
+    u = next_uniform(uniforms, upos)
     acc = 0.0
     for i in range(n):
         acc += probs[i]
@@ -77,7 +88,7 @@ def sample_index(probs, n, rng):
 
 
 @njit(cache=True)
-def argmax_random_tie(values, n, rng):
+def argmax_random_tie(values, n, uniforms, upos):
     """Index of the largest of the first ``n`` values, uniform among ties."""
     best = values[0]
     for i in range(1, n):
@@ -87,7 +98,7 @@ def argmax_random_tie(values, n, rng):
     for i in range(n):
         if values[i] == best:
             ties += 1
-    pick = min(int(rng.random() * ties), ties - 1)
+    pick = min(int(next_uniform(uniforms, upos) * ties), ties - 1)
     for i in range(n):
         if values[i] == best:
             if pick == 0:
@@ -205,7 +216,8 @@ def select_actions(
     fparams,
     iparams,
     fixed_ref,
-    rng,
+    uniforms,
+    upos,
     union,
     owner,
     scores,
@@ -253,19 +265,19 @@ def select_actions(
                 # (19) into probs, then (18) back into scores: no allocation.
                 normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
                 softmax_kernel(probs[:n_act], tau, scores[:n_act])
-                choice[e] = sample_index(scores, n_act, rng)
+                choice[e] = sample_index(scores, n_act, uniforms, upos)
                 continue
         else:
             c = rule_union(q_sets, counts, rule, union, owner)
             cardinalities(union, owner, c, n_act, scores)
-        if rng.random() < epsilon:
-            choice[e] = min(int(rng.random() * n_act), n_act - 1)
+        if next_uniform(uniforms, upos) < epsilon:
+            choice[e] = min(int(next_uniform(uniforms, upos) * n_act), n_act - 1)
         elif selector == PARETO:
             for a in range(n_act):
                 scores[a] = 1.0 if scores[a] > 0.0 else 0.0
-            choice[e] = argmax_random_tie(scores, n_act, rng)
+            choice[e] = argmax_random_tie(scores, n_act, uniforms, upos)
         else:
-            choice[e] = argmax_random_tie(scores, n_act, rng)
+            choice[e] = argmax_random_tie(scores, n_act, uniforms, upos)
 
 
 @njit(cache=True)
@@ -334,7 +346,8 @@ def mofql_begin(
     iparams,
     fixed_ref,
     action_values,
-    rng,
+    uniforms,
+    upos,
     union,
     owner,
     scores,
@@ -353,7 +366,8 @@ def mofql_begin(
         fparams,
         iparams,
         fixed_ref,
-        rng,
+        uniforms,
+        upos,
         union,
         owner,
         scores,
@@ -388,7 +402,8 @@ def mofql_step(
     angles,
     weights,
     action_values,
-    rng,
+    uniforms,
+    upos,
     union,
     owner,
     scores,
@@ -432,7 +447,8 @@ def mofql_step(
             fparams,
             iparams,
             fixed_ref,
-            rng,
+            uniforms,
+            upos,
             union,
             owner,
             scores,
@@ -449,18 +465,18 @@ def mofql_step(
 
 
 @njit(cache=True)
-def fql_select(q, index, count, choice, fparams, iparams, rng, probs):
+def fql_select(q, index, count, choice, fparams, iparams, uniforms, upos, probs):
     """Softmax (4) or epsilon-greedy (5) over each fired rule's q-values."""
     n_act = q.shape[1]
     for e in range(count):
         rule = index[e]
         if iparams[I_SELECTOR] == FQL_SOFTMAX:
             softmax_kernel(q[rule], fparams[F_TAU], probs[:n_act])
-            choice[e] = sample_index(probs, n_act, rng)
-        elif rng.random() < fparams[F_EPSILON]:
-            choice[e] = min(int(rng.random() * n_act), n_act - 1)
+            choice[e] = sample_index(probs, n_act, uniforms, upos)
+        elif next_uniform(uniforms, upos) < fparams[F_EPSILON]:
+            choice[e] = min(int(next_uniform(uniforms, upos) * n_act), n_act - 1)
         else:
-            choice[e] = argmax_random_tie(q[rule], n_act, rng)
+            choice[e] = argmax_random_tie(q[rule], n_act, uniforms, upos)
 
 
 @njit(cache=True)
@@ -478,13 +494,14 @@ def fql_begin(
     fparams,
     iparams,
     action_values,
-    rng,
+    uniforms,
+    upos,
     probs,
     out,
 ):
     n = fire(x, centres, offsets, kinds, strides, cur_index, cur_strength)
     cur_count[0] = n
-    fql_select(q, cur_index, n, cur_choice, fparams, iparams, rng, probs)
+    fql_select(q, cur_index, n, cur_choice, fparams, iparams, uniforms, upos, probs)
     controller_output(
         cur_index, cur_strength, n, cur_choice, action_values, iparams[I_DISCRETE], out
     )
@@ -510,7 +527,8 @@ def fql_step(
     fparams,
     iparams,
     action_values,
-    rng,
+    uniforms,
+    upos,
     probs,
     out,
 ):
@@ -531,7 +549,7 @@ def fql_step(
         cur_index[e] = next_index[e]
         cur_strength[e] = next_strength[e]
     if not done:
-        fql_select(q, cur_index, n_next, cur_choice, fparams, iparams, rng, probs)
+        fql_select(q, cur_index, n_next, cur_choice, fparams, iparams, uniforms, upos, probs)
         controller_output(
             cur_index, cur_strength, n_next, cur_choice, action_values, iparams[I_DISCRETE], out
         )

@@ -113,17 +113,19 @@ class MOFQL(FuzzyAgent):
     # ---- the learning step ----------------------------------------------------------------
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        self._ensure_uniforms()
         rb = self.rule_base
         kernels.mofql_begin(
             x, self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
             self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
-            self._fparams, self._iparams, self._fixed_ref, self.action_values, self.rng,
-            self._union, self._owner, self._scores, self._probs, out,
+            self._fparams, self._iparams, self._fixed_ref, self.action_values, self._uniforms,
+            self._upos, self._union, self._owner, self._scores, self._probs, out,
         )  # fmt: skip
 
     def _step(
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:
+        self._ensure_uniforms()
         rb = self.rule_base
         if reward.shape[0] != self.n_objectives:
             raise ValueError(
@@ -135,8 +137,8 @@ class MOFQL(FuzzyAgent):
             rb.kinds, rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
             self._cur_count, self._next_index, self._next_strength, self._fparams,
             self._iparams, self._fixed_ref, self.angles, self.weights, self.action_values,
-            self.rng, self._union, self._owner, self._scores, self._probs, self._q_star,
-            self._candidates, out,
+            self._uniforms, self._upos, self._union, self._owner, self._scores, self._probs,
+            self._q_star, self._candidates, out,
         )  # fmt: skip
 
     def _mean_q_size(self) -> float:
@@ -274,5 +276,5 @@ class MOFQL(FuzzyAgent):
                 raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
         agent.q_sets[...] = arrays["q_sets"]
         agent.counts[...] = arrays["counts"]
-        agent._restore_common(meta)
+        agent._restore_common(meta, arrays)
         return agent
