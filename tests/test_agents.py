@@ -233,6 +233,19 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     np.testing.assert_array_equal(agent.q_sets, loaded.q_sets)
 
 
+def test_models_without_the_uniform_buffer_still_load(tmp_path: Path) -> None:
+    # Models written before the buffer existed keep only the Generator state: an empty buffer.
+    agent = MOFQL(ReachAvoidEnv(max_steps=50), small_game_config(), seed=3)
+    agent.learn(1)
+    agent.save(tmp_path / "m")
+    with np.load(tmp_path / "m.npz") as data:
+        kept = {k: data[k] for k in data.files if not k.startswith("uniforms")}
+    np.savez(tmp_path / "m.npz", **kept)
+    loaded = MOFQL.load(tmp_path / "m")
+    assert loaded._upos[0] == len(loaded._uniforms)
+    np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
+
+
 def test_fql_save_load(tmp_path: Path) -> None:
     agent = FQL(ReachAvoidEnv(max_steps=60), FQLConfig(epochs=2), weights=[0.5, 0.5], seed=1)
     agent.learn()

@@ -418,7 +418,12 @@ class FuzzyAgent:
         self.rng.bit_generator.state = meta["rng_state"]
         uniforms = arrays.get("uniforms")
         position = arrays.get("uniforms_position")
+        if uniforms is None and position is None:
+            # Written before the buffer existed: its Generator state is all there is, which is
+            # an empty buffer.
+            self._upos[0] = len(self._uniforms)
+            return
         if uniforms is None or position is None or uniforms.shape != self._uniforms.shape:
-            raise ValueError("the model's random-stream buffer is missing or has the wrong size")
+            raise ValueError("the model's random-stream buffer is incomplete or has the wrong size")
         self._uniforms[...] = uniforms
         self._upos[...] = position
