@@ -330,6 +330,19 @@ def update_rule(q_sets, counts, rule, action, phi, reward, q_star, fparams, ipar
 
 
 @njit(cache=True)
+def choose_and_output(
+    q_sets, counts, index, strength, count, choice, fparams, iparams, fixed_ref, action_values,
+    uniforms, upos, union, owner, scores, probs, out,
+):  # fmt: skip
+    """Choose every fired rule's action (SPEC 5.1), then write the controller's output (2)."""
+    select_actions(
+        q_sets, counts, index, count, choice, fparams, iparams, fixed_ref, uniforms, upos,
+        union, owner, scores, probs,
+    )  # fmt: skip
+    controller_output(index, strength, count, choice, action_values, iparams[I_DISCRETE], out)
+
+
+@njit(cache=True)
 def mofql_begin(
     x,
     q_sets,
@@ -357,25 +370,10 @@ def mofql_begin(
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     n = fire(x, centres, offsets, kinds, strides, cur_index, cur_strength)
     cur_count[0] = n
-    select_actions(
-        q_sets,
-        counts,
-        cur_index,
-        n,
-        cur_choice,
-        fparams,
-        iparams,
-        fixed_ref,
-        uniforms,
-        upos,
-        union,
-        owner,
-        scores,
-        probs,
-    )
-    controller_output(
-        cur_index, cur_strength, n, cur_choice, action_values, iparams[I_DISCRETE], out
-    )
+    choose_and_output(
+        q_sets, counts, cur_index, cur_strength, n, cur_choice, fparams, iparams, fixed_ref,
+        action_values, uniforms, upos, union, owner, scores, probs, out,
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -438,25 +436,10 @@ def mofql_step(
         cur_index[e] = next_index[e]
         cur_strength[e] = next_strength[e]
     if not done:
-        select_actions(
-            q_sets,
-            counts,
-            cur_index,
-            n_next,
-            cur_choice,
-            fparams,
-            iparams,
-            fixed_ref,
-            uniforms,
-            upos,
-            union,
-            owner,
-            scores,
-            probs,
-        )
-        controller_output(
-            cur_index, cur_strength, n_next, cur_choice, action_values, iparams[I_DISCRETE], out
-        )
+        choose_and_output(
+            q_sets, counts, cur_index, cur_strength, n_next, cur_choice, fparams, iparams,
+            fixed_ref, action_values, uniforms, upos, union, owner, scores, probs, out,
+        )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------
