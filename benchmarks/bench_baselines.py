@@ -53,12 +53,46 @@ def front_points(returns: np.ndarray) -> np.ndarray:
     return np.unique(np.round(nondominated(returns), 9), axis=0)
 
 
+def reach_avoid_rows(epochs: int, seeds: int) -> None:
+    """The paper's game: no known front, so HV and front size only (reference (-2.5, -2.5))."""
+    from mofql.envs import REACH_AVOID_ID
+
+    ref = np.array([-2.5, -2.5])
+    print(f"\n### reach-avoid (gamma = 0.8, reference (-2.5, -2.5), {epochs} MOFQL epochs)\n")
+    print("| method | seed | HV | front points | env steps | seconds |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: |")
+    for seed in range(seeds):
+        t0 = time.perf_counter()
+        agent = MOFQL(make_env(REACH_AVOID_ID), MOFQLConfig(epochs=epochs), seed=seed)
+        budget = int(sum(agent.learn().steps))
+        result = agent.evaluate(ref=ref)
+        seconds = time.perf_counter() - t0
+        print(f"| MOFQL, angle extraction | {seed} | {result.hypervolume:.3f} | "
+              f"{len(front_points(result.returns))} | {budget:,} | {seconds:.0f} |")  # fmt: skip
+        angles = np.linspace(0, np.pi / 4, len(agent.global_policies()))
+        weights = np.c_[np.cos(angles), np.sin(angles)]
+        t0 = time.perf_counter()
+        fql_config = FQLConfig(gamma=0.8, epochs=epochs, selector="epsilon-greedy", epsilon=0.1)
+        agents = fql_within_budget(REACH_AVOID_ID, weights, fql_config, budget, seed, None)
+        policies = [a.greedy_policy() for a in agents]
+        evaluation = evaluate_policies(make_env(REACH_AVOID_ID), policies, 0.8, ref=ref)
+        seconds = time.perf_counter() - t0
+        print(f"| weighted-sum FQL ({len(weights)} weights) | {seed} | "
+              f"{evaluation.hypervolume:.3f} | {len(front_points(evaluation.returns))} | "
+              f"{budget:,} | {seconds:.0f} |")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=2000)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument(
+        "--reach-avoid-epochs", type=int, default=0, help="also run the game (0: skip it)"
+    )
     args = parser.parse_args()
     warnings.simplefilter("ignore")
+    if args.reach_avoid_epochs > 0:
+        reach_avoid_rows(args.reach_avoid_epochs, args.seeds)
     for env_id, setting in ENVS.items():
         env = make_env(env_id)
         gamma = setting["gamma"]
