@@ -190,7 +190,7 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
     best = []
     for g, h in sorted({(k[0], k[2]) for k in mean if k[0] > 0 and k[3] == 30}):
         cands = {k[1]: v for k, v in mean.items() if _close(k[0], g) and k[2] == h and k[3] == 30}
-        if len(cands) >= 2:
+        if len(cands) >= 3:  # a best temperature needs a few to choose from
             best.append((g, h, max(cands, key=lambda t: cands[t])))
     if best:
         hits = sum(_close(t, 2.0) for _, _, t in best)
@@ -199,7 +199,10 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
         out.append(f"- **tau = 2 gives the best HV for gamma > 0**: {verdict}; tau = 2 is best in "
                    f"{hits} of {len(best)} (gamma, H) cases. Best tau: {detail}.")  # fmt: skip
     else:
-        out.append("- **tau = 2 gives the best HV for gamma > 0**: not enough runs to tell.")
+        out.append(
+            "- **tau = 2 gives the best HV for gamma > 0**: not enough runs to tell (a case needs"
+            " at least three temperatures)."
+        )
     # 4. H barely matters.
     spreads = []
     for g, t in sorted({(k[0], k[1]) for k in mean if k[3] == 30}):
