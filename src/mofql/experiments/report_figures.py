@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from mofql.experiments.report import RunResult, run_hypervolume
+from mofql.experiments.report import RunResult, _close, run_hypervolume
 from mofql.pareto import direction_angles, nondominated_mask
 
 GAMMAS = (0.0, 0.2, 0.4, 0.6, 0.8)
@@ -22,10 +22,6 @@ def _plt() -> Any:
     from mofql.plots import _pyplot
 
     return _pyplot()
-
-
-def _close(a: float, b: float) -> bool:
-    return abs(a - b) < 1e-9
 
 
 def _find(runs: list[RunResult], **want: float) -> list[RunResult]:
