@@ -33,7 +33,7 @@ from mofql.agents import kernels as ak
 from mofql.agents.plain import PlainMOFQL
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
-from mofql.pareto.kernels import nondominated_sorted_2d, prune_sorted_2d
+from mofql.pareto import kernels as pk
 
 PAPER_EPOCHS = 2000
 
@@ -125,7 +125,7 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
                    agent._cur_count, agent._next_index, agent._next_strength, agent._fparams,
                    agent._iparams, agent._fixed_ref, agent.angles, agent.weights, uniforms, upos,
                    agent._union, agent._owner, agent._scores, agent._probs, agent._q_star,
-                   agent._candidates)  # fmt: skip
+                   agent._fwork, agent._iwork)  # fmt: skip
             times.append((time.perf_counter() - t0) / len(x_arr) * 1e6)
         results[stage] = median(times)
     agent.q_sets[...] = q0
@@ -143,15 +143,16 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
 def _drive(
     stage, xs, rs, q_sets, counts, centres, offsets, kinds, strides, cur_index, cur_strength,
     cur_choice, cur_count, next_index, next_strength, fparams, iparams, fixed_ref, angles,
-    weights, uniforms, upos, union, owner, scores, probs, q_star, candidates,
+    weights, uniforms, upos, union, owner, scores, probs, q_star, fw, iw,
 ):  # fmt: skip
+    # The two-objective row-pairing update of mofql.agents.kernels.update_rule, cut into stages.
     gamma = fparams[ak.F_GAMMA]
     for t in range(xs.shape[0]):
         n_next = fire(xs[t], centres, offsets, kinds, strides, next_index, next_strength)
         if stage >= 2:
             ak.global_q_star(
                 q_sets, counts, next_index, next_strength, n_next, angles, weights, union,
-                owner, q_star,
+                owner, q_star, fw, iw,
             )  # fmt: skip
         if stage >= 3:
             for e in range(cur_count[0]):
@@ -162,21 +163,24 @@ def _drive(
                 q = q_sets[rule, action]
                 m = 0
                 for j in range(q_star.shape[0]):
+                    iw[pk.W_RUNS, j] = m
+                    target_x = rs[t, 0] + gamma * q_star[j, 0]
+                    target_y = rs[t, 1] + gamma * q_star[j, 1]
                     for i in range(c):
-                        for d in range(2):
-                            target = rs[t, d] + gamma * q_star[j, d]
-                            candidates[m, d] = q[i, d] + step * (target - q[i, d])
+                        fw[pk.W_AX, m] = q[i, 0] + step * (target_x - q[i, 0])
+                        fw[pk.W_AY, m] = q[i, 1] + step * (target_y - q[i, 1])
+                        iw[pk.W_AO, m] = 0
                         m += 1
                 if stage >= 4:
-                    index = np.empty(m, dtype=np.int64)
-                    k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
-                    front = candidates[index[:k]]
+                    k = ak.sorted_front_xy(fw, iw, m, q_star.shape[0])
                     if stage >= 5:
-                        keep = np.empty(k, dtype=np.bool_)
-                        prune_sorted_2d(front, k, iparams[ak.I_KMAX], keep)
-                        kept = front[keep]
-                        counts[rule, action] = kept.shape[0]
-                        q[: kept.shape[0], :] = kept
+                        kept = pk.prune_xy(fw[pk.W_FX], fw[pk.W_FY], k, iparams[ak.I_KMAX], fw, iw)
+                        i = 0
+                        for r in range(kept):
+                            q[r, 0] = fw[pk.W_FX, i]
+                            q[r, 1] = fw[pk.W_FY, i]
+                            i = iw[pk.W_NEXT, i]
+                        counts[rule, action] = kept
         cur_count[0] = n_next
         for e in range(n_next):
             cur_index[e] = next_index[e]
@@ -207,6 +211,11 @@ def compile_seconds() -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, smaller table")
+    parser.add_argument(
+        "--full-run",
+        action="store_true",
+        help="also time a whole default training run (2000 epochs, a few minutes)",
+    )
     args = parser.parse_args()
     repeats = 3 if args.quick else 5
     epochs = 4 if args.quick else 10
@@ -232,7 +241,15 @@ def main() -> None:
     print(f"speed-up:           {fast / slow:10.1f} x")
     print(f"steps per epoch:    {steps_per_epoch:10.0f} (early epochs; a full run averages ~436)")
     print(f"2000-epoch run:     {run_seconds:10.0f} s at this rate "
-          f"({PAPER_EPOCHS * 436 / fast:.0f} s for 872k steps)\n")  # fmt: skip
+          f"({PAPER_EPOCHS * 436 / fast:.0f} s for 872k steps)")  # fmt: skip
+    if args.full_run:
+        # The sets fill up over training, so early epochs are cheaper than the run's average.
+        full = game_agent()
+        history = full.learn()
+        seconds, steps = sum(history.seconds), sum(history.steps)
+        print(f"measured full run:  {seconds:10.0f} s, {steps:,} steps, "
+              f"{steps / seconds:,.0f} env steps/s (first epoch compiles)")  # fmt: skip
+    print()
 
     print("## Cost per step by phase (microseconds, median)")
     split = phase_split(agent, 400 if args.quick else 1500, repeats)

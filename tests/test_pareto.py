@@ -385,3 +385,106 @@ def test_sorted_2d_filter_prefers_the_lowest_owner() -> None:
     index = np.empty(4, dtype=np.int64)
     count = kernels.nondominated_sorted_2d(pts, 4, owner, index)
     assert index[:count].tolist() == [1, 2]
+
+
+# ---------------------------------------------------------------------------------------------
+# The learning step's workspace kernels (structure of arrays) agree with the row-wise ones
+# ---------------------------------------------------------------------------------------------
+
+
+def _workspace(width: int) -> tuple[np.ndarray, np.ndarray]:
+    from mofql.pareto import kernels
+
+    w = kernels.workspace_width(width)
+    return np.zeros((kernels.N_FWORK, w)), np.zeros((kernels.N_IWORK, w), dtype=np.int64)
+
+
+def _sorted_front_from_runs(runs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Load the runs into a workspace, merge, filter: the front and its owners."""
+    from mofql.agents import kernels as ak
+    from mofql.pareto import kernels
+
+    m = sum(len(r) for r in runs)
+    fw, iw = _workspace(max(m, len(runs)))
+    at = 0
+    for r, run in enumerate(runs):
+        iw[kernels.W_RUNS, r] = at
+        fw[kernels.W_AX, at : at + len(run)] = run[:, 0]
+        fw[kernels.W_AY, at : at + len(run)] = run[:, 1]
+        iw[kernels.W_AO, at : at + len(run)] = r
+        at += len(run)
+    k = ak.sorted_front_xy(fw, iw, m, len(runs))
+    front = np.c_[fw[kernels.W_FX, :k], fw[kernels.W_FY, :k]]
+    return front, iw[kernels.W_FO, :k].copy()
+
+
+@given(st.lists(mixed_point_sets(min_rows=1, max_rows=12, min_obj=2, max_obj=2), max_size=9))
+def test_merged_runs_give_the_sorted_filter(runs: list[np.ndarray]) -> None:
+    # Runs in any order (sorted or not) give the front and owners of the sorting filter.
+    from mofql.pareto import kernels
+
+    front, owners = _sorted_front_from_runs(runs)
+    points = np.vstack(runs) if runs else np.empty((0, 2))
+    owner = np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)] + [[]]).astype(np.int64)
+    index = np.empty(len(points), dtype=np.int64)
+    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(points), len(points), owner, index)
+    np.testing.assert_array_equal(front, points[index[:count]])
+    np.testing.assert_array_equal(owners, owner[index[:count]])
+
+
+@given(mixed_point_sets(min_rows=1, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 12))
+def test_sorted_direction_choice_equals_the_full_scan(points: np.ndarray, H: int) -> None:
+    from mofql.pareto import kernels
+
+    front, _ = _sorted_front_from_runs([points])
+    angles = pareto.direction_angles(H)
+    fw, iw = _workspace(len(front))
+    fw[kernels.W_FX, : len(front)] = front[:, 0]
+    fw[kernels.W_FY, : len(front)] = front[:, 1]
+    chosen = np.empty(H, dtype=np.int64)
+    kernels.choose_by_angle_xy(
+        fw[kernels.W_FX], fw[kernels.W_FY], len(front), angles, chosen, fw, iw
+    )
+    assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
+
+
+def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
+    # Points on a quarter circle whose angles sit a hair either side of the directions, some
+    # within the tie tolerance and some just beyond it: the bisection must find what the full
+    # scan finds. (The plain-Python reference computes norms with sqrt rather than hypot, so
+    # among three-way ties within an ulp of norm it may differ; the kernel is the standard.)
+    from mofql.pareto import kernels
+
+    angles = pareto.direction_angles(9)
+    near = [angles + 3e-13, angles - 3e-13, angles + 5e-12, angles - 4e-12]
+    t = np.sort(np.r_[np.concatenate(near), np.linspace(0, math.pi / 2, 101)])[::-1]
+    t = np.clip(t, 0.0, math.pi / 2)
+    front = np.unique(np.c_[np.cos(t), np.sin(t)], axis=0)
+    front = front[np.argsort(front[:, 0])]
+    front = front[np.r_[True, np.diff(front[:, 1]) < 0]]
+    fw, iw = _workspace(len(front))
+    fw[kernels.W_FX, : len(front)] = front[:, 0]
+    fw[kernels.W_FY, : len(front)] = front[:, 1]
+    chosen = np.empty(len(angles), dtype=np.int64)
+    kernels.choose_by_angle_xy(
+        fw[kernels.W_FX], fw[kernels.W_FY], len(front), angles, chosen, fw, iw
+    )
+    assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
+
+
+@given(mixed_point_sets(min_rows=0, max_rows=60, min_obj=2, max_obj=2), st.integers(1, 30))
+def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int) -> None:
+    from mofql.pareto import kernels
+
+    front, _ = _sorted_front_from_runs([points])
+    m = len(front)
+    fw, iw = _workspace(m)
+    fw[kernels.W_FX, :m] = front[:, 0]
+    fw[kernels.W_FY, :m] = front[:, 1]
+    kept = kernels.prune_xy(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
+    rows, i = [], 0
+    for _ in range(kept):
+        rows.append(i)
+        i = iw[kernels.W_NEXT, i]
+    assert i == m  # the list ends after the last kept row
+    np.testing.assert_array_equal(front[rows], pareto.prune(front, k))

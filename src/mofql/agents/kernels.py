@@ -24,14 +24,30 @@ from numba import njit
 
 from mofql.fuzzy.kernels import fire
 from mofql.pareto.kernels import (
+    W_AO,
+    W_AX,
+    W_AY,
+    W_BO,
+    W_BX,
+    W_BY,
+    W_CHOSEN,
+    W_FO,
+    W_FX,
+    W_FY,
+    W_NEXT,
+    W_RUNS,
     choose_by_angle,
+    choose_by_angle_xy,
     choose_by_weights,
     hypervolume,
     hypervolume_sorted_2d,
     nondominated_mask,
     nondominated_sorted_2d,
+    nondominated_xy,
     prune_mask,
     prune_sorted_2d,
+    prune_xy,
+    sort_runs_xy,
 )
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
 
@@ -281,9 +297,59 @@ def select_actions(
 
 
 @njit(cache=True)
-def global_q_star(q_sets, counts, index, strength, count, angles, weights, union, owner, q_star):
+def sorted_front_xy(fw, iw, m, n_runs):
+    """ND of the ``n_runs`` nearly sorted runs in rows [0, m) of the A workspace rows.
+
+    The front, ascending in objective 1, goes to the F rows; returns its size.
+    """
+    if sort_runs_xy(fw, iw, m, n_runs) == 0:
+        return nondominated_xy(fw[W_AX], fw[W_AY], iw[W_AO], m, fw[W_FX], fw[W_FY], iw[W_FO])
+    return nondominated_xy(fw[W_BX], fw[W_BY], iw[W_BO], m, fw[W_FX], fw[W_FY], iw[W_FO])
+
+
+@njit(cache=True)
+def global_front_2d(q_sets, counts, rule, fw, iw):
+    """G*_l of (20) for two objectives, into the F workspace rows; returns its size.
+
+    The rule's sets are each sorted already, so their union is merged rather than sorted. The
+    owners (iw[W_FO]) are the lowest actions holding each vector, as in :func:`rule_global_set`.
+    """
+    ax = fw[W_AX]
+    ay = fw[W_AY]
+    ao = iw[W_AO]
+    starts = iw[W_RUNS]
+    c = 0
+    runs = 0
+    for a in range(counts.shape[1]):
+        if counts[rule, a] == 0:
+            continue
+        starts[runs] = c
+        runs += 1
+        for k in range(counts[rule, a]):
+            ax[c] = q_sets[rule, a, k, 0]
+            ay[c] = q_sets[rule, a, k, 1]
+            ao[c] = a
+            c += 1
+    return sorted_front_xy(fw, iw, c, runs)
+
+
+@njit(cache=True)
+def global_q_star(
+    q_sets, counts, index, strength, count, angles, weights, union, owner, q_star, fw, iw
+):
     """The H global Q-functions (22) at a state: sum over fired rules of Phi_l G*_l,theta_j."""
     q_star[:, :] = 0.0
+    if q_star.shape[1] == 2:
+        chosen = iw[W_CHOSEN]
+        fx = fw[W_FX]
+        fy = fw[W_FY]
+        for e in range(count):
+            k = global_front_2d(q_sets, counts, index[e], fw, iw)
+            choose_by_angle_xy(fx, fy, k, angles, chosen, fw, iw)
+            for j in range(q_star.shape[0]):
+                q_star[j, 0] += strength[e] * fx[chosen[j]]
+                q_star[j, 1] += strength[e] * fy[chosen[j]]
+        return
     for e in range(count):
         front, _ = rule_global_set(q_sets, counts, index[e], union, owner)
         chosen = choose_directions(front, angles, weights)
@@ -293,13 +359,44 @@ def global_q_star(q_sets, counts, index, strength, count, angles, weights, union
 
 
 @njit(cache=True)
-def update_rule(q_sets, counts, rule, action, phi, reward, q_star, fparams, iparams, candidates):
+def update_rule(
+    q_sets, counts, rule, action, phi, reward, q_star, fparams, iparams, candidates, fw, iw
+):
     """TD update (25)-(26) of q(rule, action), then ND and pruning to K_max."""
     gamma = fparams[F_GAMMA]
     step = fparams[F_ALPHA] * phi
     c = counts[rule, action]
     h, n = q_star.shape
     q = q_sets[rule, action]
+    if n == 2 and iparams[I_PAIRING] == PAIR_ROW:
+        # The candidates are H copies of the set, each moved towards one target: H runs that
+        # are sorted already (but for rounding), merged instead of sorted.
+        ax = fw[W_AX]
+        ay = fw[W_AY]
+        ao = iw[W_AO]
+        starts = iw[W_RUNS]
+        m = 0
+        for j in range(h):
+            starts[j] = m
+            target_x = reward[0] + gamma * q_star[j, 0]
+            target_y = reward[1] + gamma * q_star[j, 1]
+            for i in range(c):
+                ax[m] = q[i, 0] + step * (target_x - q[i, 0])
+                ay[m] = q[i, 1] + step * (target_y - q[i, 1])
+                ao[m] = 0
+                m += 1
+        k = sorted_front_xy(fw, iw, m, h)
+        fx = fw[W_FX]
+        fy = fw[W_FY]
+        kept = prune_xy(fx, fy, k, iparams[I_KMAX], fw, iw)
+        nxt = iw[W_NEXT]
+        i = 0
+        for t in range(kept):
+            q[t, 0] = fx[i]
+            q[t, 1] = fy[i]
+            i = nxt[i]
+        counts[rule, action] = kept
+        return
     m = 0
     for j in range(h):
         for i in range(c):
@@ -408,29 +505,28 @@ def mofql_step(
     probs,
     q_star,
     candidates,
+    fw,
+    iw,
     out,
 ):
-    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``."""
+    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``.
+
+    ``fw`` and ``iw`` are the float and integer workspaces of the two-objective paths (rows
+    named in :mod:`mofql.pareto.kernels`).
+    """
     n_next = fire(x_next, centres, offsets, kinds, strides, next_index, next_strength)
     if terminated:
         q_star[:, :] = 0.0
     else:
         global_q_star(
-            q_sets, counts, next_index, next_strength, n_next, angles, weights, union, owner, q_star
-        )
+            q_sets, counts, next_index, next_strength, n_next, angles, weights, union, owner,
+            q_star, fw, iw,
+        )  # fmt: skip
     for e in range(cur_count[0]):
         update_rule(
-            q_sets,
-            counts,
-            cur_index[e],
-            cur_choice[e],
-            cur_strength[e],
-            reward,
-            q_star,
-            fparams,
-            iparams,
-            candidates,
-        )
+            q_sets, counts, cur_index[e], cur_choice[e], cur_strength[e], reward, q_star,
+            fparams, iparams, candidates, fw, iw,
+        )  # fmt: skip
     cur_count[0] = n_next
     for e in range(n_next):
         cur_index[e] = next_index[e]

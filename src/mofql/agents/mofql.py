@@ -24,6 +24,7 @@ from mofql.agents.policy import (
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
+from mofql.pareto.kernels import N_FWORK, N_IWORK, workspace_width
 
 
 class MOFQL(FuzzyAgent):
@@ -97,6 +98,9 @@ class MOFQL(FuzzyAgent):
         self._q_star = np.zeros((h, n_obj))
         per_row = cfg.K_max if cfg.pairing == "literal" else 1
         self._candidates = np.zeros((cfg.K_max * per_row * h, n_obj))
+        width = workspace_width(max(cfg.K_max * h, cfg.K_max * n_act, h, n_act))
+        self._fwork = np.zeros((N_FWORK, width))
+        self._iwork = np.zeros((N_IWORK, width), dtype=np.int64)
         self._policies: list[FuzzyPolicy] | None = None
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
@@ -138,7 +142,7 @@ class MOFQL(FuzzyAgent):
             self._cur_count, self._next_index, self._next_strength, self._fparams,
             self._iparams, self._fixed_ref, self.angles, self.weights, self.action_values,
             self._uniforms, self._upos, self._union, self._owner, self._scores, self._probs,
-            self._q_star, self._candidates, out,
+            self._q_star, self._candidates, self._fwork, self._iwork, out,
         )  # fmt: skip
 
     def _mean_q_size(self) -> float:

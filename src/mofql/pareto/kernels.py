@@ -16,6 +16,9 @@ QUARTER_PI = math.pi / 4.0
 # Angle gaps (radians) closer than this are ties in the direction choice, so that rounding in
 # the last place of an angle never decides between two vectors.
 ANGLE_TIE = 1e-12
+# How far (radians) past a tie the sorted direction choice scans: far above the rounding of
+# the angles, far below any gap between them that matters.
+ANGLE_MARGIN = 1e-9
 
 
 # --------------------------------------------------------------------------------------------
@@ -591,80 +594,288 @@ def hypervolume_sorted_2d(points, m, ref):
     return area
 
 
-@njit(cache=True, inline="always")
-def _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y):
-    # The same expression, term order and sum as the general crowding distance.
-    total = 0.0
-    total += (points[nxt[i], 0] - points[prev[i], 0]) / spread_x
-    total += (points[prev[i], 1] - points[nxt[i], 1]) / spread_y
-    return total
-
-
 PRUNE_BLOCK = 16  # rows per block of the pruning's two-level minimum
-
-
-@njit(cache=True, inline="always")
-def _block_minimum(dist, block_d, block_i, block, m):
-    """Smallest distance of one block of rows, and its row (the later one among ties)."""
-    lo = block * PRUNE_BLOCK
-    hi = min(lo + PRUNE_BLOCK, m)
-    best_d = np.inf
-    best_i = -1
-    for i in range(lo, hi):
-        if dist[i] <= best_d:
-            best_d = dist[i]
-            best_i = i
-    block_d[block] = best_d
-    block_i[block] = best_i
 
 
 @njit(cache=True)
 def prune_sorted_2d(points, m, k_max, keep):
     """:func:`prune_mask` for a 2-D non-dominated set sorted by ascending objective 1.
 
-    The order of the rows is the order of the set: among equal crowding distances the row
-    that comes last (largest objective 1) is removed. The distances are kept in blocks of
-    PRUNE_BLOCK rows with each block's minimum: the next row to go is found by scanning the
-    block minima, and a removal rescans only the blocks of the row and of its two neighbours
-    (O(sqrt m) per removal, with short branch-predictable loops). Writes ``keep[:m]``; returns
-    the count.
+    Among equal crowding distances the row that comes last (largest objective 1) is removed.
+    Writes ``keep[:m]``; returns the count. (The learning step calls :func:`prune_xy` on its
+    workspaces directly.)
     """
+    width = max(m, 1) + 1
+    fw = np.empty((N_FWORK, width))
+    iw = np.empty((N_IWORK, width), dtype=np.int64)
+    x = fw[W_FX]
+    y = fw[W_FY]
     for i in range(m):
+        x[i] = points[i, 0]
+        y[i] = points[i, 1]
+        keep[i] = False
+    kept = prune_xy(x, y, m, k_max, fw, iw)
+    nxt = iw[W_NEXT]
+    i = 0
+    for _ in range(kept):
         keep[i] = True
+        i = nxt[i]
+    return kept
+
+
+# --------------------------------------------------------------------------------------------
+# Two-objective sets in structure-of-arrays form (the learning step's workspaces)
+# --------------------------------------------------------------------------------------------
+#
+# The learning step keeps a set's first and second objectives in separate rows of a workspace
+# (``x``, ``y``), so that merging and pruning move plain float arrays. The results are the
+# same sets, bit for bit, as the row-wise kernels above: a sorted non-dominated set of distinct
+# vectors has only one order, and the pruning removes the same rows in the same order.
+
+# Rows of the float workspace ``fw`` and the integer workspace ``iw``.
+W_AX = 0
+W_AY = 1
+W_BX = 2
+W_BY = 3
+W_FX = 4
+W_FY = 5
+W_DIST = 6
+W_AUX = 7  # block minima of the pruning; angles of the direction choice
+N_FWORK = 8
+W_PREV = 0
+W_NEXT = 1
+W_BLOCK = 2  # row of each block's minimum; the direction choice's computed-angle flags
+W_AO = 3
+W_BO = 4
+W_FO = 5
+W_RUNS = 6  # start of each sorted run
+W_CHOSEN = 7  # the direction choice's rows
+N_IWORK = 8
+
+
+def workspace_width(n_rows: int) -> int:
+    """Columns of a workspace that holds sets of up to ``n_rows`` vectors."""
+    return max(int(n_rows), 1) + 1
+
+
+@njit(cache=True, inline="always")
+def _merge_xyo(ax, ay, ao, lo, mid, hi, bx, by, bo):
+    """Merge the ascending runs [lo, mid) and [mid, hi) of (ax, ay, ao) into (bx, by, bo)."""
+    i = lo
+    j = mid
+    k = lo
+    while i < mid and j < hi:
+        if ax[j] < ax[i]:
+            bx[k] = ax[j]
+            by[k] = ay[j]
+            bo[k] = ao[j]
+            j += 1
+        else:
+            bx[k] = ax[i]
+            by[k] = ay[i]
+            bo[k] = ao[i]
+            i += 1
+        k += 1
+    # One run is used up: the rest of the other follows in order.
+    rest = i if i < mid else j
+    for t in range(k, hi):
+        bx[t] = ax[rest]
+        by[t] = ay[rest]
+        bo[t] = ao[rest]
+        rest += 1
+
+
+@njit(cache=True)
+def sort_runs_xy(fw, iw, m, n_runs):
+    """Sort rows [0, m) of (fw[W_AX], fw[W_AY], iw[W_AO]) by x, given as ``n_runs`` runs.
+
+    Run r starts at ``iw[W_RUNS, r]``. Each run is first made ascending by an insertion sort
+    (linear on a run that is sorted already, as the candidates' copies nearly always are), then
+    runs are merged pairwise. Returns 0 if the result is in the A rows, 1 if in the B rows.
+    """
+    ax = fw[W_AX]
+    ay = fw[W_AY]
+    ao = iw[W_AO]
+    starts = iw[W_RUNS]
+    starts[n_runs] = m
+    for r in range(n_runs):
+        s = starts[r]
+        for i in range(s + 1, starts[r + 1]):
+            if ax[i] < ax[i - 1]:
+                vx = ax[i]
+                vy = ay[i]
+                vo = ao[i]
+                j = i - 1
+                while j >= s and ax[j] > vx:
+                    ax[j + 1] = ax[j]
+                    ay[j + 1] = ay[j]
+                    ao[j + 1] = ao[j]
+                    j -= 1
+                ax[j + 1] = vx
+                ay[j + 1] = vy
+                ao[j + 1] = vo
+    src = 0
+    runs = n_runs
+    while runs > 1:
+        if src == 0:
+            sx, sy, so, dx, dy, do = fw[W_AX], fw[W_AY], iw[W_AO], fw[W_BX], fw[W_BY], iw[W_BO]
+        else:
+            sx, sy, so, dx, dy, do = fw[W_BX], fw[W_BY], iw[W_BO], fw[W_AX], fw[W_AY], iw[W_AO]
+        merged = 0
+        for r in range(0, runs, 2):
+            lo = starts[r]
+            if r + 1 < runs:
+                _merge_xyo(sx, sy, so, lo, starts[r + 1], starts[r + 2], dx, dy, do)
+            else:
+                for i in range(lo, starts[r + 1]):
+                    dx[i] = sx[i]
+                    dy[i] = sy[i]
+                    do[i] = so[i]
+            starts[merged] = lo
+            merged += 1
+        starts[merged] = m
+        runs = merged
+        src = 1 - src
+    return src
+
+
+@njit(cache=True)
+def nondominated_xy(x, y, o, m, fx, fy, fo):
+    """ND of rows [0, m) sorted ascending by x, into (fx, fy, fo) ascending; returns the count.
+
+    Of rows with equal x the largest y competes, and of equal vectors the lowest ``o``: the
+    same choice as :func:`nondominated_sorted_2d`.
+    """
+    count = 0
+    best = -np.inf
+    t = m - 1
+    while t >= 0:
+        xv = x[t]
+        yb = y[t]
+        ob = o[t]
+        while t >= 1 and x[t - 1] == xv:
+            t -= 1
+            if y[t] > yb or (y[t] == yb and o[t] < ob):
+                yb = y[t]
+                ob = o[t]
+        if yb > best:
+            fx[count] = xv
+            fy[count] = yb
+            fo[count] = ob
+            count += 1
+            best = yb
+        t -= 1
+    for k in range(count // 2):
+        j = count - 1 - k
+        fx[k], fx[j] = fx[j], fx[k]
+        fy[k], fy[j] = fy[j], fy[k]
+        fo[k], fo[j] = fo[j], fo[k]
+    return count
+
+
+@njit(cache=True, inline="always")
+def _crowding_xy(x, y, p, n, spread_x, spread_y):
+    # The same expression, term order and sum as the general crowding distance.
+    total = 0.0
+    total += (x[n] - x[p]) / spread_x
+    total += (y[p] - y[n]) / spread_y
+    return total
+
+
+@njit(cache=True, inline="always")
+def _pick_later(b0, i0, b1, i1):
+    take = (b1 < b0) | ((b1 == b0) & (i1 > i0))
+    return (b1 if take else b0), (i1 if take else i0)
+
+
+@njit(cache=True, inline="always")
+def _argmin_last(v, lo, hi):
+    """The smallest of v[lo:hi] and its last index, in four independent branch-free chains."""
+    b0 = np.inf
+    b1 = np.inf
+    b2 = np.inf
+    b3 = np.inf
+    i0 = hi - 1
+    i1 = hi - 1
+    i2 = hi - 1
+    i3 = hi - 1
+    i = lo
+    while i + 4 <= hi:
+        t = v[i]
+        c = t <= b0
+        b0 = t if c else b0
+        i0 = i if c else i0
+        t = v[i + 1]
+        c = t <= b1
+        b1 = t if c else b1
+        i1 = i + 1 if c else i1
+        t = v[i + 2]
+        c = t <= b2
+        b2 = t if c else b2
+        i2 = i + 2 if c else i2
+        t = v[i + 3]
+        c = t <= b3
+        b3 = t if c else b3
+        i3 = i + 3 if c else i3
+        i += 4
+    while i < hi:
+        t = v[i]
+        c = t <= b0
+        b0 = t if c else b0
+        i0 = i if c else i0
+        i += 1
+    b0, i0 = _pick_later(b0, i0, b1, i1)
+    b2, i2 = _pick_later(b2, i2, b3, i3)
+    return _pick_later(b0, i0, b2, i2)
+
+
+@njit(cache=True, inline="always")
+def _rescan_block(dist, block_d, block_i, block, m):
+    lo = block * PRUNE_BLOCK
+    best, at = _argmin_last(dist, lo, min(lo + PRUNE_BLOCK, m))
+    block_d[block] = best
+    block_i[block] = at
+
+
+@njit(cache=True)
+def prune_xy(x, y, m, k_max, fw, iw):
+    """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
+
+    The same removals as :func:`prune_mask`: the most crowded row goes first, and of equal
+    distances the later row (larger x). The kept rows are left as the linked list
+    ``iw[W_NEXT]`` from row 0 (ends at ``m``); returns their count. Distances are kept in
+    blocks of PRUNE_BLOCK rows with each block's minimum. A removal only raises its
+    neighbours' distances, so a neighbour's block is rescanned only if that neighbour was the
+    block's minimum.
+    """
+    prev = iw[W_PREV]
+    nxt = iw[W_NEXT]
+    for i in range(m):
+        prev[i] = i - 1
+        nxt[i] = i + 1
     if m <= k_max:
         return m
     if k_max == 1:
         # Interior rows go first; of the two ends (both infinite) the last goes.
-        for i in range(1, m):
-            keep[i] = False
+        nxt[0] = m
         return 1
-    spread_x = points[m - 1, 0] - points[0, 0]
-    spread_y = points[0, 1] - points[m - 1, 1]
-    prev = np.empty(m, dtype=np.int64)
-    nxt = np.empty(m, dtype=np.int64)
-    dist = np.empty(m)
-    for i in range(m):
-        prev[i] = i - 1
-        nxt[i] = i + 1
+    dist = fw[W_DIST]
+    block_d = fw[W_AUX]
+    block_i = iw[W_BLOCK]
+    spread_x = x[m - 1] - x[0]
+    spread_y = y[0] - y[m - 1]
     # The ends keep infinity and are never removed (k_max >= 2 and an interior row is left).
     dist[0] = np.inf
     dist[m - 1] = np.inf
     for i in range(1, m - 1):
-        dist[i] = _crowding_sorted_2d(points, i, prev, nxt, spread_x, spread_y)
+        dist[i] = _crowding_xy(x, y, i - 1, i + 1, spread_x, spread_y)
     n_blocks = (m + PRUNE_BLOCK - 1) // PRUNE_BLOCK
-    block_d = np.empty(n_blocks)
-    block_i = np.empty(n_blocks, dtype=np.int64)
     for block in range(n_blocks):
-        _block_minimum(dist, block_d, block_i, block, m)
+        _rescan_block(dist, block_d, block_i, block, m)
     remaining = m
     while remaining > k_max:
-        best = np.inf
-        victim = -1
-        for block in range(n_blocks):  # later blocks win ties: the later row goes
-            if block_d[block] <= best:
-                best = block_d[block]
-                victim = block_i[block]
-        keep[victim] = False
+        _, block = _argmin_last(block_d, 0, n_blocks)  # later blocks win ties
+        victim = block_i[block]
         remaining -= 1
         dist[victim] = np.inf
         a = prev[victim]
@@ -672,15 +883,92 @@ def prune_sorted_2d(points, m, k_max, keep):
         nxt[a] = b
         prev[b] = a
         if a > 0:
-            dist[a] = _crowding_sorted_2d(points, a, prev, nxt, spread_x, spread_y)
+            dist[a] = _crowding_xy(x, y, prev[a], b, spread_x, spread_y)
         if b < m - 1:
-            dist[b] = _crowding_sorted_2d(points, b, prev, nxt, spread_x, spread_y)
+            dist[b] = _crowding_xy(x, y, a, nxt[b], spread_x, spread_y)
+        _rescan_block(dist, block_d, block_i, block, m)
         block_a = a // PRUNE_BLOCK
-        block_v = victim // PRUNE_BLOCK
+        if block_a != block and block_i[block_a] == a:
+            _rescan_block(dist, block_d, block_i, block_a, m)
         block_b = b // PRUNE_BLOCK
-        _block_minimum(dist, block_d, block_i, block_a, m)
-        if block_v != block_a:
-            _block_minimum(dist, block_d, block_i, block_v, m)
-        if block_b != block_v:
-            _block_minimum(dist, block_d, block_i, block_b, m)
+        if block_b != block and block_i[block_b] == b:
+            _rescan_block(dist, block_d, block_i, block_b, m)
     return remaining
+
+
+@njit(cache=True, inline="always")
+def _unit_angle(x, y, lo_x, spread_x, lo_y, spread_y):
+    """The angle of (x, y) scaled to the unit square, as :func:`choose_by_angle` computes it."""
+    ux = (x - lo_x) / spread_x
+    uy = (y - lo_y) / spread_y
+    return QUARTER_PI if (ux == 0.0 and uy == 0.0) else math.atan2(uy, ux)
+
+
+@njit(cache=True)
+def choose_by_angle_xy(fx, fy, k, angles, chosen, fw, iw):
+    """:func:`choose_by_angle` for a sorted 2-D non-dominated set in rows [0, k) of fx, fy.
+
+    Along such a set the normalised angle falls from pi/2 to 0, so each direction's nearest
+    row is found by bisection, computing angles only where they are looked at; the rows around
+    it are then scanned outwards until their gaps exceed the smallest one by more than
+    ANGLE_TIE + ANGLE_MARGIN (a non-monotone step of an ulp cannot hide a nearer row). The
+    choice is that of the full scan: ties within ANGLE_TIE go to the larger normalised norm,
+    then the lower row. (Helpers here take scalars only: numba's calls with array arguments
+    cost more than the arithmetic.)
+    """
+    h = angles.shape[0]
+    if k == 1:
+        for j in range(h):
+            chosen[j] = 0
+        return
+    phi = fw[W_AUX]
+    known = iw[W_BLOCK]
+    for i in range(k):
+        known[i] = 0
+    lo_x = fx[0]
+    spread_x = fx[k - 1] - lo_x
+    lo_y = fy[k - 1]
+    spread_y = fy[0] - lo_y
+    for j in range(h):
+        theta = angles[j]
+        # First row whose angle is <= theta (k if none).
+        left = 0
+        right = k
+        while left < right:
+            mid = (left + right) // 2
+            if not known[mid]:
+                phi[mid] = _unit_angle(fx[mid], fy[mid], lo_x, spread_x, lo_y, spread_y)
+                known[mid] = 1
+            if phi[mid] <= theta:
+                right = mid
+            else:
+                left = mid + 1
+        # Outwards from the crossing, first up then down.
+        smallest = np.inf
+        start = left - 1 if left > 0 else 0
+        lo = start
+        hi = start
+        for direction in (1, -1):
+            i = start if direction == 1 else start - 1
+            while 0 <= i < k:
+                if not known[i]:
+                    phi[i] = _unit_angle(fx[i], fy[i], lo_x, spread_x, lo_y, spread_y)
+                    known[i] = 1
+                gap = abs(phi[i] - theta)
+                if gap > smallest + ANGLE_TIE + ANGLE_MARGIN:
+                    break
+                smallest = min(smallest, gap)
+                i += direction
+            if direction == 1:
+                hi = i
+            else:
+                lo = i + 1
+        best = -1
+        best_norm = -1.0
+        for i in range(lo, hi):
+            if abs(phi[i] - theta) <= smallest + ANGLE_TIE:
+                norm = math.hypot((fx[i] - lo_x) / spread_x, (fy[i] - lo_y) / spread_y)
+                if best < 0 or norm > best_norm:
+                    best = i
+                    best_norm = norm
+        chosen[j] = best
