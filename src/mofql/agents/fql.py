@@ -15,6 +15,7 @@ from mofql.agents import kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import FQL_SELECTORS, FQLConfig
 from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
+from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
 
 
@@ -54,7 +55,7 @@ class FQL(FuzzyAgent):
             w = np.asarray(weights, dtype=np.float64).reshape(-1)
             if not np.all(np.isfinite(w)) or w.size == 0:
                 raise ValueError(f"weights must be a non-empty finite vector, got {weights!r}")
-            space = getattr(env.unwrapped, "reward_space", None)
+            space = reward_space(env)
             if space is not None and tuple(space.shape) != (w.size,):
                 raise ValueError(
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"

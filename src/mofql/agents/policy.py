@@ -13,7 +13,7 @@ import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents import kernels
-from mofql.agents.spaces import env_action, observation_vector
+from mofql.agents.spaces import env_action, observation_vector, reward_space
 from mofql.envs.reach_avoid import ReachAvoidEnv
 from mofql.fuzzy import RuleBase
 from mofql.pareto import hypervolume, nondominated_mask
@@ -108,7 +108,7 @@ class Evaluation:
 
 def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
     """The lowest possible discounted return, reward_space.low / (1 - gamma) (SPEC 6)."""
-    space = getattr(env.unwrapped, "reward_space", None)
+    space = reward_space(env)
     low = None if space is None else np.asarray(space.low, dtype=np.float64)
     if gamma >= 1.0 or low is None or not np.all(np.isfinite(low)):
         raise ValueError(

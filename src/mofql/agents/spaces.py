@@ -105,9 +105,21 @@ def build_actions(
     return np.linspace(low[0], high[0], n_actions).reshape(-1, 1), False
 
 
+def reward_space(env: gym.Env[Any, Any]) -> Any:
+    """The env's ``reward_space`` (MO-Gymnasium), or None if it declares none.
+
+    The outermost wrapper that declares one wins, so a wrapper that adds or drops objectives
+    is respected; otherwise the base environment's is used.
+    """
+    try:
+        return env.get_wrapper_attr("reward_space")
+    except AttributeError:
+        return getattr(env.unwrapped, "reward_space", None)
+
+
 def reward_dimension(env: gym.Env[Any, Any]) -> int:
-    """The number of objectives: the length of the env's ``reward_space`` (MO-Gymnasium)."""
-    space = getattr(env.unwrapped, "reward_space", None)
+    """The number of objectives: the length of the env's :func:`reward_space`."""
+    space = reward_space(env)
     if space is None or len(getattr(space, "shape", ()) or ()) != 1:
         raise ValueError(
             "the environment has no one-dimensional reward_space: a multi-objective environment "
