@@ -24,24 +24,39 @@ import numpy as np
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, hypervolume
 from mofql.agents.policy import evaluate_policies
 from mofql.agents.tracking import evaluate_tracking
-from mofql.experiments.specs import make_env, parse_partition
+from mofql.experiments.specs import make_env, parse_actions, parse_partition
 from mofql.metrics import convex_hull_supported, igd
 from mofql.pareto import nondominated
 
+# Per environment: the partition and action specs of ``mofql train``, the discount, the
+# hypervolume reference, MOFQL's H, the default number of MOFQL episodes, and how returns are
+# read: "known" fronts come from the environment, "tracking" adds policy tracking (deterministic
+# environments only), "per_step" scores the undiscounted mean reward per step (the scale of
+# water-reservoir's antiutopia).
 ENVS: dict[str, dict[str, Any]] = {
-    "deep-sea-treasure-concave-v0": {"partition": "crisp", "gamma": 0.95, "ref": (0.0, -50.0)},
-    "deep-sea-treasure-v0": {"partition": "crisp", "gamma": 0.95, "ref": (0.0, -50.0)},
-}
+    "deep-sea-treasure-concave-v0": {"partition": "crisp", "gamma": 0.95, "ref": (0.0, -50.0),
+                                     "H": 9, "epochs": 2000, "known": True, "tracking": True},
+    "deep-sea-treasure-v0": {"partition": "crisp", "gamma": 0.95, "ref": (0.0, -50.0),
+                             "H": 9, "epochs": 2000, "known": True, "tracking": True},
+    "water-reservoir-v0": {"partition": "0:200:5", "actions": "0,25,50,75,100", "gamma": 0.9,
+                           "ref": (-2.5, -11.0), "H": 9, "epochs": 2000, "per_step": True},
+    "mo-mountaincar-timemove-v0": {"partition": "9", "gamma": 0.99, "ref": (-100.0, -100.0),
+                                   "H": 9, "epochs": 2000},
+    "mo-mountaincar-v0": {"partition": "9", "gamma": 0.99, "ref": (-100.0, -100.0, -100.0),
+                          "H": 4, "epochs": 500},
+}  # fmt: skip
 
 
 def fql_within_budget(env: Any, weights: np.ndarray, config: FQLConfig, budget: int,
-                      seed: int, partitions: Any) -> list[FQL]:  # fmt: skip
+                      seed: int, partitions: Any, actions: Any = None) -> list[FQL]:  # fmt: skip
     """One FQL per weight, each trained until it has used budget / len(weights) steps."""
     per_run = budget // len(weights)
     seeds = np.random.SeedSequence(seed).generate_state(len(weights))
     agents = []
     for w, s in zip(weights, seeds, strict=True):
-        agent = FQL(make_env(env), config, seed=int(s), weights=w, partitions=partitions)
+        agent = FQL(
+            make_env(env), config, seed=int(s), weights=w, partitions=partitions, actions=actions
+        )
         used = 0
         while used < per_run:
             used += sum(agent.learn(1).steps)
@@ -82,67 +97,103 @@ def reach_avoid_rows(epochs: int, seeds: int) -> None:
               f"{budget:,} | {seconds:.0f} |")  # fmt: skip
 
 
+def scored_returns(
+    env_id: str, policies: list[Any], setting: dict[str, Any], episodes: int
+) -> np.ndarray:
+    """The policies' returns as the benchmark scores them (see ENVS)."""
+    if setting.get("per_step"):
+        env = make_env(env_id)
+        horizon = int(env.unwrapped.time_limit)
+        ref = np.array(setting["ref"]) * horizon
+        evaluation = evaluate_policies(env, policies, 1.0, ref=ref, episodes=episodes)
+        return np.asarray(evaluation.returns) / horizon
+    evaluation = evaluate_policies(
+        make_env(env_id), policies, setting["gamma"], ref=setting["ref"], episodes=episodes
+    )
+    return np.asarray(evaluation.returns)
+
+
+def env_rows(env_id: str, setting: dict[str, Any], epochs: int, seeds: int) -> None:
+    """One table: MOFQL (and policy tracking where it applies) against weighted-sum FQL."""
+    env = make_env(env_id)
+    gamma = setting["gamma"]
+    partitions = parse_partition(setting["partition"], env.observation_space)
+    actions = parse_actions(setting["actions"], env.action_space) if "actions" in setting else None
+    ref = np.array(setting["ref"])
+    episodes = 1 if setting.get("known") else 5
+    truth = concave = None
+    title = f"gamma = {gamma}, reference ({', '.join(f'{v:g}' for v in ref)}), {epochs} epochs"
+    if setting.get("known"):
+        truth = np.array(env.unwrapped.pareto_front(gamma=gamma), dtype=float)
+        hull = convex_hull_supported(truth)
+        concave = {tuple(np.round(p, 9)) for p in truth[~hull]}
+        title += f", {len(truth)} true front points, {len(concave)} of them off the convex hull"
+    if setting.get("per_step"):
+        title += ", scored by the mean reward per step"
+    print(f"\n### {env_id} ({title})\n")
+    print("| method | seed | HV | front points | IGD | off the hull | env steps | seconds |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    if truth is not None:
+        print(f"| true front | | {hypervolume(truth, ref):.2f} | {len(truth)} | 0 | "
+              f"{len(concave or ())} | | |")  # fmt: skip
+
+    def row(name: str, seed: int, returns: np.ndarray, budget: int, seconds: float | None) -> None:
+        pts = front_points(returns)
+        hv = hypervolume(pts, ref) if len(pts) else 0.0
+        dist = f"{igd(pts, truth):.3f}" if truth is not None else ""
+        off = str(sum(tuple(p) in concave for p in pts)) if concave is not None else ""
+        sec = f"{seconds:.1f}" if seconds is not None else ""
+        print(f"| {name} | {seed} | {hv:.3f} | {len(pts)} | {dist} | {off} | {budget:,} | {sec} |")
+
+    for seed in range(seeds):
+        config = MOFQLConfig(gamma=gamma, epochs=epochs, H=setting["H"], K_max=30, tau=2.0,
+                             alpha_0=0.1, alpha_end=0.01)  # fmt: skip
+        t0 = time.perf_counter()
+        agent = MOFQL(make_env(env_id), config, seed=seed, partitions=partitions, actions=actions)
+        budget = int(sum(agent.learn().steps))
+        seconds = time.perf_counter() - t0
+        policies = agent.global_policies()
+        row("MOFQL, angle extraction", seed, scored_returns(env_id, policies, setting, episodes),
+            budget, seconds)  # fmt: skip
+        if setting.get("tracking"):
+            row("MOFQL, policy tracking", seed, evaluate_tracking(agent, ref=ref).returns,
+                budget, None)  # fmt: skip
+        weights = agent.extraction_directions()[1]
+        t0 = time.perf_counter()
+        fql_config = FQLConfig(gamma=gamma, epochs=epochs, selector="epsilon-greedy",
+                               epsilon=0.1, alpha_0=0.1, alpha_end=0.01)  # fmt: skip
+        agents = fql_within_budget(env_id, weights, fql_config, budget, seed, partitions,
+                                   actions)  # fmt: skip
+        seconds = time.perf_counter() - t0
+        returns = scored_returns(env_id, [a.greedy_policy() for a in agents], setting, episodes)
+        row(f"weighted-sum FQL ({len(weights)} weights)", seed, returns, budget, seconds)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--epochs", type=int, default=2000)
+    parser.add_argument(
+        "--epochs", type=int, default=0, help="MOFQL episodes for every env (0: each env's own)"
+    )
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument(
+        "--envs", default=",".join(ENVS), help="comma-separated subset of: " + ", ".join(ENVS)
+    )
     parser.add_argument(
         "--reach-avoid-epochs", type=int, default=0, help="also run the game (0: skip it)"
     )
     args = parser.parse_args()
+    chosen = [e.strip() for e in args.envs.split(",") if e.strip()]
+    unknown = [e for e in chosen if e not in ENVS]
+    if unknown:
+        parser.error(f"unknown env(s) {', '.join(unknown)}; choose from {', '.join(ENVS)}")
+    if args.epochs < 0 or args.seeds < 1:
+        parser.error("--epochs must be >= 0 and --seeds >= 1")
     warnings.simplefilter("ignore")
     if args.reach_avoid_epochs > 0:
         reach_avoid_rows(args.reach_avoid_epochs, args.seeds)
-    for env_id, setting in ENVS.items():
-        env = make_env(env_id)
-        gamma = setting["gamma"]
-        partitions = parse_partition(setting["partition"], env.observation_space)
-        truth = np.array(env.unwrapped.pareto_front(gamma=gamma), dtype=float)
-        hull = convex_hull_supported(truth)
-        concave = {tuple(np.round(p, 9)) for p in truth[~hull]}
-        ref = np.array(setting["ref"])
-        ref_text = "(" + ", ".join(f"{v:g}" for v in ref) + ")"
-        print(f"\n### {env_id} (gamma = {gamma}, reference {ref_text}, {len(truth)} true "
-              f"front points, {len(concave)} of them off the convex hull)\n")  # fmt: skip
-        header = "| method | seed | HV | front points | IGD | off the hull | env steps | seconds |"
-        print(header)
-        print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-        true_hv = hypervolume(truth, ref)
-        print(f"| true front | | {true_hv:.2f} | {len(truth)} | 0 | {len(concave)} | | |")
-        for seed in range(args.seeds):
-            config = MOFQLConfig(gamma=gamma, epochs=args.epochs, H=9, K_max=30, tau=2.0,
-                                 alpha_0=0.1, alpha_end=0.01)  # fmt: skip
-            t0 = time.perf_counter()
-            agent = MOFQL(make_env(env_id), config, seed=seed, partitions=partitions)
-            history = agent.learn()
-            budget = int(sum(history.steps))
-            result = agent.evaluate(ref=ref, episodes=1)
-            seconds = time.perf_counter() - t0
-            pts = front_points(result.returns)
-            off = sum(tuple(p) in concave for p in pts)
-            print(f"| MOFQL, angle extraction | {seed} | {result.hypervolume:.2f} | {len(pts)} | "
-                  f"{igd(pts, truth):.3f} | {off} | {budget:,} | {seconds:.1f} |")  # fmt: skip
-            tracked = evaluate_tracking(agent, ref=ref)
-            pts = front_points(tracked.returns)
-            off = sum(tuple(p) in concave for p in pts)
-            print(f"| MOFQL, policy tracking | {seed} | {tracked.hypervolume:.2f} | {len(pts)} | "
-                  f"{igd(pts, truth):.3f} | {off} | {budget:,} | |")  # fmt: skip
-            n_weights = len(agent.global_policies())
-            weights = np.array(
-                [[np.cos(a), np.sin(a)] for a in np.linspace(0, np.pi / 2, n_weights)]
-            )
-            t0 = time.perf_counter()
-            fql_config = FQLConfig(gamma=gamma, epochs=args.epochs, selector="epsilon-greedy",
-                                   epsilon=0.1, alpha_0=0.1, alpha_end=0.01)  # fmt: skip
-            agents = fql_within_budget(env_id, weights, fql_config, budget, seed, partitions)
-            policies = [a.greedy_policy() for a in agents]
-            evaluation = evaluate_policies(make_env(env_id), policies, gamma, ref=ref, episodes=1)
-            seconds = time.perf_counter() - t0
-            pts = front_points(evaluation.returns)
-            off = sum(tuple(p) in concave for p in pts)
-            name = f"weighted-sum FQL ({n_weights} weights)"
-            print(f"| {name} | {seed} | {evaluation.hypervolume:.2f} | {len(pts)} | "
-                  f"{igd(pts, truth):.3f} | {off} | {budget:,} | {seconds:.1f} |")  # fmt: skip
+    for env_id in chosen:
+        setting = ENVS[env_id]
+        env_rows(env_id, setting, args.epochs or setting["epochs"], args.seeds)
 
 
 if __name__ == "__main__":
