@@ -488,3 +488,34 @@ def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int
         i = iw[kernels.W_NEXT, i]
     assert i == m  # the list ends after the last kept row
     np.testing.assert_array_equal(front[rows], pareto.prune(front, k))
+
+
+def _sweep_reference_3d(points: np.ndarray, ref: np.ndarray) -> float:
+    """The dimension sweep in plain Python: slabs along objective 3, top down, each slab's
+    area the 2-D sweep (descending objective 1) of the non-dominated (x, y) of the rows
+    reaching it."""
+    pts = points[np.all(points > ref, axis=1)]
+    pts = pts[brute_nondominated_mask(pts)] if len(pts) else pts
+    order = sorted(range(len(pts)), key=lambda i: -pts[i, 2])
+    volume = 0.0
+    for t, i in enumerate(order):
+        low = ref[2] if t == len(order) - 1 else pts[order[t + 1], 2]
+        thickness = pts[i, 2] - low
+        if thickness > 0.0:
+            slab = pts[order[: t + 1], :2]
+            front = slab[brute_nondominated_mask(slab)]
+            area, top = 0.0, ref[1]
+            for x, y in sorted(front.tolist(), key=lambda p: -p[0]):
+                if y > top:
+                    area += (x - ref[0]) * (y - top)
+                    top = y
+            volume += thickness * area
+    return volume
+
+
+@given(mixed_point_sets(min_rows=0, max_rows=30, min_obj=3, max_obj=3))
+def test_3d_hypervolume_is_the_dimension_sweep_to_the_bit(points: np.ndarray) -> None:
+    # The 3-D kernel keeps each slab's front as a staircase instead of refiltering it; the
+    # sums must be the same, in the same order.
+    ref = np.array([-5.0, -5.0, -5.0])
+    assert pareto.hypervolume(points, ref) == _sweep_reference_3d(points, ref)

@@ -41,6 +41,46 @@ def lex_descending_order(points):
 
 
 @njit(cache=True)
+def _staircase_insert(sx, sy, size, px, py):
+    """Add (px, py) to a 2-D staircase, unless a vector already there is at least as good.
+
+    The staircase (rows [0, size) of ``sx``, ``sy``) is the non-dominated set of what was
+    added, x strictly descending and y strictly ascending. Returns the new size, or -1 if
+    (px, py) was covered (weakly dominated) and nothing changed.
+    """
+    # k = the number of rows with x > px (bisection on the descending x).
+    lo = 0
+    hi = size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sx[mid] > px:
+            lo = mid + 1
+        else:
+            hi = mid
+    k = lo
+    if k > 0 and sy[k - 1] >= py:
+        return -1
+    if k < size and sx[k] == px and sy[k] >= py:
+        return -1
+    # Rows from k on have x <= px; those with y <= py are dominated by (px, py).
+    j = k
+    while j < size and sy[j] <= py:
+        j += 1
+    removed = j - k
+    if removed == 0:
+        for t in range(size, k, -1):
+            sx[t] = sx[t - 1]
+            sy[t] = sy[t - 1]
+    elif removed > 1:
+        for t in range(j, size):
+            sx[t - removed + 1] = sx[t]
+            sy[t - removed + 1] = sy[t]
+    sx[k] = px
+    sy[k] = py
+    return size - removed + 1
+
+
+@njit(cache=True)
 def nondominated_mask(points):
     """Boolean mask of the non-dominated rows; of identical rows only the first is kept.
 
@@ -60,6 +100,19 @@ def nondominated_mask(points):
             if points[i, 1] > best_second:
                 mask[i] = True
                 best_second = points[i, 1]
+        return mask
+    if n == 3:
+        # Earlier rows have x at least as large, so a kept row covers row i iff its (y, z)
+        # covers (y_i, z_i): a staircase of the kept rows' (y, z) answers that.
+        sy = np.empty(m)
+        sz = np.empty(m)
+        size = 0
+        for t in range(m):
+            i = order[t]
+            grown = _staircase_insert(sy, sz, size, points[i, 1], points[i, 2])
+            if grown >= 0:
+                mask[i] = True
+                size = grown
         return mask
     kept = np.empty(m, dtype=np.int64)
     n_kept = 0
@@ -158,6 +211,40 @@ def _hv2d_above(points, ref):
 
 
 @njit(cache=True)
+def _hv3d_above(points, ref):
+    """3-D hypervolume of rows strictly above ``ref``: the dimension sweep of
+    :func:`_hv_sweep` with the slab's 2-D front kept as a staircase instead of refiltered.
+
+    The slab areas are the same sums over the same vectors in the same order (descending
+    objective 1), so the result is the general sweep's, bit for bit.
+    """
+    m = points.shape[0]
+    keys = np.empty(m)
+    for i in range(m):
+        keys[i] = -points[i, 2]
+    order = np.argsort(keys, kind="mergesort")
+    sx = np.empty(m)
+    sy = np.empty(m)
+    size = 0
+    volume = 0.0
+    for t in range(m):
+        i = order[t]
+        grown = _staircase_insert(sx, sy, size, points[i, 0], points[i, 1])
+        if grown >= 0:
+            size = grown
+        low = ref[2] if t == m - 1 else points[order[t + 1], 2]
+        thickness = points[i, 2] - low
+        if thickness > 0.0:
+            area = 0.0
+            top = ref[1]
+            for s in range(size):
+                area += (sx[s] - ref[0]) * (sy[s] - top)
+                top = sy[s]
+            volume += thickness * area
+    return volume
+
+
+@njit(cache=True)
 def _hv_sweep(points, ref, n):
     """Hypervolume of the first ``n`` columns of rows strictly above ``ref``.
 
@@ -175,6 +262,8 @@ def _hv_sweep(points, ref, n):
         return best - ref[0]
     if n == 2:
         return _hv2d_above(points, ref)
+    if n == 3:
+        return _hv3d_above(points, ref)
     keys = np.empty(m)
     for i in range(m):
         keys[i] = -points[i, n - 1]
@@ -216,6 +305,21 @@ def hypervolume(points, ref):
 
 
 @njit(cache=True)
+def _crowding_terms(points, k, order, contrib):
+    """Objective k's crowding terms into ``contrib[:, k]``, ``order`` sorting that objective."""
+    m = points.shape[0]
+    spread = points[order[m - 1], k] - points[order[0], k]
+    if spread == 0.0:
+        for i in range(m):
+            contrib[i, k] = 0.0
+        return
+    contrib[order[0], k] = np.inf
+    contrib[order[m - 1], k] = np.inf
+    for t in range(1, m - 1):
+        contrib[order[t], k] = (points[order[t + 1], k] - points[order[t - 1], k]) / spread
+
+
+@njit(cache=True)
 def _crowding_contributions(points):
     """Per-objective crowding terms, shape (m, n); the distance is their sum over objectives."""
     m, n = points.shape
@@ -223,14 +327,7 @@ def _crowding_contributions(points):
     if m == 0:
         return contrib
     for k in range(n):
-        order = np.argsort(points[:, k], kind="mergesort")
-        spread = points[order[m - 1], k] - points[order[0], k]
-        if spread == 0.0:
-            continue
-        contrib[order[0], k] = np.inf
-        contrib[order[m - 1], k] = np.inf
-        for t in range(1, m - 1):
-            contrib[order[t], k] = (points[order[t + 1], k] - points[order[t - 1], k]) / spread
+        _crowding_terms(points, k, np.argsort(points[:, k], kind="mergesort"), contrib)
     return contrib
 
 
@@ -253,74 +350,18 @@ def crowding_distance(points):
     return out
 
 
-@njit(cache=True, inline="always")
-def _heap_less(dist_a, idx_a, dist_b, idx_b):
-    """Pruning order: smaller distance first; among equal distances the later row first."""
-    return dist_a < dist_b or (dist_a == dist_b and idx_a > idx_b)
-
-
-@njit(cache=True, inline="always")
-def _sift_down(h_dist, h_idx, pos, size):
-    while True:
-        left = 2 * pos + 1
-        if left >= size:
-            return
-        child = left
-        if left + 1 < size and _heap_less(
-            h_dist[left + 1], h_idx[left + 1], h_dist[left], h_idx[left]
-        ):
-            child = left + 1
-        if not _heap_less(h_dist[child], h_idx[child], h_dist[pos], h_idx[pos]):
-            return
-        h_dist[pos], h_dist[child] = h_dist[child], h_dist[pos]
-        h_idx[pos], h_idx[child] = h_idx[child], h_idx[pos]
-        pos = child
-
-
-@njit(cache=True, inline="always")
-def _heap_push(h_dist, h_idx, size, dist, idx):
-    """Add an entry; return the new size. Entries go stale, not away: see prune_mask."""
-    pos = size
-    h_dist[pos] = dist
-    h_idx[pos] = idx
-    while pos > 0:
-        parent = (pos - 1) // 2
-        if not _heap_less(h_dist[pos], h_idx[pos], h_dist[parent], h_idx[parent]):
-            break
-        h_dist[pos], h_dist[parent] = h_dist[parent], h_dist[pos]
-        h_idx[pos], h_idx[parent] = h_idx[parent], h_idx[pos]
-        pos = parent
-    return size + 1
-
-
-@njit(cache=True, inline="always")
-def _heap_pop(h_dist, h_idx, size):
-    """Remove the root (read it before the call); return the new size."""
-    size -= 1
-    h_dist[0] = h_dist[size]
-    h_idx[0] = h_idx[size]
-    _sift_down(h_dist, h_idx, 0, size)
-    return size
-
-
-@njit(cache=True, inline="always")
-def _heapify(h_dist, h_idx, size):
-    for pos in range(size // 2 - 1, -1, -1):
-        _sift_down(h_dist, h_idx, pos, size)
-
-
 @njit(cache=True)
 def prune_mask(points, k_max):
     """Rows kept when the most crowded row is removed until ``k_max`` remain.
 
-    Each objective's sorted order is kept as a doubly linked list and the distances in a binary
-    heap with lazy deletion: an entry is current while its row is alive and its distance is the
-    row's distance (a row's distance only grows as its neighbours go). Removing an interior row
-    changes the crowding terms of its two neighbours only; removing an end changes the
-    objective's spread, and that objective's terms are recomputed. The distances are always the
-    same sums, in the same order, as a full recomputation, so ties break identically: among
-    equal distances the row that comes last in ``points`` is removed. O(m n log m) when ends
-    are rarely removed.
+    Each objective's sorted order is kept as a doubly linked list. Removing an interior row
+    changes the crowding terms of its neighbours only, and only upwards; removing an end
+    changes the objective's spread, and then every term of that objective is recomputed. The
+    distances are always the same sums, in the same order, as a full recomputation, so ties
+    break identically: among equal distances the row that comes last in ``points`` is
+    removed. The distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum
+    (as in :func:`prune_xy`): a removal rescans the victim's block, and a neighbour's block
+    only if that neighbour was its minimum.
     """
     m, n = points.shape
     alive = np.ones(m, dtype=np.bool_)
@@ -330,6 +371,7 @@ def prune_mask(points, k_max):
     nxt = np.empty((n, m), dtype=np.int64)
     head = np.empty(n, dtype=np.int64)
     tail = np.empty(n, dtype=np.int64)
+    contrib = np.empty((m, n))
     for k in range(n):
         order = np.argsort(points[:, k], kind="mergesort")
         head[k] = order[0]
@@ -337,27 +379,30 @@ def prune_mask(points, k_max):
         for t in range(m):
             prev[k, order[t]] = order[t - 1] if t > 0 else -1
             nxt[k, order[t]] = order[t + 1] if t < m - 1 else -1
-    contrib = _crowding_contributions(points)
+        _crowding_terms(points, k, order, contrib)
     dist = np.empty(m)
-    capacity = m * (2 * n + 1) + 1
-    h_dist = np.empty(capacity)
-    h_idx = np.empty(capacity, dtype=np.int64)
     for i in range(m):
         dist[i] = _sum_row(contrib, i)
-        h_dist[i] = dist[i]
-        h_idx[i] = i
-    size = m
-    _heapify(h_dist, h_idx, size)
+    n_blocks = (m + PRUNE_BLOCK - 1) // PRUNE_BLOCK
+    block_d = np.empty(n_blocks)
+    block_i = np.empty(n_blocks, dtype=np.int64)
+    for block in range(n_blocks):
+        _rescan_block(dist, block_d, block_i, block, m)
+    changed = np.empty(2 * n, dtype=np.int64)
 
     remaining = m
     while remaining > k_max:
-        victim = h_idx[0]
-        stale = not alive[victim] or h_dist[0] != dist[victim]
-        size = _heap_pop(h_dist, h_idx, size)
-        if stale:
-            continue
+        best, block = _argmin_last(block_d, 0, n_blocks)
+        victim = block_i[block]
+        if best == np.inf:
+            # Every row left is infinitely far (ends): the last one goes.
+            victim = m - 1
+            while not alive[victim]:
+                victim -= 1
+            block = victim // PRUNE_BLOCK
         alive[victim] = False
         remaining -= 1
+        dist[victim] = np.inf
         end_removed = False
         for k in range(n):
             a = prev[k, victim]
@@ -389,24 +434,28 @@ def prune_mask(points, k_max):
                     if i != head[k] and i != tail[k]:
                         contrib[i, k] = (points[nxt[k, i], k] - points[prev[k, i], k]) / spread
         if end_removed:
-            # Rebuild the heap from the alive rows' new distances.
-            size = 0
+            # Terms may have fallen: recompute every distance and block.
             for i in range(m):
                 if alive[i]:
                     dist[i] = _sum_row(contrib, i)
-                    h_dist[size] = dist[i]
-                    h_idx[size] = i
-                    size += 1
-            _heapify(h_dist, h_idx, size)
-        else:
-            # Only the victim's neighbours (its own links are left as they were) changed.
-            for k in range(n):
-                for i in (prev[k, victim], nxt[k, victim]):
-                    if i >= 0 and alive[i]:
-                        d = _sum_row(contrib, i)
-                        if d != dist[i]:
-                            dist[i] = d
-                            size = _heap_push(h_dist, h_idx, size, d, i)
+            for b in range(n_blocks):
+                _rescan_block(dist, block_d, block_i, b, m)
+            continue
+        # Only the victim's neighbours (its own links are left as they were) changed, upwards.
+        n_changed = 0
+        for k in range(n):
+            for i in (prev[k, victim], nxt[k, victim]):
+                if i >= 0 and alive[i]:
+                    d = _sum_row(contrib, i)
+                    if d != dist[i]:
+                        dist[i] = d
+                        changed[n_changed] = i
+                        n_changed += 1
+        _rescan_block(dist, block_d, block_i, block, m)
+        for c in range(n_changed):
+            b = changed[c] // PRUNE_BLOCK
+            if b != block and block_i[b] == changed[c]:
+                _rescan_block(dist, block_d, block_i, b, m)
     return alive
 
 
@@ -518,7 +567,20 @@ def choose_by_weights(points, weights):
         w_root = math.sqrt(w_sq)
         for d in range(n):
             w_unit[d] = weights[j, d] / w_top / w_root
+        # The angle is exact only where it can matter: a row whose angle is within ANGLE_TIE
+        # of the smallest has a cosine within ANGLE_TIE of the largest (|d acos| >= |d cos|),
+        # so rows whose cosine falls short by more (with ANGLE_MARGIN for rounding) are out.
+        best_dot = -np.inf
         for i in range(m):
+            dot = 0.0
+            for d in range(n):
+                dot += direction[i, d] * w_unit[d]
+            gaps[i] = dot
+            best_dot = max(best_dot, dot)
+        for i in range(m):
+            if gaps[i] < best_dot - ANGLE_TIE - ANGLE_MARGIN:
+                gaps[i] = np.inf
+                continue
             # The angle between unit vectors a and b as 2 atan2(|a - b|, |a + b|): accurate at
             # every angle, unlike acos of the dot product near 0.
             diff = 0.0
