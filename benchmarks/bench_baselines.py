@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -68,7 +69,7 @@ def front_points(returns: np.ndarray) -> np.ndarray:
     return np.unique(np.round(nondominated(returns), 9), axis=0)
 
 
-def reach_avoid_rows(epochs: int, seeds: int) -> None:
+def reach_avoid_rows(epochs: int, seeds: int, plots: Path | None = None) -> None:
     """The paper's game: no known front, so HV and front size only (reference (-2.5, -2.5))."""
     from mofql.envs import REACH_AVOID_ID
 
@@ -92,6 +93,9 @@ def reach_avoid_rows(epochs: int, seeds: int) -> None:
         policies = [a.greedy_policy() for a in agents]
         evaluation = evaluate_policies(make_env(REACH_AVOID_ID), policies, 0.8, ref=ref)
         seconds = time.perf_counter() - t0
+        if seed == 0:
+            sets = {"MOFQL": result.returns, "weighted-sum FQL": evaluation.returns}
+            save_plot(plots, "reach-avoid", sets, f"reach-avoid, seed 0, {epochs} epochs")
         print(f"| weighted-sum FQL ({len(weights)} weights) | {seed} | "
               f"{evaluation.hypervolume:.3f} | {len(front_points(evaluation.returns))} | "
               f"{budget:,} | {seconds:.0f} |")  # fmt: skip
@@ -113,7 +117,19 @@ def scored_returns(
     return np.asarray(evaluation.returns)
 
 
-def env_rows(env_id: str, setting: dict[str, Any], epochs: int, seeds: int) -> None:
+def save_plot(plots: Path | None, name: str, sets: dict[str, np.ndarray], title: str) -> None:
+    """Seed 0's fronts, overlaid, as ``plots/name.png`` (when --plots is given)."""
+    if plots is None:
+        return
+    from mofql.plots import plot_fronts
+
+    plots.mkdir(parents=True, exist_ok=True)
+    plot_fronts(sets, plots / f"{name}.png", title=title)
+
+
+def env_rows(
+    env_id: str, setting: dict[str, Any], epochs: int, seeds: int, plots: Path | None = None
+) -> None:
     """One table: MOFQL (and policy tracking where it applies) against weighted-sum FQL."""
     env = make_env(env_id)
     gamma = setting["gamma"]
@@ -153,8 +169,8 @@ def env_rows(env_id: str, setting: dict[str, Any], epochs: int, seeds: int) -> N
         budget = int(sum(agent.learn().steps))
         seconds = time.perf_counter() - t0
         policies = agent.global_policies()
-        row("MOFQL, angle extraction", seed, scored_returns(env_id, policies, setting, episodes),
-            budget, seconds)  # fmt: skip
+        mofql_returns = scored_returns(env_id, policies, setting, episodes)
+        row("MOFQL, angle extraction", seed, mofql_returns, budget, seconds)
         if setting.get("tracking"):
             row("MOFQL, policy tracking", seed, evaluate_tracking(agent, ref=ref).returns,
                 budget, None)  # fmt: skip
@@ -167,6 +183,10 @@ def env_rows(env_id: str, setting: dict[str, Any], epochs: int, seeds: int) -> N
         seconds = time.perf_counter() - t0
         returns = scored_returns(env_id, [a.greedy_policy() for a in agents], setting, episodes)
         row(f"weighted-sum FQL ({len(weights)} weights)", seed, returns, budget, seconds)
+        if seed == 0:
+            sets = {} if truth is None else {"true front": truth}
+            sets.update({"MOFQL": mofql_returns, "weighted-sum FQL": returns})
+            save_plot(plots, env_id, sets, f"{env_id}, seed 0, {epochs} epochs")
 
 
 def main() -> None:
@@ -181,6 +201,9 @@ def main() -> None:
     parser.add_argument(
         "--reach-avoid-epochs", type=int, default=0, help="also run the game (0: skip it)"
     )
+    parser.add_argument(
+        "--plots", type=Path, default=None, help="write seed 0's fronts as PNGs into this folder"
+    )
     args = parser.parse_args()
     chosen = [e.strip() for e in args.envs.split(",") if e.strip()]
     unknown = [e for e in chosen if e not in ENVS]
@@ -190,10 +213,10 @@ def main() -> None:
         parser.error("--epochs must be >= 0 and --seeds >= 1")
     warnings.simplefilter("ignore")
     if args.reach_avoid_epochs > 0:
-        reach_avoid_rows(args.reach_avoid_epochs, args.seeds)
+        reach_avoid_rows(args.reach_avoid_epochs, args.seeds, args.plots)
     for env_id in chosen:
         setting = ENVS[env_id]
-        env_rows(env_id, setting, args.epochs or setting["epochs"], args.seeds)
+        env_rows(env_id, setting, args.epochs or setting["epochs"], args.seeds, args.plots)
 
 
 if __name__ == "__main__":

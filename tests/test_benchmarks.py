@@ -13,17 +13,14 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 def test_baseline_benchmark_prints_a_table_per_environment(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import bench_baselines
 
     envs = list(bench_baselines.ENVS)
-    monkeypatch.setattr(
-        sys,
-        "argv",
-        ["bench_baselines.py", "--epochs", "2", "--seeds", "1", "--envs", ",".join(envs)],
-    )
+    argv = ["bench_baselines.py", "--epochs", "2", "--seeds", "1", "--envs", ",".join(envs)]
+    monkeypatch.setattr(sys, "argv", [*argv, "--plots", str(tmp_path / "plots")])
     bench_baselines.main()
     out = capsys.readouterr().out
     for env_id in envs:
@@ -35,6 +32,25 @@ def test_baseline_benchmark_prints_a_table_per_environment(
     assert out.count("| true front |") == 2
     assert out.count("| MOFQL, policy tracking | 0 |") == 2
     assert "scored by the mean reward per step" in out
+    # Seed 0's fronts, one figure per environment.
+    for env_id in envs:
+        assert (tmp_path / "plots" / f"{env_id}.png").stat().st_size > 0
+
+
+def test_plot_fronts_overlays_sets_and_rejects_mixed_dimensions(tmp_path: Path) -> None:
+    from mofql.plots import plot_fronts
+
+    two = {"a": [[0.0, 1.0], [1.0, 0.0], [0.2, 0.2]], "b": [[0.5, 0.5]]}
+    assert plot_fronts(two, tmp_path / "two.png", title="t").stat().st_size > 0
+    three = {"a": [[0.0, 1.0, 2.0], [1.0, 0.0, 0.0]], "empty": [[0.0, 0.0, 0.0]][:0]}
+    with pytest.raises(ValueError, match="same n >= 2"):
+        plot_fronts(three, tmp_path / "x.png")
+    three["empty"] = [[0.0, 0.0, 0.0]]
+    assert plot_fronts(three, tmp_path / "three.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="same n >= 2"):
+        plot_fronts({"a": [[0.0, 1.0]], "b": [[0.0, 1.0, 2.0]]}, tmp_path / "y.png")
+    with pytest.raises(ValueError, match="no sets"):
+        plot_fronts({}, tmp_path / "z.png")
 
 
 def test_baseline_benchmark_rejects_an_unknown_environment(

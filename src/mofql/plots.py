@@ -135,6 +135,63 @@ def plot_front(
     return Path(out)
 
 
+def plot_fronts(
+    sets: dict[str, Any],
+    out: str | Path,
+    *,
+    title: str | None = None,
+    objective_names: Sequence[str] | None = None,
+) -> Path:
+    """Overlay several labelled sets of return vectors, e.g. two methods and a true front.
+
+    Each set is drawn with its non-dominated points joined (two objectives) or scattered (more:
+    one panel per pair of objectives).
+
+    Args:
+        sets: label -> array of shape (P, n); every set has the same n >= 2.
+        out: the PNG file to write.
+        title: the figure's title.
+        objective_names: the axis labels.
+    """
+    from mofql.pareto import nondominated
+
+    arrays = {label: np.asarray(v, dtype=float) for label, v in sets.items()}
+    if not arrays:
+        raise ValueError("no sets to plot")
+    dims = {a.shape[1] if a.ndim == 2 else -1 for a in arrays.values()}
+    if len(dims) != 1 or min(dims) < 2:
+        raise ValueError("every set must have shape (P, n) with the same n >= 2")
+    n = dims.pop()
+    names = list(objective_names) if objective_names else [f"objective {k + 1}" for k in range(n)]
+    if len(names) != n:
+        raise ValueError(f"objective_names needs {n} names, got {len(names)}")
+    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
+    markers = ["o", "s", "^", "D", "v", "P"]
+    for ax, (a, b) in zip(axes[0], pairs, strict=True):
+        for k, (label, values) in enumerate(arrays.items()):
+            front = nondominated(values) if len(values) else values
+            style = markers[k % len(markers)]
+            if n == 2 and len(front):
+                front = front[np.argsort(front[:, 0])]
+                ax.plot(front[:, a], front[:, b], style + "-", label=label, alpha=0.8)
+            else:
+                ax.scatter(front[:, a], front[:, b], marker=style, label=label, alpha=0.8)
+        ax.set_xlabel(names[a])
+        ax.set_ylabel(names[b])
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+    if title:
+        import textwrap
+
+        fig.suptitle(textwrap.fill(title, width=int(60 * len(pairs))), fontsize="medium")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return Path(out)
+
+
 def plot_convergence(curve: dict[int, float], out: str | Path, *, title: str | None = None) -> Path:
     """The global policies' hypervolume against the epoch (Figure 13 style).
 
