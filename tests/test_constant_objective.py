@@ -135,3 +135,17 @@ def test_extraction_agrees_at_weights_on_the_first_two_objectives() -> None:
     r3 = evaluate_policies(ZeroThirdObjective(LineEnv()), p3, 0.9, ref=[-5.0, -5.0, -1.0]).returns
     np.testing.assert_array_equal(np.asarray(r3)[:, :2], r2)
     np.testing.assert_array_equal(np.asarray(r3)[:, 2], 0.0)
+
+
+def test_a_wrapper_that_adds_an_objective_is_respected() -> None:
+    from mofql.agents.policy import default_reference
+    from mofql.agents.spaces import reward_dimension
+
+    wrapped = ZeroThirdObjective(LineEnv())
+    assert reward_dimension(LineEnv()) == 2
+    assert reward_dimension(wrapped) == 3
+    np.testing.assert_allclose(default_reference(wrapped, 0.5), [-0.2, -0.2, 0.0])
+    with pytest.raises(ValueError, match="weights has 2 entries; the reward has shape \\(3,\\)"):
+        from mofql import FQL, FQLConfig
+
+        FQL(wrapped, FQLConfig(epochs=1), weights=[1.0, 0.0], partitions=PARTS)
