@@ -9,12 +9,14 @@ The Q-sets of MOFQL live in ``q_sets`` of shape (rules, actions, K_max, objectiv
 ``counts[l, a]`` rows of ``q_sets[l, a]`` being q(l, a). With two objectives every set, and
 every G*_l, is kept sorted by ascending objective 1 (see the fast paths of
 :mod:`mofql.pareto.kernels`), so an update's result does not depend on the order in which its
-candidates were generated. Scalar parameters travel in two small
-arrays (``fparams``, ``iparams``) whose slots are named below; the per-step scratch buffers are
-allocated once by the caller. Random draws come from ``uniforms``, a buffer that the agent
-fills from its ``numpy.random.Generator`` (``upos`` is the next position): the same stream as
-drawing from the Generator one value at a time, without passing the Generator into every call
-(which costs numba several microseconds).
+candidates were generated. Two-objective updates and G*_l work in the float and integer
+workspaces ``fw``, ``iw`` (rows named in :mod:`mofql.pareto.kernels`): the candidates' H
+sorted runs, and a rule's sorted action sets, are merged there instead of sorted. Scalar
+parameters travel in two small arrays (``fparams``, ``iparams``) whose slots are named below;
+the per-step scratch buffers are allocated once by the caller. Random draws come from
+``uniforms``, a buffer that the agent fills from its ``numpy.random.Generator`` (``upos`` is the
+next position): the same stream as drawing from the Generator one value at a time, without
+passing the Generator into every call (which costs numba several microseconds).
 """
 
 from __future__ import annotations
