@@ -24,6 +24,19 @@ def _pyplot() -> Any:
     return plt
 
 
+def _pairwise_panels(
+    n: int, objective_names: Sequence[str] | None
+) -> tuple[Any, Any, Any, list[tuple[int, int]], list[str]]:
+    """A figure with one panel per pair of the n objectives, and the axis labels."""
+    names = list(objective_names) if objective_names else [f"objective {k + 1}" for k in range(n)]
+    if len(names) != n:
+        raise ValueError(f"objective_names needs {n} names, got {len(names)}")
+    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
+    return plt, fig, axes, pairs, names
+
+
 def plot_trajectories(
     paths: Sequence[Any],
     out: str | Path,
@@ -106,12 +119,7 @@ def plot_front(
     if returns.ndim != 2 or returns.shape[1] < 2:
         raise ValueError(f"returns must have shape (P, n >= 2), got {returns.shape}")
     n = returns.shape[1]
-    names = list(objective_names) if objective_names else [f"objective {k + 1}" for k in range(n)]
-    if len(names) != n:
-        raise ValueError(f"objective_names needs {n} names, got {len(names)}")
-    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
+    plt, fig, axes, pairs, names = _pairwise_panels(n, objective_names)
     on = np.asarray(evaluation.on_front, dtype=bool)
     for ax, (a, b) in zip(axes[0], pairs, strict=True):
         ax.scatter(
@@ -162,12 +170,7 @@ def plot_fronts(
     if len(dims) != 1 or min(dims) < 2:
         raise ValueError("every set must have shape (P, n) with the same n >= 2")
     n = dims.pop()
-    names = list(objective_names) if objective_names else [f"objective {k + 1}" for k in range(n)]
-    if len(names) != n:
-        raise ValueError(f"objective_names needs {n} names, got {len(names)}")
-    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
+    plt, fig, axes, pairs, names = _pairwise_panels(n, objective_names)
     markers = ["o", "s", "^", "D", "v", "P"]
     for ax, (a, b) in zip(axes[0], pairs, strict=True):
         for k, (label, values) in enumerate(arrays.items()):
