@@ -26,6 +26,8 @@ from numba import njit
 
 from mofql.fuzzy.kernels import fire
 from mofql.pareto.kernels import (
+    N_FWORK,
+    N_IWORK,
     W_AO,
     W_AX,
     W_AY,
@@ -179,13 +181,19 @@ def rule_union(q_sets, counts, rule, union, owner):
 def rule_global_set(q_sets, counts, rule, union, owner):
     """G*_l of (20): ND of the rule's union, and the (lowest) action owning each vector.
 
-    Two objectives: sorted by ascending objective 1; more: in the union's order.
+    Two objectives: sorted by ascending objective 1, computed by :func:`global_front_2d` as in
+    the learning step; more: in the union's order.
     """
-    c = rule_union(q_sets, counts, rule, union, owner)
     if union.shape[1] == 2:
-        index = np.empty(c, dtype=np.int64)
-        k = nondominated_sorted_2d(union, c, owner, index)
-        return union[index[:k]], owner[index[:k]]
+        width = union.shape[0] + 1
+        fw = np.empty((N_FWORK, width))
+        iw = np.empty((N_IWORK, width), dtype=np.int64)
+        k = global_front_2d(q_sets, counts, rule, fw, iw)
+        front = np.empty((k, 2))
+        front[:, 0] = fw[W_FX, :k]
+        front[:, 1] = fw[W_FY, :k]
+        return front, iw[W_FO, :k].copy()
+    c = rule_union(q_sets, counts, rule, union, owner)
     mask = nondominated_mask(union[:c])
     return union[:c][mask], owner[:c][mask]
 

@@ -98,7 +98,8 @@ class MOFQL(FuzzyAgent):
         self._q_star = np.zeros((h, n_obj))
         per_row = cfg.K_max if cfg.pairing == "literal" else 1
         self._candidates = np.zeros((cfg.K_max * per_row * h, n_obj))
-        width = workspace_width(max(cfg.K_max * h, cfg.K_max * n_act, h, n_act))
+        # Room for the H x K_max candidates or a rule's union, and one run start per row.
+        width = workspace_width(cfg.K_max * max(h, n_act))
         self._fwork = np.zeros((N_FWORK, width))
         self._iwork = np.zeros((N_IWORK, width), dtype=np.int64)
         self._policies: list[FuzzyPolicy] | None = None

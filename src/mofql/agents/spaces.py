@@ -108,13 +108,13 @@ def build_actions(
 def reward_space(env: gym.Env[Any, Any]) -> Any:
     """The env's ``reward_space`` (MO-Gymnasium), or None if it declares none.
 
-    The outermost wrapper that declares one wins, so a wrapper that adds or drops objectives
-    is respected; otherwise the base environment's is used.
+    The outermost wrapper that declares one wins (Gymnasium's lookup, which ends at the base
+    environment), so a wrapper that adds or drops objectives is respected.
     """
     try:
         return env.get_wrapper_attr("reward_space")
     except AttributeError:
-        return getattr(env.unwrapped, "reward_space", None)
+        return None
 
 
 def reward_dimension(env: gym.Env[Any, Any]) -> int:
