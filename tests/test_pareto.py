@@ -490,6 +490,69 @@ def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int
     np.testing.assert_array_equal(front[rows], pareto.prune(front, k))
 
 
+@given(
+    st.lists(st.sampled_from([0.5, 1.0, 2.0, 3.0, np.inf]) | st.floats(0, 10), min_size=1),
+    st.data(),
+)
+def test_pruning_selection_finds_the_rth_largest(values: list[float], data: st.DataObject) -> None:
+    from mofql.pareto import kernels
+
+    v = np.array([7.0, *values, 7.0])  # a margin either side, outside the range searched
+    r = data.draw(st.integers(1, len(values)))
+    buf = np.zeros(len(v))
+    got = kernels._rth_largest(v, 1, len(v) - 1, r, buf)
+    assert got == sorted(values, reverse=True)[r - 1]
+    assert v[0] == v[-1] == 7.0
+
+
+def _prune_xy_rows(front: np.ndarray, k: int) -> list[int]:
+    from mofql.pareto import kernels
+
+    m = len(front)
+    fw, iw = _workspace(m)
+    fw[kernels.W_FX, :m] = front[:, 0]
+    fw[kernels.W_FY, :m] = front[:, 1]
+    kept = kernels.prune_xy(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
+    rows, i = [], 0
+    for _ in range(kept):
+        rows.append(i)
+        i = iw[kernels.W_NEXT, i]
+    assert i == m
+    return rows
+
+
+@given(
+    st.lists(st.integers(1, 3), min_size=2, max_size=70),
+    st.lists(st.integers(1, 3), min_size=70, max_size=70),
+    st.integers(1, 70),
+)
+def test_workspace_pruning_with_many_equal_distances(dx: list[int], dy: list[int], k: int) -> None:
+    # Integer steps of 1 to 3 along both objectives give many exactly equal crowding
+    # distances, so the order of removals among ties decides which rows are kept.
+    x = np.cumsum(dx).astype(float)
+    y = -np.cumsum(dy[: len(dx)]).astype(float)
+    front = np.c_[x, y]
+    assert np.array_equal(front[_prune_xy_rows(front, k)], reference_prune(front, k))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_workspace_pruning_of_clustered_candidates(seed: int) -> None:
+    # The learning step's candidates: a 30-vector front moved a small step towards each of
+    # nine targets that form a front themselves, so that nearly all 270 are non-dominated, in
+    # clusters of nearly equal vectors; pruned back to 30.
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0.0, np.pi / 2, 30))
+    base = np.c_[np.cos(t), np.sin(t)]
+    u = np.sort(rng.uniform(0.0, np.pi / 2, 9))
+    targets = 2.0 * np.c_[np.cos(u), np.sin(u)]
+    step = 10.0 ** rng.uniform(-4, -1)
+    cands = np.concatenate([base + step * (target - base) for target in targets])
+    front = pareto.nondominated(cands)
+    front = front[np.argsort(front[:, 0])]
+    assert len(front) > 200
+    assert np.array_equal(front[_prune_xy_rows(front, 30)], reference_prune(front, 30))
+
+
 def _sweep_reference_3d(points: np.ndarray, ref: np.ndarray) -> float:
     """The dimension sweep in plain Python: slabs along objective 3, top down, each slab's
     area the 2-D sweep (descending objective 1) of the non-dominated (x, y) of the rows

@@ -369,6 +369,67 @@ def global_q_star(
 
 
 @njit(cache=True)
+def _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw):
+    """ND of the row-wise TD candidates of a sorted 2-D set ``q[:c]``, into the F rows.
+
+    Candidate (i, j) = q_i + step (target_j - q_i). For one row i the candidates' objective 1
+    rises with target_j's (each operation rounds monotonically), so with the targets sorted
+    once, row i's H candidates come out in order; while the clusters of consecutive rows do
+    not overlap (nearly always: the step is small against the gaps of a pruned set) the
+    row-major list is sorted as it is written. Otherwise the H copies of the set, one per
+    target, are sorted runs that are merged. Either way the non-dominated filter sees the same
+    candidates in ascending objective 1, and its result does not depend on the order of equal
+    values. Returns the front's size.
+    """
+    h = q_star.shape[0]
+    ax = fw[W_AX]
+    ay = fw[W_AY]
+    ao = iw[W_AO]
+    tx = fw[W_BX]
+    ty = fw[W_BY]
+    order = iw[W_BO]
+    for j in range(h):
+        tx[j] = reward[0] + gamma * q_star[j, 0]
+        ty[j] = reward[1] + gamma * q_star[j, 1]
+        # Insertion sort of the targets by objective 1.
+        t = j
+        while t > 0 and tx[order[t - 1]] > tx[j]:
+            order[t] = order[t - 1]
+            t -= 1
+        order[t] = j
+    m = 0
+    in_order = True
+    previous = -np.inf
+    for i in range(c):
+        qx = q[i, 0]
+        qy = q[i, 1]
+        if qx + step * (tx[order[0]] - qx) < previous:
+            in_order = False
+            break
+        for t in range(h):
+            j = order[t]
+            ax[m] = qx + step * (tx[j] - qx)
+            ay[m] = qy + step * (ty[j] - qy)
+            ao[m] = 0
+            m += 1
+        previous = ax[m - 1]
+    if in_order:
+        return nondominated_xy(ax, ay, ao, m, fw[W_FX], fw[W_FY], iw[W_FO])
+    starts = iw[W_RUNS]
+    m = 0
+    for j in range(h):
+        starts[j] = m
+        target_x = reward[0] + gamma * q_star[j, 0]
+        target_y = reward[1] + gamma * q_star[j, 1]
+        for i in range(c):
+            ax[m] = q[i, 0] + step * (target_x - q[i, 0])
+            ay[m] = q[i, 1] + step * (target_y - q[i, 1])
+            ao[m] = 0
+            m += 1
+    return sorted_front_xy(fw, iw, m, h)
+
+
+@njit(cache=True)
 def update_rule(
     q_sets, counts, rule, action, phi, reward, q_star, fparams, iparams, candidates, fw, iw
 ):
@@ -379,23 +440,7 @@ def update_rule(
     h, n = q_star.shape
     q = q_sets[rule, action]
     if n == 2 and iparams[I_PAIRING] == PAIR_ROW:
-        # The candidates are H copies of the set, each moved towards one target: H runs that
-        # are sorted already (but for rounding), merged instead of sorted.
-        ax = fw[W_AX]
-        ay = fw[W_AY]
-        ao = iw[W_AO]
-        starts = iw[W_RUNS]
-        m = 0
-        for j in range(h):
-            starts[j] = m
-            target_x = reward[0] + gamma * q_star[j, 0]
-            target_y = reward[1] + gamma * q_star[j, 1]
-            for i in range(c):
-                ax[m] = q[i, 0] + step * (target_x - q[i, 0])
-                ay[m] = q[i, 1] + step * (target_y - q[i, 1])
-                ao[m] = 0
-                m += 1
-        k = sorted_front_xy(fw, iw, m, h)
+        k = _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw)
         fx = fw[W_FX]
         fy = fw[W_FY]
         kept = prune_xy(fx, fy, k, iparams[I_KMAX], fw, iw)

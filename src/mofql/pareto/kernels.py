@@ -359,9 +359,9 @@ def prune_mask(points, k_max):
     changes the objective's spread, and then every term of that objective is recomputed. The
     distances are always the same sums, in the same order, as a full recomputation, so ties
     break identically: among equal distances the row that comes last in ``points`` is
-    removed. The distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum
-    (as in :func:`prune_xy`): a removal rescans the victim's block, and a neighbour's block
-    only if that neighbour was its minimum.
+    removed. The distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum: a
+    removal rescans the victim's block, and a neighbour's block only if that neighbour was its
+    minimum (a removal only raises its neighbours' distances).
     """
     m, n = points.shape
     alive = np.ones(m, dtype=np.bool_)
@@ -702,11 +702,11 @@ W_BY = 3
 W_FX = 4
 W_FY = 5
 W_DIST = 6
-W_AUX = 7  # block minima of the pruning; angles of the direction choice
+W_AUX = 7  # the pruning's selection; angles of the direction choice
 N_FWORK = 8
 W_PREV = 0
 W_NEXT = 1
-W_BLOCK = 2  # row of each block's minimum; the direction choice's computed-angle flags
+W_BLOCK = 2  # the direction choice's computed-angle flags
 W_AO = 3
 W_BO = 4
 W_FO = 5
@@ -900,62 +900,135 @@ def _rescan_block(dist, block_d, block_i, block, m):
 
 
 @njit(cache=True)
+def _rth_largest(v, lo, hi, r, buf):
+    """The r-th largest of ``v[lo:hi]`` (1 <= r <= hi - lo), by quickselect in ``buf``.
+
+    Each round moves the values above a median-of-three pivot to the front, then those equal
+    to it, with branch-free swaps (Lomuto's scheme), and keeps the part holding rank r.
+    """
+    for i in range(hi - lo):
+        buf[i] = v[lo + i]
+    start = 0
+    stop = hi - lo
+    want = r - 1
+    while stop - start > 1:
+        a = buf[start]
+        b = buf[(start + stop) >> 1]
+        c = buf[stop - 1]
+        pivot = max(min(a, b), min(max(a, b), c))
+        above = start
+        for i in range(start, stop):
+            t = buf[i]
+            buf[i] = buf[above]
+            buf[above] = t
+            above += 1 if t > pivot else 0
+        if want < above:
+            stop = above
+            continue
+        equal = above
+        for i in range(above, stop):
+            t = buf[i]
+            buf[i] = buf[equal]
+            buf[equal] = t
+            equal += 1 if t == pivot else 0
+        if want < equal:
+            return pivot
+        start = equal
+    return buf[start]
+
+
+@njit(cache=True)
 def prune_xy(x, y, m, k_max, fw, iw):
     """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
 
-    The same removals as :func:`prune_mask`: the most crowded row goes first, and of equal
-    distances the later row (larger x). The kept rows are left as the linked list
-    ``iw[W_NEXT]`` from row 0 (ends at ``m``); returns their count. Distances are kept in
-    blocks of PRUNE_BLOCK rows with each block's minimum. A removal only raises its
-    neighbours' distances, so a neighbour's block is rescanned only if that neighbour was the
-    block's minimum.
+    The same rows as :func:`prune_mask` keeps (the most crowded row goes first, of equal
+    distances the later row), found without replaying the removals in their order:
+
+    - Order rows by the key (distance, then the later row first). A removal raises only its
+      two neighbours' distances, so the removed keys rise from one removal to the next, and a
+      row that is a local minimum of the key (below both neighbours) stays one, with the same
+      key, until it is removed. Hence removing local minima in *any* order, down to the two
+      ends, removes every row with the same key as removing the global minimum each time does
+      (the removals of two local minima commute).
+    - One left-to-right pass does that: the rows still in the list have falling keys from the
+      left end to a cursor, so the row before the cursor is removed while its key is below the
+      cursor's. Each row's distance is left in ``fw[W_DIST]`` as it was at its removal.
+    - The global order would remove rows by increasing key, so the kept rows are the two ends
+      and the ``k_max - 2`` interior rows of largest key.
+
+    The kept rows are left as the linked list ``iw[W_NEXT]`` from row 0 (ends at ``m``);
+    returns their count.
     """
     prev = iw[W_PREV]
     nxt = iw[W_NEXT]
-    for i in range(m):
-        prev[i] = i - 1
-        nxt[i] = i + 1
     if m <= k_max:
+        for i in range(m):
+            nxt[i] = i + 1
         return m
     if k_max == 1:
         # Interior rows go first; of the two ends (both infinite) the last goes.
         nxt[0] = m
         return 1
     dist = fw[W_DIST]
-    block_d = fw[W_AUX]
-    block_i = iw[W_BLOCK]
     spread_x = x[m - 1] - x[0]
     spread_y = y[0] - y[m - 1]
-    # The ends keep infinity and are never removed (k_max >= 2 and an interior row is left).
     dist[0] = np.inf
     dist[m - 1] = np.inf
+    prev[0] = -1
+    top = 0  # the last row in the list; its distance waits for its right neighbour
+    for c in range(1, m):
+        nxt[top] = c
+        prev[c] = top
+        if top == 0 and c < m - 1:
+            top = c
+            continue
+        if top > 0:
+            dist[top] = _crowding_xy(x, y, prev[top], c, spread_x, spread_y)
+        # Keys fall from the left end up to prev[cur]; check the rows up to ``last``.
+        last = top if c < m - 1 else c
+        cur = top if top > 0 else c
+        while True:
+            u = prev[cur]
+            if dist[u] >= dist[cur]:  # u (left of cur) has the larger key: in order
+                if cur == last:
+                    break
+                cur = nxt[cur]
+                continue
+            # u is below both neighbours: remove it; its neighbours' distances rise.
+            a = prev[u]
+            nxt[a] = cur
+            prev[cur] = a
+            if a > 0:
+                dist[a] = _crowding_xy(x, y, prev[a], cur, spread_x, spread_y)
+                if cur < m - 1:
+                    dist[cur] = _crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
+                cur = a
+            elif cur < m - 1:
+                dist[cur] = _crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
+        top = c
+    # Keep the ends and the k_max - 2 interior rows of largest key: largest distance, and of
+    # equal distances the earlier row.
+    wanted = k_max - 2
+    theta = np.inf
+    if wanted > 0:
+        theta = _rth_largest(dist, 1, m - 1, wanted, fw[W_AUX])
+    ties = wanted
     for i in range(1, m - 1):
-        dist[i] = _crowding_xy(x, y, i - 1, i + 1, spread_x, spread_y)
-    n_blocks = (m + PRUNE_BLOCK - 1) // PRUNE_BLOCK
-    for block in range(n_blocks):
-        _rescan_block(dist, block_d, block_i, block, m)
-    remaining = m
-    while remaining > k_max:
-        _, block = _argmin_last(block_d, 0, n_blocks)  # later blocks win ties
-        victim = block_i[block]
-        remaining -= 1
-        dist[victim] = np.inf
-        a = prev[victim]
-        b = nxt[victim]
-        nxt[a] = b
-        prev[b] = a
-        if a > 0:
-            dist[a] = _crowding_xy(x, y, prev[a], b, spread_x, spread_y)
-        if b < m - 1:
-            dist[b] = _crowding_xy(x, y, a, nxt[b], spread_x, spread_y)
-        _rescan_block(dist, block_d, block_i, block, m)
-        block_a = a // PRUNE_BLOCK
-        if block_a != block and block_i[block_a] == a:
-            _rescan_block(dist, block_d, block_i, block_a, m)
-        block_b = b // PRUNE_BLOCK
-        if block_b != block and block_i[block_b] == b:
-            _rescan_block(dist, block_d, block_i, block_b, m)
-    return remaining
+        if dist[i] > theta:
+            ties -= 1
+    last = 0
+    for i in range(1, m - 1):
+        t = dist[i]
+        keep = t > theta
+        if t == theta and ties > 0:
+            keep = True
+            ties -= 1
+        if keep:
+            nxt[last] = i
+            last = i
+    nxt[last] = m - 1
+    nxt[m - 1] = m
+    return k_max
 
 
 @njit(cache=True, inline="always")
