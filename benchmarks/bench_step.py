@@ -36,6 +36,7 @@ from mofql.fuzzy.kernels import fire
 from mofql.pareto import kernels as pk
 
 PAPER_EPOCHS = 2000
+WARM_EPOCHS = 100
 
 
 def median(values: list[float]) -> float:
@@ -159,20 +160,12 @@ def _drive(
                 rule = cur_index[e]
                 action = cur_choice[e]
                 step = fparams[ak.F_ALPHA] * cur_strength[e]
-                c = counts[rule, action]
                 q = q_sets[rule, action]
-                m = 0
-                for j in range(q_star.shape[0]):
-                    iw[pk.W_RUNS, j] = m
-                    target_x = rs[t, 0] + gamma * q_star[j, 0]
-                    target_y = rs[t, 1] + gamma * q_star[j, 1]
-                    for i in range(c):
-                        fw[pk.W_AX, m] = q[i, 0] + step * (target_x - q[i, 0])
-                        fw[pk.W_AY, m] = q[i, 1] + step * (target_y - q[i, 1])
-                        iw[pk.W_AO, m] = 0
-                        m += 1
+                m, in_order = ak.row_candidates_xy(
+                    q, counts[rule, action], rs[t], gamma, step, q_star, fw, iw
+                )
                 if stage >= 4:
-                    k = ak.sorted_front_xy(fw, iw, m, q_star.shape[0])
+                    k = ak.candidates_front_xy(fw, iw, m, in_order, q_star.shape[0])
                     if stage >= 5:
                         kept = pk.prune_xy(fw[pk.W_FX], fw[pk.W_FY], k, iparams[ak.I_KMAX], fw, iw)
                         i = 0
@@ -231,17 +224,20 @@ def main() -> None:
     print("## The default game (reach-avoid, H = 9, K_max = 30, hypervolume softmax)")
     agent = game_agent()
     agent.learn(1)  # compile, and leave the all-zero start
+    early, _ = steps_per_second(agent, epochs, repeats)
+    # The sets fill up over the first hundred epochs (to ~29 of K_max = 30 vectors on
+    # average); the rest of a run costs about what this measures.
+    agent.learn(WARM_EPOCHS)
     fast, steps_per_epoch = steps_per_second(agent, epochs, repeats)
     plain = game_agent(PlainMOFQL)
     plain.learn(1)
-    slow, _ = steps_per_second(plain, 1, max(1, repeats // 2))
-    run_seconds = PAPER_EPOCHS * steps_per_epoch / fast
-    print(f"compiled step:      {fast:10,.0f} env steps/s")
-    print(f"plain-numpy step:   {slow:10,.0f} env steps/s")
-    print(f"speed-up:           {fast / slow:10.1f} x")
-    print(f"steps per epoch:    {steps_per_epoch:10.0f} (early epochs; a full run averages ~436)")
-    print(f"2000-epoch run:     {run_seconds:10.0f} s at this rate "
-          f"({PAPER_EPOCHS * 436 / fast:.0f} s for 872k steps)")  # fmt: skip
+    slow_early, _ = steps_per_second(plain, 1, max(1, repeats // 2))
+    print(f"compiled step, early epochs:       {early:10,.0f} env steps/s")
+    print(f"compiled step, after {WARM_EPOCHS} epochs:    {fast:10,.0f} env steps/s")
+    print(f"plain-numpy step, early epochs:    {slow_early:10,.0f} env steps/s")
+    print(f"speed-up, early epochs:            {early / slow_early:10.1f} x")
+    print(f"2000-epoch run at the later rate:  {PAPER_EPOCHS * 436 / fast:10.0f} s "
+          f"(872k steps; {steps_per_epoch:.0f} steps per epoch measured)")  # fmt: skip
     if args.full_run:
         # The sets fill up over training, so early epochs are cheaper than the run's average.
         full = game_agent()

@@ -535,6 +535,45 @@ def test_workspace_pruning_with_many_equal_distances(dx: list[int], dy: list[int
     assert np.array_equal(front[_prune_xy_rows(front, k)], reference_prune(front, k))
 
 
+def _prune_grouped_rows(front: np.ndarray, group: np.ndarray, k: int) -> list[int]:
+    from mofql.pareto import kernels
+
+    m = len(front)
+    fw, iw = _workspace(m)
+    fw[kernels.W_FX, :m] = front[:, 0]
+    fw[kernels.W_FY, :m] = front[:, 1]
+    labels = np.ascontiguousarray(group, dtype=np.int64)
+    kept = kernels.prune_grouped_xy(fw[kernels.W_FX], fw[kernels.W_FY], labels, m, k, fw, iw)
+    rows, i = [], 0
+    for _ in range(kept):
+        rows.append(i)
+        i = iw[kernels.W_NEXT, i]
+    assert i == m
+    return rows
+
+
+@given(
+    st.lists(st.integers(1, 3), min_size=2, max_size=60),
+    st.lists(st.integers(1, 3), min_size=60, max_size=60),
+    st.lists(st.booleans(), min_size=60, max_size=60),
+    st.integers(1, 60),
+    st.sampled_from([1.0, 0.05, 0.001]),
+)
+def test_grouped_pruning_equals_the_plain_pruning(
+    dx: list[int], dy: list[int], cut: list[bool], k: int, scale: float
+) -> None:
+    # Groups of consecutive rows; the steps inside groups shrunk by ``scale`` so that the
+    # shortcut (every group narrower than every gap) applies in some examples and not in others.
+    m = len(dx)
+    group = np.cumsum(cut[:m])
+    steps = np.where(np.r_[True, np.diff(group) == 0], scale, 1.0)
+    x = np.cumsum(np.array(dx, float) * steps)
+    y = -np.cumsum(np.array(dy[:m], float) * steps)
+    front = np.c_[x, y]
+    got = front[_prune_grouped_rows(front, group, k)]
+    assert np.array_equal(got, reference_prune(front, k))
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_workspace_pruning_of_clustered_candidates(seed: int) -> None:
     # The learning step's candidates: a 30-vector front moved a small step towards each of
@@ -547,10 +586,15 @@ def test_workspace_pruning_of_clustered_candidates(seed: int) -> None:
     targets = 2.0 * np.c_[np.cos(u), np.sin(u)]
     step = 10.0 ** rng.uniform(-4, -1)
     cands = np.concatenate([base + step * (target - base) for target in targets])
-    front = pareto.nondominated(cands)
-    front = front[np.argsort(front[:, 0])]
+    row = np.tile(np.arange(30), 9)
+    keep = brute_nondominated_mask(cands)
+    order = np.argsort(cands[keep, 0])
+    front, group = cands[keep][order], row[keep][order]
     assert len(front) > 200
-    assert np.array_equal(front[_prune_xy_rows(front, 30)], reference_prune(front, 30))
+    expected = reference_prune(front, 30)
+    assert np.array_equal(front[_prune_xy_rows(front, 30)], expected)
+    # Grouped by the row each candidate comes from: the shortcut applies here.
+    assert np.array_equal(front[_prune_grouped_rows(front, group, 30)], expected)
 
 
 def _sweep_reference_3d(points: np.ndarray, ref: np.ndarray) -> float:

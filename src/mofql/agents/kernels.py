@@ -48,6 +48,7 @@ from mofql.pareto.kernels import (
     nondominated_mask,
     nondominated_sorted_2d,
     nondominated_xy,
+    prune_grouped_xy,
     prune_mask,
     prune_sorted_2d,
     prune_xy,
@@ -369,17 +370,18 @@ def global_q_star(
 
 
 @njit(cache=True)
-def _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw):
-    """ND of the row-wise TD candidates of a sorted 2-D set ``q[:c]``, into the F rows.
+def row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw):
+    """The row-wise TD candidates of a sorted 2-D set ``q[:c]``, into the A workspace rows.
 
     Candidate (i, j) = q_i + step (target_j - q_i). For one row i the candidates' objective 1
     rises with target_j's (each operation rounds monotonically), so with the targets sorted
     once, row i's H candidates come out in order; while the clusters of consecutive rows do
     not overlap (nearly always: the step is small against the gaps of a pruned set) the
-    row-major list is sorted as it is written. Otherwise the H copies of the set, one per
-    target, are sorted runs that are merged. Either way the non-dominated filter sees the same
-    candidates in ascending objective 1, and its result does not depend on the order of equal
-    values. Returns the front's size.
+    row-major list is sorted as it is written. Otherwise the candidates are written as the H
+    copies of the set, one per target: sorted runs, to be merged (their starts in
+    ``iw[W_RUNS]``). The owners ``iw[W_AO]`` are the rows in the first case (the groups of
+    :func:`prune_grouped_xy`), 0 in the second. Returns the count and whether the list is
+    sorted.
     """
     h = q_star.shape[0]
     ax = fw[W_AX]
@@ -398,23 +400,22 @@ def _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw):
             t -= 1
         order[t] = j
     m = 0
-    in_order = True
     previous = -np.inf
     for i in range(c):
         qx = q[i, 0]
         qy = q[i, 1]
         if qx + step * (tx[order[0]] - qx) < previous:
-            in_order = False
+            m = -1  # row i's cluster overlaps the one before
             break
         for t in range(h):
             j = order[t]
             ax[m] = qx + step * (tx[j] - qx)
             ay[m] = qy + step * (ty[j] - qy)
-            ao[m] = 0
+            ao[m] = i  # the row: of equal vectors the filter keeps one, whichever row
             m += 1
         previous = ax[m - 1]
-    if in_order:
-        return nondominated_xy(ax, ay, ao, m, fw[W_FX], fw[W_FY], iw[W_FO])
+    if m >= 0:
+        return m, True
     starts = iw[W_RUNS]
     m = 0
     for j in range(h):
@@ -426,7 +427,19 @@ def _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw):
             ay[m] = q[i, 1] + step * (target_y - q[i, 1])
             ao[m] = 0
             m += 1
-    return sorted_front_xy(fw, iw, m, h)
+    return m, False
+
+
+@njit(cache=True)
+def candidates_front_xy(fw, iw, m, in_order, n_runs):
+    """ND of the candidates written by :func:`row_candidates_xy`, into the F rows.
+
+    The non-dominated filter sees them in ascending objective 1 either way, and its result does
+    not depend on the order of equal values. Returns the front's size.
+    """
+    if in_order:
+        return nondominated_xy(fw[W_AX], fw[W_AY], iw[W_AO], m, fw[W_FX], fw[W_FY], iw[W_FO])
+    return sorted_front_xy(fw, iw, m, n_runs)
 
 
 @njit(cache=True)
@@ -440,10 +453,14 @@ def update_rule(
     h, n = q_star.shape
     q = q_sets[rule, action]
     if n == 2 and iparams[I_PAIRING] == PAIR_ROW:
-        k = _row_candidates_front_xy(q, c, reward, gamma, step, q_star, fw, iw)
+        m, in_order = row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw)
+        k = candidates_front_xy(fw, iw, m, in_order, h)
         fx = fw[W_FX]
         fy = fw[W_FY]
-        kept = prune_xy(fx, fy, k, iparams[I_KMAX], fw, iw)
+        if in_order:
+            kept = prune_grouped_xy(fx, fy, iw[W_FO], k, iparams[I_KMAX], fw, iw)
+        else:
+            kept = prune_xy(fx, fy, k, iparams[I_KMAX], fw, iw)
         nxt = iw[W_NEXT]
         i = 0
         for t in range(kept):

@@ -1031,6 +1031,76 @@ def prune_xy(x, y, m, k_max, fw, iw):
     return k_max
 
 
+@njit(cache=True)
+def prune_grouped_xy(x, y, group, m, k_max, fw, iw):
+    """:func:`prune_xy` for a front whose rows come in groups (runs of equal ``group``).
+
+    The learning step's candidates come in tight clusters, one per row of the set being
+    updated. Within a group of three or more rows, an inner row's distance is at most the
+    group's width (the distance between the group's first and last rows: its neighbours lie
+    between them), and a row at a group's edge has a distance of at least the gap across that
+    edge (its neighbours lie beyond it). So if every width is below every gap, the global order
+    removes all inner rows before any edge row, and from then on it is the pruning of the edge
+    rows alone. When that holds and at least ``k_max`` edge rows remain, only the edge rows are
+    pruned (a few dozen instead of a few hundred); otherwise all rows are. Same result, same
+    output as :func:`prune_xy` (the kept rows as the linked list ``iw[W_NEXT]`` from row 0).
+    """
+    if m <= k_max or k_max < 2:
+        return prune_xy(x, y, m, k_max, fw, iw)
+    spread_x = x[m - 1] - x[0]
+    spread_y = y[0] - y[m - 1]
+    n_edges = 0
+    widest = -np.inf
+    narrowest = np.inf
+    start = 0
+    while start < m:
+        stop = start + 1
+        while stop < m and group[stop] == group[start]:
+            stop += 1
+        if stop - start >= 3:
+            widest = max(widest, _crowding_xy(x, y, start, stop - 1, spread_x, spread_y))
+            n_edges += 2
+        else:
+            n_edges += stop - start
+        if stop < m:
+            narrowest = min(narrowest, _crowding_xy(x, y, stop - 1, stop, spread_x, spread_y))
+        start = stop
+    if n_edges == m or n_edges < k_max or not widest < narrowest:
+        return prune_xy(x, y, m, k_max, fw, iw)
+    # The edge rows, in order, into the A rows; rows[e] is edge e's row.
+    ex = fw[W_AX]
+    ey = fw[W_AY]
+    rows = iw[W_BO]
+    e = 0
+    start = 0
+    while start < m:
+        stop = start + 1
+        while stop < m and group[stop] == group[start]:
+            stop += 1
+        ex[e] = x[start]
+        ey[e] = y[start]
+        rows[e] = start
+        e += 1
+        if stop - start >= 2:
+            ex[e] = x[stop - 1]
+            ey[e] = y[stop - 1]
+            rows[e] = stop - 1
+            e += 1
+        start = stop
+    kept = prune_xy(ex, ey, n_edges, k_max, fw, iw)
+    # Relink the kept edges by their rows (collected first: the list is rewritten in place).
+    nxt = iw[W_NEXT]
+    kept_rows = iw[W_PREV]
+    i = 0
+    for t in range(kept):
+        kept_rows[t] = rows[i]
+        i = nxt[i]
+    for t in range(kept - 1):
+        nxt[kept_rows[t]] = kept_rows[t + 1]
+    nxt[kept_rows[kept - 1]] = m
+    return kept
+
+
 @njit(cache=True, inline="always")
 def _unit_angle(x, y, lo_x, spread_x, lo_y, spread_y):
     """The angle of (x, y) scaled to the unit square, as :func:`choose_by_angle` computes it."""
