@@ -167,7 +167,11 @@ def _drive(
                 if stage >= 4:
                     k = ak.candidates_front_xy(fw, iw, m, in_order, q_star.shape[0])
                     if stage >= 5:
-                        kept = pk.prune_xy(fw[pk.W_FX], fw[pk.W_FY], k, iparams[ak.I_KMAX], fw, iw)
+                        fx, fy, k_max = fw[pk.W_FX], fw[pk.W_FY], iparams[ak.I_KMAX]
+                        if in_order:
+                            kept = pk.prune_grouped_xy(fx, fy, iw[pk.W_FO], k, k_max, fw, iw)
+                        else:
+                            kept = pk.prune_xy(fx, fy, k, k_max, fw, iw)
                         i = 0
                         for r in range(kept):
                             q[r, 0] = fw[pk.W_FX, i]

@@ -432,6 +432,35 @@ def test_merged_runs_give_the_sorted_filter(runs: list[np.ndarray]) -> None:
     np.testing.assert_array_equal(owners, owner[index[:count]])
 
 
+@given(st.lists(mixed_point_sets(min_rows=0, max_rows=12, min_obj=2, max_obj=2), min_size=1,
+                max_size=6))  # fmt: skip
+def test_rule_global_front_is_the_filter_of_the_union(sets: list[np.ndarray]) -> None:
+    # G*_l from a rule's sorted action sets (some empty): the sorting filter's front of their
+    # union, each vector owned by the lowest action holding it.
+    from mofql.agents import kernels as ak
+    from mofql.pareto import kernels
+
+    sorted_sets = []
+    for points in sets:
+        front = points[brute_nondominated_mask(points)] if len(points) else points
+        sorted_sets.append(front[np.argsort(front[:, 0])])
+    k_max = 12
+    q_sets = np.zeros((1, len(sets), k_max, 2))
+    counts = np.zeros((1, len(sets)), dtype=np.int64)
+    for a, front in enumerate(sorted_sets):
+        q_sets[0, a, : len(front)] = front
+        counts[0, a] = len(front)
+    fw, iw = _workspace(k_max * len(sets))
+    k = ak.global_front_2d(q_sets, counts, 0, fw, iw)
+    union = np.vstack(sorted_sets)
+    owner = np.concatenate([np.full(len(f), a) for a, f in enumerate(sorted_sets)]).astype(np.int64)
+    index = np.empty(len(union), dtype=np.int64)
+    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(union), len(union), owner, index)
+    np.testing.assert_array_equal(fw[kernels.W_FX, :k], union[index[:count], 0])
+    np.testing.assert_array_equal(fw[kernels.W_FY, :k], union[index[:count], 1])
+    np.testing.assert_array_equal(iw[kernels.W_FO, :k], owner[index[:count]])
+
+
 @given(mixed_point_sets(min_rows=1, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 12))
 def test_sorted_direction_choice_equals_the_full_scan(points: np.ndarray, H: int) -> None:
     from mofql.pareto import kernels

@@ -322,26 +322,56 @@ def sorted_front_xy(fw, iw, m, n_runs):
 def global_front_2d(q_sets, counts, rule, fw, iw):
     """G*_l of (20) for two objectives, into the F workspace rows; returns its size.
 
-    The rule's sets are each sorted already, so their union is merged rather than sorted. The
-    owners (iw[W_FO]) are the lowest actions holding each vector, as in :func:`rule_global_set`.
+    The rule's sets are each sorted already, so their union is swept from the largest
+    objective 1 down by always taking the largest of the sets' heads (of equal objective 1 the
+    larger objective 2, then the lower action), keeping a vector when it beats every
+    objective 2 kept so far. A set's head is moved past everything the kept front dominates at
+    once. The owners (iw[W_FO]) are the lowest actions holding each vector, as in
+    :func:`rule_global_set`.
     """
-    ax = fw[W_AX]
-    ay = fw[W_AY]
-    ao = iw[W_AO]
-    starts = iw[W_RUNS]
-    c = 0
-    runs = 0
-    for a in range(counts.shape[1]):
-        if counts[rule, a] == 0:
-            continue
-        starts[runs] = c
-        runs += 1
-        for k in range(counts[rule, a]):
-            ax[c] = q_sets[rule, a, k, 0]
-            ay[c] = q_sets[rule, a, k, 1]
-            ao[c] = a
-            c += 1
-    return sorted_front_xy(fw, iw, c, runs)
+    n_act = counts.shape[1]
+    head_x = fw[W_BX]
+    head_y = fw[W_BY]
+    at = iw[W_BO]
+    for a in range(n_act):
+        at[a] = counts[rule, a] - 1
+        head_x[a] = q_sets[rule, a, at[a], 0] if at[a] >= 0 else -np.inf
+        head_y[a] = q_sets[rule, a, at[a], 1] if at[a] >= 0 else -np.inf
+    fx = fw[W_FX]
+    fy = fw[W_FY]
+    fo = iw[W_FO]
+    count = 0
+    best = -np.inf
+    while True:
+        take = 0
+        bx = head_x[0]
+        by = head_y[0]
+        for a in range(1, n_act):
+            if head_x[a] > bx or (head_x[a] == bx and head_y[a] > by):
+                take = a
+                bx = head_x[a]
+                by = head_y[a]
+        if bx == -np.inf:
+            break
+        if by > best:
+            fx[count] = bx
+            fy[count] = by
+            fo[count] = take
+            count += 1
+            best = by
+        # Along a sorted set objective 2 rises as objective 1 falls: skip the dominated part.
+        k = at[take] - 1
+        while k >= 0 and q_sets[rule, take, k, 1] <= best:
+            k -= 1
+        at[take] = k
+        head_x[take] = q_sets[rule, take, k, 0] if k >= 0 else -np.inf
+        head_y[take] = q_sets[rule, take, k, 1] if k >= 0 else -np.inf
+    for k in range(count // 2):
+        j = count - 1 - k
+        fx[k], fx[j] = fx[j], fx[k]
+        fy[k], fy[j] = fy[j], fy[k]
+        fo[k], fo[j] = fo[j], fo[k]
+    return count
 
 
 @njit(cache=True)

@@ -1044,11 +1044,17 @@ def prune_grouped_xy(x, y, group, m, k_max, fw, iw):
     rows alone. When that holds and at least ``k_max`` edge rows remain, only the edge rows are
     pruned (a few dozen instead of a few hundred); otherwise all rows are. Same result, same
     output as :func:`prune_xy` (the kept rows as the linked list ``iw[W_NEXT]`` from row 0).
+    Uses the A rows of ``fw`` for the edges, so ``x`` and ``y`` must be other rows.
     """
     if m <= k_max or k_max < 2:
         return prune_xy(x, y, m, k_max, fw, iw)
     spread_x = x[m - 1] - x[0]
     spread_y = y[0] - y[m - 1]
+    # One scan: the groups' widths and gaps, and their edge rows, in order, into the A rows
+    # (rows[e] is edge e's row).
+    ex = fw[W_AX]
+    ey = fw[W_AY]
+    rows = iw[W_BO]
     n_edges = 0
     widest = -np.inf
     narrowest = np.inf
@@ -1057,36 +1063,22 @@ def prune_grouped_xy(x, y, group, m, k_max, fw, iw):
         stop = start + 1
         while stop < m and group[stop] == group[start]:
             stop += 1
+        ex[n_edges] = x[start]
+        ey[n_edges] = y[start]
+        rows[n_edges] = start
+        n_edges += 1
+        if stop - start >= 2:
+            ex[n_edges] = x[stop - 1]
+            ey[n_edges] = y[stop - 1]
+            rows[n_edges] = stop - 1
+            n_edges += 1
         if stop - start >= 3:
             widest = max(widest, _crowding_xy(x, y, start, stop - 1, spread_x, spread_y))
-            n_edges += 2
-        else:
-            n_edges += stop - start
         if stop < m:
             narrowest = min(narrowest, _crowding_xy(x, y, stop - 1, stop, spread_x, spread_y))
         start = stop
     if n_edges == m or n_edges < k_max or not widest < narrowest:
         return prune_xy(x, y, m, k_max, fw, iw)
-    # The edge rows, in order, into the A rows; rows[e] is edge e's row.
-    ex = fw[W_AX]
-    ey = fw[W_AY]
-    rows = iw[W_BO]
-    e = 0
-    start = 0
-    while start < m:
-        stop = start + 1
-        while stop < m and group[stop] == group[start]:
-            stop += 1
-        ex[e] = x[start]
-        ey[e] = y[start]
-        rows[e] = start
-        e += 1
-        if stop - start >= 2:
-            ex[e] = x[stop - 1]
-            ey[e] = y[stop - 1]
-            rows[e] = stop - 1
-            e += 1
-        start = stop
     kept = prune_xy(ex, ey, n_edges, k_max, fw, iw)
     # Relink the kept edges by their rows (collected first: the list is rewritten in place).
     nxt = iw[W_NEXT]
@@ -1169,11 +1161,20 @@ def choose_by_angle_xy(fx, fy, k, angles, chosen, fw, iw):
             else:
                 lo = i + 1
         best = -1
-        best_norm = -1.0
+        ties = 0
         for i in range(lo, hi):
             if abs(phi[i] - theta) <= smallest + ANGLE_TIE:
-                norm = math.hypot((fx[i] - lo_x) / spread_x, (fy[i] - lo_y) / spread_y)
-                if best < 0 or norm > best_norm:
+                ties += 1
+                if best < 0:
                     best = i
-                    best_norm = norm
+        if ties > 1:
+            # Ties within ANGLE_TIE: the larger normalised norm, then the lower row.
+            best = -1
+            best_norm = -1.0
+            for i in range(lo, hi):
+                if abs(phi[i] - theta) <= smallest + ANGLE_TIE:
+                    norm = math.hypot((fx[i] - lo_x) / spread_x, (fy[i] - lo_y) / spread_y)
+                    if best < 0 or norm > best_norm:
+                        best = i
+                        best_norm = norm
         chosen[j] = best
