@@ -286,8 +286,12 @@ class FuzzyAgent:
                         env_action(out, env.action_space, self.discrete)
                     )
                     r = np.asarray(reward, dtype=np.float64).reshape(-1)
-                    ret = r.copy() if ret is None else ret + r
-                    disc = discount * r if disc is None else disc + discount * r
+                    if ret is None or disc is None:
+                        ret = r.copy()
+                        disc = r.copy()  # discount 1 at the first step
+                    else:
+                        ret += r
+                        disc += discount * r
                     discount *= gamma
                     steps += 1
                     done = bool(terminated or truncated)

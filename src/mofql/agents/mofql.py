@@ -103,6 +103,7 @@ class MOFQL(FuzzyAgent):
         self._fwork = np.zeros((N_FWORK, width))
         self._iwork = np.zeros((N_IWORK, width), dtype=np.int64)
         self._policies: list[FuzzyPolicy] | None = None
+        self._step_arrays: tuple[np.ndarray, ...] = ()  # set by _begin
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -120,6 +121,15 @@ class MOFQL(FuzzyAgent):
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
         rb = self.rule_base
+        # The step's arguments after the transition, gathered once per episode.
+        self._step_arrays = (
+            self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
+            self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
+            self._next_index, self._next_strength, self._fparams, self._iparams, self._fixed_ref,
+            self.angles, self.weights, self.action_values, self._uniforms, self._upos,
+            self._union, self._owner, self._scores, self._probs, self._q_star,
+            self._candidates, self._fwork, self._iwork, out,
+        )  # fmt: skip
         kernels.mofql_begin(
             x, self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
             self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
@@ -131,20 +141,12 @@ class MOFQL(FuzzyAgent):
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:
         self._ensure_uniforms()
-        rb = self.rule_base
         if reward.shape[0] != self.n_objectives:
             raise ValueError(
                 f"the environment returned a reward of {reward.shape[0]} values; its "
                 f"reward_space has {self.n_objectives}"
             )
-        kernels.mofql_step(
-            x, reward, terminated, done, self.q_sets, self.counts, rb.centres, rb.offsets,
-            rb.kinds, rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
-            self._cur_count, self._next_index, self._next_strength, self._fparams,
-            self._iparams, self._fixed_ref, self.angles, self.weights, self.action_values,
-            self._uniforms, self._upos, self._union, self._owner, self._scores, self._probs,
-            self._q_star, self._candidates, self._fwork, self._iwork, out,
-        )  # fmt: skip
+        kernels.mofql_step(x, reward, terminated, done, *self._step_arrays)
 
     def _mean_q_size(self) -> float:
         return float(self.counts.mean())

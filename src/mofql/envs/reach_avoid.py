@@ -245,10 +245,11 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             math.hypot(self.pit[0] - self._x, self.pit[1] - self._y),
         )
 
-    def _observation(self) -> FloatArray:
+    def _observation(self, d_target: float | None = None) -> FloatArray:
         bearing_pit = math.atan2(self.pit[1] - self._y, self.pit[0] - self._x)
         bearing_target = math.atan2(self.target[1] - self._y, self.target[0] - self._x)
-        d_target, _ = self.distances()
+        if d_target is None:
+            d_target, _ = self.distances()
         return np.array(
             [
                 wrap_angle(bearing_pit - self._theta),
@@ -258,8 +259,8 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             dtype=np.float64,
         )
 
-    def _info(self) -> dict[str, Any]:
-        d_target, d_pit = self.distances()
+    def _info(self, distances: tuple[float, float] | None = None) -> dict[str, Any]:
+        d_target, d_pit = self.distances() if distances is None else distances
         return {
             "pose": np.array(self.pose),
             "d_target": d_target,
@@ -321,10 +322,10 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
 
         new_target, new_pit = self.distances()
         reward = np.array([d_target - new_target, new_pit - d_pit], dtype=np.float64)
-        info = self._info()
+        info = self._info((new_target, new_pit))
         terminated = bool(info["reached_target"] or info["in_pit"])
         truncated = not terminated and self._steps >= self.max_steps
-        return self._observation(), reward, terminated, truncated, info
+        return self._observation(new_target), reward, terminated, truncated, info
 
     def render(self) -> Any:
         if self.render_mode != "rgb_array":
