@@ -43,6 +43,7 @@ from mofql.pareto.kernels import (
     choose_by_angle,
     choose_by_angle_xy,
     choose_by_weights,
+    crowding_xy,
     hypervolume,
     hypervolume_sorted_2d,
     nondominated_mask,
@@ -473,6 +474,94 @@ def candidates_front_xy(fw, iw, m, in_order, n_runs):
 
 
 @njit(cache=True)
+def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
+    """The row-wise update of a sorted 2-D set ``q[:c]`` from the clusters' edges alone.
+
+    When it applies this is the whole update (candidates, filter, pruning) without writing
+    the H x c candidates: the kept vectors go to the F rows, linked by ``iw[W_NEXT]`` from 0,
+    and their count is returned; otherwise -1 (nothing is decided, the caller does the full
+    update). Let T* be the non-dominated targets in ascending objective 1 (at least three),
+    first F, second S, second-to-last P and last L. Every row i's candidates are weakly
+    dominated by its T* ones (rounding is monotone), which run from (i, F) to (i, L) with
+    objective 1 rising and 2 falling; if (i, F) beats (i, S) in objective 2 and (i, L) beats
+    (i, P) in objective 1, both are on the front and every other candidate of row i that is
+    lies between them. If moreover row i's edge (i, L) is left of and above row i + 1's edge
+    (i + 1, F), the rows do not interleave or dominate each other: the front is made of one
+    group per row, with these edges. Then, as in :func:`prune_grouped_xy`, if every group's
+    width is below every gap and there are at least ``k_max`` edges, pruning the front is
+    pruning its edges.
+    """
+    h = q_star.shape[0]
+    if k_max < 2 or h < 3 or 2 * c < k_max:
+        return -1
+    tx = fw[W_BX]
+    ty = fw[W_BY]
+    order = iw[W_BO]
+    star = iw[W_RUNS]
+    for j in range(h):
+        tx[j] = reward[0] + gamma * q_star[j, 0]
+        ty[j] = reward[1] + gamma * q_star[j, 1]
+        t = j
+        while t > 0 and tx[order[t - 1]] > tx[j]:
+            order[t] = order[t - 1]
+            t -= 1
+        order[t] = j
+    # T*, swept from the largest objective 1 down (of equal ones the largest objective 2).
+    n_star = 0
+    best = -np.inf
+    t = h - 1
+    while t >= 0:
+        jb = order[t]
+        while t >= 1 and tx[order[t - 1]] == tx[jb]:
+            t -= 1
+            if ty[order[t]] > ty[jb]:
+                jb = order[t]
+        if ty[jb] > best:
+            star[n_star] = jb
+            n_star += 1
+            best = ty[jb]
+        t -= 1
+    if n_star < 3:
+        return -1
+    j_last = star[0]
+    j_prev = star[1]
+    j_second = star[n_star - 2]
+    j_first = star[n_star - 1]
+    ex = fw[W_FX]
+    ey = fw[W_FY]
+    for i in range(c):
+        qx = q[i, 0]
+        qy = q[i, 1]
+        first_x = qx + step * (tx[j_first] - qx)
+        first_y = qy + step * (ty[j_first] - qy)
+        last_x = qx + step * (tx[j_last] - qx)
+        last_y = qy + step * (ty[j_last] - qy)
+        if not first_y > qy + step * (ty[j_second] - qy):
+            return -1
+        if not last_x > qx + step * (tx[j_prev] - qx):
+            return -1
+        if i > 0 and not (ex[2 * i - 1] < first_x and ey[2 * i - 1] > first_y):
+            return -1
+        ex[2 * i] = first_x
+        ey[2 * i] = first_y
+        ex[2 * i + 1] = last_x
+        ey[2 * i + 1] = last_y
+    m = 2 * c
+    spread_x = ex[m - 1] - ex[0]
+    spread_y = ey[0] - ey[m - 1]
+    widest = -np.inf
+    narrowest = np.inf
+    for i in range(c):
+        widest = max(widest, crowding_xy(ex, ey, 2 * i, 2 * i + 1, spread_x, spread_y))
+        if i + 1 < c:
+            gap = crowding_xy(ex, ey, 2 * i + 1, 2 * i + 2, spread_x, spread_y)
+            narrowest = min(narrowest, gap)
+    if not widest < narrowest:
+        return -1
+    return prune_xy(ex, ey, m, k_max, fw, iw)
+
+
+@njit(cache=True)
 def update_rule(
     q_sets, counts, rule, action, phi, reward, q_star, fparams, iparams, candidates, fw, iw
 ):
@@ -483,14 +572,17 @@ def update_rule(
     h, n = q_star.shape
     q = q_sets[rule, action]
     if n == 2 and iparams[I_PAIRING] == PAIR_ROW:
-        m, in_order = row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw)
-        k = candidates_front_xy(fw, iw, m, in_order, h)
+        k_max = iparams[I_KMAX]
         fx = fw[W_FX]
         fy = fw[W_FY]
-        if in_order:
-            kept = prune_grouped_xy(fx, fy, iw[W_FO], k, iparams[I_KMAX], fw, iw)
-        else:
-            kept = prune_xy(fx, fy, k, iparams[I_KMAX], fw, iw)
+        kept = row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw)
+        if kept < 0:
+            m, in_order = row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw)
+            k = candidates_front_xy(fw, iw, m, in_order, h)
+            if in_order:
+                kept = prune_grouped_xy(fx, fy, iw[W_FO], k, k_max, fw, iw)
+            else:
+                kept = prune_xy(fx, fy, k, k_max, fw, iw)
         nxt = iw[W_NEXT]
         i = 0
         for t in range(kept):

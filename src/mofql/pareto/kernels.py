@@ -836,7 +836,7 @@ def nondominated_xy(x, y, o, m, fx, fy, fo):
 
 
 @njit(cache=True, inline="always")
-def _crowding_xy(x, y, p, n, spread_x, spread_y):
+def crowding_xy(x, y, p, n, spread_x, spread_y):
     # The same expression, term order and sum as the general crowding distance.
     total = 0.0
     total += (x[n] - x[p]) / spread_x
@@ -983,7 +983,7 @@ def prune_xy(x, y, m, k_max, fw, iw):
             top = c
             continue
         if top > 0:
-            dist[top] = _crowding_xy(x, y, prev[top], c, spread_x, spread_y)
+            dist[top] = crowding_xy(x, y, prev[top], c, spread_x, spread_y)
         # Keys fall from the left end up to prev[cur]; check the rows up to ``last``.
         last = top if c < m - 1 else c
         cur = top if top > 0 else c
@@ -999,12 +999,12 @@ def prune_xy(x, y, m, k_max, fw, iw):
             nxt[a] = cur
             prev[cur] = a
             if a > 0:
-                dist[a] = _crowding_xy(x, y, prev[a], cur, spread_x, spread_y)
+                dist[a] = crowding_xy(x, y, prev[a], cur, spread_x, spread_y)
                 if cur < m - 1:
-                    dist[cur] = _crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
+                    dist[cur] = crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
                 cur = a
             elif cur < m - 1:
-                dist[cur] = _crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
+                dist[cur] = crowding_xy(x, y, a, nxt[cur], spread_x, spread_y)
         top = c
     # Keep the ends and the k_max - 2 interior rows of largest key: largest distance, and of
     # equal distances the earlier row.
@@ -1073,9 +1073,9 @@ def prune_grouped_xy(x, y, group, m, k_max, fw, iw):
             rows[n_edges] = stop - 1
             n_edges += 1
         if stop - start >= 3:
-            widest = max(widest, _crowding_xy(x, y, start, stop - 1, spread_x, spread_y))
+            widest = max(widest, crowding_xy(x, y, start, stop - 1, spread_x, spread_y))
         if stop < m:
-            narrowest = min(narrowest, _crowding_xy(x, y, stop - 1, stop, spread_x, spread_y))
+            narrowest = min(narrowest, crowding_xy(x, y, stop - 1, stop, spread_x, spread_y))
         start = stop
     if n_edges == m or n_edges < k_max or not widest < narrowest:
         return prune_xy(x, y, m, k_max, fw, iw)

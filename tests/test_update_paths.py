@@ -1,0 +1,132 @@
+"""The shortcuts of the two-objective update give the full update's Q-set, bit for bit.
+
+The full update writes all H x c candidates, filters them and prunes the front with the plain
+(global-order) pruning; the shortcuts skip work when the candidates come in separated
+clusters. Each case here runs both and compares, and counts how often the shortcut applied,
+so that the comparison is not vacuous.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mofql import pareto
+from mofql.agents import kernels as ak
+from mofql.pareto import kernels as pk
+from reference import brute_nondominated_mask, reference_prune
+
+
+def _workspace(width: int) -> tuple[np.ndarray, np.ndarray]:
+    w = pk.workspace_width(width)
+    return np.zeros((pk.N_FWORK, w)), np.zeros((pk.N_IWORK, w), dtype=np.int64)
+
+
+def _sorted_front(points: np.ndarray) -> np.ndarray:
+    front = points[brute_nondominated_mask(points)]
+    return front[np.argsort(front[:, 0], kind="stable")]
+
+
+def full_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
+                q_star: np.ndarray, k_max: int, plain: bool = True) -> np.ndarray:  # fmt: skip
+    """SPEC 5 steps 6-7: every candidate, the filter, and the pruning in the global order
+    (in plain Python, or with ``plain=False`` by the general n-objective kernels, which are
+    tested against the plain ones elsewhere and are much faster on large fronts)."""
+    cands = np.array([qi + step * (reward + gamma * t - qi) for t in q_star for qi in q])
+    if plain:
+        return reference_prune(_sorted_front(cands), k_max)
+    front = pareto.nondominated(cands)
+    return pareto.prune(front[np.argsort(front[:, 0], kind="stable")], k_max)
+
+
+def edges_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
+                 q_star: np.ndarray, k_max: int) -> np.ndarray | None:  # fmt: skip
+    fw, iw = _workspace(len(q) * len(q_star))
+    qq = np.ascontiguousarray(q)
+    kept = ak.row_update_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, fw, iw)
+    if kept < 0:
+        return None
+    rows, i = [], 0
+    for _ in range(kept):
+        rows.append(i)
+        i = iw[pk.W_NEXT, i]
+    return np.c_[fw[pk.W_FX, rows], fw[pk.W_FY, rows]]
+
+
+def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
+                  q_star: np.ndarray, k_max: int) -> np.ndarray:  # fmt: skip
+    """The learning step's update_rule, whichever path it takes."""
+    c = len(q)
+    q_sets = np.zeros((1, 1, max(k_max, c), 2))
+    q_sets[0, 0, :c] = q
+    counts = np.array([[c]], dtype=np.int64)
+    fparams = np.zeros(ak.N_FPARAMS)
+    fparams[ak.F_GAMMA] = gamma
+    fparams[ak.F_ALPHA] = step
+    iparams = np.zeros(ak.N_IPARAMS, dtype=np.int64)
+    iparams[ak.I_KMAX] = k_max
+    iparams[ak.I_PAIRING] = ak.PAIR_ROW
+    fw, iw = _workspace(max(k_max, c) * len(q_star))
+    candidates = np.zeros((max(k_max, c) * len(q_star), 2))
+    ak.update_rule(q_sets, counts, 0, 0, 1.0, reward, q_star, fparams, iparams, candidates,
+                   fw, iw)  # fmt: skip
+    return q_sets[0, 0, : counts[0, 0]].copy()
+
+
+def clustered_case(
+    rng: np.random.Generator, c: int, h: int, grid: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A sorted front of c vectors and h targets near a front (on a coarse grid if asked)."""
+    t = np.sort(rng.uniform(0.0, np.pi / 2, c))
+    q = _sorted_front(np.c_[np.cos(t), np.sin(t)] * 3.0)
+    u = np.sort(rng.uniform(0.0, np.pi / 2, h))
+    q_star = np.c_[np.cos(u), np.sin(u)] * rng.uniform(1.0, 5.0)
+    q_star += rng.normal(scale=0.3, size=q_star.shape)  # some targets dominated
+    if grid:
+        q_star = np.round(q_star * 4) / 4  # equal coordinates among the targets
+    reward = rng.normal(scale=0.1, size=2)
+    return q, np.ascontiguousarray(q_star), reward
+
+
+@pytest.mark.parametrize("grid", [False, True])
+def test_edge_update_equals_the_full_update(grid: bool) -> None:
+    rng = np.random.default_rng(7 if grid else 3)
+    applied = 0
+    cases = 120
+    for _ in range(cases):
+        c = int(rng.integers(3, 31))
+        h = int(rng.integers(3, 10))
+        k_max = int(rng.integers(2, 31))
+        q, q_star, reward = clustered_case(rng, c, h, grid)
+        step = 10.0 ** rng.uniform(-6, -1)
+        expected = full_update(q, reward, 0.8, step, q_star, k_max, plain=False)
+        got = edges_update(q, reward, 0.8, step, q_star, k_max)
+        if got is not None:
+            applied += 1
+            np.testing.assert_array_equal(got, expected)
+        np.testing.assert_array_equal(kernel_update(q, reward, 0.8, step, q_star, k_max), expected)
+    assert applied > cases // 5, applied  # the shortcut was exercised
+
+
+@settings(max_examples=200)
+@given(
+    st.lists(st.tuples(st.integers(-6, 6), st.integers(-6, 6)), min_size=1, max_size=12),
+    st.lists(st.tuples(st.integers(-4, 4), st.integers(-4, 4)), min_size=1, max_size=6),
+    st.sampled_from([1e-12, 1e-3, 0.125, 0.5]),
+    st.integers(2, 12),
+)
+def test_every_update_path_equals_the_full_update_on_coarse_values(
+    qs: list[tuple[int, int]], ts: list[tuple[int, int]], step: float, k_max: int
+) -> None:
+    # Coarse values: equal coordinates, targets that tie or dominate one another, steps so
+    # small that rounding merges candidates, and clusters that overlap.
+    q = _sorted_front(np.array(qs, float))
+    q_star = np.ascontiguousarray(np.array(ts, float))
+    reward = np.array([0.25, -0.5])
+    expected = full_update(q, reward, 0.5, step, q_star, k_max)
+    got = edges_update(q, reward, 0.5, step, q_star, k_max)
+    if got is not None:
+        np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(kernel_update(q, reward, 0.5, step, q_star, k_max), expected)
