@@ -84,8 +84,11 @@ class ThreeObjectiveLine(gym.Env[np.ndarray, np.ndarray]):
         return self.s.copy(), reward, False, self.t >= self.max_steps, {}
 
 
-def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
-    """Microseconds per step of each phase, by replaying a recorded trajectory.
+def phase_split(
+    agent: MOFQL, n_steps: int, repeats: int
+) -> tuple[dict[str, float], dict[str, float]]:
+    """Microseconds per step of each phase, by replaying a recorded trajectory, and the share
+    of updates that took each path of the update.
 
     The compiled step is run on the same recorded states with the phases switched on one by
     one (firing; + selection; + G*/Q*; + candidates; + filter; + prune), so each phase's cost is
@@ -113,6 +116,7 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
     uniforms = agent.rng.random(len(x_arr) * 2 * rb.max_fired + 16)
     upos = np.zeros(1, dtype=np.int64)
     results: dict[int, float] = {}
+    paths = np.zeros(3, dtype=np.int64)  # updates by path: cluster edges, grouped, merged
     for stage in range(6):
         times = []
         for _ in range(repeats):
@@ -126,25 +130,31 @@ def phase_split(agent: MOFQL, n_steps: int, repeats: int) -> dict[str, float]:
                    agent._cur_count, agent._next_index, agent._next_strength, agent._fparams,
                    agent._iparams, agent._fixed_ref, agent.angles, agent.weights, uniforms, upos,
                    agent._union, agent._owner, agent._scores, agent._probs, agent._q_star,
-                   agent._fwork, agent._iwork)  # fmt: skip
+                   agent._fwork, agent._iwork, paths)  # fmt: skip
             times.append((time.perf_counter() - t0) / len(x_arr) * 1e6)
         results[stage] = median(times)
     agent.q_sets[...] = q0
     agent.counts[...] = c0
-    names = ["firing", "selection", "G*/Q*", "candidates", "filter", "prune"]
+    names = ["firing", "selection", "G*/Q*", "candidates/edges", "filter", "prune"]
     split = {"env (Python)": median([t * 1e6 for t in t_env])}
     previous = 0.0
     for stage, name in enumerate(names):
         split[name] = max(results[stage] - previous, 0.0)
         previous = results[stage]
-    return split
+    shares = {
+        name: float(count) / max(int(paths.sum()), 1)
+        for name, count in zip(
+            ("cluster edges", "grouped pruning", "full merge"), paths, strict=True
+        )
+    }
+    return split, shares
 
 
 @njit
 def _drive(
     stage, xs, rs, q_sets, counts, centres, offsets, kinds, strides, cur_index, cur_strength,
     cur_choice, cur_count, next_index, next_strength, fparams, iparams, fixed_ref, angles,
-    weights, uniforms, upos, union, owner, scores, probs, q_star, fw, iw,
+    weights, uniforms, upos, union, owner, scores, probs, q_star, fw, iw, paths,
 ):  # fmt: skip
     # The two-objective row-pairing update of mofql.agents.kernels.update_rule, cut into stages.
     gamma = fparams[ak.F_GAMMA]
@@ -161,14 +171,23 @@ def _drive(
                 action = cur_choice[e]
                 step = fparams[ak.F_ALPHA] * cur_strength[e]
                 q = q_sets[rule, action]
-                m, in_order = ak.row_candidates_xy(
-                    q, counts[rule, action], rs[t], gamma, step, q_star, fw, iw
-                )
+                c = counts[rule, action]
+                fx, fy, k_max = fw[pk.W_FX], fw[pk.W_FY], iparams[ak.I_KMAX]
+                # The clusters' edges when they decide the update, else every candidate.
+                k = ak.cluster_edges_xy(q, c, rs[t], gamma, step, q_star, k_max, fw, iw)
+                if k < 0:
+                    m, in_order = ak.row_candidates_xy(q, c, rs[t], gamma, step, q_star, fw, iw)
                 if stage >= 4:
-                    k = ak.candidates_front_xy(fw, iw, m, in_order, q_star.shape[0])
+                    if k < 0:
+                        k = ak.candidates_front_xy(fw, iw, m, in_order, q_star.shape[0])
+                        path = 1 if in_order else 2
+                    else:
+                        path = 0
                     if stage >= 5:
-                        fx, fy, k_max = fw[pk.W_FX], fw[pk.W_FY], iparams[ak.I_KMAX]
-                        if in_order:
+                        paths[path] += 1
+                        if path == 0:
+                            kept = pk.prune_xy(fx, fy, k, k_max, fw, iw)
+                        elif path == 1:
                             kept = pk.prune_grouped_xy(fx, fy, iw[pk.W_FO], k, k_max, fw, iw)
                         else:
                             kept = pk.prune_xy(fx, fy, k, k_max, fw, iw)
@@ -252,11 +271,13 @@ def main() -> None:
     print()
 
     print("## Cost per step by phase (microseconds, median)")
-    split = phase_split(agent, 400 if args.quick else 1500, repeats)
+    split, shares = phase_split(agent, 400 if args.quick else 1500, repeats)
     total = sum(split.values())
     for name, us in split.items():
-        print(f"{name:14s} {us:8.1f}  {100 * us / total:5.1f} %")
-    print(f"{'total':14s} {total:8.1f}\n")
+        print(f"{name:16s} {us:8.1f}  {100 * us / total:5.1f} %")
+    print(f"{'total':16s} {total:8.1f}")
+    print("updates by path: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in shares.items()))
+    print()
 
     print("## Scaling (env steps/s, median; reach-avoid unless noted)")
     rows: list[tuple[str, dict[str, Any]]] = []

@@ -474,22 +474,23 @@ def candidates_front_xy(fw, iw, m, in_order, n_runs):
 
 
 @njit(cache=True)
-def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
-    """The row-wise update of a sorted 2-D set ``q[:c]`` from the clusters' edges alone.
+def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
+    """The edges of the row-wise candidates' clusters, when pruning them is the update.
 
-    When it applies this is the whole update (candidates, filter, pruning) without writing
-    the H x c candidates: the kept vectors go to the F rows, linked by ``iw[W_NEXT]`` from 0,
-    and their count is returned; otherwise -1 (nothing is decided, the caller does the full
-    update). Let T* be the non-dominated targets in ascending objective 1 (at least three),
-    first F, second S, second-to-last P and last L. Every row i's candidates are weakly
-    dominated by its T* ones (rounding is monotone), which run from (i, F) to (i, L) with
-    objective 1 rising and 2 falling; if (i, F) beats (i, S) in objective 2 and (i, L) beats
-    (i, P) in objective 1, both are on the front and every other candidate of row i that is
-    lies between them. If moreover row i's edge (i, L) is left of and above row i + 1's edge
-    (i + 1, F), the rows do not interleave or dominate each other: the front is made of one
-    group per row, with these edges. Then, as in :func:`prune_grouped_xy`, if every group's
-    width is below every gap and there are at least ``k_max`` edges, pruning the front is
-    pruning its edges.
+    For a sorted 2-D set ``q[:c]``: if the conditions below hold, the update's result is
+    :func:`prune_xy` of the 2c edges this writes to the F rows, in order, and their count is
+    returned, without writing the H x c candidates; otherwise -1 (nothing is decided, the
+    caller does the full update).
+
+    Let T* be the non-dominated targets in ascending objective 1 (at least three): first F,
+    second S, second-to-last P and last L. Every row i's candidates are weakly dominated by
+    its T* ones (rounding is monotone), which run from (i, F) to (i, L) with objective 1
+    rising and 2 falling. If (i, F) beats (i, S) in objective 2 and (i, L) beats (i, P) in
+    objective 1, both are on the front and every other candidate of row i that is lies between
+    them. If moreover row i's edge (i, L) is left of and above row i + 1's edge (i + 1, F),
+    the rows do not interleave or dominate each other: the front is made of one group per row,
+    with these edges. Then, as in :func:`prune_grouped_xy`, if every group's width is below
+    every gap and there are at least ``k_max`` edges, pruning the front is pruning its edges.
     """
     h = q_star.shape[0]
     if k_max < 2 or h < 3 or 2 * c < k_max:
@@ -558,7 +559,20 @@ def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
             narrowest = min(narrowest, gap)
     if not widest < narrowest:
         return -1
-    return prune_xy(ex, ey, m, k_max, fw, iw)
+    return m
+
+
+@njit(cache=True)
+def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
+    """The whole update from the clusters' edges (:func:`cluster_edges_xy`) when it applies.
+
+    The kept vectors go to the F rows, linked by ``iw[W_NEXT]`` from 0, and their count is
+    returned; -1 if the shortcut does not apply.
+    """
+    m = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw)
+    if m < 0:
+        return -1
+    return prune_xy(fw[W_FX], fw[W_FY], m, k_max, fw, iw)
 
 
 @njit(cache=True)
