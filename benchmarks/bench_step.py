@@ -279,7 +279,8 @@ def main() -> None:
     print("updates by path: " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in shares.items()))
     print()
 
-    print("## Scaling (env steps/s, median; reach-avoid unless noted)")
+    print(f"## Scaling (env steps/s after {30 if args.quick else WARM_EPOCHS} epochs, median; "
+          "reach-avoid unless noted)")  # fmt: skip
     rows: list[tuple[str, dict[str, Any]]] = []
     for H in [1, 5, 9] if args.quick else [1, 3, 5, 7, 9]:
         rows.append((f"H = {H}", {"H": H}))
@@ -287,9 +288,10 @@ def main() -> None:
         rows.append((f"K_max = {k}", {"K_max": k}))
     for mfs in [3, 7] if args.quick else [3, 5, 7]:
         rows.append((f"{mfs} MFs/input ({mfs**3} rules)", {"n_memberships": mfs}))
+    warm = 30 if args.quick else WARM_EPOCHS
     for label, cfg in rows:
         a = game_agent(**cfg)
-        a.learn(1)
+        a.learn(1 + warm)
         rate, _ = steps_per_second(a, max(2, epochs // 2), repeats)
         print(f"{label:26s} {rate:10,.0f}")
     for n_obj in (2, 3):
@@ -300,7 +302,7 @@ def main() -> None:
             env = ThreeObjectiveLine()
             parts = [TriangularPartition.from_range(0.0, 1.0, 5)] * 2
         a = MOFQL(env, MOFQLConfig(epochs=PAPER_EPOCHS, H=5 if n_obj == 2 else 3), partitions=parts)
-        a.learn(1)
+        a.learn(1 + warm)
         rate, _ = steps_per_second(a, max(2, epochs // 2), repeats)
         label = "2 objectives (game, H=5)" if n_obj == 2 else "3 objectives (synthetic, 6 lines)"
         print(f"{label:26s} {rate:10,.0f}")
