@@ -63,3 +63,20 @@ def test_baseline_benchmark_rejects_an_unknown_environment(
     with pytest.raises(SystemExit):
         bench_baselines.main()
     assert "unknown env(s) no-such-env-v0" in capsys.readouterr().err
+
+
+def test_step_benchmark_phase_split_covers_every_phase(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The replay behind the phase split, on a short trajectory: every phase is timed and the
+    # update paths' shares add up to one.
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_step
+
+    agent = bench_step.game_agent(H=3, K_max=5)
+    agent.learn(2)
+    split, shares = bench_step.phase_split(agent, 40, 1)
+    assert list(split) == [
+        "env (Python)", "firing", "selection", "G*/Q*", "candidates/edges", "filter", "prune",
+    ]  # fmt: skip
+    assert all(value >= 0.0 for value in split.values())
+    assert set(shares) == {"cluster edges", "grouped pruning", "full merge"}
+    assert sum(shares.values()) == pytest.approx(1.0)
