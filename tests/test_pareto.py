@@ -501,22 +501,32 @@ def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
     assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
-@given(mixed_point_sets(min_rows=0, max_rows=60, min_obj=2, max_obj=2), st.integers(1, 30))
-def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int) -> None:
+def _prune_xy_rows(front: np.ndarray, k: int, group: np.ndarray | None = None) -> list[int]:
+    """Rows kept by the workspace pruning (by the grouped one if ``group`` is given)."""
     from mofql.pareto import kernels
 
-    front, _ = _sorted_front_from_runs([points])
     m = len(front)
     fw, iw = _workspace(m)
     fw[kernels.W_FX, :m] = front[:, 0]
     fw[kernels.W_FY, :m] = front[:, 1]
-    kept = kernels.prune_xy(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
+    x, y = fw[kernels.W_FX], fw[kernels.W_FY]
+    if group is None:
+        kept = kernels.prune_xy(x, y, m, k, fw, iw)
+    else:
+        labels = np.ascontiguousarray(group, dtype=np.int64)
+        kept = kernels.prune_grouped_xy(x, y, labels, m, k, fw, iw)
     rows, i = [], 0
     for _ in range(kept):
         rows.append(i)
         i = iw[kernels.W_NEXT, i]
     assert i == m  # the list ends after the last kept row
-    np.testing.assert_array_equal(front[rows], pareto.prune(front, k))
+    return rows
+
+
+@given(mixed_point_sets(min_rows=0, max_rows=60, min_obj=2, max_obj=2), st.integers(1, 30))
+def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int) -> None:
+    front, _ = _sorted_front_from_runs([points])
+    np.testing.assert_array_equal(front[_prune_xy_rows(front, k)], pareto.prune(front, k))
 
 
 @given(
@@ -534,22 +544,6 @@ def test_pruning_selection_finds_the_rth_largest(values: list[float], data: st.D
     assert v[0] == v[-1] == 7.0
 
 
-def _prune_xy_rows(front: np.ndarray, k: int) -> list[int]:
-    from mofql.pareto import kernels
-
-    m = len(front)
-    fw, iw = _workspace(m)
-    fw[kernels.W_FX, :m] = front[:, 0]
-    fw[kernels.W_FY, :m] = front[:, 1]
-    kept = kernels.prune_xy(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
-    rows, i = [], 0
-    for _ in range(kept):
-        rows.append(i)
-        i = iw[kernels.W_NEXT, i]
-    assert i == m
-    return rows
-
-
 @given(
     st.lists(st.integers(1, 3), min_size=2, max_size=70),
     st.lists(st.integers(1, 3), min_size=70, max_size=70),
@@ -562,23 +556,6 @@ def test_workspace_pruning_with_many_equal_distances(dx: list[int], dy: list[int
     y = -np.cumsum(dy[: len(dx)]).astype(float)
     front = np.c_[x, y]
     assert np.array_equal(front[_prune_xy_rows(front, k)], reference_prune(front, k))
-
-
-def _prune_grouped_rows(front: np.ndarray, group: np.ndarray, k: int) -> list[int]:
-    from mofql.pareto import kernels
-
-    m = len(front)
-    fw, iw = _workspace(m)
-    fw[kernels.W_FX, :m] = front[:, 0]
-    fw[kernels.W_FY, :m] = front[:, 1]
-    labels = np.ascontiguousarray(group, dtype=np.int64)
-    kept = kernels.prune_grouped_xy(fw[kernels.W_FX], fw[kernels.W_FY], labels, m, k, fw, iw)
-    rows, i = [], 0
-    for _ in range(kept):
-        rows.append(i)
-        i = iw[kernels.W_NEXT, i]
-    assert i == m
-    return rows
 
 
 @given(
@@ -599,7 +576,7 @@ def test_grouped_pruning_equals_the_plain_pruning(
     x = np.cumsum(np.array(dx, float) * steps)
     y = -np.cumsum(np.array(dy[:m], float) * steps)
     front = np.c_[x, y]
-    got = front[_prune_grouped_rows(front, group, k)]
+    got = front[_prune_xy_rows(front, k, group)]
     assert np.array_equal(got, reference_prune(front, k))
 
 
@@ -623,7 +600,7 @@ def test_workspace_pruning_of_clustered_candidates(seed: int) -> None:
     expected = reference_prune(front, 30)
     assert np.array_equal(front[_prune_xy_rows(front, 30)], expected)
     # Grouped by the row each candidate comes from: the shortcut applies here.
-    assert np.array_equal(front[_prune_grouped_rows(front, group, 30)], expected)
+    assert np.array_equal(front[_prune_xy_rows(front, 30, group)], expected)
 
 
 def _sweep_reference_3d(points: np.ndarray, ref: np.ndarray) -> float:

@@ -53,6 +53,7 @@ from mofql.pareto.kernels import (
     prune_mask,
     prune_sorted_2d,
     prune_xy,
+    reverse_xyo,
     sort_runs_xy,
 )
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
@@ -367,11 +368,7 @@ def global_front_2d(q_sets, counts, rule, fw, iw):
         at[take] = k
         head_x[take] = q_sets[rule, take, k, 0] if k >= 0 else -np.inf
         head_y[take] = q_sets[rule, take, k, 1] if k >= 0 else -np.inf
-    for k in range(count // 2):
-        j = count - 1 - k
-        fx[k], fx[j] = fx[j], fx[k]
-        fy[k], fy[j] = fy[j], fy[k]
-        fo[k], fo[j] = fo[j], fo[k]
+    reverse_xyo(fx, fy, fo, count)
     return count
 
 
@@ -401,6 +398,23 @@ def global_q_star(
 
 
 @njit(cache=True)
+def sorted_targets_xy(reward, gamma, q_star, fw, iw):
+    """The TD targets r + gamma Q*_j into ``fw[W_BX]``, ``fw[W_BY]``, and ``iw[W_BO]`` ordering
+    them by ascending objective 1 (an insertion sort: H is small)."""
+    tx = fw[W_BX]
+    ty = fw[W_BY]
+    order = iw[W_BO]
+    for j in range(q_star.shape[0]):
+        tx[j] = reward[0] + gamma * q_star[j, 0]
+        ty[j] = reward[1] + gamma * q_star[j, 1]
+        t = j
+        while t > 0 and tx[order[t - 1]] > tx[j]:
+            order[t] = order[t - 1]
+            t -= 1
+        order[t] = j
+
+
+@njit(cache=True)
 def row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw):
     """The row-wise TD candidates of a sorted 2-D set ``q[:c]``, into the A workspace rows.
 
@@ -418,18 +432,10 @@ def row_candidates_xy(q, c, reward, gamma, step, q_star, fw, iw):
     ax = fw[W_AX]
     ay = fw[W_AY]
     ao = iw[W_AO]
+    sorted_targets_xy(reward, gamma, q_star, fw, iw)
     tx = fw[W_BX]
     ty = fw[W_BY]
     order = iw[W_BO]
-    for j in range(h):
-        tx[j] = reward[0] + gamma * q_star[j, 0]
-        ty[j] = reward[1] + gamma * q_star[j, 1]
-        # Insertion sort of the targets by objective 1.
-        t = j
-        while t > 0 and tx[order[t - 1]] > tx[j]:
-            order[t] = order[t - 1]
-            t -= 1
-        order[t] = j
     m = 0
     previous = -np.inf
     for i in range(c):
@@ -495,18 +501,11 @@ def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, fw, iw):
     h = q_star.shape[0]
     if k_max < 2 or h < 3 or 2 * c < k_max:
         return -1
+    sorted_targets_xy(reward, gamma, q_star, fw, iw)
     tx = fw[W_BX]
     ty = fw[W_BY]
     order = iw[W_BO]
     star = iw[W_RUNS]
-    for j in range(h):
-        tx[j] = reward[0] + gamma * q_star[j, 0]
-        ty[j] = reward[1] + gamma * q_star[j, 1]
-        t = j
-        while t > 0 and tx[order[t - 1]] > tx[j]:
-            order[t] = order[t - 1]
-            t -= 1
-        order[t] = j
     # T*, swept from the largest objective 1 down (of equal ones the largest objective 2).
     n_star = 0
     best = -np.inf

@@ -827,12 +827,18 @@ def nondominated_xy(x, y, o, m, fx, fy, fo):
             count += 1
             best = yb
         t -= 1
+    reverse_xyo(fx, fy, fo, count)
+    return count
+
+
+@njit(cache=True)
+def reverse_xyo(fx, fy, fo, count):
+    """Reverse rows [0, count) of a set held as (fx, fy, fo)."""
     for k in range(count // 2):
         j = count - 1 - k
         fx[k], fx[j] = fx[j], fx[k]
         fy[k], fy[j] = fy[j], fy[k]
         fo[k], fo[j] = fo[j], fo[k]
-    return count
 
 
 @njit(cache=True, inline="always")
