@@ -9,9 +9,14 @@ from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
 from mofql.agents.plain import PlainMOFQL
 
 
-@pytest.mark.parametrize(("H", "K_max", "seed"), [(9, 30, 0), (3, 5, 1), (1, 2, 2)])
-def test_compiled_and_plain_steps_agree(H: int, K_max: int, seed: int) -> None:
-    config = MOFQLConfig(H=H, K_max=K_max, epochs=3, alpha_0=0.2, alpha_end=0.05)
+@pytest.mark.parametrize(
+    ("H", "K_max", "seed", "alpha"),
+    # Large steps make the candidates' clusters overlap (the merged path); the paper's 0.01
+    # mostly keeps them apart (the cluster-edge path of the compiled update).
+    [(9, 30, 0, 0.2), (3, 5, 1, 0.2), (1, 2, 2, 0.2), (9, 12, 3, 0.01), (5, 8, 4, 0.01)],
+)
+def test_compiled_and_plain_steps_agree(H: int, K_max: int, seed: int, alpha: float) -> None:
+    config = MOFQLConfig(H=H, K_max=K_max, epochs=3, alpha_0=alpha, alpha_end=alpha / 4)
     fast = MOFQL(ReachAvoidEnv(max_steps=120), config, seed=seed)
     plain = PlainMOFQL(ReachAvoidEnv(max_steps=120), config, seed=seed)
     h_fast = fast.learn()
