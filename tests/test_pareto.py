@@ -580,6 +580,35 @@ def test_grouped_pruning_equals_the_plain_pruning(
     assert np.array_equal(got, reference_prune(front, k))
 
 
+@given(
+    st.lists(st.integers(1, 3), min_size=3, max_size=50),
+    st.lists(st.integers(1, 3), min_size=50, max_size=50),
+    st.data(),
+)
+def test_both_pruning_algorithms_equal_the_plain_pruning(
+    dx: list[int], dy: list[int], data: st.DataObject
+) -> None:
+    # prune_xy picks the global-order replay or the local pass by how many rows go; each must
+    # be exact for every k_max in 2 .. m - 1.
+    from mofql.pareto import kernels
+
+    x = np.cumsum(dx).astype(float)
+    y = -np.cumsum(dy[: len(dx)]).astype(float)
+    front, m = np.c_[x, y], len(dx)
+    k = data.draw(st.integers(2, m - 1))
+    expected = reference_prune(front, k)
+    for prune in (kernels._prune_blocks_xy, kernels._prune_local_xy):
+        fw, iw = _workspace(m)
+        fw[kernels.W_FX, :m] = x
+        fw[kernels.W_FY, :m] = y
+        kept = prune(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
+        rows, i = [], 0
+        for _ in range(kept):
+            rows.append(i)
+            i = iw[kernels.W_NEXT, i]
+        assert np.array_equal(front[rows], expected), prune
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_workspace_pruning_of_clustered_candidates(seed: int) -> None:
     # The learning step's candidates: a 30-vector front moved a small step towards each of

@@ -944,11 +944,59 @@ def _rth_largest(v, lo, hi, r, buf):
 
 
 @njit(cache=True)
-def prune_xy(x, y, m, k_max, fw, iw):
-    """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
+def _prune_blocks_xy(x, y, m, k_max, fw, iw):
+    """:func:`prune_xy` by removing the global minimum each time (for k_max >= 2 < m).
 
-    The same rows as :func:`prune_mask` keeps (the most crowded row goes first, of equal
-    distances the later row), found without replaying the removals in their order:
+    Distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum. A removal only
+    raises its neighbours' distances, so a neighbour's block is rescanned only if that
+    neighbour was the block's minimum. Costs about a block scan per removal: cheaper than the
+    local pass when few rows go.
+    """
+    prev = iw[W_PREV]
+    nxt = iw[W_NEXT]
+    for i in range(m):
+        prev[i] = i - 1
+        nxt[i] = i + 1
+    dist = fw[W_DIST]
+    block_d = fw[W_AUX]
+    block_i = iw[W_BLOCK]
+    spread_x = x[m - 1] - x[0]
+    spread_y = y[0] - y[m - 1]
+    # The ends keep infinity and are never removed (k_max >= 2 and an interior row is left).
+    dist[0] = np.inf
+    dist[m - 1] = np.inf
+    for i in range(1, m - 1):
+        dist[i] = crowding_xy(x, y, i - 1, i + 1, spread_x, spread_y)
+    n_blocks = (m + PRUNE_BLOCK - 1) // PRUNE_BLOCK
+    for block in range(n_blocks):
+        _rescan_block(dist, block_d, block_i, block, m)
+    remaining = m
+    while remaining > k_max:
+        _, block = _argmin_last(block_d, 0, n_blocks)  # later blocks win ties
+        victim = block_i[block]
+        remaining -= 1
+        dist[victim] = np.inf
+        a = prev[victim]
+        b = nxt[victim]
+        nxt[a] = b
+        prev[b] = a
+        if a > 0:
+            dist[a] = crowding_xy(x, y, prev[a], b, spread_x, spread_y)
+        if b < m - 1:
+            dist[b] = crowding_xy(x, y, a, nxt[b], spread_x, spread_y)
+        _rescan_block(dist, block_d, block_i, block, m)
+        block_a = a // PRUNE_BLOCK
+        if block_a != block and block_i[block_a] == a:
+            _rescan_block(dist, block_d, block_i, block_a, m)
+        block_b = b // PRUNE_BLOCK
+        if block_b != block and block_i[block_b] == b:
+            _rescan_block(dist, block_d, block_i, block_b, m)
+    return remaining
+
+
+@njit(cache=True)
+def _prune_local_xy(x, y, m, k_max, fw, iw):
+    """:func:`prune_xy` (for k_max >= 2 < m) without replaying the removals in their order:
 
     - Order rows by the key (distance, then the later row first). A removal raises only its
       two neighbours' distances, so the removed keys rise from one removal to the next, and a
@@ -961,20 +1009,9 @@ def prune_xy(x, y, m, k_max, fw, iw):
       cursor's. Each row's distance is left in ``fw[W_DIST]`` as it was at its removal.
     - The global order would remove rows by increasing key, so the kept rows are the two ends
       and the ``k_max - 2`` interior rows of largest key.
-
-    The kept rows are left as the linked list ``iw[W_NEXT]`` from row 0 (ends at ``m``);
-    returns their count.
     """
     prev = iw[W_PREV]
     nxt = iw[W_NEXT]
-    if m <= k_max:
-        for i in range(m):
-            nxt[i] = i + 1
-        return m
-    if k_max == 1:
-        # Interior rows go first; of the two ends (both infinite) the last goes.
-        nxt[0] = m
-        return 1
     dist = fw[W_DIST]
     spread_x = x[m - 1] - x[0]
     spread_y = y[0] - y[m - 1]
@@ -1035,6 +1072,32 @@ def prune_xy(x, y, m, k_max, fw, iw):
     nxt[last] = m - 1
     nxt[m - 1] = m
     return k_max
+
+
+@njit(cache=True)
+def prune_xy(x, y, m, k_max, fw, iw):
+    """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
+
+    The same rows as :func:`prune_mask` keeps: the most crowded row goes first, of equal
+    distances the later row. Two exact ways to find them: replaying the removals in their
+    global order (:func:`_prune_blocks_xy`, a block scan per removal) when few rows go, and
+    one local pass over all rows (:func:`_prune_local_xy`) when most do.
+
+    The kept rows are left as the linked list ``iw[W_NEXT]`` from row 0 (ends at ``m``);
+    returns their count.
+    """
+    nxt = iw[W_NEXT]
+    if m <= k_max:
+        for i in range(m):
+            nxt[i] = i + 1
+        return m
+    if k_max == 1:
+        # Interior rows go first; of the two ends (both infinite) the last goes.
+        nxt[0] = m
+        return 1
+    if 2 * (m - k_max) <= m + 20:
+        return _prune_blocks_xy(x, y, m, k_max, fw, iw)
+    return _prune_local_xy(x, y, m, k_max, fw, iw)
 
 
 @njit(cache=True)
