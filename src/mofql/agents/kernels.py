@@ -10,8 +10,9 @@ The Q-sets of MOFQL live in ``q_sets`` of shape (rules, actions, K_max, objectiv
 every G*_l, is kept sorted by ascending objective 1 (see the fast paths of
 :mod:`mofql.pareto.kernels`), so an update's result does not depend on the order in which its
 candidates were generated. Two-objective updates and G*_l work in the float and integer
-workspaces ``fw``, ``iw`` (rows named in :mod:`mofql.pareto.kernels`): the candidates' H
-sorted runs, and a rule's sorted action sets, are merged there instead of sorted. Scalar
+workspaces ``fw``, ``iw`` (rows named in :mod:`mofql.pareto.kernels`). An update first tries
+the clusters' edges (:func:`cluster_edges_xy`), then the candidates written row by row, then
+the H sorted runs merged; G*_l sweeps the heads of the rule's sorted action sets. Scalar
 parameters travel in two small arrays (``fparams``, ``iparams``) whose slots are named below;
 the per-step scratch buffers are allocated once by the caller. Random draws come from
 ``uniforms``, a buffer that the agent fills from its ``numpy.random.Generator`` (``upos`` is the

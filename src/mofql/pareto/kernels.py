@@ -692,7 +692,7 @@ def prune_sorted_2d(points, m, k_max, keep):
 # The learning step keeps a set's first and second objectives in separate rows of a workspace
 # (``x``, ``y``), so that merging and pruning move plain float arrays. The results are the
 # same sets, bit for bit, as the row-wise kernels above: a sorted non-dominated set of distinct
-# vectors has only one order, and the pruning removes the same rows in the same order.
+# vectors has only one order, and the pruning keeps the same rows.
 
 # Rows of the float workspace ``fw`` and the integer workspace ``iw``.
 W_AX = 0
