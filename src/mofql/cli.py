@@ -147,7 +147,21 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser(
         "report", help="turn a sweep folder into report.md with the paper's tables and figures"
     )
-    report.add_argument("sweep", help="a folder written by 'mofql sweep'")
+    report.add_argument("sweep", help="a folder written by 'mofql sweep' or 'mofql archive'")
+    report.add_argument(
+        "--out", default=None, help="where report.md and figures/ go (default: the sweep folder)"
+    )
+
+    archive = sub.add_parser(
+        "archive",
+        help="copy a sweep's results without per-epoch histories and most models (resumable)",
+        description="Write the results of a sweep folder into a compact folder that "
+        "'mofql report' reads and that a copy of resumes the sweep: per finished run its "
+        "config, result, front and evaluated history rows, and only the models the report's "
+        "figures draw. Archiving again into the same folder merges.",
+    )
+    archive.add_argument("sweep", help="a folder written by 'mofql sweep'")
+    archive.add_argument("--out", required=True, help="the archive folder (new, or an archive)")
 
     evaluate = sub.add_parser(
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
@@ -255,10 +269,27 @@ def run_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     from mofql.experiments.report import make_report
 
     try:
-        path = make_report(args.sweep)
+        path = make_report(args.sweep, args.out)
     except ValueError as exc:
         parser.error(str(exc))
     print(f"wrote {path} and {path.parent / 'figures'}/")
+    return 0
+
+
+def run_archive(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.experiments.archive import archive_sweep
+
+    try:
+        counts = archive_sweep(args.sweep, args.out)
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(
+        f"{args.out}: {counts['archived'] + counts['kept']} of {counts['runs']} runs "
+        f"({counts['archived']} from {args.sweep}, {counts['kept']} kept), "
+        f"{counts['models']} models for the figures"
+    )
+    if counts["missing_models"]:
+        print(f"note: {counts['missing_models']} figure runs have no model in either folder")
     return 0
 
 
@@ -298,6 +329,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_sweep_command(args, parser)
     if args.command == "report":
         return run_report(args, parser)
+    if args.command == "archive":
+        return run_archive(args, parser)
     parser.error(f"unknown command {args.command!r}")  # unreachable: argparse checks choices
 
 

@@ -242,14 +242,15 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
     return out
 
 
-def make_report(out: str | Path) -> Path:
-    """Write ``out/report.md`` and ``out/figures/``; return the report's path."""
+def make_report(sweep: str | Path, out: str | Path | None = None) -> Path:
+    """Write ``report.md`` and ``figures/`` of the sweep folder ``sweep`` (or an archive of it)
+    into ``out`` (default: the sweep folder itself); return the report's path."""
     from mofql.experiments import report_figures as figs
 
-    folder = Path(out)
-    plan, runs = load_results(folder)
+    plan, runs = load_results(sweep)
+    folder = Path(sweep if out is None else out)
     figures = folder / "figures"
-    figures.mkdir(exist_ok=True)
+    figures.mkdir(parents=True, exist_ok=True)
     total = len(plan["runs"])
     lines = [
         "# The paper reproduced",

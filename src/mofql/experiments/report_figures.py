@@ -44,10 +44,59 @@ def _prefer(runs: list[RunResult], **want: float) -> RunResult:
     return min(runs, key=lambda r: sum(abs(float(r.config[k]) - v) for k, v in want.items()))
 
 
+NO_MODEL = "model not kept (an archived sweep keeps only the figures' models)"
+
+
 def _load(run: RunResult) -> Any:
+    """The run's saved agent, or None when its folder holds no model (see ``mofql archive``)."""
     from mofql.agents import MOFQL
 
+    if not (run.folder / "model.json").is_file():
+        return None
     return MOFQL.load(run.folder / "model")
+
+
+def _figure_9_run(runs: list[RunResult]) -> RunResult:
+    return _prefer(runs, gamma=0.6, tau=2.0, H=9, K_max=30)
+
+
+def _figure_11_pair(
+    runs: list[RunResult],
+) -> tuple[tuple[float, float, int], RunResult, RunResult] | None:
+    """The (gamma, tau, H) cell compared and its runs of the largest and smallest K_max."""
+    by_cell: dict[tuple[float, float, int], list[RunResult]] = {}
+    for r in runs:
+        by_cell.setdefault(
+            (float(r.config["gamma"]), float(r.config["tau"]), int(r.config["H"])), []
+        ).append(r)
+    pairs = {c: rs for c, rs in by_cell.items() if len({int(r.config["K_max"]) for r in rs}) >= 2}
+    if not pairs:
+        return None
+    cell = (0.6, 2.0, 9) if (0.6, 2.0, 9) in pairs else sorted(pairs)[0]
+    rs = pairs[cell]
+    big = max(rs, key=lambda r: (int(r.config["K_max"]), -r.seed_index))
+    small = min(rs, key=lambda r: (int(r.config["K_max"]), r.seed_index))
+    return cell, big, small
+
+
+def _figure_14_run(runs: list[RunResult], gamma: float) -> RunResult | None:
+    cell = _find(runs, gamma=gamma, tau=2.0, H=9, K_max=30) or _find(runs, gamma=gamma, H=9)
+    return cell[0] if cell else None
+
+
+def model_runs(runs: list[RunResult]) -> list[RunResult]:
+    """The runs whose saved models the figures draw (Figures 9, 11 and 14), in plan order."""
+    if not runs:
+        return []
+    chosen = {_figure_9_run(runs).name}
+    pair = _figure_11_pair(runs)
+    if pair is not None:
+        chosen.update((pair[1].name, pair[2].name))
+    for gamma in GAMMAS:
+        run = _figure_14_run(runs, gamma)
+        if run is not None:
+            chosen.add(run.name)
+    return [r for r in runs if r.name in chosen]
 
 
 def _busiest_rule(agent: Any) -> int:
@@ -62,10 +111,15 @@ def _save(fig: Any, path: Path) -> None:
 
 def figure_9(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
     plt = _plt()
-    run = _prefer(runs, gamma=0.6, tau=2.0, H=9, K_max=30)
+    run = _figure_9_run(runs)
     agent = _load(run)
-    rule = _busiest_rule(agent)
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.2))
+    if agent is None:
+        _empty(a, NO_MODEL)
+        _empty(b, NO_MODEL)
+        _save(fig, path)
+        return f"Figure 9: one rule's Q-vectors (the model of {run.name} was not kept)"
+    rule = _busiest_rule(agent)
     for act in range(agent.counts.shape[1]):
         q = agent.q_set(rule, act)
         a.scatter(
@@ -124,23 +178,20 @@ def figure_10(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
 
 def figure_11(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
     plt = _plt()
-    by_cell: dict[tuple[float, float, int], list[RunResult]] = {}
-    for r in runs:
-        by_cell.setdefault(
-            (float(r.config["gamma"]), float(r.config["tau"]), int(r.config["H"])), []
-        ).append(r)
-    pairs = {c: rs for c, rs in by_cell.items() if len({int(r.config["K_max"]) for r in rs}) >= 2}
+    pair = _figure_11_pair(runs)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    if not pairs:
+    if pair is None:
         for ax in axes:
             _empty(ax, "needs two K_max values in one cell")
         _save(fig, path)
         return "Figure 11: K_max compared (no cell with two K_max values yet)"
-    cell = (0.6, 2.0, 9) if (0.6, 2.0, 9) in pairs else sorted(pairs)[0]
-    rs = pairs[cell]
-    big = max(rs, key=lambda r: (int(r.config["K_max"]), -r.seed_index))
-    small = min(rs, key=lambda r: (int(r.config["K_max"]), r.seed_index))
+    cell, big, small = pair
     agents = [_load(big), _load(small)]
+    if agents[0] is None or agents[1] is None:
+        for ax in axes:
+            _empty(ax, NO_MODEL)
+        _save(fig, path)
+        return f"Figure 11: K_max compared (the model of {big.name} or {small.name} was not kept)"
     rule = _busiest_rule(agents[0])
     for ax, agent, run in zip(axes, agents, (big, small), strict=True):
         front, owner = agent.global_set(rule)
@@ -216,13 +267,16 @@ def figure_14(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
     fig, axes = plt.subplots(1, len(GAMMAS), figsize=(4 * len(GAMMAS), 4))
     angles = np.deg2rad([0.0, 11.25, 22.5, 33.75, 45.0])
     for ax, gamma in zip(axes, GAMMAS, strict=True):
-        cell = _find(runs, gamma=gamma, tau=2.0, H=9, K_max=30) or _find(runs, gamma=gamma, H=9)
+        run = _figure_14_run(runs, gamma)
         ax.set_title(f"gamma = {gamma:g}")
         ax.set_aspect("equal")
-        if not cell:
+        if run is None:
             _empty(ax)
             continue
-        agent = _load(cell[0])
+        agent = _load(run)
+        if agent is None:
+            _empty(ax, "model not kept")
+            continue
         env = agent.env.unwrapped
         if not isinstance(env, ReachAvoidEnv):
             _empty(ax, "not the reach-avoid game")
