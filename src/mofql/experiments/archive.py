@@ -7,7 +7,7 @@ run, its ``config.json``, ``result.json``, ``summary.json`` and ``front.csv``, t
 ``history.csv`` that carry a hypervolume (every ``eval_every`` epochs and the last), and the
 saved models of only the runs that the report's figures draw (Figures 9, 11 and 14); plus the
 sweep's ``plan.json``, ``sweep.json`` and ``summary.csv``. For the paper's grid that is about
-3 MB.
+7 MB.
 
 Because an archive is a sweep folder of the same plan, both commands accept it:
 ``mofql report ARCHIVE`` gives the same tables and figures as the full folder, and a copy of it
