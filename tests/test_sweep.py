@@ -158,3 +158,16 @@ def test_cli_sweep_exit_codes(tmp_path: Path) -> None:
                            str(tmp_path / "o")], capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and "nope" in proc.stderr and "Traceback" not in proc.stderr
     assert os.path.exists(SMOKE)
+
+
+def test_a_resumed_sweep_removes_the_temporary_file_of_a_killed_write(tmp_path: Path) -> None:
+    sweep = tmp_path / "a.toml"
+    sweep.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
+    out = tmp_path / "out"
+    run_sweep(sweep, out, workers=1)
+    stale = out / ".summary.csv.k1ll3d.tmp"
+    stale.write_text("run,status\nhalf")  # what a kill during the rename's write leaves
+    mine = out / "notes.tmp"
+    mine.write_text("not the sweep's")
+    assert run_sweep(sweep, out, workers=1)["already_done"] == 1
+    assert not stale.exists() and mine.exists()

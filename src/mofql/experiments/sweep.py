@@ -245,6 +245,10 @@ def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
             out / "sweep.json",
             {"source": str(sweep_file), "text": sweep_file.read_text(encoding="utf-8")},
         )
+    # A sweep killed while rewriting one of its own files leaves that write's temporary file.
+    for name in ("plan.json", "sweep.json", "summary.csv"):
+        for stale in out.glob(f".{name}.*.tmp"):
+            stale.unlink(missing_ok=True)
     runs_dir = out / "runs"
     runs_dir.mkdir(exist_ok=True)
     return runs_dir
