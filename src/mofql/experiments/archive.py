@@ -27,7 +27,8 @@ from typing import Any
 from mofql._io import atomic_write_bytes, atomic_write_text, read_json
 from mofql.experiments.sweep import SweepError, finished_rows, write_summary
 
-RUN_FILES = ("config.json", "result.json", "summary.json", "front.csv")
+MARKER = "result.json"  # written last: a run folder without it is not finished
+RUN_FILES = ("config.json", "summary.json", "front.csv")
 MODEL_FILES = ("model.json", "model.npz")
 
 
@@ -98,15 +99,15 @@ def archive_sweep(source: str | Path, dest: str | Path) -> dict[str, int]:
     for run in done:
         s, d = src / "runs" / run, dst / "runs" / run
         d.mkdir(parents=True, exist_ok=True)
-        (d / "result.json").unlink(missing_ok=True)  # the marker goes last, as in a sweep
+        (d / MARKER).unlink(missing_ok=True)  # the marker goes last, as in a sweep
         for name in RUN_FILES:
-            if name != "result.json" and (s / name).is_file():
+            if (s / name).is_file():
                 _copy(s / name, d / name)
         atomic_write_text(d / "history.csv", evaluated_history(s / "history.csv"))
         for name in MODEL_FILES:
             if run in wanted and (s / name).is_file():
                 _copy(s / name, d / name)
-        _copy(s / "result.json", d / "result.json")
+        _copy(s / MARKER, d / MARKER)
 
     models = missing = 0
     for run in set(done) | set(already):

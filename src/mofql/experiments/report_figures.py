@@ -44,7 +44,7 @@ def _prefer(runs: list[RunResult], **want: float) -> RunResult:
     return min(runs, key=lambda r: sum(abs(float(r.config[k]) - v) for k, v in want.items()))
 
 
-NO_MODEL = "model not kept (an archived sweep keeps only the figures' models)"
+NO_MODEL = "model not kept\n(an archived sweep keeps\nonly the figures' models)"
 
 
 def _load(run: RunResult) -> Any:
@@ -275,7 +275,7 @@ def figure_14(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
             continue
         agent = _load(run)
         if agent is None:
-            _empty(ax, "model not kept")
+            _empty(ax, NO_MODEL)
             continue
         env = agent.env.unwrapped
         if not isinstance(env, ReachAvoidEnv):
