@@ -11,11 +11,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+_TMP = ".tmp"  # an atomic write's temporary file is ".NAME.RANDOM.tmp" beside NAME
+
+
+def remove_stale_temporaries(path: str | Path) -> None:
+    """Remove what killed atomic writes of ``path`` left beside it (never ``path`` itself)."""
+    target = Path(path)
+    for stale in target.parent.glob(f".{target.name}.*{_TMP}"):
+        stale.unlink(missing_ok=True)
+
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=_TMP)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from mofql._io import read_json, write_csv, write_json
+from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.agents import MOFQLConfig
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
@@ -247,8 +247,7 @@ def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
         )
     # A sweep killed while rewriting one of its own files leaves that write's temporary file.
     for name in ("plan.json", "sweep.json", "summary.csv"):
-        for stale in out.glob(f".{name}.*.tmp"):
-            stale.unlink(missing_ok=True)
+        remove_stale_temporaries(out / name)
     runs_dir = out / "runs"
     runs_dir.mkdir(exist_ok=True)
     return runs_dir
