@@ -152,11 +152,59 @@ def table_3(seconds: dict[tuple[Any, ...], list[float]]) -> list[str]:
     return lines
 
 
-def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> list[str]:
-    """One line per claim of the paper (SPEC 7), with the numbers."""
+def planned_counts(plan: dict[str, Any]) -> dict[tuple[Any, ...], int]:
+    """How many runs (seeds) the sweep's plan holds for each (gamma, tau, H, K_max) cell."""
+    out: dict[tuple[Any, ...], int] = defaultdict(int)
+    for spec in plan["runs"]:
+        c = spec["config"]
+        out[(float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))] += 1
+    return dict(out)
+
+
+def _complete_groups(
+    hv: dict[tuple[Any, ...], list[float]],
+    planned: dict[tuple[Any, ...], int],
+    group: Callable[[tuple[Any, ...]], Any],
+) -> tuple[set[Any], set[Any]]:
+    """Split the groups of planned cells (``group`` maps a cell to its group) into those whose
+    every cell has all its planned runs in, and those still missing some."""
+    complete: set[Any] = set()
+    partial: set[Any] = set()
+    for key, n in planned.items():
+        g = group(key)
+        if g is None:
+            continue
+        if len(hv.get(key, [])) >= n:
+            complete.add(g)
+        else:
+            partial.add(g)
+    return complete - partial, partial
+
+
+def _left_out(n: int, what: str) -> str:
+    if not n:
+        return ""
+    return f" Left out until all their runs are in: {n} {what}."
+
+
+def claims(
+    runs: list[RunResult],
+    hv: dict[tuple[Any, ...], list[float]],
+    planned: dict[tuple[Any, ...], int] | None = None,
+) -> list[str]:
+    """One line per claim of the paper (SPEC 7), with the numbers.
+
+    ``planned`` is the number of runs each cell should have (``planned_counts`` of the plan).
+    The claims that compare cells (2 to 4) use only comparisons whose every cell is complete,
+    so that a partial sweep never reports a mean over some seeds against a mean over all, and
+    say how many comparisons were left out. Without ``planned``, every cell present counts as
+    complete.
+    """
     out = []
     if not runs:
         return ["No finished runs: no claim can be tested."]
+    if planned is None:
+        planned = {k: len(v) for k, v in hv.items()}
     # 1. The extracted policies' returns are non-dominated (identical returns do not dominate).
     undominated = [~strictly_dominated(r.returns) for r in runs]
     all_on = sum(bool(u.all()) for u in undominated)
@@ -168,8 +216,11 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
                "the same run).")  # fmt: skip
     mean = {k: float(np.mean(v)) for k, v in hv.items()}
     # 2. HV grows with gamma (H = 9, K_max = 30), per tau.
+    taus, taus_partial = _complete_groups(
+        hv, planned, lambda k: k[1] if k[2] == 9 and k[3] == 30 else None
+    )
     checks = []
-    for tau in sorted({k[1] for k in mean}):
+    for tau in sorted(taus):
         series = [
             (k[0], v) for k, v in mean.items() if _close(k[1], tau) and k[2] == 9 and k[3] == 30
         ]
@@ -183,12 +234,17 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
         )
         verdict = "holds" if good == len(checks) else ("partly holds" if good else "does not hold")
         out.append(f"- **HV grows with gamma** (H = 9): {verdict}, increasing for {good} of "
-                   f"{len(checks)} temperatures ({detail}).")  # fmt: skip
+                   f"{len(checks)} temperatures ({detail})."
+                   + _left_out(len(taus_partial), "temperatures"))  # fmt: skip
     else:
-        out.append("- **HV grows with gamma**: not enough finished H = 9 runs to tell.")
+        out.append("- **HV grows with gamma**: not enough finished H = 9 runs to tell."
+                   + _left_out(len(taus_partial), "temperatures"))  # fmt: skip
     # 3. tau = 2 gives the best HV for gamma > 0.
+    cases, cases_partial = _complete_groups(
+        hv, planned, lambda k: (k[0], k[2]) if k[0] > 0 and k[3] == 30 else None
+    )
     best = []
-    for g, h in sorted({(k[0], k[2]) for k in mean if k[0] > 0 and k[3] == 30}):
+    for g, h in sorted(cases):
         cands = {k[1]: v for k, v in mean.items() if _close(k[0], g) and k[2] == h and k[3] == 30}
         if len(cands) >= 3:  # a best temperature needs a few to choose from
             best.append((g, h, max(cands, key=lambda t: cands[t])))
@@ -197,26 +253,32 @@ def claims(runs: list[RunResult], hv: dict[tuple[Any, ...], list[float]]) -> lis
         detail = ", ".join(f"(gamma {g:g}, H {h}): {t:g}" for g, h, t in best)
         verdict = "holds" if hits == len(best) else ("partly holds" if hits else "does not hold")
         out.append(f"- **tau = 2 gives the best HV for gamma > 0**: {verdict}; tau = 2 is best in "
-                   f"{hits} of {len(best)} (gamma, H) cases. Best tau: {detail}.")  # fmt: skip
+                   f"{hits} of {len(best)} (gamma, H) cases. Best tau: {detail}."
+                   + _left_out(len(cases_partial), "(gamma, H) cases"))  # fmt: skip
     else:
         out.append(
             "- **tau = 2 gives the best HV for gamma > 0**: not enough runs to tell (a case needs"
-            " at least three temperatures)."
+            " at least three temperatures, each with all its runs in)."
+            + _left_out(len(cases_partial), "(gamma, H) cases")
         )
-    # 4. H barely matters.
+    # 4. H barely matters: per (gamma, tau), across the values of H whose runs are all in.
+    done = {k: v for k, v in mean.items() if len(hv[k]) >= planned.get(k, 0)}
+    unfinished = sum(1 for k, n in planned.items() if k[3] == 30 and len(hv.get(k, [])) < n)
     spreads = []
-    for g, t in sorted({(k[0], k[1]) for k in mean if k[3] == 30}):
-        vals = [v for k, v in mean.items() if _close(k[0], g) and _close(k[1], t) and k[3] == 30]
+    for g, t in sorted({(k[0], k[1]) for k in done if k[3] == 30}):
+        vals = [v for k, v in done.items() if _close(k[0], g) and _close(k[1], t) and k[3] == 30]
         if len(vals) >= 2 and np.mean(vals) > 0:
             spreads.append((max(vals) - min(vals)) / np.mean(vals))
+    partial = _left_out(unfinished, "(gamma, tau, H) cells")
     if spreads:
         med = float(np.median(spreads))
         verdict = "holds" if med < 0.05 else "does not hold"
         out.append(f"- **H barely matters with five actions**: {verdict}; across H the mean HV "
                    f"varies by a median {100 * med:.1f} % (at most {100 * max(spreads):.1f} %) "
-                   f"over {len(spreads)} (gamma, tau) cells.")  # fmt: skip
+                   f"over {len(spreads)} (gamma, tau) cells.{partial}")  # fmt: skip
     else:
-        out.append("- **H barely matters**: only one H finished per cell; not testable yet.")
+        out.append("- **H barely matters**: no (gamma, tau) cell has two values of H with all "
+                   f"their runs in; not testable yet.{partial}")  # fmt: skip
     # 5. Convergence within half the epochs.
     conv = []
     for r in runs:
@@ -293,6 +355,6 @@ def make_report(sweep: str | Path, out: str | Path | None = None) -> Path:
     ]
     for name, caption in figs.draw_all(runs, ref, figures):
         lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
-    lines += ["## Claims", "", *claims(runs, hv), ""]
+    lines += ["## Claims", "", *claims(runs, hv, planned_counts(plan)), ""]
     atomic_write_text(folder / "report.md", "\n".join(lines) + "\n")
     return folder / "report.md"
