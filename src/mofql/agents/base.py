@@ -25,6 +25,8 @@ from mofql.fuzzy import Partition, RuleBase
 MODEL_FORMAT = "mofql-model"
 UNIFORM_BUFFER = 4096
 MODEL_FORMAT_VERSION = 1
+# Shown on the progress bar when the learning step has not been compiled in this process yet.
+FIRST_USE_NOTE = "compiling the learning step: up to a few minutes on the first run after install"
 
 
 @dataclass
@@ -209,6 +211,10 @@ class FuzzyAgent:
     def _mean_q_size(self) -> float:
         return 1.0
 
+    def _kernels_pending(self) -> bool:
+        """Whether this process has yet to compile (or load from numba's cache) the step."""
+        return False
+
     def _on_learned(self) -> None:
         """Called after training changed the Q-values (e.g. to drop cached policies)."""
 
@@ -262,6 +268,9 @@ class FuzzyAgent:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=remaining, desc=f"{self.kind} epochs", unit="epoch")
+            if remaining and self._kernels_pending():
+                # Otherwise the bar sits at epoch 0 for minutes after an install, with no word.
+                bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env
         n_inputs = self.rule_base.n_inputs
         gamma = float(self.config.gamma)

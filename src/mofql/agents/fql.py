@@ -90,6 +90,9 @@ class FQL(FuzzyAgent):
             self._iparams, self.action_values, self._uniforms, self._upos, self._probs, out,
         )  # fmt: skip
 
+    def _kernels_pending(self) -> bool:
+        return kernels.not_yet_compiled(kernels.fql_step)
+
     def _step(
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:

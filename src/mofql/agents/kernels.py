@@ -86,6 +86,12 @@ I_DISCRETE = 4
 N_IPARAMS = 5
 
 
+def not_yet_compiled(kernel: object) -> bool:
+    """Whether ``kernel`` has no compiled version in this process yet: its first call will
+    compile it, or load it from numba's on-disk cache (False with ``NUMBA_DISABLE_JIT``)."""
+    return not getattr(kernel, "signatures", True)
+
+
 # ---------------------------------------------------------------------------------------------
 # Shared pieces
 # ---------------------------------------------------------------------------------------------

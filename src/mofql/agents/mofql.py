@@ -137,6 +137,9 @@ class MOFQL(FuzzyAgent):
             self._upos, self._union, self._owner, self._scores, self._probs, out,
         )  # fmt: skip
 
+    def _kernels_pending(self) -> bool:
+        return kernels.not_yet_compiled(kernels.mofql_step)
+
     def _step(
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:

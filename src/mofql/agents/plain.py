@@ -191,6 +191,9 @@ class PlainMOFQL(MOFQL):
             u += s * self.action_values[a, 0]
         out[0] = u
 
+    def _kernels_pending(self) -> bool:
+        return False  # this step is not compiled
+
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         index, strength = plain_fire(x, self._centres)
         choice = self._select(index)

@@ -1,0 +1,47 @@
+"""The progress bar says why the first epoch of a process can take minutes (compiling)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig
+from mofql.agents.base import FIRST_USE_NOTE
+from mofql.agents.plain import PlainMOFQL
+from toy_envs import LineEnv
+
+FRESH_PROCESS = """
+from mofql import MOFQL, MOFQLConfig
+from toy_envs import LineEnv
+agent = MOFQL(LineEnv(), MOFQLConfig(epochs=2, H=2, K_max=4), seed=0)
+print("pending before:", agent._kernels_pending())
+agent.learn(progress=True)
+print("pending after:", agent._kernels_pending())
+agent.learn(1, progress=True)
+"""
+
+
+def test_a_fresh_process_says_the_first_epoch_compiles() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", FRESH_PROCESS],
+        capture_output=True, text=True, timeout=900,
+        cwd=Path(__file__).parent,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "pending before: True" in proc.stdout and "pending after: False" in proc.stdout
+    # The first bar shows the note; the second (already compiled) does not.
+    bars = proc.stderr.split("MOFQL epochs")
+    assert FIRST_USE_NOTE in proc.stderr
+    assert FIRST_USE_NOTE not in bars[-1]
+
+
+def test_compiled_agents_have_nothing_pending() -> None:
+    for agent in (
+        MOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=4), seed=0),
+        FQL(LineEnv(), FQLConfig(epochs=1), weights=[0.5, 0.5], seed=0),
+    ):
+        agent.learn()
+        assert not agent._kernels_pending()
+    # The plain-numpy agent compiles nothing, so it never shows the note.
+    assert not PlainMOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=4), seed=0)._kernels_pending()
