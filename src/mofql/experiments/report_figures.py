@@ -218,7 +218,9 @@ def figure_12(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
             means = [np.mean([run_hypervolume(r, ref) for r in cell
                               if int(r.config["H"]) == H and _close(float(r.config["tau"]), t)])
                      for t in taus]  # fmt: skip
-            ax.plot(taus, means, "o-", ms=3, label=f"H = {H}")
+            # Hollow markers shrinking with H stay visible where curves coincide (gamma = 0).
+            ax.plot(taus, means, "-", marker="o", ms=3 + (9 - H), mfc="none", lw=1,
+                    label=f"H = {H}")  # fmt: skip
         ax.set_title(f"gamma = {gamma:g}")
         ax.set_xlabel("tau")
         if cell:
