@@ -40,8 +40,13 @@ class RunResult:
 
     @property
     def key(self) -> tuple[float, float, int, int]:
-        c = self.config
-        return (float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))
+        return cell_key(self.config)
+
+
+def cell_key(config: dict[str, Any]) -> tuple[float, float, int, int]:
+    """The cell of the grid a run's config belongs to: (gamma, tau, H, K_max)."""
+    c = config
+    return (float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))
 
 
 def load_results(out: str | Path) -> tuple[dict[str, Any], list[RunResult]]:
@@ -156,9 +161,15 @@ def planned_counts(plan: dict[str, Any]) -> dict[tuple[Any, ...], int]:
     """How many runs (seeds) the sweep's plan holds for each (gamma, tau, H, K_max) cell."""
     out: dict[tuple[Any, ...], int] = defaultdict(int)
     for spec in plan["runs"]:
-        c = spec["config"]
-        out[(float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))] += 1
+        out[cell_key(spec["config"])] += 1
     return dict(out)
+
+
+def _complete(
+    hv: dict[tuple[Any, ...], list[float]], planned: dict[tuple[Any, ...], int], key: Any
+) -> bool:
+    """Whether every planned run of the cell ``key`` is in."""
+    return len(hv.get(key, [])) >= planned.get(key, 0)
 
 
 def _complete_groups(
@@ -170,11 +181,11 @@ def _complete_groups(
     every cell has all its planned runs in, and those still missing some."""
     complete: set[Any] = set()
     partial: set[Any] = set()
-    for key, n in planned.items():
+    for key in planned:
         g = group(key)
         if g is None:
             continue
-        if len(hv.get(key, [])) >= n:
+        if _complete(hv, planned, key):
             complete.add(g)
         else:
             partial.add(g)
@@ -262,8 +273,8 @@ def claims(
             + _left_out(len(cases_partial), "(gamma, H) cases")
         )
     # 4. H barely matters: per (gamma, tau), across the values of H whose runs are all in.
-    done = {k: v for k, v in mean.items() if len(hv[k]) >= planned.get(k, 0)}
-    unfinished = sum(1 for k, n in planned.items() if k[3] == 30 and len(hv.get(k, [])) < n)
+    done = {k: v for k, v in mean.items() if _complete(hv, planned, k)}
+    unfinished = sum(1 for k in planned if k[3] == 30 and not _complete(hv, planned, k))
     spreads = []
     for g, t in sorted({(k[0], k[1]) for k in done if k[3] == 30}):
         vals = [v for k, v in done.items() if _close(k[0], g) and _close(k[1], t) and k[3] == 30]
