@@ -79,3 +79,28 @@ def test_a_cell_with_no_runs_yet_counts_as_unfinished() -> None:
     out = claims(runs_of(hv), hv, PLANNED)
     assert "2 (gamma, H) cases" in line(out, "tau = 2 gives the best HV")
     assert "not testable yet" not in line(out, "H barely matters")
+
+
+def test_a_claim_that_holds_in_few_cases_does_not_hold() -> None:
+    # Four (gamma, H) cases of three temperatures; tau = 2 is best in 1, 2 or 3 of them.
+    def cases(wins: int) -> dict[Key, list[float]]:
+        hv: dict[Key, list[float]] = {}
+        for i, g in enumerate((0.2, 0.4, 0.6, 0.8)):
+            top = 2.0 if i < wins else 3.0
+            for t in (1.0, 2.0, 3.0):
+                hv[(g, t, 9, 30)] = [2.0 if t == top else 1.0]
+        return hv
+
+    verdicts = {}
+    for wins in (0, 1, 2, 3, 4):
+        hv = cases(wins)
+        best = line(claims(runs_of(hv), hv), "tau = 2 gives the best HV")
+        assert f"tau = 2 is best in {wins} of 4" in best
+        verdicts[wins] = best.split("**: ")[1].split(";")[0]
+    assert verdicts == {
+        0: "does not hold",
+        1: "does not hold",
+        2: "does not hold",
+        3: "mostly holds",
+        4: "holds",
+    }

@@ -69,6 +69,18 @@ def test_report_reference_and_dominance_rules() -> None:
     assert strictly_dominated(a.returns).tolist() == [False, False, True]
 
 
+def test_table_3_seconds_leave_out_the_first_epochs_compiling() -> None:
+    from mofql.experiments.report import learning_seconds
+
+    # A run whose first epoch spent 200 s compiling: 800,000 steps at 10,000 a second.
+    compiled = {"env_steps": 800_000, "steps_per_second": 10_000.0, "training_seconds": 280.0}
+    assert learning_seconds(compiled) == pytest.approx(80.0)
+    # Without a rate (no steps, or an older result), the recorded seconds stand.
+    assert learning_seconds({"training_seconds": 12.5}) == 12.5
+    assert learning_seconds({"env_steps": 0, "steps_per_second": float("nan"),
+                             "training_seconds": 0.25}) == 0.25  # fmt: skip
+
+
 def test_killed_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:
     sweep = tmp_path / "slow.toml"
     sweep.write_text(

@@ -36,7 +36,7 @@ class RunResult:
     seed_index: int
     returns: np.ndarray
     curve: dict[int, float] = field(default_factory=dict)
-    training_seconds: float = math.nan
+    learning_seconds: float = math.nan
 
     @property
     def key(self) -> tuple[float, float, int, int]:
@@ -72,10 +72,23 @@ def load_results(out: str | Path) -> tuple[dict[str, Any], list[RunResult]]:
             RunResult(
                 name=spec["run"], folder=run_dir, config=spec["config"],
                 seed_index=int(spec["seed_index"]), returns=returns, curve=curve,
-                training_seconds=float(result.get("training_seconds", math.nan)),
+                learning_seconds=learning_seconds(result),
             )
         )  # fmt: skip
     return plan, runs
+
+
+def learning_seconds(result: dict[str, Any]) -> float:
+    """A run's seconds of learning without the first epoch's loading or compiling of kernels.
+
+    Its environment steps at the rate of the other epochs (``steps_per_second``, which leaves
+    the first epoch out); the recorded ``training_seconds`` where that rate is missing.
+    """
+    steps = float(result.get("env_steps", math.nan))
+    rate = float(result.get("steps_per_second", math.nan))
+    if math.isfinite(steps) and math.isfinite(rate) and rate > 0:
+        return steps / rate
+    return float(result.get("training_seconds", math.nan))
 
 
 def common_reference(runs: Iterable[RunResult]) -> np.ndarray:
@@ -198,6 +211,13 @@ def _left_out(n: int, what: str) -> str:
     return f" Left out until all their runs are in: {n} {what}."
 
 
+def _verdict(hits: int, cases: int) -> str:
+    """A claim checked case by case: all cases, more than half of them, or not."""
+    if hits == cases:
+        return "holds"
+    return "mostly holds" if hits > cases / 2 else "does not hold"
+
+
 def claims(
     runs: list[RunResult],
     hv: dict[tuple[Any, ...], list[float]],
@@ -243,7 +263,7 @@ def claims(
         detail = "; ".join(
             f"tau = {t:g}: " + ", ".join(f"{v:.3f}" for _, v in s) for t, _, s in checks
         )
-        verdict = "holds" if good == len(checks) else ("partly holds" if good else "does not hold")
+        verdict = _verdict(good, len(checks))
         out.append(f"- **HV grows with gamma** (H = 9): {verdict}, increasing for {good} of "
                    f"{len(checks)} temperatures ({detail})."
                    + _left_out(len(taus_partial), "temperatures"))  # fmt: skip
@@ -262,7 +282,7 @@ def claims(
     if best:
         hits = sum(_close(t, 2.0) for _, _, t in best)
         detail = ", ".join(f"(gamma {g:g}, H {h}): {t:g}" for g, h, t in best)
-        verdict = "holds" if hits == len(best) else ("partly holds" if hits else "does not hold")
+        verdict = _verdict(hits, len(best))
         out.append(f"- **tau = 2 gives the best HV for gamma > 0**: {verdict}; tau = 2 is best in "
                    f"{hits} of {len(best)} (gamma, H) cases. Best tau: {detail}."
                    + _left_out(len(cases_partial), "(gamma, H) cases"))  # fmt: skip
@@ -302,11 +322,7 @@ def claims(
             conv.append(abs(r.curve[half[-1]] - final) / final)
     if conv:
         within = sum(c <= 0.05 for c in conv)
-        verdict = (
-            "holds"
-            if within == len(conv)
-            else ("mostly holds" if within > len(conv) / 2 else "does not hold")
-        )
+        verdict = _verdict(within, len(conv))
         out.append(f"- **Runs converge within half the epochs**: {verdict}; in {within} of "
                    f"{len(conv)} runs the HV at mid-run is within 5 % of the final HV (median "
                    f"gap {100 * float(np.median(conv)):.1f} %).")  # fmt: skip
@@ -342,7 +358,7 @@ def make_report(sweep: str | Path, out: str | Path | None = None) -> Path:
         return folder / "report.md"
     ref = common_reference(runs)
     hv = _cells(runs, lambda r: run_hypervolume(r, ref))
-    seconds = _cells(runs, lambda r: r.training_seconds)
+    seconds = _cells(runs, lambda r: r.learning_seconds)
     lines += [
         "Hypervolumes use one reference point for all runs, chosen as the paper does: the "
         "componentwise minimum over every evaluated return of every run here, minus 0.01: "
@@ -357,7 +373,9 @@ def make_report(sweep: str | Path, out: str | Path | None = None) -> Path:
         "",
         "## Table 3: training seconds per run",
         "",
-        "mofql's seconds are wall time of learning on one core of the machine that ran the sweep; "
+        "mofql's seconds are each run's time of learning on one core of the machine that ran it (a "
+        "sweep resumed elsewhere mixes machines): its environment steps at the rate of every epoch "
+        "but the first, which includes loading the kernels (compiling them, in a fresh install); "
         "the paper's are MATLAB 2019b CPU seconds.",
         *table_3(seconds),
         "",
