@@ -81,6 +81,20 @@ def test_table_3_seconds_leave_out_the_first_epochs_compiling() -> None:
                              "training_seconds": 0.25}) == 0.25  # fmt: skip
 
 
+def test_table_3_gives_mean_spread_and_count_beside_the_paper() -> None:
+    from mofql.experiments.report import table_3
+
+    lines = table_3({(0.0, 0.0, 3, 30): [30.0, 32.0], (0.0, 2.0, 3, 5): [99.0]})
+    assert lines[0].strip() == (
+        "**H = 3** (mofql seconds, mean ± standard deviation over seeds (count) / the paper's "
+        "MATLAB seconds)"
+    )
+    row = next(x for x in lines if x.startswith("| 0 |"))  # H = 3 comes first
+    cells = row.strip("| ").split(" | ")
+    assert cells[1] == "31 ± 1 (2) / 1580"  # H = 3, gamma = 0, tau = 0 beside the paper's 1580
+    assert cells[2] == "— / 1358"  # only a K_max = 5 run: not a cell of Table 3
+
+
 def test_killed_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:
     sweep = tmp_path / "slow.toml"
     sweep.write_text(

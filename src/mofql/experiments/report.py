@@ -120,12 +120,12 @@ def _cells(
     return out
 
 
-def _mean_sd(values: list[float] | None) -> str:
+def _mean_sd(values: list[float] | None, digits: int = 4) -> str:
     if not values:
         return MISSING
     v = np.array(values)
     sd = float(v.std(ddof=1)) if len(v) > 1 else 0.0
-    return f"{v.mean():.4f} ± {sd:.4f} ({len(v)})"
+    return f"{v.mean():.{digits}f} ± {sd:.{digits}f} ({len(v)})"
 
 
 def _close(a: float, b: float) -> bool:
@@ -157,15 +157,15 @@ def table_3(seconds: dict[tuple[Any, ...], list[float]]) -> list[str]:
     lines = []
     for H, block in paper.TABLE_3.items():
         lines.append(
-            f"\n**H = {H}** (mofql seconds, mean over seeds / the paper's MATLAB seconds)\n"
+            f"\n**H = {H}** (mofql seconds, mean ± standard deviation over seeds (count) / the "
+            "paper's MATLAB seconds)\n"
         )
         lines.append("| gamma | " + " | ".join(f"tau = {t:g}" for t in paper.TABLE_3_TAUS) + " |")
         lines.append("| --- |" + " --- |" * len(paper.TABLE_3_TAUS))
         for gamma, printed in block.items():
             row = [f"{gamma:g}"]
             for tau, value in zip(paper.TABLE_3_TAUS, printed, strict=True):
-                ours = _lookup(seconds, gamma, tau, H)
-                row.append(f"{np.mean(ours):.0f} / {value}" if ours else f"{MISSING} / {value}")
+                row.append(f"{_mean_sd(_lookup(seconds, gamma, tau, H), 0)} / {value}")
             lines.append("| " + " | ".join(row) + " |")
     return lines
 
