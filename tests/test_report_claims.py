@@ -82,7 +82,7 @@ def test_a_cell_with_no_runs_yet_counts_as_unfinished() -> None:
 
 
 def test_a_claim_that_holds_in_few_cases_does_not_hold() -> None:
-    # Four (gamma, H) cases of three temperatures; tau = 2 is best in 1, 2 or 3 of them.
+    # Four (gamma, H) cases of three temperatures; tau = 2 is best in 0 to 4 of them.
     def cases(wins: int) -> dict[Key, list[float]]:
         hv: dict[Key, list[float]] = {}
         for i, g in enumerate((0.2, 0.4, 0.6, 0.8)):
