@@ -25,7 +25,8 @@ import numpy as np
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, hypervolume
 from mofql.agents.policy import evaluate_policies
 from mofql.agents.tracking import evaluate_tracking
-from mofql.experiments.specs import make_env, parse_actions, parse_partition
+from mofql.envs import make_env
+from mofql.experiments.specs import parse_actions, parse_partition
 from mofql.metrics import convex_hull_supported, igd
 from mofql.pareto import nondominated
 

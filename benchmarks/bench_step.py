@@ -29,11 +29,14 @@ from numba import njit
 
 import mofql
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
-from mofql.agents import kernels as ak
+from mofql.agents import update
 from mofql.agents.plain import PlainMOFQL
+from mofql.agents.qtable import global_q_star
+from mofql.agents.selectors import select_actions
+from mofql.agents.state import Draws, new_step_state
+from mofql.agents.step import advance
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
-from mofql.pareto import kernels as pk
 
 PAPER_EPOCHS = 2000
 WARM_EPOCHS = 100
@@ -90,10 +93,11 @@ def phase_split(
     """Microseconds per step of each phase, by replaying a recorded trajectory, and the share
     of updates that took each path of the update.
 
-    The compiled step is run on the same recorded states with the phases switched on one by
-    one (firing; + selection; + G*/Q*; + candidates; + filter; + prune), so each phase's cost is
-    the difference of two medians. Selection runs from the second stage on, so that the updates
-    see changing actions as in learning. The environment's own step is timed separately.
+    The learning step's own stages are run on the same recorded states, switched on one by
+    one (firing; + selection; + G*/Q*; + the update's front; + its pruning), so each phase's
+    cost is the difference of two medians. Selection runs from the second stage on, so that the
+    updates see changing actions as in learning. The environment's own step is timed
+    separately.
     """
     env = ReachAvoidEnv()
     obs, _ = env.reset(seed=1)
@@ -111,31 +115,27 @@ def phase_split(
             obs, _ = env.reset()
     x_arr, r_arr = np.array(xs), np.array(rs)
     q0, c0 = agent.q_sets.copy(), agent.counts.copy()
-    rb = agent.rule_base
     # The replay draws without refills: give it a buffer long enough for every step.
-    uniforms = agent.rng.random(len(x_arr) * 2 * rb.max_fired + 16)
-    upos = np.zeros(1, dtype=np.int64)
+    draws = Draws(agent.rng.random(len(x_arr) * 2 * agent.rule_base.max_fired + 16),
+                  np.zeros(1, dtype=np.int64))  # fmt: skip
+    state = new_step_state(agent.rule_base.grid, agent.q_table, agent.params(), agent.firing,
+                           draws, agent.scratch, np.zeros(1))  # fmt: skip
     results: dict[int, float] = {}
     paths = np.zeros(3, dtype=np.int64)  # updates by path: cluster edges, grouped, merged
-    for stage in range(6):
+    for stage in range(5):
         times = []
         for _ in range(repeats):
             agent.q_sets[...] = q0
             agent.counts[...] = c0
-            agent._cur_count[0] = 0
-            upos[0] = 0
+            agent.firing.count[0] = 0
+            draws.position[0] = 0
             t0 = time.perf_counter()
-            _drive(stage, x_arr, r_arr, agent.q_sets, agent.counts, rb.centres, rb.offsets,
-                   rb.kinds, rb.strides, agent._cur_index, agent._cur_strength, agent._cur_choice,
-                   agent._cur_count, agent._next_index, agent._next_strength, agent._fparams,
-                   agent._iparams, agent._fixed_ref, agent.angles, agent.weights, uniforms, upos,
-                   agent._union, agent._owner, agent._scores, agent._probs, agent._q_star,
-                   agent._fwork, agent._iwork, paths)  # fmt: skip
+            _drive(stage, x_arr, r_arr, state, paths)
             times.append((time.perf_counter() - t0) / len(x_arr) * 1e6)
         results[stage] = median(times)
     agent.q_sets[...] = q0
     agent.counts[...] = c0
-    names = ["firing", "selection", "G*/Q*", "candidates/edges", "filter", "prune"]
+    names = ["firing", "selection", "G*/Q*", "update's front", "prune"]
     split = {"env (Python)": median([t * 1e6 for t in t_env])}
     previous = 0.0
     for stage, name in enumerate(names):
@@ -151,61 +151,37 @@ def phase_split(
 
 
 @njit
-def _drive(
-    stage, xs, rs, q_sets, counts, centres, offsets, kinds, strides, cur_index, cur_strength,
-    cur_choice, cur_count, next_index, next_strength, fparams, iparams, fixed_ref, angles,
-    weights, uniforms, upos, union, owner, scores, probs, q_star, fw, iw, paths,
-):  # fmt: skip
-    # The two-objective row-pairing update of mofql.agents.kernels.update_rule, cut into stages.
-    gamma = fparams[ak.F_GAMMA]
+def _drive(stage, xs, rs, state, paths):
+    # mofql_step's stages (two objectives, row pairing), switched on one by one.
+    grid, q, firing, params, scratch = (
+        state.grid,
+        state.q,
+        state.firing,
+        state.params,
+        state.scratch,
+    )
+    work = scratch.work
     for t in range(xs.shape[0]):
-        n_next = fire(xs[t], centres, offsets, kinds, strides, next_index, next_strength)
+        n_next = fire(xs[t], grid.centres, grid.offsets, grid.kinds, grid.strides,
+                      firing.next_index, firing.next_strength)  # fmt: skip
         if stage >= 2:
-            ak.global_q_star(
-                q_sets, counts, next_index, next_strength, n_next, angles, weights, union,
-                owner, q_star, fw, iw,
-            )  # fmt: skip
+            global_q_star(q, firing.next_index, firing.next_strength, n_next, params, scratch)
         if stage >= 3:
-            for e in range(cur_count[0]):
-                rule = cur_index[e]
-                action = cur_choice[e]
-                step = fparams[ak.F_ALPHA] * cur_strength[e]
-                q = q_sets[rule, action]
-                c = counts[rule, action]
-                fx, fy, k_max = fw[pk.W_FX], fw[pk.W_FY], iparams[ak.I_KMAX]
-                # The clusters' edges when they decide the update, else every candidate.
-                k = ak.cluster_edges_xy(q, c, rs[t], gamma, step, q_star, k_max, fw, iw)
-                if k < 0:
-                    m, in_order = ak.row_candidates_xy(q, c, rs[t], gamma, step, q_star, fw, iw)
+            for e in range(firing.count[0]):
+                rule = firing.index[e]
+                action = firing.choice[e]
+                s = q.sets[rule, action]
+                step = params.alpha * firing.strength[e]
+                k, path = update.row_front_2d(s, q.counts[rule, action], rs[t], params.gamma, step,
+                                              scratch.q_star, params.k_max, work)  # fmt: skip
                 if stage >= 4:
-                    if k < 0:
-                        k = ak.candidates_front_xy(fw, iw, m, in_order, q_star.shape[0])
-                        path = 1 if in_order else 2
-                    else:
-                        path = 0
-                    if stage >= 5:
-                        paths[path] += 1
-                        if path == 0:
-                            kept = pk.prune_xy(fx, fy, k, k_max, fw, iw)
-                        elif path == 1:
-                            kept = pk.prune_grouped_xy(fx, fy, iw[pk.W_FO], k, k_max, fw, iw)
-                        else:
-                            kept = pk.prune_xy(fx, fy, k, k_max, fw, iw)
-                        i = 0
-                        for r in range(kept):
-                            q[r, 0] = fw[pk.W_FX, i]
-                            q[r, 1] = fw[pk.W_FY, i]
-                            i = iw[pk.W_NEXT, i]
-                        counts[rule, action] = kept
-        cur_count[0] = n_next
-        for e in range(n_next):
-            cur_index[e] = next_index[e]
-            cur_strength[e] = next_strength[e]
+                    paths[path] += 1
+                    kept = update.prune_row_front_2d(k, path, params.k_max, work)
+                    update.store_kept_2d(s, kept, work)
+                    q.counts[rule, action] = kept
+        advance(firing, n_next)
         if stage >= 1:
-            ak.select_actions(
-                q_sets, counts, cur_index, n_next, cur_choice, fparams, iparams, fixed_ref,
-                uniforms, upos, union, owner, scores, probs,
-            )  # fmt: skip
+            select_actions(q, firing, n_next, params, state.draws, scratch)
 
 
 def compile_seconds() -> tuple[float, float]:

@@ -1,6 +1,7 @@
 """Reference implementations and data generators for the tests.
 
-The references are written straight from SPEC 1 in plain Python, independent of the kernels.
+The references are written straight from the conventions of docs/paper-notes.md in plain
+Python, independent of the kernels.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def brute_nondominated_mask(points: np.ndarray) -> np.ndarray:
 
 
 def reference_crowding(points: np.ndarray) -> np.ndarray:
-    """Crowding distance written straight from SPEC 1, in plain Python."""
+    """Crowding distance written straight from docs/paper-notes.md, in plain Python."""
     m, n = points.shape
     terms = np.zeros((m, n))
     for k in range(n):

@@ -15,13 +15,14 @@ from mofql.fuzzy import TriangularPartition
 from toy_envs import ChainEnv, ChoiceEnv, LineEnv
 
 # ---------------------------------------------------------------------------------------------
-# One learning step, computed by hand from SPEC 5 with the (separately tested) set primitives
+# One learning step, computed by hand from (20)-(26) with the (separately tested) set primitives
 # ---------------------------------------------------------------------------------------------
 
 
 def hand_update(agent: MOFQL, x0: float, x1: float, reward: np.ndarray, choice: dict[int, int],
                 pairing: str) -> dict[tuple[int, int], np.ndarray]:  # fmt: skip
-    """The new q(l, a_l) of every rule fired at x0, written straight from SPEC 5 steps 3-7."""
+    """The new q(l, a_l) of every rule fired at x0, written straight from (20)-(26) and the
+    pruning rule (docs/paper-notes.md)."""
     cfg = agent.config
     rb = agent.rule_base
     idx0, phi0 = rb.fire([x0])
@@ -69,10 +70,11 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
         agent.counts[rule, a] = len(rows)
     x0, x1 = 0.25, 0.6
     out = np.zeros(1)
-    agent._fparams[3] = config.alpha_0
+    agent.alpha = config.alpha_0
     agent._begin(np.array([x0]), out)
     choice = {
-        int(agent._cur_index[e]): int(agent._cur_choice[e]) for e in range(agent._cur_count[0])
+        int(agent.firing.index[e]): int(agent.firing.choice[e])
+        for e in range(agent.firing.count[0])
     }
     # The output is (2) with the chosen actions.
     expected_u = 0.75 * [-0.1, 0.1][choice[0]] + 0.25 * [-0.1, 0.1][choice[1]]
@@ -91,9 +93,9 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
 def test_terminal_step_bootstraps_nothing() -> None:
     agent = MOFQL(ChoiceEnv(), MOFQLConfig(alpha_0=0.5, alpha_end=0.5, H=2))
     out = np.zeros(1)
-    agent._fparams[3] = 0.5
+    agent.alpha = 0.5
     agent._begin(np.array([0.0]), out)
-    a = int(agent._cur_choice[0])
+    a = int(agent.firing.choice[0])
     agent._step(np.array([0.0]), np.array([1.0, 2.0]), True, True, out)
     # From {0}: 0 + 0.5 (r + 0 - 0) for both lines, the same vector.
     np.testing.assert_array_equal(agent.q_set(0, a), [[0.5, 1.0]])

@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 
 from mofql.experiments.archive import MODEL_FILES, archive_sweep
-from mofql.experiments.report import load_results, make_report
+from mofql.experiments.report import make_report
 from mofql.experiments.report_figures import model_runs
+from mofql.experiments.results import load_results
 from mofql.experiments.sweep import SweepError, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]

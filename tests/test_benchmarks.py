@@ -75,7 +75,7 @@ def test_step_benchmark_phase_split_covers_every_phase(monkeypatch: pytest.Monke
     agent.learn(2)
     split, shares = bench_step.phase_split(agent, 40, 1)
     assert list(split) == [
-        "env (Python)", "firing", "selection", "G*/Q*", "candidates/edges", "filter", "prune",
+        "env (Python)", "firing", "selection", "G*/Q*", "update's front", "prune",
     ]  # fmt: skip
     assert all(value >= 0.0 for value in split.values())
     assert set(shares) == {"cluster edges", "grouped pruning", "full merge"}

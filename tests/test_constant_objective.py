@@ -3,9 +3,9 @@
 A third objective whose reward is always 0 leaves every Q-vector's third entry at 0. Then the
 hypervolume, the selection and the extraction of the n-objective code must give what the
 two-objective code gives, wherever the third objective is given a non-zero extent. Where it
-has none (the per-rule selection reference of SPEC 5.1 has no margin on an objective without
-spread), every hypervolume is 0 and the selection is uniform: that is tested too, as the
-documented behaviour.
+has none (the per-rule selection reference of docs/paper-notes.md has no margin on an
+objective without spread), every hypervolume is 0 and the selection is uniform: that is
+tested too, as the documented behaviour.
 """
 
 from __future__ import annotations
@@ -64,8 +64,8 @@ def trained_pair(selection_ref: tuple[float, ...] | None) -> tuple[MOFQL, MOFQL]
     assert np.all(two.counts >= 2)  # real sets, not the initial {0}
     # The same random stream from here on: equal probabilities must give equal choices.
     three.rng.bit_generator.state = two.rng.bit_generator.state
-    three._uniforms = two._uniforms.copy()
-    three._upos[:] = two._upos
+    three.draws.uniforms[:] = two.draws.uniforms
+    three.draws.position[:] = two.draws.position
     return two, three
 
 
@@ -88,9 +88,9 @@ def test_selection_agrees_given_a_reference_with_extent_in_the_constant_objectiv
         for x in xs:
             two._begin(np.array([x]), out2)
             three._begin(np.array([x]), out3)
-            n = int(two._cur_count[0])
-            assert n == int(three._cur_count[0])
-            np.testing.assert_array_equal(two._cur_choice[:n], three._cur_choice[:n])
+            n = int(two.firing.count[0])
+            assert n == int(three.firing.count[0])
+            np.testing.assert_array_equal(two.firing.choice[:n], three.firing.choice[:n])
             assert out2[0] == out3[0]
     # The probabilities themselves, rule by rule.
     for rule in range(two.rule_base.n_rules):
@@ -103,9 +103,9 @@ def test_selection_agrees_given_a_reference_with_extent_in_the_constant_objectiv
 
 
 def test_per_rule_reference_gives_no_extent_to_a_constant_objective() -> None:
-    # SPEC 5.1: ref_l = lo - 0.1 (hi - lo). With hi == lo in the third objective the reference
-    # sits on it, every action's hypervolume is 0 and the choice is uniform, unlike the
-    # two-objective agent's (noted for the planner: the SPEC would need a margin here).
+    # docs/paper-notes.md: ref_l = lo - 0.1 (hi - lo). With hi == lo in the third objective
+    # the reference sits on it, every action's hypervolume is 0 and the choice is uniform,
+    # unlike the two-objective agent's (noted for the planner: the rule would need a margin here).
     two, three = trained_pair(selection_ref=None)
     rule = 1
     union3 = np.vstack([three.q_set(rule, a) for a in range(3)])

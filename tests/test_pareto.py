@@ -11,6 +11,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from mofql import pareto
+from mofql.pareto import front2d, prune2d
+from mofql.pareto import workspace as ws
 from reference import (
     brute_nondominated_mask,
     mixed_point_sets,
@@ -25,7 +27,8 @@ from reference import (
 
 
 def test_example_2_corrected_value_function() -> None:
-    # Example 2 of the paper, gamma = 0.9; SPEC 8 gives the correct ND set of V*(s1).
+    # Example 2 of the paper, gamma = 0.9; its erratum (docs/paper-notes.md) gives the correct
+    # ND set of V*(s1).
     gamma = 0.9
     v2 = pareto.nondominated([[1, 6], [8, 1], [9, 1]])
     v3 = pareto.nondominated([[6, 7], [8, 4], [7, 1]])
@@ -40,7 +43,7 @@ def test_example_2_corrected_value_function() -> None:
             pareto.set_add([[8, 11]], gamma * v4),
         ]
     )
-    # The third action's vectors as SPEC 8 computes them.
+    # The third action's vectors, corrected (docs/paper-notes.md, Example 2).
     np.testing.assert_allclose(union[4:], [[14.3, 11.9], [13.4, 13.7]])
     v1 = pareto.nondominated(union)
     expected = np.array([[2.9, 15.4], [13.4, 13.7], [14.3, 11.9]])
@@ -357,12 +360,10 @@ def test_simplex_lattice() -> None:
 
 @given(mixed_point_sets(min_rows=0, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 30))
 def test_sorted_2d_paths_equal_the_general_kernels(points: np.ndarray, k: int) -> None:
-    from mofql.pareto import kernels
-
     m = len(points)
     owner = np.zeros(m, dtype=np.int64)
     index = np.empty(m, dtype=np.int64)
-    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(points), m, owner, index)
+    count = front2d.nondominated_sorted_2d(np.ascontiguousarray(points), m, owner, index)
     front = points[index[:count]]
     expected = pareto.nondominated(points)
     np.testing.assert_array_equal(front, expected[np.argsort(expected[:, 0], kind="stable")])
@@ -370,20 +371,18 @@ def test_sorted_2d_paths_equal_the_general_kernels(points: np.ndarray, k: int) -
     ref = np.array([-5.0, -5.0])
     # The same volume; the general sweep may add a tied slab in two pieces (rounding).
     expected_hv = pareto.hypervolume(points, ref)
-    assert kernels.hypervolume_sorted_2d(front, count, ref) == pytest.approx(expected_hv, rel=1e-12)
+    assert front2d.hypervolume_sorted_2d(front, count, ref) == pytest.approx(expected_hv, rel=1e-12)
     keep = np.empty(count, dtype=np.bool_)
-    kept = kernels.prune_sorted_2d(front, count, k, keep)
+    kept = prune2d.prune_sorted_2d(front, count, k, keep)
     np.testing.assert_array_equal(front[keep[:count]], pareto.prune(front, k))
     assert kept == min(k, count)
 
 
 def test_sorted_2d_filter_prefers_the_lowest_owner() -> None:
-    from mofql.pareto import kernels
-
     pts = np.array([[1.0, 2.0], [1.0, 2.0], [2.0, 1.0], [0.5, 0.5]])
     owner = np.array([3, 1, 2, 0], dtype=np.int64)
     index = np.empty(4, dtype=np.int64)
-    count = kernels.nondominated_sorted_2d(pts, 4, owner, index)
+    count = front2d.nondominated_sorted_2d(pts, 4, owner, index)
     assert index[:count].tolist() == [1, 2]
 
 
@@ -392,42 +391,53 @@ def test_sorted_2d_filter_prefers_the_lowest_owner() -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _workspace(width: int) -> tuple[np.ndarray, np.ndarray]:
-    from mofql.pareto import kernels
-
-    w = kernels.workspace_width(width)
-    return np.zeros((kernels.N_FWORK, w)), np.zeros((kernels.N_IWORK, w), dtype=np.int64)
-
-
 def _sorted_front_from_runs(runs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Load the runs into a workspace, merge, filter: the front and its owners."""
-    from mofql.agents import kernels as ak
-    from mofql.pareto import kernels
-
     m = sum(len(r) for r in runs)
-    fw, iw = _workspace(max(m, len(runs)))
+    work = ws.new_workspace(max(m, len(runs)))
+    cand = ws.cand(work)
     at = 0
     for r, run in enumerate(runs):
-        iw[kernels.W_RUNS, r] = at
-        fw[kernels.W_AX, at : at + len(run)] = run[:, 0]
-        fw[kernels.W_AY, at : at + len(run)] = run[:, 1]
-        iw[kernels.W_AO, at : at + len(run)] = r
+        ws.runs(work)[r] = at
+        cand.x[at : at + len(run)] = run[:, 0]
+        cand.y[at : at + len(run)] = run[:, 1]
+        cand.tag[at : at + len(run)] = r
         at += len(run)
-    k = ak.sorted_front_xy(fw, iw, m, len(runs))
-    front = np.c_[fw[kernels.W_FX, :k], fw[kernels.W_FY, :k]]
-    return front, iw[kernels.W_FO, :k].copy()
+    k = front2d.sorted_front_xy(work, m, len(runs))
+    f = ws.front(work)
+    return np.c_[f.x[:k], f.y[:k]], f.tag[:k].copy()
+
+
+def _load_front(
+    front: np.ndarray, n_rows: int = 0
+) -> tuple[tuple[np.ndarray, np.ndarray], ws.Workspace]:
+    """A workspace (for at least ``n_rows`` rows) whose ``front`` view holds ``front``: (its x
+    and y, the workspace)."""
+    work = ws.new_workspace(max(len(front), n_rows))
+    f = ws.front(work)
+    f.x[: len(front)] = front[:, 0]
+    f.y[: len(front)] = front[:, 1]
+    return (f.x, f.y), work
+
+
+def _linked_rows(nxt: np.ndarray, kept: int, m: int) -> list[int]:
+    """The rows of a pruning's linked list of kept rows, checking that it ends after them."""
+    rows, i = [], 0
+    for _ in range(kept):
+        rows.append(i)
+        i = nxt[i]
+    assert i == m  # the list ends after the last kept row
+    return rows
 
 
 @given(st.lists(mixed_point_sets(min_rows=1, max_rows=12, min_obj=2, max_obj=2), max_size=9))
 def test_merged_runs_give_the_sorted_filter(runs: list[np.ndarray]) -> None:
     # Runs in any order (sorted or not) give the front and owners of the sorting filter.
-    from mofql.pareto import kernels
-
     front, owners = _sorted_front_from_runs(runs)
     points = np.vstack(runs) if runs else np.empty((0, 2))
     owner = np.concatenate([np.full(len(r), i) for i, r in enumerate(runs)] + [[]]).astype(np.int64)
     index = np.empty(len(points), dtype=np.int64)
-    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(points), len(points), owner, index)
+    count = front2d.nondominated_sorted_2d(np.ascontiguousarray(points), len(points), owner, index)
     np.testing.assert_array_equal(front, points[index[:count]])
     np.testing.assert_array_equal(owners, owner[index[:count]])
 
@@ -437,9 +447,6 @@ def test_merged_runs_give_the_sorted_filter(runs: list[np.ndarray]) -> None:
 def test_rule_global_front_is_the_filter_of_the_union(sets: list[np.ndarray]) -> None:
     # G*_l from a rule's sorted action sets (some empty): the sorting filter's front of their
     # union, each vector owned by the lowest action holding it.
-    from mofql.agents import kernels as ak
-    from mofql.pareto import kernels
-
     sorted_sets = []
     for points in sets:
         front = points[brute_nondominated_mask(points)] if len(points) else points
@@ -450,31 +457,26 @@ def test_rule_global_front_is_the_filter_of_the_union(sets: list[np.ndarray]) ->
     for a, front in enumerate(sorted_sets):
         q_sets[0, a, : len(front)] = front
         counts[0, a] = len(front)
-    fw, iw = _workspace(k_max * len(sets))
-    k = ak.global_front_2d(q_sets, counts, 0, fw, iw)
+    work = ws.new_workspace(k_max * len(sets))
+    f = ws.front(work)
+    k = front2d.global_front_2d(q_sets, counts, 0, ws.heads(work), f)
     union = np.vstack(sorted_sets)
     owner = np.concatenate([np.full(len(f), a) for a, f in enumerate(sorted_sets)]).astype(np.int64)
     index = np.empty(len(union), dtype=np.int64)
-    count = kernels.nondominated_sorted_2d(np.ascontiguousarray(union), len(union), owner, index)
-    np.testing.assert_array_equal(fw[kernels.W_FX, :k], union[index[:count], 0])
-    np.testing.assert_array_equal(fw[kernels.W_FY, :k], union[index[:count], 1])
-    np.testing.assert_array_equal(iw[kernels.W_FO, :k], owner[index[:count]])
+    count = front2d.nondominated_sorted_2d(np.ascontiguousarray(union), len(union), owner, index)
+    np.testing.assert_array_equal(f.x[:k], union[index[:count], 0])
+    np.testing.assert_array_equal(f.y[:k], union[index[:count], 1])
+    np.testing.assert_array_equal(f.tag[:k], owner[index[:count]])
 
 
 @given(mixed_point_sets(min_rows=1, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 12))
 def test_sorted_direction_choice_equals_the_full_scan(points: np.ndarray, H: int) -> None:
-    from mofql.pareto import kernels
-
     front, _ = _sorted_front_from_runs([points])
     angles = pareto.direction_angles(H)
-    fw, iw = _workspace(len(front))
-    fw[kernels.W_FX, : len(front)] = front[:, 0]
-    fw[kernels.W_FY, : len(front)] = front[:, 1]
-    chosen = np.empty(H, dtype=np.int64)
-    kernels.choose_by_angle_xy(
-        fw[kernels.W_FX], fw[kernels.W_FY], len(front), angles, chosen, fw, iw
-    )
-    assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
+    (x, y), work = _load_front(front, H)
+    aw = ws.angles(work)
+    front2d.choose_by_angle_xy(x, y, len(front), angles, aw)
+    assert aw.chosen[:H].tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
 def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
@@ -482,7 +484,6 @@ def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
     # within the tie tolerance and some just beyond it: the bisection must find what the full
     # scan finds. (The plain-Python reference computes norms with sqrt rather than hypot, so
     # among three-way ties within an ulp of norm it may differ; the kernel is the standard.)
-    from mofql.pareto import kernels
 
     angles = pareto.direction_angles(9)
     near = [angles + 3e-13, angles - 3e-13, angles + 5e-12, angles - 4e-12]
@@ -491,36 +492,22 @@ def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
     front = np.unique(np.c_[np.cos(t), np.sin(t)], axis=0)
     front = front[np.argsort(front[:, 0])]
     front = front[np.r_[True, np.diff(front[:, 1]) < 0]]
-    fw, iw = _workspace(len(front))
-    fw[kernels.W_FX, : len(front)] = front[:, 0]
-    fw[kernels.W_FY, : len(front)] = front[:, 1]
-    chosen = np.empty(len(angles), dtype=np.int64)
-    kernels.choose_by_angle_xy(
-        fw[kernels.W_FX], fw[kernels.W_FY], len(front), angles, chosen, fw, iw
-    )
-    assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
+    (x, y), work = _load_front(front, len(angles))
+    aw = ws.angles(work)
+    front2d.choose_by_angle_xy(x, y, len(front), angles, aw)
+    assert aw.chosen[: len(angles)].tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
 def _prune_xy_rows(front: np.ndarray, k: int, group: np.ndarray | None = None) -> list[int]:
     """Rows kept by the workspace pruning (by the grouped one if ``group`` is given)."""
-    from mofql.pareto import kernels
-
     m = len(front)
-    fw, iw = _workspace(m)
-    fw[kernels.W_FX, :m] = front[:, 0]
-    fw[kernels.W_FY, :m] = front[:, 1]
-    x, y = fw[kernels.W_FX], fw[kernels.W_FY]
+    (x, y), work = _load_front(front)
     if group is None:
-        kept = kernels.prune_xy(x, y, m, k, fw, iw)
+        kept = prune2d.prune_xy(x, y, m, k, ws.prune(work))
     else:
         labels = np.ascontiguousarray(group, dtype=np.int64)
-        kept = kernels.prune_grouped_xy(x, y, labels, m, k, fw, iw)
-    rows, i = [], 0
-    for _ in range(kept):
-        rows.append(i)
-        i = iw[kernels.W_NEXT, i]
-    assert i == m  # the list ends after the last kept row
-    return rows
+        kept = prune2d.prune_grouped_xy(x, y, labels, m, k, work)
+    return _linked_rows(ws.prune(work).nxt, kept, m)
 
 
 @given(mixed_point_sets(min_rows=0, max_rows=60, min_obj=2, max_obj=2), st.integers(1, 30))
@@ -534,12 +521,10 @@ def test_workspace_pruning_equals_the_general_pruning(points: np.ndarray, k: int
     st.data(),
 )
 def test_pruning_selection_finds_the_rth_largest(values: list[float], data: st.DataObject) -> None:
-    from mofql.pareto import kernels
-
     v = np.array([7.0, *values, 7.0])  # a margin either side, outside the range searched
     r = data.draw(st.integers(1, len(values)))
     buf = np.zeros(len(v))
-    got = kernels._rth_largest(v, 1, len(v) - 1, r, buf)
+    got = prune2d._rth_largest(v, 1, len(v) - 1, r, buf)
     assert got == sorted(values, reverse=True)[r - 1]
     assert v[0] == v[-1] == 7.0
 
@@ -590,23 +575,17 @@ def test_both_pruning_algorithms_equal_the_plain_pruning(
 ) -> None:
     # prune_xy picks the global-order replay or the local pass by how many rows go; each must
     # be exact for every k_max in 2 .. m - 1.
-    from mofql.pareto import kernels
 
     x = np.cumsum(dx).astype(float)
     y = -np.cumsum(dy[: len(dx)]).astype(float)
     front, m = np.c_[x, y], len(dx)
     k = data.draw(st.integers(2, m - 1))
     expected = reference_prune(front, k)
-    for prune in (kernels._prune_blocks_xy, kernels._prune_local_xy):
-        fw, iw = _workspace(m)
-        fw[kernels.W_FX, :m] = x
-        fw[kernels.W_FY, :m] = y
-        kept = prune(fw[kernels.W_FX], fw[kernels.W_FY], m, k, fw, iw)
-        rows, i = [], 0
-        for _ in range(kept):
-            rows.append(i)
-            i = iw[kernels.W_NEXT, i]
-        assert np.array_equal(front[rows], expected), prune
+    for prune in (prune2d._prune_blocks_xy, prune2d._prune_local_xy):
+        (fx, fy), work = _load_front(front)
+        pw = ws.prune(work)
+        kept = prune(fx, fy, m, k, pw)
+        assert np.array_equal(front[_linked_rows(pw.nxt, kept, m)], expected), prune
 
 
 @pytest.mark.parametrize("seed", range(4))

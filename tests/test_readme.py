@@ -1,7 +1,8 @@
-"""The README stays true: its test command is CI's, and its code example runs."""
+"""The README stays true: its test command is CI's, and its examples print what it shows."""
 
 from __future__ import annotations
 
+import doctest
 import re
 from pathlib import Path
 
@@ -26,9 +27,16 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert len(commands) == 2, "the quick start is exactly two commands"
 
 
-def test_readme_python_examples_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)  # the examples may write files (agent.save)
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert len(blocks) >= 3
-    for block in blocks:
-        exec(compile(block, str(README), "exec"), {})
+def test_readme_examples_are_doctests_that_pass(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every example of the README is a doctest: it runs and prints what the README shows."""
+    monkeypatch.chdir(tmp_path)  # the examples write files (agent.save)
+    text = README.read_text()
+    assert "```python" not in text, "examples are written as doctests (```pycon)"
+    assert len(re.findall(r"```pycon\n", text)) >= 3
+    result = doctest.testfile(
+        str(README), module_relative=False, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False
+    )
+    assert result.attempted >= 20
+    assert result.failed == 0

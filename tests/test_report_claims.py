@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from mofql.experiments.report import RunResult, claims, planned_counts
+from mofql.experiments.report import claims, planned_counts
+from mofql.experiments.results import RunResult
 
 Key = tuple[float, float, int, int]
 

@@ -1,4 +1,5 @@
-"""Action-selection scores: Table 1 of the paper (SPEC 8) and the softmax's properties."""
+"""Action-selection scores: Table 1 of the paper (corrected in docs/paper-notes.md) and the
+softmax's properties."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from hypothesis import strategies as st
 
 from mofql.selection import normalize_hypervolumes, softmax
 
-# Table 1: the four actions' hypervolumes; SPEC 8 gives the tau = 2 values (the caption says
+# Table 1: the four actions' hypervolumes; its erratum gives the tau = 2 values (the caption says
 # tau = 1.0, and the printed 0.25173 for action c is a typo for 0.25273).
 TABLE_1_HV = [0.37115, 0.47256, 0.41032, 0.29698]
 TABLE_1_NORMALISED = [0.24581, 0.27138, 0.25569, 0.22712]

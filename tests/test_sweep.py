@@ -60,7 +60,7 @@ def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path) -> None:
 def test_report_reference_and_dominance_rules() -> None:
     import numpy as np
 
-    from mofql.experiments.report import RunResult, common_reference, strictly_dominated
+    from mofql.experiments.results import RunResult, common_reference, strictly_dominated
 
     a = RunResult("a", Path("."), {}, 0, np.array([[1.0, 2.0], [1.0, 2.0], [0.5, 1.0]]))
     b = RunResult("b", Path("."), {}, 0, np.array([[3.0, -1.0]]))
@@ -70,7 +70,7 @@ def test_report_reference_and_dominance_rules() -> None:
 
 
 def test_table_3_seconds_leave_out_the_first_epochs_compiling() -> None:
-    from mofql.experiments.report import learning_seconds
+    from mofql.experiments.results import learning_seconds
 
     # A run whose first epoch spent 200 s compiling: 800,000 steps at 10,000 a second.
     compiled = {"env_steps": 800_000, "steps_per_second": 10_000.0, "training_seconds": 280.0}

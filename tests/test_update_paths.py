@@ -14,14 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mofql import pareto
-from mofql.agents import kernels as ak
-from mofql.pareto import kernels as pk
+from mofql.agents import update
+from mofql.agents.state import MOFQLParams, QTable
+from mofql.pareto import workspace as ws
 from reference import brute_nondominated_mask, reference_prune
-
-
-def _workspace(width: int) -> tuple[np.ndarray, np.ndarray]:
-    w = pk.workspace_width(width)
-    return np.zeros((pk.N_FWORK, w)), np.zeros((pk.N_IWORK, w), dtype=np.int64)
 
 
 def _sorted_front(points: np.ndarray) -> np.ndarray:
@@ -31,7 +27,7 @@ def _sorted_front(points: np.ndarray) -> np.ndarray:
 
 def full_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
                 q_star: np.ndarray, k_max: int, plain: bool = True) -> np.ndarray:  # fmt: skip
-    """SPEC 5 steps 6-7: every candidate, the filter, and the pruning in the global order
+    """The update of (25)-(26): every candidate, the filter, and the pruning in the global order
     (in plain Python, or with ``plain=False`` by the general n-objective kernels, which are
     tested against the plain ones elsewhere and are much faster on large fronts)."""
     cands = np.array([qi + step * (reward + gamma * t - qi) for t in q_star for qi in q])
@@ -43,16 +39,17 @@ def full_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
 
 def edges_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
                  q_star: np.ndarray, k_max: int) -> np.ndarray | None:  # fmt: skip
-    fw, iw = _workspace(len(q) * len(q_star))
+    work = ws.new_workspace(len(q) * len(q_star))
     qq = np.ascontiguousarray(q)
-    kept = ak.row_update_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, fw, iw)
+    kept = update.row_update_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, work)
     if kept < 0:
         return None
     rows, i = [], 0
     for _ in range(kept):
         rows.append(i)
-        i = iw[pk.W_NEXT, i]
-    return np.c_[fw[pk.W_FX, rows], fw[pk.W_FY, rows]]
+        i = ws.prune(work).nxt[i]
+    front = ws.front(work)
+    return np.c_[front.x[rows], front.y[rows]]
 
 
 def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
@@ -62,17 +59,24 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     q_sets = np.zeros((1, 1, max(k_max, c), 2))
     q_sets[0, 0, :c] = q
     counts = np.array([[c]], dtype=np.int64)
-    fparams = np.zeros(ak.N_FPARAMS)
-    fparams[ak.F_GAMMA] = gamma
-    fparams[ak.F_ALPHA] = step
-    iparams = np.zeros(ak.N_IPARAMS, dtype=np.int64)
-    iparams[ak.I_KMAX] = k_max
-    iparams[ak.I_PAIRING] = ak.PAIR_ROW
-    fw, iw = _workspace(max(k_max, c) * len(q_star))
+    params = update_params(gamma=gamma, alpha=step, k_max=k_max, pairing=update.PAIR_ROW)
+    work = ws.new_workspace(max(k_max, c) * len(q_star))
     candidates = np.zeros((max(k_max, c) * len(q_star), 2))
-    ak.update_rule(q_sets, counts, 0, 0, 1.0, reward, q_star, fparams, iparams, candidates,
-                   fw, iw)  # fmt: skip
+    update.update_rule(QTable(q_sets, counts), 0, 0, 1.0, reward, q_star, params, candidates,
+                       work)  # fmt: skip
     return q_sets[0, 0, : counts[0, 0]].copy()
+
+
+def update_params(**given: object) -> MOFQLParams:
+    """MOFQLParams for an update alone: what it reads is given, the rest is neutral."""
+    fields: dict[str, object] = {
+        "gamma": 0.0, "tau": 0.0, "epsilon": 0.0, "alpha": 1.0, "selector": 0,
+        "pairing": update.PAIR_ROW, "pruning": update.PRUNE_CROWDING, "k_max": 1,
+        "use_fixed_ref": False, "fixed_ref": np.zeros(2), "angles": np.zeros(1),
+        "weights": np.zeros((1, 2)), "action_values": np.zeros((1, 1)), "discrete": False,
+    }  # fmt: skip
+    fields.update(given)
+    return MOFQLParams(**fields)
 
 
 def clustered_case(

@@ -12,6 +12,7 @@ import numpy as np
 
 from mofql import pareto, selection
 from mofql._version import __version__
+from mofql.agents.config import PAIRINGS, SELECTORS, MOFQLConfig
 
 
 class _Parser(argparse.ArgumentParser):
@@ -93,18 +94,30 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train MOFQL on the paper's reach-avoid game (defaults: the paper's "
         "hyper-parameters) and write config, history, front, model, summary and plots.",
     )
-    train.add_argument("--gamma", type=_real, default=0.8, help="discount factor (0.8)")
-    train.add_argument("--tau", type=_real, default=2.0, help="softmax inverse temperature (2)")
-    train.add_argument("--H", type=_positive_int, default=9, help="global Q-functions (9)")
-    train.add_argument("--kmax", type=_positive_int, default=30, help="Q-vectors kept (30)")
-    train.add_argument("--epochs", type=_positive_int, default=2000, help="episodes (2000)")
+    # The defaults are the config's own (the paper's), so they are stated once.
+    d = MOFQLConfig()
+    train.add_argument(
+        "--gamma", type=_real, default=d.gamma, help=f"discount factor ({d.gamma:g})"
+    )
+    train.add_argument(
+        "--tau", type=_real, default=d.tau, help=f"softmax inverse temperature ({d.tau:g})"
+    )
+    train.add_argument("--H", type=_positive_int, default=d.H, help=f"global Q-functions ({d.H})")
+    train.add_argument(
+        "--kmax", type=_positive_int, default=d.K_max, help=f"Q-vectors kept ({d.K_max})"
+    )
+    train.add_argument(
+        "--epochs", type=_positive_int, default=d.epochs, help=f"episodes ({d.epochs})"
+    )
     train.add_argument("--seed", type=_positive_int, default=0, help="the run's seed (0)")
     train.add_argument(
-        "--selector",
-        default="hypervolume-softmax",
-        help="hypervolume-softmax, epsilon-greedy, cardinality or pareto",
+        "--selector", default=d.selector, help=", ".join(SELECTORS) + f" ({d.selector})"
     )
-    train.add_argument("--pairing", default="row", help="TD pairing: row or literal")
+    train.add_argument(
+        "--pairing",
+        default=d.pairing,
+        help="TD pairing: " + ", ".join(PAIRINGS) + f" ({d.pairing})",
+    )
     train.add_argument(
         "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
     )
@@ -171,7 +184,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from mofql.agents import MOFQLConfig
     from mofql.experiments.train import train_run
 
     try:
@@ -189,7 +201,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         env = None
         partitions = actions = ref = None
         if args.env is not None:
-            from mofql.experiments.specs import make_env
+            from mofql.envs import make_env
 
             env = make_env(args.env)
         probe = env if env is not None else None

@@ -17,9 +17,9 @@ import numpy as np
 from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray
 from mofql._version import __version__
-from mofql.agents import kernels
 from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
-from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv
+from mofql.agents.state import Draws, Firing
+from mofql.envs import make_env, remake_record
 from mofql.fuzzy import Partition, RuleBase
 
 MODEL_FORMAT = "mofql-model"
@@ -102,8 +102,8 @@ def env_record(env: gym.Env[Any, Any]) -> dict[str, Any] | None:
                 k: v for k, v in env.spec.kwargs.items() if not _same(v, registered.get(k, _UNSET))
             },
         }
-    elif isinstance(env.unwrapped, ReachAvoidEnv):
-        record = {"id": REACH_AVOID_ID, "kwargs": env.unwrapped.constructor_kwargs}
+    else:
+        record = remake_record(env)
     if record is None:
         return None
     try:
@@ -167,18 +167,18 @@ class FuzzyAgent:
         self._draws_per_step = 2 * rb.max_fired
         self._uniforms = np.zeros(max(UNIFORM_BUFFER, 4 * self._draws_per_step))
         self._upos = np.array([len(self._uniforms)], dtype=np.int64)  # empty until first use
-        self._cur_index = np.zeros(rb.max_fired, dtype=np.int64)
-        self._cur_strength = np.zeros(rb.max_fired)
-        self._cur_choice = np.zeros(rb.max_fired, dtype=np.int64)
-        self._cur_count = np.zeros(1, dtype=np.int64)
-        self._next_index = np.zeros(rb.max_fired, dtype=np.int64)
-        self._next_strength = np.zeros(rb.max_fired)
-        self._fparams = np.zeros(kernels.N_FPARAMS)
-        self._iparams = np.zeros(kernels.N_IPARAMS, dtype=np.int64)
-        self._fparams[kernels.F_GAMMA] = config.gamma
-        self._fparams[kernels.F_TAU] = config.tau
-        self._fparams[kernels.F_EPSILON] = config.epsilon
-        self._iparams[kernels.I_DISCRETE] = int(self.discrete)
+        self.firing = Firing(
+            index=np.zeros(rb.max_fired, dtype=np.int64),
+            strength=np.zeros(rb.max_fired),
+            choice=np.zeros(rb.max_fired, dtype=np.int64),
+            count=np.zeros(1, dtype=np.int64),
+            next_index=np.zeros(rb.max_fired, dtype=np.int64),
+            next_strength=np.zeros(rb.max_fired),
+        )
+        self.draws = Draws(self._uniforms, self._upos)
+        # The learning rate of the epoch being trained (set by learn, read by _begin).
+        self.alpha = float(config.alpha(0))
+        self._state: Any = None  # the compiled step's StepState, made by _begin
 
     def _ensure_uniforms(self) -> None:
         """Top up the uniform buffer so that one step's draws are there (kernels read it).
@@ -279,7 +279,7 @@ class FuzzyAgent:
             for k in range(remaining):
                 epoch = self.epochs_trained
                 alpha = self.config.alpha(min(epoch, self.config.epochs - 1))
-                self._fparams[kernels.F_ALPHA] = alpha
+                self.alpha = alpha
                 t0 = time.perf_counter()
                 if self._env_seeded:
                     obs, _ = env.reset()
@@ -421,8 +421,6 @@ class FuzzyAgent:
         record = meta.get("env")
         if not record:
             raise ValueError("the model does not record its environment: pass env=...")
-        from mofql.experiments.specs import make_env
-
         return make_env(record["id"], **record.get("kwargs", {}))
 
     def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:

@@ -6,9 +6,13 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-SELECTORS = ("hypervolume-softmax", "epsilon-greedy", "cardinality", "pareto")
-PAIRINGS = ("row", "literal")
-FQL_SELECTORS = ("softmax", "epsilon-greedy")
+from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
+from mofql.agents.update import PAIRING_RULES
+
+# The rule names come from the tables beside the kernels that run them.
+SELECTORS = tuple(SELECTION_RULES)
+PAIRINGS = tuple(PAIRING_RULES)
+FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
 
 
 def _check_real(name: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
@@ -45,7 +49,8 @@ def _check_learning_rates(alpha_0: Any, alpha_end: Any) -> None:
 
 
 def learning_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> float:
-    """Geometric decay from alpha_0 at epoch 0 to alpha_end at epoch epochs - 1 (SPEC 5)."""
+    """Geometric decay from alpha_0 at epoch 0 to alpha_end at epoch epochs - 1 (the paper's "0.01
+    decays to 0.0001"; docs/paper-notes.md, Learning rate)."""
     if epochs == 1:
         return float(alpha_0)
     return float(alpha_0 * (alpha_end / alpha_0) ** (epoch / (epochs - 1)))
@@ -73,7 +78,7 @@ class _ConfigIO:
 
 @dataclass(frozen=True)
 class MOFQLConfig(_ConfigIO):
-    """Hyper-parameters of MOFQL (Algorithm 1; SPEC 5 and 6). Defaults are the paper's.
+    """Hyper-parameters of MOFQL (Algorithm 1, Sections 4 and 5.1). Defaults are the paper's.
 
     Attributes:
         gamma: discount factor, in [0, 1].
@@ -92,7 +97,7 @@ class MOFQLConfig(_ConfigIO):
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
             the ⊕ of (26) literally and pairs every Q-vector with every row's TD error.
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
-            per rule from its Q-sets (SPEC 5.1).
+            per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
         n_memberships: triangular membership functions per continuous input, >= 1 (used when no
             partitions are given to the agent).
         n_actions: steering values evenly spaced over a one-dimensional Box action space, >= 1
@@ -153,7 +158,7 @@ class MOFQLConfig(_ConfigIO):
 
 @dataclass(frozen=True)
 class FQLConfig(_ConfigIO):
-    """Hyper-parameters of single-objective fuzzy Q-learning (SPEC 3, eq. 4 to 10).
+    """Hyper-parameters of single-objective fuzzy Q-learning (Section 3.1, eq. 4 to 10).
 
     Attributes:
         gamma, alpha_0, alpha_end, epochs, n_memberships, n_actions: as in :class:`MOFQLConfig`.

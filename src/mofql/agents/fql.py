@@ -1,4 +1,5 @@
-"""Single-objective fuzzy Q-learning (SPEC 3), and the weighted-sum baseline built on it."""
+"""Single-objective fuzzy Q-learning (Section 3.1, eq. 4 to 10), and the weighted-sum baseline
+built on it."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents import kernels
+from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
-from mofql.agents.config import FQL_SELECTORS, FQLConfig
+from mofql.agents.config import FQLConfig
 from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
+from mofql.agents.selectors import FQL_SELECTION_RULES
 from mofql.agents.spaces import reward_space
+from mofql.agents.state import FQLParams, new_step_state
 from mofql.fuzzy import Partition, RuleBase
 
 
@@ -62,7 +65,6 @@ class FQL(FuzzyAgent):
                 )
             self.weights = w
         self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
-        self._iparams[kernels.I_SELECTOR] = FQL_SELECTORS.index(cfg.selector)
         self._probs = np.zeros(self.action_values.shape[0])
         self._reward = np.zeros(1)
 
@@ -81,14 +83,25 @@ class FQL(FuzzyAgent):
         self._reward[0] = float(self.weights @ reward)
         return self._reward
 
+    def params(self) -> FQLParams:
+        """The hyper-parameters as the compiled step takes them, at the current ``alpha``."""
+        cfg = self.config
+        return FQLParams(
+            gamma=float(cfg.gamma),
+            tau=float(cfg.tau),
+            epsilon=float(cfg.epsilon),
+            alpha=float(self.alpha),
+            selector=FQL_SELECTION_RULES[cfg.selector],
+            action_values=self.action_values,
+            discrete=bool(self.discrete),
+        )
+
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
-        rb = self.rule_base
-        kernels.fql_begin(
-            x, self.q, rb.centres, rb.offsets, rb.kinds, rb.strides, self._cur_index,
-            self._cur_strength, self._cur_choice, self._cur_count, self._fparams,
-            self._iparams, self.action_values, self._uniforms, self._upos, self._probs, out,
-        )  # fmt: skip
+        self._state = new_step_state(
+            self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs, out
+        )
+        kernels.fql_begin(x, self._state)
 
     def _kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(kernels.fql_step)
@@ -97,13 +110,7 @@ class FQL(FuzzyAgent):
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
     ) -> None:
         self._ensure_uniforms()
-        rb = self.rule_base
-        kernels.fql_step(
-            x, float(reward[0]), terminated, done, self.q, rb.centres, rb.offsets, rb.kinds,
-            rb.strides, self._cur_index, self._cur_strength, self._cur_choice,
-            self._cur_count, self._next_index, self._next_strength, self._fparams,
-            self._iparams, self.action_values, self._uniforms, self._upos, self._probs, out,
-        )  # fmt: skip
+        kernels.fql_step(x, float(reward[0]), terminated, done, self._state)
 
     def greedy_policy(self) -> FuzzyPolicy:
         """Each rule's action of largest q (the lowest on ties)."""

@@ -11,9 +11,9 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points, as_vector
-from mofql.agents import kernels
+from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
-from mofql.agents.config import PAIRINGS, SELECTORS, MOFQLConfig
+from mofql.agents.config import MOFQLConfig
 from mofql.agents.policy import (
     Evaluation,
     FuzzyPolicy,
@@ -21,10 +21,15 @@ from mofql.agents.policy import (
     evaluate_policies,
     policy_angles,
 )
+from mofql.agents.qtable import rule_global_set
+from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
+from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
+from mofql.agents.update import PAIRING_RULES, PRUNE_CROWDING
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
-from mofql.pareto.kernels import N_FWORK, N_IWORK, workspace_width
+from mofql.pareto.directions import choose_directions
+from mofql.pareto.workspace import new_workspace
 
 
 class MOFQL(FuzzyAgent):
@@ -77,6 +82,7 @@ class MOFQL(FuzzyAgent):
         n_act = self.action_values.shape[0]
         self.q_sets = np.zeros((rb.n_rules, n_act, cfg.K_max, n_obj))
         self.counts = np.ones((rb.n_rules, n_act), dtype=np.int64)
+        self.q_table = QTable(self.q_sets, self.counts)
         self.angles, self.weights = self._directions(cfg.H)
         self._fixed_ref = np.zeros(n_obj)
         if cfg.selection_ref is not None:
@@ -86,24 +92,19 @@ class MOFQL(FuzzyAgent):
                     f"{n_obj} objectives"
                 )
             self._fixed_ref[:] = cfg.selection_ref
-        self._iparams[kernels.I_SELECTOR] = SELECTORS.index(cfg.selector)
-        self._iparams[kernels.I_PAIRING] = PAIRINGS.index(cfg.pairing)
-        self._iparams[kernels.I_KMAX] = cfg.K_max
-        self._iparams[kernels.I_FIXED_REF] = int(cfg.selection_ref is not None)
         h = self.weights.shape[0]
-        self._union = np.zeros((n_act * cfg.K_max, n_obj))
-        self._owner = np.zeros(n_act * cfg.K_max, dtype=np.int64)
-        self._scores = np.zeros(n_act)
-        self._probs = np.zeros(n_act)
-        self._q_star = np.zeros((h, n_obj))
         per_row = cfg.K_max if cfg.pairing == "literal" else 1
-        self._candidates = np.zeros((cfg.K_max * per_row * h, n_obj))
-        # Room for the H x K_max candidates or a rule's union, and one run start per row.
-        width = workspace_width(cfg.K_max * max(h, n_act))
-        self._fwork = np.zeros((N_FWORK, width))
-        self._iwork = np.zeros((N_IWORK, width), dtype=np.int64)
+        self.scratch = MOFQLScratch(
+            union=np.zeros((n_act * cfg.K_max, n_obj)),
+            owner=np.zeros(n_act * cfg.K_max, dtype=np.int64),
+            scores=np.zeros(n_act),
+            probs=np.zeros(n_act),
+            q_star=np.zeros((h, n_obj)),
+            candidates=np.zeros((cfg.K_max * per_row * h, n_obj)),
+            # Room for the H x K_max candidates or a rule's union.
+            work=new_workspace(cfg.K_max * max(h, n_act)),
+        )
         self._policies: list[FuzzyPolicy] | None = None
-        self._step_arrays: tuple[np.ndarray, ...] = ()  # set by _begin
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -118,24 +119,34 @@ class MOFQL(FuzzyAgent):
 
     # ---- the learning step ----------------------------------------------------------------
 
+    def params(self) -> MOFQLParams:
+        """The hyper-parameters as the compiled step takes them, at the current ``alpha``."""
+        cfg = self.config
+        return MOFQLParams(
+            gamma=float(cfg.gamma),
+            tau=float(cfg.tau),
+            epsilon=float(cfg.epsilon),
+            alpha=float(self.alpha),
+            selector=SELECTION_RULES[cfg.selector],
+            pairing=PAIRING_RULES[cfg.pairing],
+            pruning=PRUNE_CROWDING,
+            k_max=int(cfg.K_max),
+            use_fixed_ref=cfg.selection_ref is not None,
+            fixed_ref=self._fixed_ref,
+            angles=self.angles,
+            weights=self.weights,
+            action_values=self.action_values,
+            discrete=bool(self.discrete),
+        )
+
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
-        rb = self.rule_base
-        # The step's arguments after the transition, gathered once per episode.
-        self._step_arrays = (
-            self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
-            self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
-            self._next_index, self._next_strength, self._fparams, self._iparams, self._fixed_ref,
-            self.angles, self.weights, self.action_values, self._uniforms, self._upos,
-            self._union, self._owner, self._scores, self._probs, self._q_star,
-            self._candidates, self._fwork, self._iwork, out,
+        # Made once per episode: the step reads the epoch's alpha from it.
+        self._state = new_step_state(
+            self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
+            self.scratch, out,
         )  # fmt: skip
-        kernels.mofql_begin(
-            x, self.q_sets, self.counts, rb.centres, rb.offsets, rb.kinds, rb.strides,
-            self._cur_index, self._cur_strength, self._cur_choice, self._cur_count,
-            self._fparams, self._iparams, self._fixed_ref, self.action_values, self._uniforms,
-            self._upos, self._union, self._owner, self._scores, self._probs, out,
-        )  # fmt: skip
+        kernels.mofql_begin(x, self._state)
 
     def _kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(kernels.mofql_step)
@@ -149,7 +160,7 @@ class MOFQL(FuzzyAgent):
                 f"the environment returned a reward of {reward.shape[0]} values; its "
                 f"reward_space has {self.n_objectives}"
             )
-        kernels.mofql_step(x, reward, terminated, done, *self._step_arrays)
+        kernels.mofql_step(x, reward, terminated, done, self._state)
 
     def _mean_q_size(self) -> float:
         return float(self.counts.mean())
@@ -169,13 +180,11 @@ class MOFQL(FuzzyAgent):
         """G*_l of (20): the rule's non-dominated union, and the action owning each vector."""
         if not 0 <= rule < self.rule_base.n_rules:
             raise ValueError(f"rule must be in [0, {self.rule_base.n_rules - 1}], got {rule}")
-        front, owner = kernels.rule_global_set(
-            self.q_sets, self.counts, rule, self._union, self._owner
-        )
+        front, owner = rule_global_set(self.q_table, rule, self.scratch.union, self.scratch.owner)
         return front.copy(), owner.copy()
 
     def extraction_directions(self) -> tuple[FloatArray, FloatArray, list[str]]:
-        """The default policy directions: (angles, weights, labels) (SPEC 6)."""
+        """The default policy directions: (angles, weights, labels) (Section 4.5)."""
         cfg = self.config
         if self.n_objectives == 2:
             angle_max = (
@@ -191,7 +200,7 @@ class MOFQL(FuzzyAgent):
         return np.zeros(len(weights)), weights, labels
 
     def global_policies(self, angles: Any = None, weights: Any = None) -> list[FuzzyPolicy]:
-        """Extract one deterministic policy per direction (Section 4.5, SPEC 6).
+        """Extract one deterministic policy per direction (Section 4.5).
 
         For each rule, the vector of G*_l chosen for the direction (as in the direction choice
         of (21)) names the rule's action: the action whose Q-set holds it (the lowest one if
@@ -225,10 +234,10 @@ class MOFQL(FuzzyAgent):
                 labels = ["w=(" + ", ".join(f"{v:.2f}" for v in row) + ")" for row in w]
         rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
         for rule in range(self.rule_base.n_rules):
-            front, owner = kernels.rule_global_set(
-                self.q_sets, self.counts, rule, self._union, self._owner
+            front, owner = rule_global_set(
+                self.q_table, rule, self.scratch.union, self.scratch.owner
             )
-            chosen = kernels.choose_directions(front, a, w)
+            chosen = choose_directions(front, a, w)
             rule_actions[:, rule] = owner[chosen]
         policies = [
             FuzzyPolicy(
@@ -250,7 +259,7 @@ class MOFQL(FuzzyAgent):
     def evaluate(
         self, env: gym.Env[Any, Any] | None = None, *, ref: Any = None, episodes: int | None = None
     ) -> Evaluation:
-        """Discounted returns of the global policies, their front and hypervolume (SPEC 6)."""
+        """Discounted returns of the global policies, their front and hypervolume (Section 5.1)."""
         return evaluate_policies(
             self.env if env is None else env,
             self.global_policies(),

@@ -16,7 +16,7 @@ import numpy as np
 
 from mofql._validation import FloatArray
 from mofql.agents.mofql import MOFQL
-from mofql.pareto.kernels import ANGLE_TIE
+from mofql.pareto.directions import ANGLE_TIE
 
 QUARTER_PI = math.pi / 4.0
 
@@ -218,7 +218,7 @@ class PlainMOFQL(MOFQL):
                 for j, i in enumerate(plain_choose(front, self.angles)):
                     q_star[j, 0] += s * front[i, 0]
                     q_star[j, 1] += s * front[i, 1]
-        alpha = self._fparams[3]
+        alpha = self.alpha
         for rule, phi, a in zip(index, strength, choice, strict=True):
             q = self._set(rule, a).copy()
             step = alpha * phi

@@ -1,9 +1,9 @@
-"""Global policies as deterministic fuzzy controllers, and their evaluation (SPEC 6)."""
+"""Global policies as deterministic fuzzy controllers, and their evaluation (Sections 4.5 and
+5.1; docs/paper-notes.md, Global policies and evaluation)."""
 
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -12,9 +12,9 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
-from mofql.agents import kernels
+from mofql.agents import step as kernels
 from mofql.agents.spaces import env_action, observation_vector, reward_space
-from mofql.envs.reach_avoid import ReachAvoidEnv
+from mofql.envs import extraction_angle_max, has_fixed_start
 from mofql.fuzzy import RuleBase
 from mofql.pareto import hypervolume, nondominated_mask
 
@@ -63,10 +63,9 @@ class FuzzyPolicy:
         """The controller output for one observation, shape (d,) (the action index for votes)."""
         x = observation_vector(obs, self.rule_base.n_inputs)
         out = np.empty(self.action_values.shape[1])
-        rb = self.rule_base
         kernels.policy_output(
-            x, rb.centres, rb.offsets, rb.kinds, rb.strides, self.rule_actions,
-            self.action_values, self.discrete, self._index, self._strength, out,
+            x, self.rule_base.grid, self.rule_actions, self.action_values, self.discrete,
+            self._index, self._strength, out,
         )  # fmt: skip
         return out
 
@@ -107,7 +106,7 @@ class Evaluation:
 
 
 def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
-    """The lowest possible discounted return, reward_space.low / (1 - gamma) (SPEC 6)."""
+    """The lowest possible discounted return, reward_space.low / (1 - gamma)."""
     space = reward_space(env)
     low = None if space is None else np.asarray(space.low, dtype=np.float64)
     if gamma >= 1.0 or low is None or not np.all(np.isfinite(low)):
@@ -145,9 +144,8 @@ def rollout(
 
 
 def has_random_start(env: gym.Env[Any, Any]) -> bool:
-    """Whether episodes start at random: all environments but the fixed-start reach-avoid game."""
-    unwrapped = env.unwrapped
-    return not (isinstance(unwrapped, ReachAvoidEnv) and not unwrapped.random_start)
+    """Whether episodes start at random: unless the environment declares ``fixed_start``."""
+    return not has_fixed_start(env)
 
 
 def evaluate_policies(
@@ -158,7 +156,7 @@ def evaluate_policies(
     ref: Any = None,
     episodes: int | None = None,
 ) -> Evaluation:
-    """Evaluate policies by their discounted returns, without exploration (SPEC 6).
+    """Evaluate policies by their discounted returns, without exploration.
 
     Each policy runs from the environment's start; where the start is random (any environment
     but the fixed-start reach-avoid game) its return is the mean over ``episodes`` episodes with
@@ -208,5 +206,6 @@ def policy_angles(n_policies: int, angle_max: float) -> FloatArray:
 
 
 def default_angle_max(env: gym.Env[Any, Any]) -> float:
-    """pi/4 for the reach-avoid game (the paper's 0 to 45 degrees), pi/2 elsewhere."""
-    return math.pi / 4 if isinstance(env.unwrapped, ReachAvoidEnv) else math.pi / 2
+    """The environment's ``extraction_angle_max``: pi/4 for the reach-avoid game (the paper's 0
+    to 45 degrees), pi/2 (the whole quarter) where an environment declares none."""
+    return extraction_angle_max(env)

@@ -1,4 +1,4 @@
-"""From Gymnasium spaces to a fuzzy rule base and a discrete action set (SPEC 2)."""
+"""From Gymnasium spaces to a fuzzy rule base and a discrete action set (Section 3.1)."""
 
 from __future__ import annotations
 

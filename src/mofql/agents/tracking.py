@@ -17,11 +17,11 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents.kernels import choose_directions
 from mofql.agents.mofql import MOFQL
 from mofql.agents.policy import Evaluation, default_reference
 from mofql.agents.spaces import env_action, observation_vector
 from mofql.pareto import hypervolume, nondominated_mask
+from mofql.pareto.directions import choose_directions
 
 
 def _dominant_rule(agent: MOFQL, obs: Any) -> int:

@@ -3,17 +3,80 @@
 ``gymnasium.make("mofql/reach-avoid-v0")`` works once ``mofql`` is imported; in a fresh
 interpreter, ``gymnasium.make("mofql:mofql/reach-avoid-v0")`` imports it first (Gymnasium 1.x no
 longer loads plugin entry points by itself). ``mo_gymnasium.make`` takes the same ids.
+
+**What an environment may declare for the agents.** Any Gymnasium environment works; these
+optional attributes of the unwrapped environment refine what the agents do with it, and the
+functions below read them with their defaults:
+
+- ``fixed_start`` (bool, default False): every reset starts from the same state, so one
+  evaluation episode per policy suffices (:func:`has_fixed_start`);
+- ``extraction_angle_max`` (radians in (0, pi/2], default pi/2): the policies of a
+  two-objective agent are extracted at angles up to this one (:func:`extraction_angle_max`);
+- ``registry_id`` and ``constructor_kwargs`` (JSON-ready): how to make the environment again
+  when it was made directly rather than by ``gymnasium.make`` (:func:`remake_record`).
 """
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import gymnasium
 
-from mofql.envs.reach_avoid import ReachAvoidEnv
+from mofql.envs.reach_avoid import REACH_AVOID_ID, ReachAvoidEnv
 
-__all__ = ["REACH_AVOID_ID", "ReachAvoidEnv", "register_envs"]
+__all__ = [
+    "REACH_AVOID_ID",
+    "ReachAvoidEnv",
+    "extraction_angle_max",
+    "has_fixed_start",
+    "make_env",
+    "register_envs",
+    "remake_record",
+]
 
-REACH_AVOID_ID = "mofql/reach-avoid-v0"
+
+def has_fixed_start(env: gymnasium.Env[Any, Any]) -> bool:
+    """Whether every episode of ``env`` starts from the same state (its ``fixed_start``)."""
+    return bool(getattr(env.unwrapped, "fixed_start", False))
+
+
+def extraction_angle_max(env: gymnasium.Env[Any, Any]) -> float:
+    """The largest policy-extraction angle ``env`` declares (default pi/2, the whole quarter)."""
+    value = getattr(env.unwrapped, "extraction_angle_max", math.pi / 2)
+    angle = float(value)
+    if not 0.0 < angle <= math.pi / 2:
+        raise ValueError(
+            f"{type(env.unwrapped).__name__}.extraction_angle_max must lie in (0, pi/2], "
+            f"got {value!r}"
+        )
+    return angle
+
+
+def remake_record(env: gymnasium.Env[Any, Any]) -> dict[str, Any] | None:
+    """``{"id", "kwargs"}`` that make ``env`` again, if it declares them (else None)."""
+    unwrapped = env.unwrapped
+    env_id = getattr(unwrapped, "registry_id", None)
+    kwargs = getattr(unwrapped, "constructor_kwargs", None)
+    if not isinstance(env_id, str) or not isinstance(kwargs, dict):
+        return None
+    return {"id": env_id, "kwargs": dict(kwargs)}
+
+
+def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
+    """``gymnasium.make`` that also knows MO-Gymnasium's ids (imported when needed)."""
+    try:
+        return gymnasium.make(env_id, **kwargs)
+    except gymnasium.error.Error as first:
+        try:
+            import mo_gymnasium  # noqa: F401 - registers its environments
+        except ModuleNotFoundError:
+            raise ValueError(f"unknown environment {env_id!r} ({first}); MO-Gymnasium's "
+                             "environments need: pip install 'mofql[mo]'") from None  # fmt: skip
+        try:
+            return gymnasium.make(env_id, disable_env_checker=True, **kwargs)
+        except gymnasium.error.Error as exc:
+            raise ValueError(f"unknown environment {env_id!r} ({exc})") from None
 
 
 def register_envs() -> None:

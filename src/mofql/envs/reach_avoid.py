@@ -11,6 +11,8 @@ from gymnasium import spaces
 
 from mofql._validation import FloatArray, as_real
 
+REACH_AVOID_ID = "mofql/reach-avoid-v0"
+
 
 def wrap_angle(angle: float) -> float:
     """Wrap an angle to (-pi, pi]."""
@@ -186,6 +188,16 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         self._x, self._y, self._theta = self.start
         self._steps = 0
         self._path: list[tuple[float, float]] = [(self._x, self._y)]
+
+    #: The id it is registered under (for remaking it from a saved model).
+    registry_id = REACH_AVOID_ID
+    #: Policies are extracted at angles up to 45 degrees, the range of the paper's figures.
+    extraction_angle_max = math.pi / 4
+
+    @property
+    def fixed_start(self) -> bool:
+        """Whether every episode starts at the same pose (unless ``random_start``)."""
+        return not self.random_start
 
     @property
     def constructor_kwargs(self) -> dict[str, Any]:

@@ -71,8 +71,8 @@ def archive_sweep(source: str | Path, dest: str | Path) -> dict[str, int]:
         SweepError: ``source`` is not a sweep folder, ``dest`` holds another sweep, or one of the
             two folders lies inside the other.
     """
-    from mofql.experiments.report import load_results
     from mofql.experiments.report_figures import model_runs
+    from mofql.experiments.results import load_results
 
     src, dst = Path(source), Path(dest)
     plan = _plan_of(src)

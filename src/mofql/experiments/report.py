@@ -8,107 +8,27 @@ marked; nothing is adjusted to match the paper.
 
 from __future__ import annotations
 
-import csv
 import itertools
-import math
 from collections import defaultdict
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mofql._io import atomic_write_text, read_json
+from mofql._io import atomic_write_text
 from mofql.experiments import paper_values as paper
-from mofql.pareto import hypervolume, nondominated_mask
+from mofql.experiments.results import (
+    RunResult,
+    cell_key,
+    close,
+    common_reference,
+    load_results,
+    run_hypervolume,
+    strictly_dominated,
+)
 
 MISSING = "—"
-
-
-@dataclass
-class RunResult:
-    """What the report needs of one finished run."""
-
-    name: str
-    folder: Path
-    config: dict[str, Any]
-    seed_index: int
-    returns: np.ndarray
-    curve: dict[int, float] = field(default_factory=dict)
-    learning_seconds: float = math.nan
-
-    @property
-    def key(self) -> tuple[float, float, int, int]:
-        return cell_key(self.config)
-
-
-def cell_key(config: dict[str, Any]) -> tuple[float, float, int, int]:
-    """The cell of the grid a run's config belongs to: (gamma, tau, H, K_max)."""
-    c = config
-    return (float(c["gamma"]), float(c["tau"]), int(c["H"]), int(c["K_max"]))
-
-
-def load_results(out: str | Path) -> tuple[dict[str, Any], list[RunResult]]:
-    """The sweep's plan and its finished runs (those with a result.json)."""
-    folder = Path(out)
-    plan = read_json(folder / "plan.json")
-    runs = []
-    for spec in plan["runs"]:
-        run_dir = folder / "runs" / spec["run"]
-        if not (run_dir / "result.json").is_file():
-            continue
-        result = read_json(run_dir / "result.json")
-        with open(run_dir / "front.csv", newline="") as fh:
-            rows = list(csv.DictReader(fh))
-        n_obj = sum(1 for k in rows[0] if k.startswith("return_"))
-        returns = np.array([[float(r[f"return_{k}"]) for k in range(n_obj)] for r in rows])
-        curve = {}
-        with open(run_dir / "history.csv", newline="") as fh:
-            for r in csv.DictReader(fh):
-                if r.get("hypervolume"):
-                    curve[int(r["epoch"])] = float(r["hypervolume"])
-        runs.append(
-            RunResult(
-                name=spec["run"], folder=run_dir, config=spec["config"],
-                seed_index=int(spec["seed_index"]), returns=returns, curve=curve,
-                learning_seconds=learning_seconds(result),
-            )
-        )  # fmt: skip
-    return plan, runs
-
-
-def learning_seconds(result: dict[str, Any]) -> float:
-    """A run's seconds of learning without the first epoch's loading or compiling of kernels.
-
-    Its environment steps at the rate of the other epochs (``steps_per_second``, which leaves
-    the first epoch out); the recorded ``training_seconds`` where that rate is missing.
-    """
-    steps = float(result.get("env_steps", math.nan))
-    rate = float(result.get("steps_per_second", math.nan))
-    if math.isfinite(steps) and math.isfinite(rate) and rate > 0:
-        return steps / rate
-    return float(result.get("training_seconds", math.nan))
-
-
-def common_reference(runs: Iterable[RunResult]) -> np.ndarray:
-    """The paper's rule: the componentwise minimum of every evaluated return, minus 0.01."""
-    stacked = np.vstack([r.returns for r in runs])
-    ref: np.ndarray = stacked.min(axis=0) - 0.01
-    return ref
-
-
-def strictly_dominated(returns: np.ndarray) -> np.ndarray:
-    """Which rows some other row dominates (>= everywhere, > somewhere)."""
-    ge = np.all(returns[None, :, :] >= returns[:, None, :], axis=2)
-    gt = np.any(returns[None, :, :] > returns[:, None, :], axis=2)
-    out: np.ndarray = np.any(ge & gt, axis=1)
-    return out
-
-
-def run_hypervolume(run: RunResult, ref: np.ndarray) -> float:
-    front = run.returns[nondominated_mask(run.returns)]
-    return hypervolume(front, ref)
 
 
 def _cells(
@@ -128,14 +48,10 @@ def _mean_sd(values: list[float] | None, digits: int = 4) -> str:
     return f"{v.mean():.{digits}f} ± {sd:.{digits}f} ({len(v)})"
 
 
-def _close(a: float, b: float) -> bool:
-    return abs(a - b) < 1e-9
-
-
 def _lookup(cells: dict[tuple[Any, ...], list[float]], gamma: float, tau: float, H: int,
             K_max: int = 30) -> list[float] | None:  # fmt: skip
     for (g, t, h, k), v in cells.items():
-        if _close(g, gamma) and _close(t, tau) and h == H and k == K_max:
+        if close(g, gamma) and close(t, tau) and h == H and k == K_max:
             return v
     return None
 
@@ -223,7 +139,7 @@ def claims(
     hv: dict[tuple[Any, ...], list[float]],
     planned: dict[tuple[Any, ...], int] | None = None,
 ) -> list[str]:
-    """One line per claim of the paper (SPEC 7), with the numbers.
+    """One line per claim of the paper (its Section 5), with the numbers.
 
     ``planned`` is the number of runs each cell should have (``planned_counts`` of the plan).
     The claims that compare cells (2 to 4) use only comparisons whose every cell is complete,
@@ -253,7 +169,7 @@ def claims(
     checks = []
     for tau in sorted(taus):
         series = [
-            (k[0], v) for k, v in mean.items() if _close(k[1], tau) and k[2] == 9 and k[3] == 30
+            (k[0], v) for k, v in mean.items() if close(k[1], tau) and k[2] == 9 and k[3] == 30
         ]
         series.sort()
         if len(series) >= 2:
@@ -276,11 +192,11 @@ def claims(
     )
     best = []
     for g, h in sorted(cases):
-        cands = {k[1]: v for k, v in mean.items() if _close(k[0], g) and k[2] == h and k[3] == 30}
+        cands = {k[1]: v for k, v in mean.items() if close(k[0], g) and k[2] == h and k[3] == 30}
         if len(cands) >= 3:  # a best temperature needs a few to choose from
             best.append((g, h, max(cands, key=lambda t: cands[t])))
     if best:
-        hits = sum(_close(t, 2.0) for _, _, t in best)
+        hits = sum(close(t, 2.0) for _, _, t in best)
         detail = ", ".join(f"(gamma {g:g}, H {h}): {t:g}" for g, h, t in best)
         verdict = _verdict(hits, len(best))
         out.append(f"- **tau = 2 gives the best HV for gamma > 0**: {verdict}; tau = 2 is best in "
@@ -297,7 +213,7 @@ def claims(
     unfinished = sum(1 for k in planned if k[3] == 30 and not _complete(hv, planned, k))
     spreads = []
     for g, t in sorted({(k[0], k[1]) for k in done if k[3] == 30}):
-        vals = [v for k, v in done.items() if _close(k[0], g) and _close(k[1], t) and k[3] == 30]
+        vals = [v for k, v in done.items() if close(k[0], g) and close(k[1], t) and k[3] == 30]
         if len(vals) >= 2 and np.mean(vals) > 0:
             spreads.append((max(vals) - min(vals)) / np.mean(vals))
     partial = _left_out(unfinished, "(gamma, tau, H) cells")

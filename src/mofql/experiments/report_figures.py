@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from mofql.experiments.report import RunResult, _close, run_hypervolume
+from mofql.experiments.results import RunResult, close, run_hypervolume
 from mofql.pareto import direction_angles, nondominated_mask
 
 GAMMAS = (0.0, 0.2, 0.4, 0.6, 0.8)
@@ -27,7 +27,7 @@ def _plt() -> Any:
 def _find(runs: list[RunResult], **want: float) -> list[RunResult]:
     out = []
     for r in runs:
-        if all(_close(float(r.config[k]), float(v)) for k, v in want.items()):
+        if all(close(float(r.config[k]), float(v)) for k, v in want.items()):
             out.append(r)
     return sorted(out, key=lambda r: r.seed_index)
 
@@ -216,7 +216,7 @@ def figure_12(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
         for H in sorted({int(r.config["H"]) for r in cell}):
             taus = sorted({float(r.config["tau"]) for r in cell if int(r.config["H"]) == H})
             means = [np.mean([run_hypervolume(r, ref) for r in cell
-                              if int(r.config["H"]) == H and _close(float(r.config["tau"]), t)])
+                              if int(r.config["H"]) == H and close(float(r.config["tau"]), t)])
                      for t in taus]  # fmt: skip
             # Hollow markers shrinking with H stay visible where curves coincide (gamma = 0).
             ax.plot(taus, means, "-", marker="o", ms=3 + (9 - H), mfc="none", lw=1,
@@ -242,8 +242,8 @@ def figure_13(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
             continue
         taus = sorted({float(r.config["tau"]) for r in cell})
         best = max(taus, key=lambda t: np.mean([run_hypervolume(r, ref) for r in cell
-                                                if _close(float(r.config["tau"]), t)]))  # fmt: skip
-        for r in [r for r in cell if _close(float(r.config["tau"]), best)]:
+                                                if close(float(r.config["tau"]), t)]))  # fmt: skip
+        for r in [r for r in cell if close(float(r.config["tau"]), best)]:
             epochs = sorted(r.curve)
             ax.plot(
                 np.array(epochs) + 1,

@@ -110,19 +110,3 @@ def parse_actions(spec: str, action_space: gym.Space[Any]) -> np.ndarray:
             f"--actions value {outside[0]:g} lies outside the action bounds [{low}, {high}]"
         )
     return values
-
-
-def make_env(env_id: str, **kwargs: Any) -> gym.Env[Any, Any]:
-    """``gymnasium.make`` that also knows MO-Gymnasium's ids (imported when needed)."""
-    try:
-        return gym.make(env_id, **kwargs)
-    except gym.error.Error as first:
-        try:
-            import mo_gymnasium  # noqa: F401 - registers its environments
-        except ModuleNotFoundError:
-            raise ValueError(f"unknown environment {env_id!r} ({first}); MO-Gymnasium's "
-                             "environments need: pip install 'mofql[mo]'") from None  # fmt: skip
-        try:
-            return gym.make(env_id, disable_env_checker=True, **kwargs)
-        except gym.error.Error as exc:
-            raise ValueError(f"unknown environment {env_id!r} ({exc})") from None

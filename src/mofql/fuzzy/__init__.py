@@ -1,4 +1,4 @@
-"""The Takagi-Sugeno fuzzy inference system of Section 3.1 (SPEC 2).
+"""The Takagi-Sugeno fuzzy inference system of Section 3.1.
 
 Inputs are partitioned by :class:`TriangularPartition` (continuous inputs) or
 :class:`CrispPartition` (discrete ones). A :class:`RuleBase` is the Cartesian product of the
@@ -157,6 +157,7 @@ class RuleBase:
         max_fired: the most rules one input vector can fire (2 per triangular input with K >= 2,
             1 per crisp input), the size of the buffers of :func:`kernels.fire`.
         centres, offsets, kinds, strides: the flat description the compiled kernels take.
+        grid: the same four as one :class:`~mofql.fuzzy.kernels.RuleGrid`.
     """
 
     def __init__(self, partitions: Sequence[Partition]) -> None:
@@ -183,6 +184,7 @@ class RuleBase:
         self.offsets: IntArray = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
         self.kinds: IntArray = np.array([p.kind for p in parts], dtype=np.int64)
         self.centres: FloatArray = np.array([c for p in parts for c in p.centres], dtype=np.float64)
+        self.grid = kernels.RuleGrid(self.centres, self.offsets, self.kinds, self.strides)
 
     def __repr__(self) -> str:
         return f"RuleBase(sizes={self.sizes}, n_rules={self.n_rules})"
@@ -271,7 +273,7 @@ class RuleBase:
             raise ValueError("rule_values must be finite (no NaN or infinity)")
         idx, phi = self.fire(x)
         out = np.empty(table.shape[1])
-        kernels.blend(idx, phi, idx.shape[0], np.ascontiguousarray(table), out)
+        kernels.blend(phi, idx.shape[0], idx, np.ascontiguousarray(table), out)
         return float(out[0]) if scalar else out
 
     def vote(self, x: Any, rule_actions: Any, n_actions: Any) -> int:
@@ -292,4 +294,4 @@ class RuleBase:
         if actions.size and (actions.min() < 0 or actions.max() >= n):
             raise ValueError(f"rule_actions must lie in [0, {n - 1}]")
         idx, phi = self.fire(x)
-        return int(kernels.vote(idx, phi, idx.shape[0], actions.astype(np.int64), n))
+        return int(kernels.vote(phi, idx.shape[0], actions.astype(np.int64)[idx], n))

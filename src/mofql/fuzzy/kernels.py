@@ -8,11 +8,18 @@ No input checking happens here.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
 TRIANGULAR = 0
 CRISP = 1
+
+#: A rule base as the compiled code takes it: every input's membership centres end to end,
+#: ``offsets`` into them (one more than inputs), each input's kind (:data:`TRIANGULAR` or
+#: :data:`CRISP`) and the mixed-radix ``strides`` of the rule numbering.
+RuleGrid = namedtuple("RuleGrid", ["centres", "offsets", "kinds", "strides"])
 
 
 @njit(cache=True)
@@ -81,22 +88,24 @@ def fire(x, centres, offsets, kinds, strides, out_index, out_strength):
 
 
 @njit(cache=True)
-def blend(index, strength, count, rule_values, out):
-    """Takagi-Sugeno output (2): out = sum over fired rules of Phi_l * rule_values[l]."""
-    d = rule_values.shape[1]
+def blend(strength, count, rows, table, out):
+    """Takagi-Sugeno output (2): out = sum over the ``count`` fired rules of Phi_e * table[rows[e]]
+    (``rows[e]`` the fired rule itself for per-rule consequents, or its chosen action)."""
+    d = table.shape[1]
     for k in range(d):
         out[k] = 0.0
     for e in range(count):
         for k in range(d):
-            out[k] += strength[e] * rule_values[index[e], k]
+            out[k] += strength[e] * table[rows[e], k]
 
 
 @njit(cache=True)
-def vote(index, strength, count, rule_actions, n_actions):
-    """Discrete output: the action of largest total firing strength, lowest index on ties."""
+def vote(strength, count, actions, n_actions):
+    """Discrete output: the action of largest total firing strength over the ``count`` fired
+    rules (``actions[e]`` the action of fired rule e), lowest index on ties."""
     totals = np.zeros(n_actions)
     for e in range(count):
-        totals[rule_actions[index[e]]] += strength[e]
+        totals[actions[e]] += strength[e]
     best = 0
     for a in range(1, n_actions):
         if totals[a] > totals[best]:

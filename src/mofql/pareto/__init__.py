@@ -1,8 +1,13 @@
 """Pareto-set math: dominance, the set operators of (23), hypervolume, crowding, directions.
 
 Every objective is maximised. A set of vectors is a float array of shape (m, n_objectives).
-The functions here check their input once and then call the compiled kernels of
-:mod:`mofql.pareto.kernels`, which the learning loop uses directly.
+The functions here check their input once and then call the compiled kernels, which the
+learning loop uses directly. One module per representation: :mod:`~mofql.pareto.nd` (general
+n-objective sets as rows: the filter, (23), hypervolume), :mod:`~mofql.pareto.crowding`
+(crowding distance and pruning), :mod:`~mofql.pareto.directions` (the direction choice of
+(21)), :mod:`~mofql.pareto.front2d` and :mod:`~mofql.pareto.prune2d` (two-objective sets kept
+sorted, as the learning step holds them) and :mod:`~mofql.pareto.workspace` (the named scratch
+arrays of those).
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from mofql._validation import (
     as_points,
     as_vector,
 )
-from mofql.pareto import kernels
+from mofql.pareto import crowding, directions, nd
 
 __all__ = [
     "choose_by_angle",
@@ -52,14 +57,14 @@ def nondominated_mask(points: Any) -> BoolArray:
         u dominates v when u >= v in every objective and u != v. Two objectives take
         O(m log m) (a sort and one sweep); more take O(m log m + m * k * n) for k kept rows.
     """
-    out: BoolArray = kernels.nondominated_mask(as_points(points))
+    out: BoolArray = nd.nondominated_mask(as_points(points))
     return out
 
 
 def nondominated(points: Any) -> FloatArray:
     """ND(points): the non-dominated rows, in their input order, duplicates kept once."""
     arr = as_points(points)
-    mask: BoolArray = kernels.nondominated_mask(arr)
+    mask: BoolArray = nd.nondominated_mask(arr)
     return arr[mask]
 
 
@@ -81,14 +86,14 @@ def set_add(V: Any, W: Any) -> FloatArray:
         each row of W"), the row order of the paper's example (24).
     """
     v, w = _pair(V, W)
-    out: FloatArray = kernels.set_add(v, w)
+    out: FloatArray = nd.set_add(v, w)
     return out
 
 
 def set_sub(V: Any, W: Any) -> FloatArray:
     """V ⊖ W of (23): row ``i*h + j`` is ``V[i] - W[j]``."""
     v, w = _pair(V, W)
-    out: FloatArray = kernels.set_sub(v, w)
+    out: FloatArray = nd.set_sub(v, w)
     return out
 
 
@@ -109,7 +114,7 @@ def hypervolume(points: Any, ref: Any) -> float:
     """
     arr = as_points(points)
     r = as_vector(ref, "ref", size=arr.shape[1])
-    return float(kernels.hypervolume(arr, r))
+    return float(nd.hypervolume(arr, r))
 
 
 def crowding_distance(points: Any) -> FloatArray:
@@ -120,12 +125,12 @@ def crowding_distance(points: Any) -> FloatArray:
     summed over objectives; an objective with max == min adds 0 to every vector, ends included,
     so a single vector (or a set of identical ones) has distance 0.
     """
-    out: FloatArray = kernels.crowding_distance(as_points(points))
+    out: FloatArray = crowding.crowding_distance(as_points(points))
     return out
 
 
 def prune(points: Any, k: Any) -> FloatArray:
-    """Reduce a set to ``k`` vectors by crowding distance (SPEC 1).
+    """Reduce a set to ``k`` vectors by crowding distance (docs/paper-notes.md, Conventions).
 
     While more than ``k`` vectors remain, the one of smallest crowding distance is removed and
     the distances are updated; among equal distances the one that comes last is removed. The
@@ -133,7 +138,7 @@ def prune(points: Any, k: Any) -> FloatArray:
     """
     arr = as_points(points)
     k_max = as_count(k, "k")
-    mask: BoolArray = kernels.prune_mask(arr, k_max)
+    mask: BoolArray = crowding.prune_mask(arr, k_max)
     return arr[mask]
 
 
@@ -142,7 +147,7 @@ def _check_choice_points(points: Any) -> FloatArray:
 
 
 def choose_by_angle(points: Any, angles: Any) -> IntArray:
-    """Choose, for each line angle, the vector nearest to it in angle (SPEC 5.4, two objectives).
+    """Choose, for each line angle, the vector nearest to it in angle (21), two objectives.
 
     Args:
         points: array of shape (m, 2), m >= 1.
@@ -166,7 +171,7 @@ def choose_by_angle(points: Any, angles: Any) -> IntArray:
     a = as_vector(angles, "angles")
     if np.any(a < 0.0) or np.any(a > math.pi / 2):
         raise ValueError("angles must lie in [0, pi/2] radians")
-    out: IntArray = kernels.choose_by_angle(arr, a)
+    out: IntArray = directions.choose_by_angle(arr, a)
     return out
 
 
@@ -193,7 +198,7 @@ def choose_by_weights(points: Any, weights: Any) -> IntArray:
         raise ValueError("weights must be non-negative")
     if np.any(np.all(w == 0.0, axis=1)):
         raise ValueError("every weight vector must have a non-zero entry")
-    out: IntArray = kernels.choose_by_weights(arr, w)
+    out: IntArray = directions.choose_by_weights(arr, w)
     return out
 
 

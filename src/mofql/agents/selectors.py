@@ -1,0 +1,203 @@
+"""Action selection for the fired rules: the selection rules and their table (numba, cached).
+
+A selection rule chooses rule l's action from its Q-sets. :data:`SELECTION_RULES` names every
+MOFQL rule (the names ``MOFQLConfig.selector`` takes) and gives its code, the branch of
+:func:`select_actions` that runs it; :data:`FQL_SELECTION_RULES` does the same for FQL's scalar
+q-values. Random draws come from the agent's :class:`~mofql.agents.state.Draws`.
+
+To add a selection rule: write its scores or its choice as a function here, give it a code and
+a name in the table, and a branch in :func:`select_actions` (docs/extending.md shows one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mofql.agents.qtable import rule_union
+from mofql.pareto.front2d import hypervolume_sorted_2d
+from mofql.pareto.nd import hypervolume, nondominated_mask
+from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
+
+# MOFQL's selection rules (docs/paper-notes.md, The other selectors).
+HV_SOFTMAX = 0  # the hypervolume softmax (18)-(19), the paper's
+EPSILON_HV = 1  # epsilon-greedy on the hypervolume
+CARDINALITY = 2  # epsilon-greedy on how many of an action's vectors are in ND of the union
+PARETO = 3  # epsilon-greedy, greedy uniform among the actions with a vector in that ND
+SELECTION_RULES = {
+    "hypervolume-softmax": HV_SOFTMAX,
+    "epsilon-greedy": EPSILON_HV,
+    "cardinality": CARDINALITY,
+    "pareto": PARETO,
+}
+
+# FQL's selection rules (eq. 4 and 5).
+FQL_SOFTMAX = 0
+FQL_EPSILON = 1
+FQL_SELECTION_RULES = {"softmax": FQL_SOFTMAX, "epsilon-greedy": FQL_EPSILON}
+
+
+@njit(cache=True, inline="always")
+def next_uniform(draws):
+    """The next draw of the agent's uniform stream (filled from its numpy Generator)."""
+    u = draws.uniforms[draws.position[0]]
+    draws.position[0] += 1
+    return u
+
+
+@njit(cache=True)
+def sample_index(probs, n, draws):
+    """Draw an index from the first ``n`` probabilities."""
+    u = next_uniform(draws)
+    acc = 0.0
+    for i in range(n):
+        acc += probs[i]
+        if u < acc:
+            return i
+    return n - 1
+
+
+@njit(cache=True)
+def argmax_random_tie(values, n, draws):
+    """Index of the largest of the first ``n`` values, uniform among ties."""
+    best = values[0]
+    for i in range(1, n):
+        if values[i] > best:
+            best = values[i]
+    ties = 0
+    for i in range(n):
+        if values[i] == best:
+            ties += 1
+    pick = min(int(next_uniform(draws) * ties), ties - 1)
+    for i in range(n):
+        if values[i] == best:
+            if pick == 0:
+                return i
+            pick -= 1
+    return n - 1
+
+
+@njit(cache=True, inline="always")
+def epsilon_greedy(scores, n, epsilon, draws):
+    """A uniform action with probability ``epsilon``, else the best score (ties uniform)."""
+    if next_uniform(draws) < epsilon:
+        return min(int(next_uniform(draws) * n), n - 1)
+    return argmax_random_tie(scores, n, draws)
+
+
+@njit(cache=True, inline="always")
+def selection_ref(sets, counts, rule, ref, lo, hi):
+    """ref_l = lo - 0.1 (hi - lo) over the union of the rule's Q-sets (docs/paper-notes.md)."""
+    n_obj = sets.shape[3]
+    lo[:] = np.inf
+    hi[:] = -np.inf
+    for a in range(counts.shape[1]):
+        c = counts[rule, a]
+        if n_obj == 2:
+            # Sorted by objective 1, so objective 2 descends: the ends suffice.
+            lo[0] = min(lo[0], sets[rule, a, 0, 0])
+            hi[0] = max(hi[0], sets[rule, a, c - 1, 0])
+            lo[1] = min(lo[1], sets[rule, a, c - 1, 1])
+            hi[1] = max(hi[1], sets[rule, a, 0, 1])
+        else:
+            for i in range(c):
+                for d in range(n_obj):
+                    lo[d] = min(lo[d], sets[rule, a, i, d])
+                    hi[d] = max(hi[d], sets[rule, a, i, d])
+    for d in range(n_obj):
+        ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])
+
+
+@njit(cache=True, inline="always")
+def hypervolume_scores(sets, counts, rule, ref, scores):
+    """HV(q(rule, a), ref) of every action a, into ``scores`` (the Q-table's arrays)."""
+    for a in range(counts.shape[1]):
+        if sets.shape[3] == 2:
+            scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
+        else:
+            scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
+
+
+@njit(cache=True)
+def cardinalities(union, owner, c, n_actions, out):
+    """How many of each action's vectors lie in ND of the union (as a set), into ``out``."""
+    for a in range(n_actions):
+        out[a] = 0.0
+    pts = union[:c]
+    mask = nondominated_mask(pts)
+    n = pts.shape[1]
+    for i in range(c):
+        inside = mask[i]
+        if not inside:
+            # A duplicate of a kept vector is in the set too.
+            for k in range(c):
+                if mask[k]:
+                    same = True
+                    for d in range(n):
+                        if pts[k, d] != pts[i, d]:
+                            same = False
+                            break
+                    if same:
+                        inside = True
+                        break
+        if inside:
+            out[owner[i]] += 1.0
+
+
+@njit(cache=True)
+def select_actions(q, firing, count, params, draws, scratch):
+    """Choose an action for each of the first ``count`` rules of ``firing.index``, into
+    ``firing.choice``, by the selection rule ``params.selector`` (a code of
+    :data:`SELECTION_RULES`).
+
+    The bundles' arrays are taken out once, before the loop over the fired rules: in numba
+    every read of a bundle's field updates a reference count.
+    """
+    sets = q.sets
+    counts = q.counts
+    index = firing.index
+    choice = firing.choice
+    scores = scratch.scores
+    probs = scratch.probs
+    union = scratch.union
+    owner = scratch.owner
+    code = params.selector
+    n_act = counts.shape[1]
+    n_obj = sets.shape[3]
+    ref = np.empty(n_obj)
+    lo = np.empty(n_obj)
+    hi = np.empty(n_obj)
+    for e in range(count):
+        rule = index[e]
+        if code in (HV_SOFTMAX, EPSILON_HV):
+            if params.use_fixed_ref:
+                ref[:] = params.fixed_ref
+            else:
+                selection_ref(sets, counts, rule, ref, lo, hi)
+            hypervolume_scores(sets, counts, rule, ref, scores)
+            if code == HV_SOFTMAX:
+                # (19) into probs, then (18) back into scores: no allocation.
+                normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
+                softmax_kernel(probs[:n_act], params.tau, scores[:n_act])
+                choice[e] = sample_index(scores, n_act, draws)
+                continue
+        elif code in (CARDINALITY, PARETO):
+            c = rule_union(q, rule, union, owner)
+            cardinalities(union, owner, c, n_act, scores)
+            if code == PARETO:
+                for a in range(n_act):
+                    scores[a] = 1.0 if scores[a] > 0.0 else 0.0
+        choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
+
+
+@njit(cache=True)
+def fql_select(q, firing, count, params, draws, probs):
+    """FQL: softmax (4) or epsilon-greedy (5) over each fired rule's q-values."""
+    n_act = q.shape[1]
+    for e in range(count):
+        rule = firing.index[e]
+        if params.selector == FQL_SOFTMAX:
+            softmax_kernel(q[rule], params.tau, probs[:n_act])
+            firing.choice[e] = sample_index(probs, n_act, draws)
+        else:
+            firing.choice[e] = epsilon_greedy(q[rule], n_act, params.epsilon, draws)

@@ -1,0 +1,112 @@
+"""The learning step's data model: what the compiled step works on, as named bundles.
+
+A fuzzy Q-learner's state is a handful of bundles (namedtuples of arrays and scalars, which
+numba compiles as structs):
+
+- :class:`~mofql.fuzzy.kernels.RuleGrid`, the rule base as flat arrays
+  (``RuleBase.grid``);
+- :class:`QTable`, MOFQL's Q-sets: ``sets[l, a, :counts[l, a]]`` is q(l, a);
+- :class:`Firing`, the rules fired at the current state with their strengths and chosen
+  actions, and the rules fired at the next one;
+- :class:`Draws`, the uniform random numbers the step consumes, drawn in advance by the agent
+  from its numpy Generator (the same stream as drawing one value at a time);
+- :class:`MOFQLParams` / :class:`FQLParams`, the hyper-parameters by name, rule codes included
+  (the tables that name them are :data:`mofql.agents.selectors.SELECTION_RULES`,
+  :data:`mofql.agents.update.PAIRING_RULES` and :data:`mofql.agents.update.PRUNING_RULES`);
+- :class:`MOFQLScratch`, the buffers of one step, with the two-objective
+  :class:`~mofql.pareto.workspace.Workspace`.
+
+From Python the step is entered through one :class:`StepState` (a numba structref holding the
+bundles), because numba unboxes one structref much faster than the same arrays one by one or as
+a tuple: the call into the compiled step costs about a microsecond (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import Any
+
+from numba import njit, types
+from numba.experimental import structref
+
+from mofql.fuzzy.kernels import RuleGrid
+
+__all__ = [
+    "Draws",
+    "FQLParams",
+    "Firing",
+    "MOFQLParams",
+    "MOFQLScratch",
+    "QTable",
+    "RuleGrid",
+    "StepState",
+    "new_step_state",
+]
+
+
+#: MOFQL's Q-table: ``sets`` of shape (rules, actions, K_max, objectives) and ``counts`` of
+#: shape (rules, actions); the first ``counts[l, a]`` rows of ``sets[l, a]`` are q(l, a).
+QTable = namedtuple("QTable", ["sets", "counts"])
+
+#: The rules fired at the current state (``index``, ``strength``, their chosen action
+#: ``choice``, and how many: ``count[0]``) and at the next state (``next_index``,
+#: ``next_strength``). Each has room for the 2^n rules that can fire.
+Firing = namedtuple(
+    "Firing", ["index", "strength", "choice", "count", "next_index", "next_strength"]
+)
+
+#: Uniform draws in [0, 1): the step reads ``uniforms[position[0]]`` and advances ``position``.
+Draws = namedtuple("Draws", ["uniforms", "position"])
+
+#: MOFQL's hyper-parameters as the step uses them. ``alpha`` is the current epoch's learning
+#: rate; ``selector``, ``pairing`` and ``pruning`` are rule codes; ``fixed_ref`` is the
+#: selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
+#: ``weights`` (more) are the H lines of (21); ``action_values`` the action set, combined by
+#: vote when ``discrete``.
+MOFQLParams = namedtuple(
+    "MOFQLParams",
+    ["gamma", "tau", "epsilon", "alpha", "selector", "pairing", "pruning", "k_max",
+     "use_fixed_ref", "fixed_ref", "angles", "weights", "action_values", "discrete"],
+)  # fmt: skip
+
+#: FQL's hyper-parameters: as :class:`MOFQLParams`, with the FQL selector codes.
+FQLParams = namedtuple(
+    "FQLParams", ["gamma", "tau", "epsilon", "alpha", "selector", "action_values", "discrete"]
+)
+
+#: One MOFQL step's buffers: a rule's ``union`` of Q-sets and the action ``owner`` of each row,
+#: per-action ``scores`` and ``probs``, the H global Q-functions ``q_star`` of (22), the
+#: ``candidates`` of the general update, and the two-objective workspace ``work``.
+MOFQLScratch = namedtuple(
+    "MOFQLScratch", ["union", "owner", "scores", "probs", "q_star", "candidates", "work"]
+)
+
+
+@structref.register
+class StepStateType(types.StructRef):
+    """The numba type of :class:`StepState`."""
+
+    def preprocess_fields(self, fields: Any) -> Any:
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class StepState(structref.StructRefProxy):
+    """Everything one learning step reads and writes, as one object for the compiled step.
+
+    Fields: ``grid`` (:class:`~mofql.fuzzy.kernels.RuleGrid`), ``q`` (a :class:`QTable` for
+    MOFQL, the (rules, actions) array of q-values for FQL), ``params``, ``firing``
+    (:class:`Firing`), ``draws`` (:class:`Draws`), ``scratch`` (:class:`MOFQLScratch`, or the
+    probabilities buffer for FQL) and ``out``, the controller's output. The arrays are shared
+    with the agent, not copied.
+    """
+
+
+structref.define_proxy(
+    StepState, StepStateType, ["grid", "q", "params", "firing", "draws", "scratch", "out"]
+)
+
+
+@njit(cache=True)
+def new_step_state(grid, q, params, firing, draws, scratch, out):
+    """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
+    return StepState(grid, q, params, firing, draws, scratch, out)

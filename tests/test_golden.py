@@ -1,0 +1,110 @@
+"""Fixed-seed fingerprints of learning: the Q-sets bit for bit, as every earlier version made them.
+
+Each case trains a small run with a fixed seed and compares a hash of its Q-table (and its
+hypervolume and step count) with the value recorded when the learning step was last changed
+on purpose. A refactoring of the compiled step must leave all of them as they are; a change of
+the learning rules changes them, and then the new values are recorded here with the reason.
+(The full default run, 871,745 steps and HV 8.82371, is the slow test at the end.)
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv
+from mofql.fuzzy import TriangularPartition
+
+
+def digest(*arrays: np.ndarray) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+class ThreeObjectiveLine(gym.Env[np.ndarray, np.ndarray]):
+    """The three-objective synthetic environment of benchmarks/bench_step.py."""
+
+    def __init__(self, max_steps: int = 200) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+        self.action_space = spaces.Box(-0.1, 0.1, shape=(1,), dtype=np.float64)
+        self.reward_space = spaces.Box(-0.2, 0.2, shape=(3,), dtype=np.float64)
+        self.max_steps = max_steps
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.s = self.np_random.uniform(0.2, 0.8, size=2)
+        self.t = 0
+        return self.s.copy(), {}
+
+    def step(self, action: Any) -> Any:
+        a = float(np.clip(np.asarray(action).reshape(-1)[0], -0.1, 0.1))
+        new = np.clip(self.s + np.array([a, -a * 0.5]), 0.0, 1.0)
+        d = new - self.s
+        reward = np.array([d[0], -d[0] + d[1], -d[1]])
+        self.s = new
+        self.t += 1
+        return self.s.copy(), reward, False, self.t >= self.max_steps, {}
+
+
+# (selector, pairing, K_max) -> (Q-table hash, hypervolume, env steps) after 20 epochs, seed 0.
+GAME = {
+    ("hypervolume-softmax", "row", 30): ("7d327c68cab8586c", 4.123670746086399, 9442),
+    ("hypervolume-softmax", "literal", 6): ("e426a0df2fe33f92", 4.123670746086399, 9442),
+    ("epsilon-greedy", "row", 30): ("fe3bd478813612c9", 7.94767056444867, 10000),
+    ("cardinality", "row", 30): ("abfa5e7e963e1c20", 8.124227333866223, 10000),
+    ("pareto", "row", 30): ("30652de2ff107367", 4.597235785999898, 9611),
+}
+
+
+@pytest.mark.parametrize(("selector", "pairing", "k_max"), list(GAME))
+def test_twenty_epochs_of_the_game(selector: str, pairing: str, k_max: int) -> None:
+    config = MOFQLConfig(epochs=20, selector=selector, pairing=pairing, K_max=k_max)
+    agent = MOFQL(ReachAvoidEnv(), config, seed=0)
+    steps = sum(agent.learn().steps)
+    hv = agent.evaluate().hypervolume
+    assert (digest(agent.q_sets, agent.counts), hv, steps) == GAME[(selector, pairing, k_max)]
+
+
+@pytest.mark.parametrize(
+    ("H", "expected"),
+    [(3, ("4f314f0d26e65f36", 8413.59803734444, 3000)),
+     (4, ("9a01795a0ae47bed", 8413.59803734444, 3000))],
+)  # fmt: skip
+def test_three_objectives(H: int, expected: tuple[str, float, int]) -> None:
+    parts = [TriangularPartition.from_range(0.0, 1.0, 5)] * 2
+    config = MOFQLConfig(epochs=15, H=H, K_max=10)
+    agent = MOFQL(ThreeObjectiveLine(), config, partitions=parts, seed=1)
+    steps = sum(agent.learn().steps)
+    hv = agent.evaluate(ref=[-20, -20, -20]).hypervolume
+    assert (digest(agent.q_sets, agent.counts), hv, steps) == expected
+
+
+@pytest.mark.parametrize(
+    ("selector", "weights", "seed", "expected"),
+    [("softmax", [0.5, 0.5], 0, ("30362d151effe31c", 9554)),
+     ("epsilon-greedy", [0.3, 0.7], 2, ("579ecb0e4a1b58a2", 10000))],
+)  # fmt: skip
+def test_weighted_sum_fql(
+    selector: str, weights: list[float], seed: int, expected: tuple[str, int]
+) -> None:
+    agent = FQL(ReachAvoidEnv(), FQLConfig(epochs=20, selector=selector), weights=weights,
+                seed=seed)  # fmt: skip
+    steps = sum(agent.learn().steps)
+    assert (digest(agent.q), steps) == expected
+
+
+@pytest.mark.slow
+def test_the_full_default_run() -> None:
+    agent = MOFQL(ReachAvoidEnv(), MOFQLConfig(), seed=0)
+    steps = sum(agent.learn().steps)
+    hv = agent.evaluate().hypervolume
+    assert steps == 871_745
+    assert hv == 8.823713355811776
+    assert digest(agent.q_sets, agent.counts) == "a1925bdf6530d82b"

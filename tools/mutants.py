@@ -1,0 +1,269 @@
+"""Hand-made mutants of the rules that decide behaviour, and whether the tests catch each one.
+
+Each mutant is one deliberate mistake in the selection, pruning, tie or update-path code: a
+textual change of one place in one source file. For every mutant this copies the checkout to a
+temporary folder, applies the change, and runs the tests that guard those rules there, with an
+empty numba cache of its own (numba's cache would otherwise serve the unmutated kernels). A
+mutant is *killed* when a test fails, and *survives* when all pass. Run from a checkout with
+the package's test dependencies installed:
+
+    python tools/mutants.py                 # every mutant (about a minute each)
+    python tools/mutants.py --only 3 7      # some of them, by number
+
+It prints a table and the count of survivors; a surviving mutant is either a gap in the tests or
+an equivalent change (one that cannot alter any result), and the table says which are known to
+be equivalent.
+"""
+
+# ruff: noqa: E501 - the table of mutants quotes source lines whole
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = [
+    "tests/test_selectors.py",
+    "tests/test_golden.py",
+    "tests/test_pareto.py",
+    "tests/test_update_paths.py",
+    "tests/test_agents.py",
+    "tests/test_plain_step.py",
+]
+
+# (file, original text, mutated text, what the mistake is, known equivalent?)
+MUTANTS: list[tuple[str, str, str, str, bool]] = [
+    (
+        "agents/selectors.py",
+        '"epsilon-greedy": EPSILON_HV,',
+        '"epsilon-greedy": CARDINALITY,',
+        "the table maps epsilon-greedy to the cardinality rule",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        '"cardinality": CARDINALITY,',
+        '"cardinality": PARETO,',
+        "the table maps cardinality to the pareto rule",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "            out[owner[i]] += 1.0",
+        "            pass",
+        "the cardinality count counts nothing",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "scores[a] = 1.0 if scores[a] > 0.0 else 0.0",
+        "scores[a] = 1.0 if scores[a] >= 0.0 else 0.0",
+        "pareto counts actions with no vector in the front",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "    pick = min(int(next_uniform(draws) * ties), ties - 1)",
+        "    pick = 0 * min(int(next_uniform(draws) * ties), ties - 1)",
+        "greedy ties always go to the lowest action",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "        ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])",
+        "        ref[d] = lo[d] - 0.2 * (hi[d] - lo[d])",
+        "the selection reference's margin is doubled",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "            hi[0] = max(hi[0], sets[rule, a, c - 1, 0])",
+        "            hi[0] = max(hi[0], sets[rule, a, 0, 0])",
+        "the reference reads the wrong end of a sorted set",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "                softmax_kernel(probs[:n_act], params.tau, scores[:n_act])",
+        "                softmax_kernel(probs[:n_act], 1.0, scores[:n_act])",
+        "the softmax ignores tau",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "            if params.use_fixed_ref:",
+        "            if False:",
+        "a configured selection reference is ignored",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "    if next_uniform(draws) < epsilon:",
+        "    if next_uniform(draws) <= epsilon:",
+        "epsilon compared with <= (differs only for a draw of exactly epsilon)",
+        True,
+    ),
+    (
+        "agents/selectors.py",
+        "        if u < acc:",
+        "        if u <= acc:",
+        "the inverse-CDF draw takes <= (differs only on a boundary)",
+        True,
+    ),
+    (
+        "pareto/crowding.py",
+        "    take = (b1 < b0) | ((b1 == b0) & (i1 > i0))",
+        "    take = (b1 < b0) | ((b1 == b0) & (i1 < i0))",
+        "pruning ties between blocks' minima go to the earlier vector",
+        False,
+    ),
+    (
+        "pareto/prune2d.py",
+        "    total += (x[n] - x[p]) / spread_x",
+        "    total += (x[n] - x[p]) / spread_y",
+        "the 2-D crowding distance divides by the wrong spread",
+        False,
+    ),
+    (
+        "pareto/prune2d.py",
+        "        if t == theta and ties > 0:",
+        "        if t == theta and ties >= 0:",
+        "the one-pass pruning keeps one tied vector too many",
+        False,
+    ),
+    (
+        "pareto/prune2d.py",
+        "    if 2 * (m - k_max) <= m + 20:",
+        "    if 2 * (m - k_max) < m + 20:",
+        "the switch between two exact prunings moves by one row",
+        True,
+    ),
+    (
+        "pareto/crowding.py",
+        "            victim = m - 1\n",
+        "            victim = 0\n",
+        "n-d pruning of all-infinite rows removes the first, not the last",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "        prune_sorted_2d(front, front.shape[0], k_max, keep)",
+        "        prune_sorted_2d(front, front.shape[0], k_max + 1, keep)",
+        "the general path keeps K_max + 1 vectors",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "    if not widest < narrowest:\n        return -1\n    return m",
+        "    return m",
+        "the edge shortcut skips its check that groups are narrower than gaps",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "    if n == 2 and params.pairing == PAIR_ROW and params.pruning == PRUNE_CROWDING:",
+        "    if n == 2 and params.pruning == PRUNE_CROWDING:",
+        "literal pairing takes the row-pairing fast path",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "        if qx + step * (tx[order[0]] - qx) < previous:",
+        "        if qx + step * (tx[order[0]] - qx) <= previous:",
+        "the in-order check sends touching clusters to the merge (both exact)",
+        True,
+    ),
+    (
+        "agents/step.py",
+        "    if terminated:\n",
+        "    if False:\n",
+        "a terminal state bootstraps",
+        False,
+    ),
+    (
+        "pareto/front2d.py",
+        "                    if best < 0 or norm > best_norm:",
+        "                    if best < 0 or norm >= best_norm:",
+        "direction ties of equal norm go to the later row",
+        False,
+    ),
+    (
+        "pareto/front2d.py",
+        "            if y[t] > yb or (y[t] == yb and o[t] < ob):",
+        "            if y[t] > yb or (y[t] == yb and o[t] > ob):",
+        "duplicate vectors are owned by the highest action",
+        False,
+    ),
+    (
+        "pareto/front2d.py",
+        "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] > by):",
+        "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] >= by):",
+        "G* sweep takes the later action on exactly equal heads",
+        False,
+    ),
+]
+
+
+def run_mutant(k: int, timeout: float) -> tuple[str, float]:
+    path, old, new, _, _ = MUTANTS[k]
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "repo"
+        shutil.copytree(ROOT / "src", copy / "src", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            ROOT / "tests", copy / "tests", ignore=shutil.ignore_patterns("__pycache__")
+        )
+        shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
+        target = copy / "src" / "mofql" / path
+        text = target.read_text()
+        if text.count(old) != 1:
+            return f"not applied ({text.count(old)} matches)", 0.0
+        target.write_text(text.replace(old, new))
+        env = {
+            **os.environ,
+            "PYTHONPATH": str(copy / "src"),
+            "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache"),
+        }
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run(
+                [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
+                cwd=copy, env=env, capture_output=True, text=True, timeout=timeout,
+            )  # fmt: skip
+        except subprocess.TimeoutExpired:
+            return "killed (timeout)", time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
+        if proc.returncode == 0:
+            return "SURVIVED", seconds
+        failed = [line for line in proc.stdout.splitlines() if line.startswith("FAILED")]
+        return ("killed: " + failed[0][7:].split(" - ")[0]) if failed else "killed", seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", type=int, nargs="*", help="mutant numbers (default: all)")
+    parser.add_argument("--timeout", type=float, default=900.0, help="seconds per mutant")
+    args = parser.parse_args()
+    chosen = args.only if args.only else list(range(len(MUTANTS)))
+    print("| # | mutant | equivalent? | outcome | s |\n| ---: | --- | --- | --- | ---: |")
+    survived = []
+    for k in chosen:
+        outcome, seconds = run_mutant(k, args.timeout)
+        path, _, _, what, equivalent = MUTANTS[k]
+        print(f"| {k} | {path}: {what} | {'yes' if equivalent else 'no'} | {outcome} | "
+              f"{seconds:.0f} |", flush=True)  # fmt: skip
+        if outcome == "SURVIVED":
+            survived.append((k, equivalent))
+    gaps = [k for k, equivalent in survived if not equivalent]
+    print(f"\n{len(chosen)} mutants, {len(chosen) - len(survived)} killed, {len(survived)} "
+          f"survived ({len(survived) - len(gaps)} known equivalent; gaps: {gaps or 'none'})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
