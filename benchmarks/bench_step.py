@@ -37,6 +37,7 @@ from mofql.agents.state import Draws, new_step_state
 from mofql.agents.step import advance
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
+from mofql.pareto import workspace as ws
 
 PAPER_EPOCHS = 2000
 WARM_EPOCHS = 100
@@ -161,6 +162,7 @@ def _drive(stage, xs, rs, state, paths):
         state.scratch,
     )
     work = scratch.work
+    front = ws.front(work)
     for t in range(xs.shape[0]):
         n_next = fire(xs[t], grid.centres, grid.offsets, grid.kinds, grid.strides,
                       firing.next_index, firing.next_strength)  # fmt: skip
@@ -172,12 +174,13 @@ def _drive(stage, xs, rs, state, paths):
                 action = firing.choice[e]
                 s = q.sets[rule, action]
                 step = params.alpha * firing.strength[e]
-                k, path = update.row_front_2d(s, q.counts[rule, action], rs[t], params.gamma, step,
-                                              scratch.q_star, params.k_max, work)  # fmt: skip
+                c = q.counts[rule, action]
+                k, path = update.row_front_2d(s, c, rs[t], params.gamma, step, scratch.q_star,
+                                              params.k_max, work, front)  # fmt: skip
                 if stage >= 4:
                     paths[path] += 1
-                    kept = update.prune_row_front_2d(k, path, params.k_max, work)
-                    update.store_kept_2d(s, kept, work)
+                    kept = update.prune_row_front_2d(k, path, params.k_max, work, front)
+                    update.store_kept_2d(s, kept, front, ws.prune_next(work))
                     q.counts[rule, action] = kept
         advance(firing, n_next)
         if stage >= 1:

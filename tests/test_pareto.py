@@ -459,7 +459,7 @@ def test_rule_global_front_is_the_filter_of_the_union(sets: list[np.ndarray]) ->
         counts[0, a] = len(front)
     work = ws.new_workspace(k_max * len(sets))
     f = ws.front(work)
-    k = front2d.global_front_2d(q_sets, counts, 0, ws.heads(work), f)
+    k = front2d.global_front_2d(q_sets, counts, 0, work)
     union = np.vstack(sorted_sets)
     owner = np.concatenate([np.full(len(f), a) for a, f in enumerate(sorted_sets)]).astype(np.int64)
     index = np.empty(len(union), dtype=np.int64)
@@ -474,9 +474,8 @@ def test_sorted_direction_choice_equals_the_full_scan(points: np.ndarray, H: int
     front, _ = _sorted_front_from_runs([points])
     angles = pareto.direction_angles(H)
     (x, y), work = _load_front(front, H)
-    aw = ws.angles(work)
-    front2d.choose_by_angle_xy(x, y, len(front), angles, aw)
-    assert aw.chosen[:H].tolist() == pareto.choose_by_angle(front, angles).tolist()
+    front2d.choose_by_angle_xy(x, y, len(front), angles, work)
+    assert ws.angles(work).chosen[:H].tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
 def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
@@ -493,9 +492,9 @@ def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
     front = front[np.argsort(front[:, 0])]
     front = front[np.r_[True, np.diff(front[:, 1]) < 0]]
     (x, y), work = _load_front(front, len(angles))
-    aw = ws.angles(work)
-    front2d.choose_by_angle_xy(x, y, len(front), angles, aw)
-    assert aw.chosen[: len(angles)].tolist() == pareto.choose_by_angle(front, angles).tolist()
+    front2d.choose_by_angle_xy(x, y, len(front), angles, work)
+    chosen = ws.angles(work).chosen[: len(angles)]
+    assert chosen.tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
 def _prune_xy_rows(front: np.ndarray, k: int, group: np.ndarray | None = None) -> list[int]:
@@ -503,7 +502,7 @@ def _prune_xy_rows(front: np.ndarray, k: int, group: np.ndarray | None = None) -
     m = len(front)
     (x, y), work = _load_front(front)
     if group is None:
-        kept = prune2d.prune_xy(x, y, m, k, ws.prune(work))
+        kept = prune2d.prune_xy(x, y, m, k, work)
     else:
         labels = np.ascontiguousarray(group, dtype=np.int64)
         kept = prune2d.prune_grouped_xy(x, y, labels, m, k, work)
@@ -583,9 +582,8 @@ def test_both_pruning_algorithms_equal_the_plain_pruning(
     expected = reference_prune(front, k)
     for prune in (prune2d._prune_blocks_xy, prune2d._prune_local_xy):
         (fx, fy), work = _load_front(front)
-        pw = ws.prune(work)
-        kept = prune(fx, fy, m, k, pw)
-        assert np.array_equal(front[_linked_rows(pw.nxt, kept, m)], expected), prune
+        kept = prune(fx, fy, m, k, work)
+        assert np.array_equal(front[_linked_rows(ws.prune_next(work), kept, m)], expected), prune
 
 
 @pytest.mark.parametrize("seed", range(4))

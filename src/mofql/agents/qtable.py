@@ -43,7 +43,7 @@ def rule_global_set(q, rule, union, owner):
     if union.shape[1] == 2:
         work = new_workspace(union.shape[0])
         rows = ws.front(work)
-        k = global_front_2d(q.sets, q.counts, rule, ws.heads(work), rows)
+        k = global_front_2d(q.sets, q.counts, rule, work)
         front = np.empty((k, 2))
         front[:, 0] = rows.x[:k]
         front[:, 1] = rows.y[:k]
@@ -66,16 +66,14 @@ def global_q_star(q, index, strength, count, params, scratch):
         work = scratch.work
         sets = q.sets
         counts = q.counts
-        heads = ws.heads(work)
         front = ws.front(work)
-        aw = ws.angles(work)
         angles = params.angles
-        chosen = aw.chosen
+        chosen = ws.angles(work).chosen
         fx = front.x
         fy = front.y
         for e in range(count):
-            k = global_front_2d(sets, counts, index[e], heads, front)
-            choose_by_angle_xy(fx, fy, k, angles, aw)
+            k = global_front_2d(sets, counts, index[e], work)
+            choose_by_angle_xy(fx, fy, k, angles, work)
             for j in range(q_star.shape[0]):
                 q_star[j, 0] += strength[e] * fx[chosen[j]]
                 q_star[j, 1] += strength[e] * fy[chosen[j]]

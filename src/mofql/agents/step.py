@@ -43,13 +43,7 @@ def policy_output(x, grid, rule_actions, action_values, discrete, index, strengt
     controller_output(strength, count, choice, action_values, discrete, out)
 
 
-@njit(cache=True)
-def _fire_next(grid, x, firing):
-    return fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.next_index,
-                firing.next_strength)  # fmt: skip
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance(firing, n_next):
     """The next state's rules become the current ones."""
     firing.count[0] = n_next
@@ -64,44 +58,51 @@ def advance(firing, n_next):
 
 
 @njit(cache=True)
-def choose_and_output(state, count):
-    """Choose each of the first ``count`` fired rules' action, then write the output (2)."""
-    firing = state.firing
-    params = state.params
-    select_actions(state.q, firing, count, params, state.draws, state.scratch)
-    controller_output(firing.strength, count, firing.choice, params.action_values,
-                      params.discrete, state.out)  # fmt: skip
-
-
-@njit(cache=True)
 def mofql_begin(x, state):
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     grid = state.grid
     firing = state.firing
+    params = state.params
     n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
              firing.strength)  # fmt: skip
     firing.count[0] = n
-    choose_and_output(state, n)
+    select_actions(state.q, firing, n, params, state.draws, state.scratch)
+    controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
+                      state.out)  # fmt: skip
 
 
 @njit(cache=True)
 def mofql_step(x_next, reward, terminated, done, state):
-    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``."""
+    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``.
+
+    The bundles and their arrays are taken out of ``state`` once: in numba every read of a
+    bundle's field updates the reference counts of the arrays in it.
+    """
+    grid = state.grid
     q = state.q
     firing = state.firing
     params = state.params
     scratch = state.scratch
-    n_next = _fire_next(state.grid, x_next, firing)
+    index = firing.index
+    strength = firing.strength
+    choice = firing.choice
+    q_star = scratch.q_star
+    candidates = scratch.candidates
+    work = scratch.work
+    n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
+                  firing.next_index, firing.next_strength)  # fmt: skip
     if terminated:
-        scratch.q_star[:, :] = 0.0
+        q_star[:, :] = 0.0
     else:
         global_q_star(q, firing.next_index, firing.next_strength, n_next, params, scratch)
     for e in range(firing.count[0]):
-        update_rule(q, firing.index[e], firing.choice[e], firing.strength[e], reward,
-                    scratch.q_star, params, scratch.candidates, scratch.work)  # fmt: skip
+        update_rule(q, index[e], choice[e], strength[e], reward, q_star, params, candidates,
+                    work)  # fmt: skip
     advance(firing, n_next)
     if not done:
-        choose_and_output(state, n_next)
+        select_actions(q, firing, n_next, params, state.draws, scratch)
+        controller_output(strength, n_next, choice, params.action_values, params.discrete,
+                          state.out)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------
@@ -110,41 +111,45 @@ def mofql_step(x_next, reward, terminated, done, state):
 
 
 @njit(cache=True)
-def fql_choose_and_output(state, count):
-    firing = state.firing
-    params = state.params
-    fql_select(state.q, firing, count, params, state.draws, state.scratch)
-    controller_output(firing.strength, count, firing.choice, params.action_values,
-                      params.discrete, state.out)  # fmt: skip
-
-
-@njit(cache=True)
 def fql_begin(x, state):
     """Start an FQL episode at state ``x``."""
     grid = state.grid
     firing = state.firing
+    params = state.params
     n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
              firing.strength)  # fmt: skip
     firing.count[0] = n
-    fql_choose_and_output(state, n)
+    fql_select(state.q, firing, n, params, state.draws, state.scratch)
+    controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
+                      state.out)  # fmt: skip
 
 
 @njit(cache=True)
 def fql_step(x_next, reward, terminated, done, state):
     """One FQL step: TD (9) with Q_t (7) and Q*_t (8), update (10)."""
+    grid = state.grid
     q = state.q
     firing = state.firing
+    params = state.params
+    index = firing.index
+    strength = firing.strength
+    choice = firing.choice
+    next_index = firing.next_index
+    next_strength = firing.next_strength
     q_t = 0.0
     for e in range(firing.count[0]):
-        q_t += firing.strength[e] * q[firing.index[e], firing.choice[e]]
-    n_next = _fire_next(state.grid, x_next, firing)
+        q_t += strength[e] * q[index[e], choice[e]]
+    n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides, next_index,
+                  next_strength)  # fmt: skip
     q_star = 0.0
     if not terminated:
         for e in range(n_next):
-            q_star += firing.next_strength[e] * q[firing.next_index[e]].max()
-    td_error = reward + state.params.gamma * q_star - q_t
+            q_star += next_strength[e] * q[next_index[e]].max()
+    td_error = reward + params.gamma * q_star - q_t
     for e in range(firing.count[0]):
-        q[firing.index[e], firing.choice[e]] += state.params.alpha * td_error * firing.strength[e]
+        q[index[e], choice[e]] += params.alpha * td_error * strength[e]
     advance(firing, n_next)
     if not done:
-        fql_choose_and_output(state, n_next)
+        fql_select(q, firing, n_next, params, state.draws, state.scratch)
+        controller_output(strength, n_next, choice, params.action_values, params.discrete,
+                          state.out)  # fmt: skip

@@ -46,7 +46,7 @@ PATH_GROUPED = 1  # the candidates came sorted, in groups: grouped pruning
 PATH_MERGED = 2  # the clusters overlap: the H sorted runs were merged
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sorted_targets_xy(reward, gamma, q_star, targets):
     """The TD targets r + gamma Q*_j into ``targets.x``, ``targets.y``, and ``targets.tag``
     ordering them by ascending objective 1 (an insertion sort: H is small)."""
@@ -133,11 +133,12 @@ def candidates_front_xy(work, m, in_order, n_runs):
 
 
 @njit(cache=True)
-def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, targets, star, front):
+def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
     """The edges of the row-wise candidates' clusters, when pruning them is the update.
 
     For a sorted 2-D set ``q[:c]``: if the conditions below hold, the update's result is
-    :func:`prune_xy` of the 2c edges this writes to ``front``, in order, and their count is
+    :func:`prune_xy` of the 2c edges this writes to ``ws.front(work)``, in order, and their
+    count is
     returned, without writing the H x c candidates; otherwise -1 (nothing is decided, the
     caller does the full update).
 
@@ -154,6 +155,9 @@ def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, targets, star, fr
     h = q_star.shape[0]
     if k_max < 2 or h < 3 or 2 * c < k_max:
         return -1
+    targets = ws.targets(work)
+    star = ws.star(work)
+    front = ws.front(work)
     sorted_targets_xy(reward, gamma, q_star, targets)
     tx = targets.x
     ty = targets.y
@@ -220,23 +224,22 @@ def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
     The kept vectors are rows of ``ws.front(work)``, linked by ``ws.prune(work).nxt`` from 0;
     their count is returned; -1 if the shortcut does not apply.
     """
-    front = ws.front(work)
-    m = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, ws.targets(work),
-                         ws.star(work), front)  # fmt: skip
+    m = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work)
     if m < 0:
         return -1
-    return prune_xy(front.x, front.y, m, k_max, ws.prune(work))
+    front = ws.front(work)
+    return prune_xy(front.x, front.y, m, k_max, work)
 
 
 @njit(cache=True, inline="always")
-def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work):
-    """Stage 1 of the fast path: the update's front before pruning, in ``ws.front(work)``.
+def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work, front):
+    """Stage 1 of the fast path: the update's front before pruning, in ``front`` (the
+    workspace's :func:`~mofql.pareto.workspace.front` view).
 
     Returns its size and the path that made it: the clusters' edges (:data:`PATH_EDGES`), the
     candidates written in order (:data:`PATH_GROUPED`) or merged (:data:`PATH_MERGED`).
     """
-    k = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, ws.targets(work),
-                         ws.star(work), ws.front(work))  # fmt: skip
+    k = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work)
     if k >= 0:
         return k, PATH_EDGES
     m, in_order = row_candidates_xy(q, c, reward, gamma, step, q_star, work)
@@ -245,22 +248,20 @@ def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work):
 
 
 @njit(cache=True, inline="always")
-def prune_row_front_2d(k, path, k_max, work):
+def prune_row_front_2d(k, path, k_max, work, front):
     """Stage 2: prune the front of :func:`row_front_2d` to ``k_max`` by crowding distance; the
     kept rows are linked by ``ws.prune(work).nxt`` from row 0. Returns their count."""
-    f = ws.front(work)
     if path == PATH_GROUPED:
-        return prune_grouped_xy(f.x, f.y, f.tag, k, k_max, work)
-    return prune_xy(f.x, f.y, k, k_max, ws.prune(work))
+        return prune_grouped_xy(front.x, front.y, front.tag, k, k_max, work)
+    return prune_xy(front.x, front.y, k, k_max, work)
 
 
 @njit(cache=True, inline="always")
-def store_kept_2d(q, kept, work):
-    """Stage 3: write the kept rows of ``ws.front(work)`` into the set ``q`` (rows [0, kept))."""
-    front = ws.front(work)
+def store_kept_2d(q, kept, front, nxt):
+    """Stage 3: write the ``kept`` rows of ``front`` linked by ``nxt`` from row 0 into the set
+    ``q`` (rows [0, kept))."""
     fx = front.x
     fy = front.y
-    nxt = ws.prune(work).nxt
     i = 0
     for t in range(kept):
         q[t, 0] = fx[i]
@@ -303,7 +304,7 @@ def keep_mask(pruning, front, k_max):
     return prune_mask(front, k_max)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def update_rule(q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
     to K_max (``q`` a :class:`~mofql.agents.state.QTable`)."""
@@ -314,9 +315,11 @@ def update_rule(q, rule, action, phi, reward, q_star, params, candidates, work):
     s = q.sets[rule, action]
     k_max = params.k_max
     if n == 2 and params.pairing == PAIR_ROW and params.pruning == PRUNE_CROWDING:
-        k, path = row_front_2d(s, c, reward, gamma, step, q_star, k_max, work)
-        kept = prune_row_front_2d(k, path, k_max, work)
-        store_kept_2d(s, kept, work)
+        # The views are taken once per update (each take costs reference-count updates).
+        front = ws.front(work)
+        k, path = row_front_2d(s, c, reward, gamma, step, q_star, k_max, work, front)
+        kept = prune_row_front_2d(k, path, k_max, work, front)
+        store_kept_2d(s, kept, front, ws.prune_next(work))
         q.counts[rule, action] = kept
         return
     m = pair_candidates(s, c, reward, gamma, step, q_star, params.pairing, candidates)

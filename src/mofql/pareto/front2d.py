@@ -212,20 +212,21 @@ def sorted_front_xy(work, m, n_runs):
 
 
 @njit(cache=True)
-def global_front_2d(sets, counts, rule, heads, front):
-    """G*_l of (20) for two objectives, into the :class:`~mofql.pareto.workspace.Rows`
-    ``front``; returns its size.
+def global_front_2d(sets, counts, rule, work):
+    """G*_l of (20) for two objectives, into ``ws.front(work)``; returns its size.
 
     The rule's sets are each sorted already, so their union is swept from the largest
     objective 1 down by always taking the largest of the sets' heads (of equal objective 1 the
     larger objective 2, then the lower action), keeping a vector when it beats every
     objective 2 kept so far. A set's head is moved past everything the kept front dominates at
-    once. The owners (``front.tag``) are the lowest actions holding each vector, as in
+    once. The owners (``ws.front(work).tag``) are the lowest actions holding each vector, as in
     :func:`mofql.agents.qtable.rule_global_set`. ``sets`` and ``counts`` are the Q-table's
-    (:class:`~mofql.agents.state.QTable`); ``heads`` is the workspace's view of that name.
+    (:class:`~mofql.agents.state.QTable`).
     """
     q_sets = sets
     n_act = counts.shape[1]
+    heads = ws.heads(work)
+    front = ws.front(work)
     head_x = heads.x
     head_y = heads.y
     at = heads.tag
@@ -275,11 +276,11 @@ def _unit_angle(x, y, lo_x, spread_x, lo_y, spread_y):
 
 
 @njit(cache=True)
-def choose_by_angle_xy(fx, fy, k, angles, aw):
+def choose_by_angle_xy(fx, fy, k, angles, work):
     """:func:`choose_by_angle` for a sorted 2-D non-dominated set in rows [0, k) of fx, fy.
 
-    ``aw`` is the workspace's :func:`~mofql.pareto.workspace.angles` view; the chosen rows go to
-    ``aw.chosen``.
+    Works in the workspace's :func:`~mofql.pareto.workspace.angles` views; the chosen rows go
+    to ``angles(work).chosen``.
 
     Along such a set the normalised angle falls from pi/2 to 0, so each direction's nearest
     row is found by bisection, computing angles only where they are looked at; the rows around
@@ -290,6 +291,7 @@ def choose_by_angle_xy(fx, fy, k, angles, aw):
     cost more than the arithmetic.)
     """
     h = angles.shape[0]
+    aw = ws.angles(work)
     chosen = aw.chosen
     if k == 1:
         for j in range(h):

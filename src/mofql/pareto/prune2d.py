@@ -4,8 +4,8 @@ docs/paper-notes.md, Conventions), on sets in structure-of-arrays form.
 The same rows as :func:`mofql.pareto.crowding.prune_mask` keeps, tie for tie, by faster routes:
 replaying the removals with block minima, one local pass and a selection, or pruning only the
 edges of the clusters the learning step's candidates come in. The kept rows are returned as
-the linked list ``pw.nxt`` from row 0, ``pw`` being the workspace's
-:func:`~mofql.pareto.workspace.prune` view.
+the linked list ``prune(work).nxt`` from row 0, in the workspace's
+:func:`~mofql.pareto.workspace.prune` views.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def _rth_largest(v, lo, hi, r, buf):
 
 
 @njit(cache=True)
-def _prune_blocks_xy(x, y, m, k_max, pw):
+def _prune_blocks_xy(x, y, m, k_max, work):
     """:func:`prune_xy` by removing the global minimum each time (for k_max >= 2 < m).
 
     Distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum. A removal only
@@ -74,6 +74,7 @@ def _prune_blocks_xy(x, y, m, k_max, pw):
     neighbour was the block's minimum. Costs about a block scan per removal: cheaper than the
     local pass when few rows go.
     """
+    pw = ws.prune(work)
     prev = pw.prev
     nxt = pw.nxt
     for i in range(m):
@@ -117,7 +118,7 @@ def _prune_blocks_xy(x, y, m, k_max, pw):
 
 
 @njit(cache=True)
-def _prune_local_xy(x, y, m, k_max, pw):
+def _prune_local_xy(x, y, m, k_max, work):
     """:func:`prune_xy` (for k_max >= 2 < m) without replaying the removals in their order:
 
     - Order rows by the key (distance, then the later row first). A removal raises only its
@@ -132,6 +133,7 @@ def _prune_local_xy(x, y, m, k_max, pw):
     - The global order would remove rows by increasing key, so the kept rows are the two ends
       and the ``k_max - 2`` interior rows of largest key.
     """
+    pw = ws.prune(work)
     prev = pw.prev
     nxt = pw.nxt
     dist = pw.dist
@@ -197,7 +199,7 @@ def _prune_local_xy(x, y, m, k_max, pw):
 
 
 @njit(cache=True, inline="always")
-def prune_xy(x, y, m, k_max, pw):
+def prune_xy(x, y, m, k_max, work):
     """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
 
     The same rows as :func:`prune_mask` keeps: the most crowded row goes first, of equal
@@ -205,11 +207,11 @@ def prune_xy(x, y, m, k_max, pw):
     global order (:func:`_prune_blocks_xy`, a block scan per removal) when few rows go, and
     one local pass over all rows (:func:`_prune_local_xy`) when most do.
 
-    ``pw`` is the workspace's :func:`~mofql.pareto.workspace.prune` view. The kept rows are
-    left as the linked list ``pw.nxt`` from row 0 (ends at ``m``);
+    Works in the workspace's :func:`~mofql.pareto.workspace.prune` views. The kept rows are
+    left as the linked list ``prune(work).nxt`` from row 0 (ends at ``m``);
     returns their count.
     """
-    nxt = pw.nxt
+    nxt = ws.prune_next(work)
     if m <= k_max:
         for i in range(m):
             nxt[i] = i + 1
@@ -219,8 +221,8 @@ def prune_xy(x, y, m, k_max, pw):
         nxt[0] = m
         return 1
     if 2 * (m - k_max) <= m + 20:
-        return _prune_blocks_xy(x, y, m, k_max, pw)
-    return _prune_local_xy(x, y, m, k_max, pw)
+        return _prune_blocks_xy(x, y, m, k_max, work)
+    return _prune_local_xy(x, y, m, k_max, work)
 
 
 @njit(cache=True)
@@ -238,9 +240,8 @@ def prune_grouped_xy(x, y, group, m, k_max, work):
     output as :func:`prune_xy` (the kept rows as the linked list ``ws.prune(work).nxt`` from
     row 0). The edges go to ``ws.edges(work)``, so ``x`` and ``y`` must be other arrays.
     """
-    pw = ws.prune(work)
     if m <= k_max or k_max < 2:
-        return prune_xy(x, y, m, k_max, pw)
+        return prune_xy(x, y, m, k_max, work)
     spread_x = x[m - 1] - x[0]
     spread_y = y[0] - y[m - 1]
     # One scan: the groups' widths and gaps, and their edge rows, in order, into ws.edges(work)
@@ -272,10 +273,10 @@ def prune_grouped_xy(x, y, group, m, k_max, work):
             narrowest = min(narrowest, crowding_xy(x, y, stop - 1, stop, spread_x, spread_y))
         start = stop
     if n_edges == m or n_edges < k_max or not widest < narrowest:
-        return prune_xy(x, y, m, k_max, pw)
-    kept = prune_xy(ex, ey, n_edges, k_max, pw)
+        return prune_xy(x, y, m, k_max, work)
+    kept = prune_xy(ex, ey, n_edges, k_max, work)
     # Relink the kept edges by their rows (collected first: the list is rewritten in place).
-    nxt = pw.nxt
+    nxt = ws.prune_next(work)
     kept_rows = ws.kept_rows(work)
     i = 0
     for t in range(kept):
@@ -297,15 +298,14 @@ def prune_sorted_2d(points, m, k_max, keep):
     """
     work = new_workspace(m)
     front = ws.front(work)
-    pw = ws.prune(work)
     x = front.x
     y = front.y
     for i in range(m):
         x[i] = points[i, 0]
         y[i] = points[i, 1]
         keep[i] = False
-    kept = prune_xy(x, y, m, k_max, pw)
-    nxt = pw.nxt
+    kept = prune_xy(x, y, m, k_max, work)
+    nxt = ws.prune_next(work)
     i = 0
     for _ in range(kept):
         keep[i] = True

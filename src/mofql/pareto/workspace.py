@@ -4,8 +4,8 @@ The learning step updates and reads sorted two-objective sets thousands of times
 it works in memory allocated once per agent: a :class:`Workspace`. Every view of it has one
 meaning and its own memory (no two meanings share a row), so the result of a kernel never
 depends on which kernel ran before it. The kernels take the workspace whole and ask for the
-views they use by name (:func:`front`, :func:`prune`, ...): a view costs nothing, while
-passing thirty separate arrays to every call would cost numba a reference-count update each.
+views they use by name (:func:`front`, :func:`prune`, ...), once per call: passing the
+workspace costs numba two reference-count updates, passing its thirty views thirty.
 
 Sets in it are held in structure-of-arrays form, :class:`Rows`: objective 1 in ``x``,
 objective 2 in ``y`` and one integer per row in ``tag``, so that merging and pruning move
@@ -115,6 +115,12 @@ def prune(w):
     """The pruning's views (:class:`PruneWork`)."""
     return PruneWork(w.ints[_PREV], w.ints[_NXT], w.floats[_DIST], w.floats[_BLOCK_MIN],
                      w.ints[_BLOCK_AT], w.floats[_SELECT])  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def prune_next(w):
+    """The pruning's list of kept rows alone (``prune(w).nxt``, without the other views)."""
+    return w.ints[_NXT]
 
 
 @njit(cache=True, inline="always")
