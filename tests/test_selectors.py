@@ -1,15 +1,17 @@
 """Each selection rule on a hand-made rule with a known answer, through the agent's real step.
 
 One rule (a single crisp state) with four actions whose Q-sets are chosen so that the rules
-disagree. The union of the sets is {(0, 9), (1, 8), (2, 7)} (action 0), {(9, 5)} (action 1),
-{(3, 3)} (action 2) and {(5, 6)} (action 3); its non-dominated part is everything but (3, 3).
-So, by hand:
+disagree. The sets are {(0, 9), (1, 8), (2, 7)} (action 0), {(7, 5.5), (9, 5)} (action 1),
+{(3, 3)} (action 2) and {(5, 6)} (action 3); the non-dominated part of their union is
+everything but (3, 3). (The largest objective 1 is the last row of a set with two rows, so that
+reading the wrong end of a sorted set changes the reference point.) So, by hand:
 
-- cardinality: action 0 has 3 vectors in ND(union), actions 1 and 3 one each, action 2 none:
+- cardinality: action 0 has 3 vectors in ND(union), action 1 two, action 3 one, action 2 none:
   the greedy choice is action 0;
 - pareto: uniform among the actions with a vector in ND(union): 0, 1 and 3, never 2;
 - hypervolume, with the per-rule reference lo - 0.1 (hi - lo) = (-0.9, 2.4) (lo = (0, 3),
-  hi = (9, 9)): HV = 16.14, 25.74, 2.34 and 21.24, so epsilon-greedy on it picks action 1;
+  hi = (9, 9)): HV = 16.14, 29.69 (25.74 + 7.9 x 0.5), 2.34 and 21.24, so epsilon-greedy on
+  it picks action 1;
 - the hypervolume softmax draws by (18)-(19) of those four volumes.
 """
 
@@ -23,8 +25,8 @@ from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
 from mofql.agents.update import PAIRING_RULES
 from toy_envs import ChoiceEnv
 
-SETS = [[(0.0, 9.0), (1.0, 8.0), (2.0, 7.0)], [(9.0, 5.0)], [(3.0, 3.0)], [(5.0, 6.0)]]
-HV = np.array([16.14, 25.74, 2.34, 21.24])  # by hand, in the module docstring
+SETS = [[(0.0, 9.0), (1.0, 8.0), (2.0, 7.0)], [(7.0, 5.5), (9.0, 5.0)], [(3.0, 3.0)], [(5.0, 6.0)]]
+HV = np.array([16.14, 29.69, 2.34, 21.24])  # by hand, in the module docstring
 
 
 def agent_with_sets(selector: str, **config: object) -> MOFQL:

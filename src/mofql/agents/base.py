@@ -118,7 +118,7 @@ class FuzzyAgent:
 
     Sets up the rule base from the observation space and the action set from the action space,
     seeds everything from one seed, and runs episodes: Python steps the environment, and one
-    compiled call per step does the learning (see :mod:`mofql.agents.kernels`).
+    compiled call per step does the learning (see :mod:`mofql.agents.step`).
     """
 
     kind: ClassVar[str] = ""
