@@ -212,6 +212,22 @@ def test_learning_rate_schedule() -> None:
     assert cfg.alpha(1999) == pytest.approx(1e-4)
     assert cfg.alpha(999.5) == pytest.approx(1e-3)  # type: ignore[arg-type]
     assert MOFQLConfig(epochs=1).alpha(0) == 0.01
+    constant = MOFQLConfig(epochs=2000, step_size="constant", alpha_0=0.3, alpha_end=0.01)
+    assert [constant.alpha(e) for e in (0, 1000, 1999)] == [0.3, 0.3, 0.3]
+    assert FQLConfig(step_size="constant", alpha_0=0.2).alpha(500) == 0.2
+    with pytest.raises(ValueError, match="step_size must be one of geometric, constant"):
+        MOFQLConfig(step_size="cosine")
+
+
+def test_a_constant_step_size_is_what_learning_uses() -> None:
+    # One epoch of the two-state chain at alpha 0.5 after 50 epochs: the agent's alpha is
+    # alpha_0 whatever the epoch (the geometric schedule would be at 0.5 * 0.1^(50/99)).
+    cfg = MOFQLConfig(epochs=100, alpha_0=0.5, alpha_end=0.05, step_size="constant", H=2)
+    agent = MOFQL(ChainEnv(), cfg, seed=0)
+    history = agent.learn(51)
+    assert set(history.alpha) == {0.5}
+    geometric = MOFQL(ChainEnv(), MOFQLConfig(epochs=100, alpha_0=0.5, alpha_end=0.05, H=2))
+    assert geometric.learn(51).alpha[50] == pytest.approx(0.5 * 0.1 ** (50 / 99))
 
 
 def test_save_load_round_trip(tmp_path: Path) -> None:

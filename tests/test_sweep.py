@@ -57,6 +57,25 @@ def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path) -> None:
     assert "10 of 10 runs" in text
 
 
+def test_a_new_config_field_at_its_default_leaves_the_plan_digest_as_it_was() -> None:
+    # step_size came after the first plans: at its default it is left out of the digest, so
+    # plans (and the committed archive) keep their digests; set otherwise it is a new plan.
+    from mofql.experiments.sweep import DIGEST_FIELDS_V1, digest_config, plan_digest
+
+    plan = load_sweep(SMOKE)
+    config = plan["runs"][0]["config"]
+    assert "step_size" in config and "step_size" not in DIGEST_FIELDS_V1
+    assert "step_size" not in digest_config(config)
+    assert set(digest_config(config)) == DIGEST_FIELDS_V1
+    old_style = [{**run, "config": {k: run["config"][k] for k in DIGEST_FIELDS_V1}}
+                 for run in plan["runs"]]  # fmt: skip
+    assert plan_digest(old_style) == plan["digest"]
+    changed = [{**run, "config": {**run["config"], "step_size": "constant"}}
+               for run in plan["runs"]]  # fmt: skip
+    assert plan_digest(changed) != plan["digest"]
+    assert digest_config({**config, "step_size": "constant"})["step_size"] == "constant"
+
+
 def test_report_reference_and_dominance_rules() -> None:
     import numpy as np
 

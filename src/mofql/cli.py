@@ -12,7 +12,7 @@ import numpy as np
 
 from mofql import pareto, selection
 from mofql._version import __version__
-from mofql.agents.config import PAIRINGS, SELECTORS, MOFQLConfig
+from mofql.agents.config import PAIRINGS, SELECTORS, STEP_SIZES, MOFQLConfig
 
 
 class _Parser(argparse.ArgumentParser):
@@ -119,6 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="TD pairing: " + ", ".join(PAIRINGS) + f" ({d.pairing})",
     )
     train.add_argument(
+        "--step-size",
+        default=d.step_size,
+        help="learning-rate schedule: " + ", ".join(STEP_SIZES) + f" ({d.step_size})",
+    )
+    train.add_argument(
         "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
     )
     train.add_argument(
@@ -195,6 +200,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             epochs=args.epochs,
             selector=args.selector,
             pairing=args.pairing,
+            step_size=args.step_size,
         )
         if args.seed < 0:
             raise ValueError(f"seed must be >= 0, got {args.seed}")

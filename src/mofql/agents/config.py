@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -56,6 +57,20 @@ def learning_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> 
     return float(alpha_0 * (alpha_end / alpha_0) ** (epoch / (epochs - 1)))
 
 
+def constant_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> float:
+    """alpha_0 in every epoch (alpha_end is not used)."""
+    return float(alpha_0)
+
+
+#: Step-size schedules: name (``step_size`` of the configs) -> the learning rate of an epoch,
+#: as a function of (alpha_0, alpha_end, epochs, epoch). To add one, write the function and
+#: name it here.
+STEP_SIZES: dict[str, Callable[[float, float, int, int], float]] = {
+    "geometric": learning_rate,
+    "constant": constant_rate,
+}
+
+
 class _ConfigIO:
     """``to_dict`` / ``from_dict`` for the config dataclasses (JSON-ready, unknown keys refused)."""
 
@@ -88,6 +103,8 @@ class MOFQLConfig(_ConfigIO):
         K_max: most Q-vectors kept per rule and action, >= 1.
         alpha_0, alpha_end: the learning rate decays geometrically from alpha_0 in the first
             epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
+        step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
+            (the paper's decay, above) or "constant" (alpha_0 throughout).
         epochs: number of episodes, >= 1.
         selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
             "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
@@ -126,6 +143,7 @@ class MOFQLConfig(_ConfigIO):
     n_policies: int = 10
     policy_angle_max: float | None = None
     policy_partitions: int = 3
+    step_size: str = "geometric"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -150,10 +168,12 @@ class MOFQLConfig(_ConfigIO):
         if self.policy_angle_max is not None:
             _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
         _check_int("policy_partitions", self.policy_partitions, 1)
+        _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
 
     def alpha(self, epoch: int) -> float:
-        """The learning rate of epoch ``epoch`` (0-based): alpha_0 (alpha_end/alpha_0)^(e/(E-1))."""
-        return learning_rate(self.alpha_0, self.alpha_end, self.epochs, epoch)
+        """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the
+        paper's: alpha_0 (alpha_end/alpha_0)^(e/(E-1)))."""
+        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
 
 
 @dataclass(frozen=True)
@@ -165,6 +185,7 @@ class FQLConfig(_ConfigIO):
         tau: inverse temperature of the softmax (4) over the rule's q-values, >= 0.
         selector: "softmax" (4) or "epsilon-greedy" (5).
         epsilon: exploration rate of epsilon-greedy, in [0, 1].
+        step_size: the learning rate's schedule, as in :class:`MOFQLConfig`.
     """
 
     gamma: float = 0.8
@@ -176,11 +197,13 @@ class FQLConfig(_ConfigIO):
     epsilon: float = 0.1
     n_memberships: int = 5
     n_actions: int = 5
+    step_size: str = "geometric"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
         _check_real("tau", self.tau, 0.0, math.inf)
         _check_learning_rates(self.alpha_0, self.alpha_end)
+        _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
         _check_int("epochs", self.epochs, 1)
         _check_choice("selector", self.selector, FQL_SELECTORS)
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
@@ -189,4 +212,4 @@ class FQLConfig(_ConfigIO):
 
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch``, as in :meth:`MOFQLConfig.alpha`."""
-        return learning_rate(self.alpha_0, self.alpha_end, self.epochs, epoch)
+        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)

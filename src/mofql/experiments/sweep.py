@@ -50,6 +50,14 @@ from mofql.agents import MOFQLConfig
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
+# The MOFQLConfig fields of the first plans. A field added since enters a run's digest only when
+# it differs from its default, so that a new option whose default keeps the old behaviour leaves
+# every earlier plan's digest, and so the resuming of its sweeps and archives, as it was.
+DIGEST_FIELDS_V1 = frozenset(
+    ["gamma", "tau", "H", "K_max", "alpha_0", "alpha_end", "epochs", "selector", "epsilon",
+     "pairing", "selection_ref", "n_memberships", "n_actions", "n_policies", "policy_angle_max",
+     "policy_partitions"]
+)  # fmt: skip
 SUMMARY_COLUMNS = [
     "run",
     "status",
@@ -172,8 +180,22 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
                 }
             )
     plan = {"root_seed": root_seed, "seeds": seeds, "runs": runs}
-    plan["digest"] = hashlib.sha256(json.dumps(runs, sort_keys=True).encode()).hexdigest()[:16]
+    plan["digest"] = plan_digest(runs)
     return plan
+
+
+def digest_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The part of a run's config that its plan's digest covers (see DIGEST_FIELDS_V1)."""
+    defaults = MOFQLConfig().to_dict()
+    return {
+        k: v for k, v in config.items() if k in DIGEST_FIELDS_V1 or v != defaults.get(k, object())
+    }
+
+
+def plan_digest(runs: list[dict[str, Any]]) -> str:
+    """A plan's identity: a hash of its runs, each with :func:`digest_config` of its config."""
+    keyed = [{**run, "config": digest_config(run["config"])} for run in runs]
+    return hashlib.sha256(json.dumps(keyed, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def run_one(spec: dict[str, Any], runs_dir: str) -> dict[str, Any]:
