@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -118,6 +119,24 @@ def test_learns_the_front_of_a_choice_including_its_concave_point() -> None:
     np.testing.assert_allclose(ev.returns, [[1, 0], [0.4, 0.4], [0, 1]], atol=1e-9)
     assert ev.on_front.all()
     assert ev.hypervolume == pytest.approx(pareto.hypervolume(env.rewards, [0, 0]))
+
+
+def test_weighted_sum_extraction_misses_the_concave_point_the_angle_rule_finds() -> None:
+    # The same learned sets read out two ways: the angle rule of (21) picks (0.4, 0.4) at 45
+    # degrees; the weighted sum of the normalised vectors ties (1, 0) and (0, 1) there (0.707
+    # each, against 0.566) and takes the lower index of the sorted G*, (0, 1).
+    cfg = MOFQLConfig(tau=0.0, alpha_0=0.3, alpha_end=0.3, epochs=300, H=3, n_policies=3)
+    angle = MOFQL(ChoiceEnv(), cfg, seed=1)
+    angle.learn()
+    linear = MOFQL(ChoiceEnv(), dataclasses.replace(cfg, extraction="weighted-sum"), seed=1)
+    linear.learn()
+    np.testing.assert_array_equal(angle.q_sets, linear.q_sets)  # extraction changes no learning
+    np.testing.assert_allclose(angle.evaluate(ref=[0, 0]).returns, [[1, 0], [0.4, 0.4], [0, 1]],
+                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(linear.evaluate(ref=[0, 0]).returns, [[1, 0], [0, 1], [0, 1]],
+                               atol=1e-9)  # fmt: skip
+    with pytest.raises(ValueError, match="extraction must be one of angle, weighted-sum"):
+        MOFQLConfig(extraction="nearest")
 
 
 def test_weighted_sums_miss_the_concave_point() -> None:

@@ -638,3 +638,26 @@ def test_3d_hypervolume_is_the_dimension_sweep_to_the_bit(points: np.ndarray) ->
     # sums must be the same, in the same order.
     ref = np.array([-5.0, -5.0, -5.0])
     assert pareto.hypervolume(points, ref) == _sweep_reference_3d(points, ref)
+
+
+@given(mixed_point_sets(min_rows=1, max_rows=30, min_obj=2, max_obj=4), st.data())
+def test_weighted_sum_extraction_takes_the_first_largest_normalised_sum(
+    points: np.ndarray, data: st.DataObject
+) -> None:
+    from mofql.pareto.directions import ANGLE_TIE, choose_by_weighted_sum
+
+    n = points.shape[1]
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    spread = np.where(hi > lo, hi - lo, 1.0)
+    unit = np.where(hi > lo, (points - lo) / spread, 0.0)
+    if n == 2:
+        angles = np.array(data.draw(st.lists(st.floats(0, math.pi / 2), min_size=1, max_size=5)))
+        weights = np.c_[np.cos(angles), np.sin(angles)]
+    else:
+        weights = pareto.simplex_lattice(n, 2)
+        angles = np.zeros(len(weights))
+    chosen = choose_by_weighted_sum(np.ascontiguousarray(points), angles, weights)
+    for j, i in enumerate(chosen):
+        sums = unit @ weights[j]
+        assert sums[i] >= sums.max() - 1e-12
+        assert not np.any(sums[:i] >= sums.max() - ANGLE_TIE)  # the first of the ties

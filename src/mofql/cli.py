@@ -13,6 +13,7 @@ import numpy as np
 from mofql import pareto, selection
 from mofql._version import __version__
 from mofql.agents.config import PAIRINGS, SELECTORS, STEP_SIZES, MOFQLConfig
+from mofql.agents.policy import EXTRACTIONS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -124,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="learning-rate schedule: " + ", ".join(STEP_SIZES) + f" ({d.step_size})",
     )
     train.add_argument(
+        "--extraction",
+        default=d.extraction,
+        help="how policies are read out: " + ", ".join(EXTRACTIONS) + f" ({d.extraction})",
+    )
+    train.add_argument(
         "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
     )
     train.add_argument(
@@ -201,6 +207,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             selector=args.selector,
             pairing=args.pairing,
             step_size=args.step_size,
+            extraction=args.extraction,
         )
         if args.seed < 0:
             raise ValueError(f"seed must be >= 0, got {args.seed}")

@@ -7,6 +7,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from mofql.agents.policy import EXTRACTIONS
 from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
 from mofql.agents.update import PAIRING_RULES
 
@@ -105,6 +106,9 @@ class MOFQLConfig(_ConfigIO):
             epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
         step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
             (the paper's decay, above) or "constant" (alpha_0 throughout).
+        extraction: how the global policies are read out of the rules, a name of
+            :data:`mofql.agents.policy.EXTRACTIONS`: "angle" (the paper's direction choice) or
+            "weighted-sum" (linear scalarisation of each rule's normalised G*_l).
         epochs: number of episodes, >= 1.
         selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
             "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
@@ -144,6 +148,7 @@ class MOFQLConfig(_ConfigIO):
     policy_angle_max: float | None = None
     policy_partitions: int = 3
     step_size: str = "geometric"
+    extraction: str = "angle"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -169,6 +174,7 @@ class MOFQLConfig(_ConfigIO):
             _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
         _check_int("policy_partitions", self.policy_partitions, 1)
         _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
+        _check_choice("extraction", self.extraction, tuple(EXTRACTIONS))
 
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the

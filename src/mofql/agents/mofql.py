@@ -15,6 +15,7 @@ from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.policy import (
+    EXTRACTIONS,
     Evaluation,
     FuzzyPolicy,
     default_angle_max,
@@ -28,7 +29,6 @@ from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
 from mofql.agents.update import PAIRING_RULES, PRUNE_CROWDING
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
-from mofql.pareto.directions import choose_directions
 from mofql.pareto.workspace import new_workspace
 
 
@@ -202,9 +202,9 @@ class MOFQL(FuzzyAgent):
     def global_policies(self, angles: Any = None, weights: Any = None) -> list[FuzzyPolicy]:
         """Extract one deterministic policy per direction (Section 4.5).
 
-        For each rule, the vector of G*_l chosen for the direction (as in the direction choice
-        of (21)) names the rule's action: the action whose Q-set holds it (the lowest one if
-        several do).
+        For each rule, the vector of G*_l chosen for the direction (by the config's
+        ``extraction`` method: the direction choice of (21) by default) names the rule's action:
+        the action whose Q-set holds it (the lowest one if several do).
 
         Args:
             angles: extraction angles in radians (two objectives); default the config's.
@@ -232,12 +232,13 @@ class MOFQL(FuzzyAgent):
                 raise ValueError(f"weights must be non-negative with {self.n_objectives} columns")
             if weights is not None:
                 labels = ["w=(" + ", ".join(f"{v:.2f}" for v in row) + ")" for row in w]
+        choose = EXTRACTIONS[self.config.extraction]
         rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
         for rule in range(self.rule_base.n_rules):
             front, owner = rule_global_set(
                 self.q_table, rule, self.scratch.union, self.scratch.owner
             )
-            chosen = choose_directions(front, a, w)
+            chosen = choose(front, a, w)
             rule_actions[:, rule] = owner[chosen]
         policies = [
             FuzzyPolicy(

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +17,18 @@ from mofql.agents.spaces import env_action, observation_vector, reward_space
 from mofql.envs import extraction_angle_max, has_fixed_start
 from mofql.fuzzy import RuleBase
 from mofql.pareto import hypervolume, nondominated_mask
+from mofql.pareto.directions import choose_by_weighted_sum, choose_directions
+
+#: Extraction methods (``MOFQLConfig.extraction``): name -> the rule that picks, for each
+#: direction, the vector of a rule's G*_l whose action the rule takes in that policy, as a
+#: compiled function of (G*_l, angles, weights) -> one row index per direction. "angle" is the
+#: paper's direction choice (21); "weighted-sum" the largest weighted sum of the normalised
+#: vectors (linear scalarisation: it cannot pick a vector below the convex hull). To add one,
+#: write the function and name it here.
+EXTRACTIONS: dict[str, Callable[[FloatArray, FloatArray, FloatArray], IntArray]] = {
+    "angle": choose_directions,
+    "weighted-sum": choose_by_weighted_sum,
+}
 
 # Evaluation episodes of environments with a random start use these seeds, independent of any
 # training seed.

@@ -150,6 +150,41 @@ def choose_by_weights(points, weights):
 
 
 @njit(cache=True)
+def choose_by_weighted_sum(points, angles, weights):
+    """For each weight vector, the index of the row of largest weighted sum, the rows scaled per
+    objective by their own min and max as in :func:`choose_by_angle`. Sums within ANGLE_TIE of
+    the largest tie (so that the rounding of cos and sin never decides), and ties go to the
+    lowest index.
+
+    With two objectives the weights are (cos a, sin a) of the ``angles``. Unlike the direction
+    choice, this never picks a vector below the convex hull of the set (linear scalarisation).
+    """
+    m, n = points.shape
+    unit = _normalise(points)
+    if n == 2:
+        w = np.empty((angles.shape[0], 2))
+        for j in range(angles.shape[0]):
+            w[j, 0] = math.cos(angles[j])
+            w[j, 1] = math.sin(angles[j])
+    else:
+        w = weights
+    chosen = np.empty(w.shape[0], dtype=np.int64)
+    values = np.empty(m)
+    for j in range(w.shape[0]):
+        for i in range(m):
+            value = 0.0
+            for d in range(n):
+                value += w[j, d] * unit[i, d]
+            values[i] = value
+        top = values.max()
+        for i in range(m):
+            if values[i] >= top - ANGLE_TIE:
+                chosen[j] = i
+                break
+    return chosen
+
+
+@njit(cache=True)
 def choose_directions(front, angles, weights):
     """Indices into ``front`` of the vector chosen for each direction (21)."""
     if front.shape[1] == 2:
