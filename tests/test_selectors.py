@@ -22,7 +22,7 @@ import pytest
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, normalize_hypervolumes, softmax
 from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
-from mofql.agents.update import PAIRING_RULES
+from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 from toy_envs import ChoiceEnv
 
 SETS = [[(0.0, 9.0), (1.0, 8.0), (2.0, 7.0)], [(7.0, 5.5), (9.0, 5.0)], [(3.0, 3.0)], [(5.0, 6.0)]]
@@ -31,7 +31,8 @@ HV = np.array([16.14, 29.69, 2.34, 21.24])  # by hand, in the module docstring
 
 def agent_with_sets(selector: str, **config: object) -> MOFQL:
     env = ChoiceEnv(rewards=[(1.0, 0.0), (0.0, 1.0), (0.4, 0.4), (0.2, 0.2)])
-    cfg = MOFQLConfig(selector=selector, K_max=3, H=3, **config)  # type: ignore[arg-type]
+    config = {"K_max": 3, "H": 3, **config}
+    cfg = MOFQLConfig(selector=selector, **config)  # type: ignore[arg-type]
     agent = MOFQL(env, cfg, seed=0)
     assert agent.rule_base.n_rules == 1 and agent.counts.shape == (1, 4)
     for a, rows in enumerate(SETS):
@@ -110,13 +111,16 @@ def test_hypervolume_softmax_draws_with_the_probabilities_of_18_and_19(tau: floa
 
 
 def test_the_tables_name_distinct_codes() -> None:
-    for table in (SELECTION_RULES, FQL_SELECTION_RULES, PAIRING_RULES):
+    for table in (SELECTION_RULES, FQL_SELECTION_RULES, PAIRING_RULES, PRUNING_RULES):
         assert len(set(table.values())) == len(table)
-    # The config accepts exactly the names of the tables.
-    for name in SELECTION_RULES:
-        assert MOFQLConfig(selector=name).selector == name
-    with pytest.raises(ValueError, match="selector must be one of"):
-        MOFQLConfig(selector="greedy")
+    # The config accepts exactly the names of the tables, and the step gets their codes.
+    for field, table in (("selector", SELECTION_RULES), ("pairing", PAIRING_RULES),
+                         ("pruning", PRUNING_RULES)):  # fmt: skip
+        for name, code in table.items():
+            agent = agent_with_sets(**{"selector": "pareto", field: name})  # type: ignore[arg-type]
+            assert getattr(agent.params(), field) == code
+        with pytest.raises(ValueError, match=f"{field} must be one of"):
+            MOFQLConfig(**{field: "no-such-rule"})  # type: ignore[arg-type]
 
 
 def fql_with_values(selector: str, values: list[float], **config: object) -> FQL:

@@ -9,11 +9,12 @@ from typing import Any
 
 from mofql.agents.policy import EXTRACTIONS
 from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
-from mofql.agents.update import PAIRING_RULES
+from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 
 # The rule names come from the tables beside the kernels that run them.
 SELECTORS = tuple(SELECTION_RULES)
 PAIRINGS = tuple(PAIRING_RULES)
+PRUNINGS = tuple(PRUNING_RULES)
 FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
 
 
@@ -106,6 +107,9 @@ class MOFQLConfig(_ConfigIO):
             epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
         step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
             (the paper's decay, above) or "constant" (alpha_0 throughout).
+        pruning: how a Q-set is cut to K_max vectors, a name of
+            :data:`mofql.agents.update.PRUNING_RULES`: "crowding" (the most crowded vector
+            goes first, NSGA-II's crowding distance), the only rule so far.
         extraction: how the global policies are read out of the rules, a name of
             :data:`mofql.agents.policy.EXTRACTIONS`: "angle" (the paper's direction choice) or
             "weighted-sum" (linear scalarisation of each rule's normalised G*_l).
@@ -149,6 +153,7 @@ class MOFQLConfig(_ConfigIO):
     policy_partitions: int = 3
     step_size: str = "geometric"
     extraction: str = "angle"
+    pruning: str = "crowding"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -175,6 +180,7 @@ class MOFQLConfig(_ConfigIO):
         _check_int("policy_partitions", self.policy_partitions, 1)
         _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
         _check_choice("extraction", self.extraction, tuple(EXTRACTIONS))
+        _check_choice("pruning", self.pruning, PRUNINGS)
 
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the

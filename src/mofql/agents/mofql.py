@@ -26,7 +26,7 @@ from mofql.agents.qtable import rule_global_set
 from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
-from mofql.agents.update import PAIRING_RULES, PRUNE_CROWDING
+from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
 from mofql.pareto.workspace import new_workspace
@@ -129,7 +129,7 @@ class MOFQL(FuzzyAgent):
             alpha=float(self.alpha),
             selector=SELECTION_RULES[cfg.selector],
             pairing=PAIRING_RULES[cfg.pairing],
-            pruning=PRUNE_CROWDING,
+            pruning=PRUNING_RULES[cfg.pruning],
             k_max=int(cfg.K_max),
             use_fixed_ref=cfg.selection_ref is not None,
             fixed_ref=self._fixed_ref,
