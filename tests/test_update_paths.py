@@ -71,7 +71,7 @@ def update_params(**given: object) -> MOFQLParams:
     """MOFQLParams for an update alone: what it reads is given, the rest is neutral."""
     fields: dict[str, object] = {
         "gamma": 0.0, "tau": 0.0, "epsilon": 0.0, "alpha": 1.0, "selector": 0,
-        "pairing": update.PAIR_ROW, "pruning": update.PRUNE_CROWDING, "k_max": 1,
+        "pairing": update.PAIR_ROW, "pruning": update.PRUNE_CROWDING, "targets": 0, "k_max": 1,
         "use_fixed_ref": False, "fixed_ref": np.zeros(2), "angles": np.zeros(1),
         "weights": np.zeros((1, 2)), "action_values": np.zeros((1, 1)), "discrete": False,
     }  # fmt: skip

@@ -84,3 +84,50 @@ class LineEnv(gym.Env[np.ndarray, np.ndarray]):
         self.x = new
         self.t += 1
         return np.array([self.x]), reward, False, self.t >= self.max_steps, {}
+
+
+class TreasureChain(gym.Env[int, int]):
+    """A corridor of cells, each with a treasure: at cell k action 0 takes treasure k (reward
+    (t_k, -1), the episode ends) and action 1 walks on (reward (0, -1)); at the last cell both
+    take its treasure. Deterministic, tabular, with a known front of one point per cell.
+
+    The default treasures with gamma = 0.9 make every cell's return non-dominated and the
+    second one, (1.8, -1.9), lie below the convex hull of the others (a concave front): no
+    weighted sum reaches it.
+    """
+
+    def __init__(self, treasures: Any = (1.0, 2.0, 4.0, 7.0, 8.0)) -> None:
+        self.treasures = np.asarray(treasures, dtype=np.float64)
+        n = len(self.treasures)
+        self.observation_space = spaces.Discrete(n)
+        self.action_space = spaces.Discrete(2)
+        self.reward_space = spaces.Box(-1.0, float(self.treasures.max()), shape=(2,))
+        self.fixed_start = True
+        self.cell = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.cell = 0
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        last = self.cell == len(self.treasures) - 1
+        if int(action) == 0 or last:
+            return self.cell, np.array([self.treasures[self.cell], -1.0]), True, False, {}
+        self.cell += 1
+        return self.cell, np.array([0.0, -1.0]), False, False, {}
+
+    def true_q_sets(self, gamma: float) -> dict[tuple[int, int], np.ndarray]:
+        """The exact Pareto Q-sets by set-valued value iteration from the last cell back."""
+        n = len(self.treasures)
+        q: dict[tuple[int, int], np.ndarray] = {}
+        v_next = np.zeros((0, 2))
+        for k in range(n - 1, -1, -1):
+            take = np.array([[self.treasures[k], -1.0]])
+            walk = take if k == n - 1 else np.array([0.0, -1.0]) + gamma * v_next
+            q[(k, 0)], q[(k, 1)] = take, walk
+            union = np.vstack([take, walk])
+            keep = [i for i, u in enumerate(union)
+                    if not any(np.all(w >= u) and np.any(w > u) for w in union)]  # fmt: skip
+            v_next = np.unique(union[keep], axis=0)
+        return q

@@ -12,7 +12,7 @@ import numpy as np
 
 from mofql import pareto, selection
 from mofql._version import __version__
-from mofql.agents.config import PAIRINGS, SELECTORS, STEP_SIZES, MOFQLConfig
+from mofql.agents.config import PAIRINGS, SELECTORS, STEP_SIZES, TARGETS, MOFQLConfig
 from mofql.agents.policy import EXTRACTIONS
 
 
@@ -125,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="learning-rate schedule: " + ", ".join(STEP_SIZES) + f" ({d.step_size})",
     )
     train.add_argument(
+        "--targets",
+        default=d.targets,
+        help="TD targets at the next state: " + ", ".join(TARGETS) + f" ({d.targets})",
+    )
+    train.add_argument(
         "--extraction",
         default=d.extraction,
         help="how policies are read out: " + ", ".join(EXTRACTIONS) + f" ({d.extraction})",
@@ -208,6 +213,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             pairing=args.pairing,
             step_size=args.step_size,
             extraction=args.extraction,
+            targets=args.targets,
         )
         if args.seed < 0:
             raise ValueError(f"seed must be >= 0, got {args.seed}")

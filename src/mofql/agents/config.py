@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from mofql.agents.policy import EXTRACTIONS
+from mofql.agents.qtable import TARGET_RULES
 from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
 from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 
@@ -15,6 +16,7 @@ from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 SELECTORS = tuple(SELECTION_RULES)
 PAIRINGS = tuple(PAIRING_RULES)
 PRUNINGS = tuple(PRUNING_RULES)
+TARGETS = tuple(TARGET_RULES)
 FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
 
 
@@ -120,7 +122,12 @@ class MOFQLConfig(_ConfigIO):
             actions with a vector in that non-dominated union).
         epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1].
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
-            the ⊕ of (26) literally and pairs every Q-vector with every row's TD error.
+            the ⊕ of (26) literally and pairs every Q-vector with every row's TD error;
+            "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
+            so that no candidate mixes two continuations.
+        targets: the TD targets' Q-parts at the next state: "angle", the H global Q-functions
+            of (22) (the paper's); "front" (beyond the paper), the next state's whole front
+            G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
             per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
         n_memberships: triangular membership functions per continuous input, >= 1 (used when no
@@ -154,6 +161,7 @@ class MOFQLConfig(_ConfigIO):
     step_size: str = "geometric"
     extraction: str = "angle"
     pruning: str = "crowding"
+    targets: str = "angle"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -181,6 +189,7 @@ class MOFQLConfig(_ConfigIO):
         _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
         _check_choice("extraction", self.extraction, tuple(EXTRACTIONS))
         _check_choice("pruning", self.pruning, PRUNINGS)
+        _check_choice("targets", self.targets, TARGETS)
 
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the

@@ -22,7 +22,7 @@ from mofql.agents.policy import (
     evaluate_policies,
     policy_angles,
 )
-from mofql.agents.qtable import rule_global_set
+from mofql.agents.qtable import TARGET_RULES, rule_global_set
 from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
@@ -92,7 +92,8 @@ class MOFQL(FuzzyAgent):
                     f"{n_obj} objectives"
                 )
             self._fixed_ref[:] = cfg.selection_ref
-        h = self.weights.shape[0]
+        # The targets of an update: the H lines, or (front targets) up to K_max vectors.
+        h = cfg.K_max if cfg.targets == "front" else self.weights.shape[0]
         per_row = cfg.K_max if cfg.pairing == "literal" else 1
         self.scratch = MOFQLScratch(
             union=np.zeros((n_act * cfg.K_max, n_obj)),
@@ -130,6 +131,7 @@ class MOFQL(FuzzyAgent):
             selector=SELECTION_RULES[cfg.selector],
             pairing=PAIRING_RULES[cfg.pairing],
             pruning=PRUNING_RULES[cfg.pruning],
+            targets=TARGET_RULES[cfg.targets],
             k_max=int(cfg.K_max),
             use_fixed_ref=cfg.selection_ref is not None,
             fixed_ref=self._fixed_ref,

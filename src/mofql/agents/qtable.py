@@ -13,9 +13,11 @@ import numpy as np
 from numba import njit
 
 from mofql.pareto import workspace as ws
+from mofql.pareto.crowding import prune_mask
 from mofql.pareto.directions import choose_directions
-from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d
-from mofql.pareto.nd import nondominated_mask
+from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, nondominated_sorted_2d
+from mofql.pareto.nd import nondominated_mask, set_add
+from mofql.pareto.prune2d import prune_sorted_2d
 from mofql.pareto.workspace import new_workspace
 
 
@@ -84,3 +86,48 @@ def global_q_star(q, index, strength, count, params, scratch):
         for j in range(q_star.shape[0]):
             for d in range(q_star.shape[1]):
                 q_star[j, d] += strength[e] * front[chosen[j], d]
+
+
+# The TD targets at the next state (params.targets): the H global Q-functions of (22), or the
+# whole front (docs/paper-notes.md, TD targets from the whole successor front).
+TARGETS_ANGLE = 0
+TARGETS_FRONT = 1
+TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
+
+
+@njit(cache=True)
+def _nd_pruned(points, k_max):
+    """ND of ``points`` cut to ``k_max`` by crowding: sorted by objective 1 with two objectives,
+    in the input's order beyond (the order rule of docs/paper-notes.md)."""
+    m, n = points.shape
+    if n == 2:
+        index = np.empty(m, dtype=np.int64)
+        k = nondominated_sorted_2d(points, m, np.zeros(m, dtype=np.int64), index)
+        front = points[index[:k]]
+        keep = np.empty(k, dtype=np.bool_)
+        prune_sorted_2d(front, k, k_max, keep)
+        return front[keep]
+    front = points[nondominated_mask(points)]
+    return front[prune_mask(front, k_max)]
+
+
+@njit(cache=True)
+def front_targets(q, index, strength, count, k_max, scratch):
+    """The successor's whole front as the targets' Q-parts, into ``scratch.q_star``; returns
+    how many rows it wrote.
+
+    One fired rule (a crisp state): its G*_l of (20), cut to ``k_max`` by crowding. Several:
+    the firing-weighted sum of their fronts, sum_l Phi_l G*_l as a set (every choice of one
+    vector per rule), taken rule by rule and cut back to ND and ``k_max`` after each, so that
+    it stays at most ``k_max`` vectors. With one rule of strength 1 the targets are G*_l
+    exactly (Pareto Q-learning's backup).
+    """
+    out = scratch.q_star
+    total = np.zeros((1, out.shape[1]))
+    for e in range(count):
+        front, _ = rule_global_set(q, index[e], scratch.union, scratch.owner)
+        weighted = strength[e] * front
+        total = _nd_pruned(set_add(total, weighted) if e > 0 else weighted, k_max)
+    m = total.shape[0]
+    out[:m] = total
+    return m

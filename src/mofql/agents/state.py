@@ -59,13 +59,13 @@ Firing = namedtuple(
 Draws = namedtuple("Draws", ["uniforms", "position"])
 
 #: MOFQL's hyper-parameters as the step uses them. ``alpha`` is the current epoch's learning
-#: rate; ``selector``, ``pairing`` and ``pruning`` are rule codes; ``fixed_ref`` is the
+#: rate; ``selector``, ``pairing``, ``pruning`` and ``targets`` are rule codes; ``fixed_ref`` is the
 #: selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
 #: ``weights`` (more) are the H lines of (21); ``action_values`` the action set, combined by
 #: vote when ``discrete``.
 MOFQLParams = namedtuple(
     "MOFQLParams",
-    ["gamma", "tau", "epsilon", "alpha", "selector", "pairing", "pruning", "k_max",
+    ["gamma", "tau", "epsilon", "alpha", "selector", "pairing", "pruning", "targets", "k_max",
      "use_fixed_ref", "fixed_ref", "angles", "weights", "action_values", "discrete"],
 )  # fmt: skip
 

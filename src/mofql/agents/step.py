@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from mofql.agents.qtable import global_q_star
+from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
 from mofql.agents.selectors import fql_select, select_actions
 from mofql.agents.update import update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
@@ -91,12 +91,19 @@ def mofql_step(x_next, reward, terminated, done, state):
     work = scratch.work
     n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
                   firing.next_index, firing.next_strength)  # fmt: skip
+    n_targets = q_star.shape[0]
     if terminated:
         q_star[:, :] = 0.0
+        if params.targets == TARGETS_FRONT:
+            n_targets = 1  # the one target r + gamma 0
+    elif params.targets == TARGETS_FRONT:
+        n_targets = front_targets(q, firing.next_index, firing.next_strength, n_next,
+                                  params.k_max, scratch)  # fmt: skip
     else:
         global_q_star(q, firing.next_index, firing.next_strength, n_next, params, scratch)
+    targets = q_star[:n_targets]
     for e in range(firing.count[0]):
-        update_rule(q, index[e], choice[e], strength[e], reward, q_star, params, candidates,
+        update_rule(q, index[e], choice[e], strength[e], reward, targets, params, candidates,
                     work)  # fmt: skip
     advance(firing, n_next)
     if not done:

@@ -34,7 +34,8 @@ from mofql.pareto.prune2d import crowding_xy, prune_grouped_xy, prune_sorted_2d,
 # Pairing rules: which Q-vector each TD error moves (docs/paper-notes.md, The TD pairing).
 PAIR_ROW = 0  # q_i + alpha Phi (y_j - q_i): each vector with its own error (the default)
 PAIR_LITERAL = 1  # q_i + alpha Phi (y_j - q_k) for every k: the literal reading of (26)
-PAIRING_RULES = {"row": PAIR_ROW, "literal": PAIR_LITERAL}
+PAIR_MATCHED = 2  # q_i(j) + alpha Phi (y_j - q_i(j)), q_i(j) the vector nearest y_j: no mixing
+PAIRING_RULES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED}
 
 # Pruning rules: how a front is cut to K_max vectors.
 PRUNE_CROWDING = 0  # remove the most crowded vector until K_max remain (docs/paper-notes.md)
@@ -275,6 +276,25 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     :data:`PAIRING_RULES`), target by target, into ``candidates``; returns their count."""
     h, n = q_star.shape
     m = 0
+    if pairing == PAIR_MATCHED:
+        # Each target moves the current vector nearest it (squared distance, the lowest row on
+        # ties) and no other: one candidate per target.
+        for j in range(h):
+            best = 0
+            best_gap = np.inf
+            for i in range(c):
+                gap = 0.0
+                for d in range(n):
+                    diff = reward[d] + gamma * q_star[j, d] - q[i, d]
+                    gap += diff * diff
+                if gap < best_gap:
+                    best = i
+                    best_gap = gap
+            for d in range(n):
+                td_target = reward[d] + gamma * q_star[j, d]
+                candidates[m, d] = q[best, d] + step * (td_target - q[best, d])
+            m += 1
+        return m
     for j in range(h):
         for i in range(c):
             if pairing == PAIR_ROW:

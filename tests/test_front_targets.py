@@ -1,0 +1,79 @@
+"""TD targets from the whole successor front, matched pairing, and phantoms (beyond the paper).
+
+On a deterministic corridor with a known concave front (``TreasureChain``), the front targets
+with a step of 1 learn the exact Pareto Q-sets, with row pairing and with matched pairing: no
+vector that no policy achieves. The paper's row pairing with a step below 1 mixes different
+continuations into vectors no policy achieves (phantoms); the tests show both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mofql import MOFQL, MOFQLConfig
+from mofql.agents.tracking import evaluate_tracking
+from toy_envs import TreasureChain
+
+GAMMA = 0.9
+
+
+def trained(**config: object) -> MOFQL:
+    given = {"gamma": GAMMA, "tau": 0.0, "K_max": 10, "H": 3, "epochs": 400,
+             "step_size": "constant", **config}  # fmt: skip
+    cfg = MOFQLConfig(**given)  # type: ignore[arg-type]
+    agent = MOFQL(TreasureChain(), cfg, seed=0)
+    agent.learn()
+    return agent
+
+
+def near(a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> bool:
+    """Every row of ``a`` lies within ``tol`` of some row of ``b``."""
+    return all(np.min(np.max(np.abs(b - row), axis=1)) <= tol for row in a)
+
+
+@pytest.mark.parametrize("pairing", ["row", "matched"])
+def test_front_targets_with_step_one_learn_the_exact_q_sets(pairing: str) -> None:
+    agent = trained(targets="front", pairing=pairing, alpha_0=1.0, alpha_end=1.0)
+    truth = TreasureChain().true_q_sets(GAMMA)
+    for (cell, action), exact in truth.items():
+        learned = agent.q_set(cell, action)
+        assert near(learned, exact) and near(exact, learned), (cell, action, learned, exact)
+    # The start's walk set holds all four later treasures, the concave one included.
+    assert len(truth[(0, 1)]) == 4
+
+
+def test_tracking_every_start_vector_reads_out_the_whole_front() -> None:
+    agent = trained(targets="front", pairing="matched", alpha_0=1.0, alpha_end=1.0)
+    start_set, _ = agent.global_set(0)
+    assert len(start_set) == 5  # one point per treasure
+    evaluation = evaluate_tracking(agent, targets=start_set, ref=[0.0, -10.0])
+    np.testing.assert_allclose(np.sort(evaluation.returns, axis=0), np.sort(start_set, axis=0),
+                               atol=1e-9)  # fmt: skip
+    assert evaluation.on_front.all()
+
+
+def test_row_pairing_with_a_small_step_makes_phantoms_and_matched_pairing_does_not() -> None:
+    exact = TreasureChain().true_q_sets(GAMMA)[(0, 1)]
+    step = {"targets": "front", "alpha_0": 0.3, "alpha_end": 0.3, "epochs": 2000}
+    row = trained(pairing="row", **step).q_set(0, 1)
+    # Mixtures q_i + 0.3 (y_j - q_i) of different continuations fill the set to K_max with
+    # vectors far from every true one (0.76 away at the farthest, measured), however long it
+    # learns: they are re-made at every update.
+    assert len(row) == 10
+    assert max(np.min(np.max(np.abs(exact - v), axis=1)) for v in row) > 0.5
+    matched = trained(pairing="matched", **step).q_set(0, 1)
+    # Matched pairing moves each vector toward one continuation only: the set converges to
+    # the true one (within 1e-7 by 2000 episodes, measured; 0.15 away after 400).
+    assert near(matched, exact, 1e-6) and near(exact, matched, 1e-6)
+
+
+def test_the_paper_preset_is_unchanged_by_the_new_options() -> None:
+    # The defaults are the paper's rules: angle targets, row pairing.
+    cfg = MOFQLConfig()
+    assert (cfg.targets, cfg.pairing, cfg.step_size, cfg.extraction) == (
+        "angle",
+        "row",
+        "geometric",
+        "angle",
+    )
