@@ -10,12 +10,12 @@ the learning rules changes them, and then the new values are recorded here with 
 from __future__ import annotations
 
 import hashlib
+import sys
+from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium import spaces
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv
 from mofql.fuzzy import TriangularPartition
@@ -28,29 +28,14 @@ def digest(*arrays: np.ndarray) -> str:
     return h.hexdigest()[:16]
 
 
-class ThreeObjectiveLine(gym.Env[np.ndarray, np.ndarray]):
+def three_objective_env() -> Any:
     """The three-objective synthetic environment of benchmarks/bench_step.py."""
-
-    def __init__(self, max_steps: int = 200) -> None:
-        self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
-        self.action_space = spaces.Box(-0.1, 0.1, shape=(1,), dtype=np.float64)
-        self.reward_space = spaces.Box(-0.2, 0.2, shape=(3,), dtype=np.float64)
-        self.max_steps = max_steps
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        super().reset(seed=seed)
-        self.s = self.np_random.uniform(0.2, 0.8, size=2)
-        self.t = 0
-        return self.s.copy(), {}
-
-    def step(self, action: Any) -> Any:
-        a = float(np.clip(np.asarray(action).reshape(-1)[0], -0.1, 0.1))
-        new = np.clip(self.s + np.array([a, -a * 0.5]), 0.0, 1.0)
-        d = new - self.s
-        reward = np.array([d[0], -d[0] + d[1], -d[1]])
-        self.s = new
-        self.t += 1
-        return self.s.copy(), reward, False, self.t >= self.max_steps, {}
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        from bench_step import ThreeObjectiveLine
+    finally:
+        sys.path.pop(0)
+    return ThreeObjectiveLine()
 
 
 # (selector, pairing, K_max) -> (Q-table hash, hypervolume, env steps) after 20 epochs, seed 0.
@@ -80,7 +65,7 @@ def test_twenty_epochs_of_the_game(selector: str, pairing: str, k_max: int) -> N
 def test_three_objectives(H: int, expected: tuple[str, float, int]) -> None:
     parts = [TriangularPartition.from_range(0.0, 1.0, 5)] * 2
     config = MOFQLConfig(epochs=15, H=H, K_max=10)
-    agent = MOFQL(ThreeObjectiveLine(), config, partitions=parts, seed=1)
+    agent = MOFQL(three_objective_env(), config, partitions=parts, seed=1)
     steps = sum(agent.learn().steps)
     hv = agent.evaluate(ref=[-20, -20, -20]).hypervolume
     assert (digest(agent.q_sets, agent.counts), hv, steps) == expected

@@ -41,7 +41,7 @@ def agent_with_sets(selector: str, **config: object) -> MOFQL:
     return agent
 
 
-def choices(agent: MOFQL, n: int) -> list[int]:
+def choices(agent: MOFQL | FQL, n: int) -> list[int]:
     """The action the rule takes at the start of ``n`` episodes (each draws afresh)."""
     out = np.zeros(1)
     picks = []
@@ -130,20 +130,11 @@ def fql_with_values(selector: str, values: list[float], **config: object) -> FQL
     return agent
 
 
-def fql_choices(agent: FQL, n: int) -> list[int]:
-    out = np.zeros(1)
-    picks = []
-    for _ in range(n):
-        agent._begin(np.array([0.0]), out)
-        picks.append(int(agent.firing.choice[0]))
-    return picks
-
-
 def test_fql_epsilon_greedy_picks_the_largest_q_and_breaks_ties_at_random() -> None:
     agent = fql_with_values("epsilon-greedy", [0.1, 0.7, 0.3, -1.0], epsilon=0.0)
-    assert set(fql_choices(agent, 40)) == {1}
+    assert set(choices(agent, 40)) == {1}
     agent = fql_with_values("epsilon-greedy", [0.7, 0.1, 0.7, 0.7], epsilon=0.0)
-    assert set(fql_choices(agent, 200)) == {0, 2, 3}
+    assert set(choices(agent, 200)) == {0, 2, 3}
 
 
 def test_fql_softmax_draws_with_the_probabilities_of_4() -> None:

@@ -57,15 +57,21 @@ def advance(firing, n_next):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def mofql_begin(x, state):
-    """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
-    grid = state.grid
-    firing = state.firing
-    params = state.params
+@njit(cache=True, inline="always")
+def fire_start(grid, firing, x):
+    """Fire the rules at an episode's first state ``x`` as the current ones; their count."""
     n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
              firing.strength)  # fmt: skip
     firing.count[0] = n
+    return n
+
+
+@njit(cache=True)
+def mofql_begin(x, state):
+    """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
+    firing = state.firing
+    params = state.params
+    n = fire_start(state.grid, firing, x)
     select_actions(state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
@@ -120,12 +126,9 @@ def mofql_step(x_next, reward, terminated, done, state):
 @njit(cache=True)
 def fql_begin(x, state):
     """Start an FQL episode at state ``x``."""
-    grid = state.grid
     firing = state.firing
     params = state.params
-    n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
-             firing.strength)  # fmt: skip
-    firing.count[0] = n
+    n = fire_start(state.grid, firing, x)
     fql_select(state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
