@@ -77,3 +77,12 @@ def test_the_paper_preset_is_unchanged_by_the_new_options() -> None:
         "geometric",
         "angle",
     )
+
+
+def test_direction_greedy_exploration_with_front_targets_learns_the_exact_front() -> None:
+    agent = trained(targets="front", pairing="matched", alpha_0=1.0, alpha_end=1.0,
+                    selector="direction-greedy", epsilon=0.1)  # fmt: skip
+    truth = TreasureChain().true_q_sets(GAMMA)
+    for (cell, action), exact in truth.items():
+        learned = agent.q_set(cell, action)
+        assert near(learned, exact) and near(exact, learned), (cell, action, learned, exact)

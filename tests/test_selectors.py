@@ -149,3 +149,36 @@ def test_fql_softmax_draws_with_the_probabilities_of_4() -> None:
         agent._begin(np.array([0.0]), out)
         got.append(int(agent.firing.choice[0]))
     assert got == [0, 1, 2, 3]
+
+
+def test_direction_greedy_takes_the_actions_of_the_front_toward_its_direction() -> None:
+    # Each episode draws a direction; the rule takes the action owning the vector of G*_l
+    # chosen for it. Over many episodes that is every action with a vector in G*_l (the
+    # directions cover the quarter), never action 2, whose only vector is dominated.
+    picks = choices(agent_with_sets("direction-greedy", epsilon=0.0), 300)
+    assert set(picks) == {0, 1, 3}
+
+
+def test_direction_greedy_breaks_ties_between_actions_holding_the_chosen_vector() -> None:
+    # At the start every action's set is {0}: all hold the chosen vector, and every action is
+    # tried.
+    env = ChoiceEnv(rewards=[(1.0, 0.0), (0.0, 1.0), (0.4, 0.4), (0.2, 0.2)])
+    agent = MOFQL(env, MOFQLConfig(selector="direction-greedy", epsilon=0.0), seed=0)
+    counts = np.bincount(choices(agent, 400), minlength=4)
+    assert all(c > 60 for c in counts), counts
+
+
+def test_direction_greedy_is_deterministic_for_a_seed() -> None:
+    from mofql import ReachAvoidEnv
+
+    config = MOFQLConfig(selector="direction-greedy", epochs=6, H=3)
+    runs = []
+    for _ in range(2):
+        agent = MOFQL(ReachAvoidEnv(max_steps=60), config, seed=5)
+        history = agent.learn()
+        runs.append((agent.q_sets.copy(), agent.counts.copy(), np.array(history.returns)))
+    for a, b in zip(runs[0], runs[1], strict=True):
+        np.testing.assert_array_equal(a, b)
+    other = MOFQL(ReachAvoidEnv(max_steps=60), config, seed=6)
+    other.learn()
+    assert not np.array_equal(other.q_sets, runs[0][0])

@@ -119,7 +119,11 @@ class MOFQLConfig(_ConfigIO):
         selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
             "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
             the rule's union); "pareto" (epsilon-greedy, the greedy choice uniform among the
-            actions with a vector in that non-dominated union).
+            actions with a vector in that non-dominated union); "direction-greedy" (beyond the
+            paper: each episode draws a direction, and each fired rule takes, with probability
+            1 - epsilon, the action owning the vector of its G*_l chosen for it by (21), ties
+            between actions holding that vector broken at random; with probability epsilon a
+            uniform action).
         epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1].
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
             the ⊕ of (26) literally and pairs every Q-vector with every row's TD error;

@@ -104,7 +104,11 @@ class MOFQL(FuzzyAgent):
             candidates=np.zeros((cfg.K_max * per_row * h, n_obj)),
             # Room for the H x K_max candidates or a rule's union.
             work=new_workspace(cfg.K_max * max(h, n_act)),
+            direction_angle=np.zeros(1),
+            direction_weight=np.zeros((1, n_obj)),
         )
+        if cfg.selector == "direction-greedy":
+            self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mofql.agents.qtable import rule_union
+from mofql.agents.qtable import rule_global_set, rule_union
+from mofql.pareto.directions import choose_directions
 from mofql.pareto.front2d import hypervolume_sorted_2d
 from mofql.pareto.nd import hypervolume, nondominated_mask
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
@@ -24,11 +25,13 @@ HV_SOFTMAX = 0  # the hypervolume softmax (18)-(19), the paper's
 EPSILON_HV = 1  # epsilon-greedy on the hypervolume
 CARDINALITY = 2  # epsilon-greedy on how many of an action's vectors are in ND of the union
 PARETO = 3  # epsilon-greedy, greedy uniform among the actions with a vector in that ND
+DIRECTION_GREEDY = 4  # beyond the paper: greedy toward the episode's direction in G*_l
 SELECTION_RULES = {
     "hypervolume-softmax": HV_SOFTMAX,
     "epsilon-greedy": EPSILON_HV,
     "cardinality": CARDINALITY,
     "pareto": PARETO,
+    "direction-greedy": DIRECTION_GREEDY,
 }
 
 # FQL's selection rules (eq. 4 and 5).
@@ -145,6 +148,45 @@ def cardinalities(union, owner, c, n_actions, out):
 
 
 @njit(cache=True)
+def draw_direction(params, draws, scratch):
+    """The direction-greedy selector's direction for an episode: a uniform angle in [0, pi/2]
+    with two objectives, a uniform point of the simplex (normalised exponentials) beyond."""
+    weight = scratch.direction_weight
+    n = weight.shape[1]
+    if n == 2:
+        scratch.direction_angle[0] = next_uniform(draws) * (np.pi / 2)
+        return
+    total = 0.0
+    for d in range(n):
+        weight[0, d] = -np.log(1.0 - next_uniform(draws))
+        total += weight[0, d]
+    for d in range(n):
+        weight[0, d] /= total
+
+
+@njit(cache=True)
+def direction_choice(q, rule, scratch, draws):
+    """The action owning the vector of G*_l chosen for the episode's direction by (21); among
+    actions whose sets hold that very vector, a uniform one."""
+    front, _ = rule_global_set(q, rule, scratch.union, scratch.owner)
+    v = front[choose_directions(front, scratch.direction_angle, scratch.direction_weight)[0]]
+    scores = scratch.scores
+    n_act = q.counts.shape[1]
+    for a in range(n_act):
+        scores[a] = 0.0
+        for i in range(q.counts[rule, a]):
+            same = True
+            for d in range(v.shape[0]):
+                if q.sets[rule, a, i, d] != v[d]:
+                    same = False
+                    break
+            if same:
+                scores[a] = 1.0
+                break
+    return argmax_random_tie(scores, n_act, draws)
+
+
+@njit(cache=True)
 def select_actions(q, firing, count, params, draws, scratch):
     """Choose an action for each of the first ``count`` rules of ``firing.index``, into
     ``firing.choice``, by the selection rule ``params.selector`` (a code of
@@ -187,6 +229,12 @@ def select_actions(q, firing, count, params, draws, scratch):
             if code == PARETO:
                 for a in range(n_act):
                     scores[a] = 1.0 if scores[a] > 0.0 else 0.0
+        elif code == DIRECTION_GREEDY:
+            if next_uniform(draws) < params.epsilon:
+                choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
+            else:
+                choice[e] = direction_choice(q, rule, scratch, draws)
+            continue
         choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
 
 

@@ -76,10 +76,14 @@ FQLParams = namedtuple(
 
 #: One MOFQL step's buffers: a rule's ``union`` of Q-sets and the action ``owner`` of each row,
 #: per-action ``scores`` and ``probs``, the H global Q-functions ``q_star`` of (22), the
-#: ``candidates`` of the general update, and the two-objective workspace ``work``.
+#: ``candidates`` of the general update, the two-objective workspace ``work``, and the
+#: episode's exploration direction of the direction-greedy selector (``direction_angle`` (1,)
+#: for two objectives, ``direction_weight`` (1, n) beyond).
 MOFQLScratch = namedtuple(
-    "MOFQLScratch", ["union", "owner", "scores", "probs", "q_star", "candidates", "work"]
-)
+    "MOFQLScratch",
+    ["union", "owner", "scores", "probs", "q_star", "candidates", "work", "direction_angle",
+     "direction_weight"],
+)  # fmt: skip
 
 
 @structref.register

@@ -14,7 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
-from mofql.agents.selectors import fql_select, select_actions
+from mofql.agents.selectors import DIRECTION_GREEDY, draw_direction, fql_select, select_actions
 from mofql.agents.update import update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
 
@@ -72,6 +72,8 @@ def mofql_begin(x, state):
     firing = state.firing
     params = state.params
     n = fire_start(state.grid, firing, x)
+    if params.selector == DIRECTION_GREEDY:
+        draw_direction(params, state.draws, state.scratch)
     select_actions(state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
