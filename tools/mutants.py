@@ -202,6 +202,20 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         False,
     ),
     (
+        "agents/selectors.py",
+        "    return argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True)\ndef select_actions(",
+        "    return 0 * argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True)\ndef select_actions(",
+        "direction-greedy always takes the first action",
+        False,
+    ),
+    (
+        "agents/selectors.py",
+        "        scratch.direction_angle[0] = next_uniform(draws) * (np.pi / 2)",
+        "        scratch.direction_angle[0] = next_uniform(draws) * (np.pi / 4)",
+        "direction-greedy draws its directions from half the quarter",
+        False,
+    ),
+    (
         "pareto/front2d.py",
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] > by):",
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] >= by):",
