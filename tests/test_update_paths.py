@@ -39,16 +39,19 @@ def full_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
 
 def edges_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
                  q_star: np.ndarray, k_max: int) -> np.ndarray | None:  # fmt: skip
+    """The update by the clusters' edges alone (the step's own stages), or None where that
+    shortcut does not apply."""
     work = ws.new_workspace(len(q) * len(q_star))
     qq = np.ascontiguousarray(q)
-    kept = update.row_update_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, work)
-    if kept < 0:
+    m = update.cluster_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, work)
+    if m < 0:
         return None
+    front = ws.front(work)
+    kept = update.prune_row_front_2d(m, update.PATH_EDGES, k_max, work, front)
     rows, i = [], 0
     for _ in range(kept):
         rows.append(i)
-        i = ws.prune(work).nxt[i]
-    front = ws.front(work)
+        i = ws.prune_next(work)[i]
     return np.c_[front.x[rows], front.y[rows]]
 
 

@@ -18,7 +18,6 @@ from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
     FuzzyPolicy,
-    default_angle_max,
     evaluate_policies,
     policy_angles,
 )
@@ -27,6 +26,7 @@ from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
 from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
+from mofql.envs import extraction_angle_max
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
 from mofql.pareto.workspace import new_workspace
@@ -194,7 +194,7 @@ class MOFQL(FuzzyAgent):
         cfg = self.config
         if self.n_objectives == 2:
             angle_max = (
-                default_angle_max(self.env)
+                extraction_angle_max(self.env)
                 if cfg.policy_angle_max is None
                 else cfg.policy_angle_max
             )

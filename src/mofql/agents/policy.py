@@ -14,7 +14,7 @@ import numpy as np
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents import step as kernels
 from mofql.agents.spaces import env_action, observation_vector, reward_space
-from mofql.envs import extraction_angle_max, has_fixed_start
+from mofql.envs import has_fixed_start
 from mofql.fuzzy import RuleBase
 from mofql.pareto import hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_by_weighted_sum, choose_directions
@@ -155,11 +155,6 @@ def rollout(
     return total, steps
 
 
-def has_random_start(env: gym.Env[Any, Any]) -> bool:
-    """Whether episodes start at random: unless the environment declares ``fixed_start``."""
-    return not has_fixed_start(env)
-
-
 def evaluate_policies(
     env: gym.Env[Any, Any],
     policies: Sequence[FuzzyPolicy],
@@ -186,7 +181,7 @@ def evaluate_policies(
         raise ValueError("no policies to evaluate")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
-    random_start = has_random_start(env)
+    random_start = not has_fixed_start(env)
     n_episodes = (5 if random_start else 1) if episodes is None else int(episodes)
     if n_episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -215,9 +210,3 @@ def policy_angles(n_policies: int, angle_max: float) -> FloatArray:
     if n_policies == 1:
         return np.array([angle_max / 2.0])
     return np.linspace(0.0, angle_max, n_policies)
-
-
-def default_angle_max(env: gym.Env[Any, Any]) -> float:
-    """The environment's ``extraction_angle_max``: pi/4 for the reach-avoid game (the paper's 0
-    to 45 degrees), pi/2 (the whole quarter) where an environment declares none."""
-    return extraction_angle_max(env)

@@ -218,20 +218,6 @@ def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
     return m
 
 
-@njit(cache=True)
-def row_update_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
-    """The whole update from the clusters' edges (:func:`cluster_edges_xy`) when it applies.
-
-    The kept vectors are rows of ``ws.front(work)``, linked by ``ws.prune(work).nxt`` from 0;
-    their count is returned; -1 if the shortcut does not apply.
-    """
-    m = cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work)
-    if m < 0:
-        return -1
-    front = ws.front(work)
-    return prune_xy(front.x, front.y, m, k_max, work)
-
-
 @njit(cache=True, inline="always")
 def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work, front):
     """Stage 1 of the fast path: the update's front before pruning, in ``front`` (the
