@@ -85,3 +85,58 @@ def test_evaluate_bad_folder_exit_2(tmp_path: Path) -> None:
     proc = run_cli("evaluate", str(tmp_path / "missing"))
     assert proc.returncode == 2 and "does not exist" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_presets_choose_the_rules_and_flags_override_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mofql import MOFQLConfig
+    from mofql.agents.presets import PRESETS
+
+    paper = tmp_path / "paper"
+    assert main(["train", "--epochs", "2", "--out", str(paper), "--quiet", "--no-plots"]) == 0
+    assert "(preset paper, readout angle)" in capsys.readouterr().out
+    recorded = json.loads((paper / "config.json").read_text())["config"]
+    assert recorded == MOFQLConfig(epochs=2).to_dict()  # the game's default: the paper's rules
+    front = tmp_path / "front"
+    args = ["train", "--preset", "front", "--steps", "150", "--epsilon", "0.2", "--H", "3",
+            "--out", str(front), "--quiet", "--no-plots"]  # fmt: skip
+    assert main(args) == 0
+    assert "(preset front, readout tracking)" in capsys.readouterr().out
+    recorded = json.loads((front / "config.json").read_text())["config"]
+    expected = {**PRESETS["front"], "steps": 150, "epsilon": 0.2, "H": 3}
+    assert {k: recorded[k] for k in expected} == expected
+    assert json.loads((front / "summary.json").read_text())["env_steps"] == 150
+    # --epochs replaces the preset's step budget.
+    episodes = tmp_path / "episodes"
+    args = ["train", "--preset", "front", "--epochs", "2", "--H", "3", "--out", str(episodes),
+            "--quiet", "--no-plots"]  # fmt: skip
+    assert main(args) == 0
+    recorded = json.loads((episodes / "config.json").read_text())["config"]
+    assert recorded["steps"] is None and recorded["epochs"] == 2
+
+
+def test_other_environments_default_to_the_front_preset() -> None:
+    pytest.importorskip("mo_gymnasium")
+    from mofql.agents.presets import default_preset
+    from mofql.envs import ReachAvoidEnv, make_env
+
+    assert default_preset(None) == default_preset(ReachAvoidEnv()) == "paper"
+    assert default_preset(make_env("mofql/reach-avoid-v0")) == "paper"
+    assert default_preset(make_env("deep-sea-treasure-v0")) == "front"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--preset", "fast"], "unknown preset 'fast'; the presets are paper, front"),
+        (["--epochs", "3", "--steps", "10"], "give --epochs or --steps, not both"),
+        (["--readout", "best"], "readout must be one of angle, tracking, auto"),
+        (["--visit-power", "2"], "visit_power must lie in (0, 1]"),
+        (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
+    ],
+)
+def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) -> None:
+    result = run_cli("train", *args, "--quiet", "--no-plots")
+    assert result.returncode == 2
+    assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1

@@ -65,8 +65,8 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     params = update_params(gamma=gamma, alpha=step, k_max=k_max, pairing=update.PAIR_ROW)
     work = ws.new_workspace(max(k_max, c) * len(q_star))
     candidates = np.zeros((max(k_max, c) * len(q_star), 2))
-    update.update_rule(QTable(q_sets, counts), 0, 0, 1.0, reward, q_star, params, candidates,
-                       work)  # fmt: skip
+    table = QTable(q_sets, counts, np.zeros((1, 1)))
+    update.update_rule(table, 0, 0, 1.0, reward, q_star, params, candidates, work)
     return q_sets[0, 0, : counts[0, 0]].copy()
 
 
@@ -77,6 +77,7 @@ def update_params(**given: object) -> MOFQLParams:
         "pairing": update.PAIR_ROW, "pruning": update.PRUNE_CROWDING, "targets": 0, "k_max": 1,
         "use_fixed_ref": False, "fixed_ref": np.zeros(2), "angles": np.zeros(1),
         "weights": np.zeros((1, 2)), "action_values": np.zeros((1, 1)), "discrete": False,
+        "visit_power": 0.0, "alpha_floor": 0.0,
     }  # fmt: skip
     fields.update(given)
     return MOFQLParams(**fields)

@@ -103,6 +103,7 @@ class TreasureChain(gym.Env[int, int]):
         self.action_space = spaces.Discrete(2)
         self.reward_space = spaces.Box(-1.0, float(self.treasures.max()), shape=(2,))
         self.fixed_start = True
+        self.deterministic = True
         self.cell = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
@@ -131,3 +132,24 @@ class TreasureChain(gym.Env[int, int]):
                     if not any(np.all(w >= u) and np.any(w > u) for w in union)]  # fmt: skip
             v_next = np.unique(union[keep], axis=0)
         return q
+
+
+class RewardSequence(gym.Env[int, int]):
+    """One state and one action; episode k ends at once with reward ``rewards[k % len]``: a
+    noisy reward whose running mean is known."""
+
+    def __init__(self, rewards: Any) -> None:
+        self.rewards = np.asarray(rewards, dtype=np.float64)
+        self.observation_space = spaces.Discrete(1)
+        self.action_space = spaces.Discrete(1)
+        self.reward_space = spaces.Box(float(self.rewards.min()), float(self.rewards.max()),
+                                       shape=(self.rewards.shape[1],))  # fmt: skip
+        self.episode = -1
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.episode += 1
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        return 0, self.rewards[self.episode % len(self.rewards)].copy(), True, False, {}

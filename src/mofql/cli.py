@@ -6,14 +6,22 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from mofql import pareto, selection
 from mofql._version import __version__
-from mofql.agents.config import PAIRINGS, SELECTORS, STEP_SIZES, TARGETS, MOFQLConfig
+from mofql.agents.config import (
+    PAIRINGS,
+    READOUTS,
+    SELECTORS,
+    STEP_SIZES,
+    TARGETS,
+    MOFQLConfig,
+)
 from mofql.agents.policy import EXTRACTIONS
+from mofql.agents.presets import PRESETS, default_preset, preset_config
 
 
 class _Parser(argparse.ArgumentParser):
@@ -80,6 +88,37 @@ def _real(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
+# The flags of ``mofql train`` that set a config field: (flag, field, type, what it is).
+CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
+    ("--gamma", "gamma", _real, "discount factor"),
+    ("--tau", "tau", _real, "softmax inverse temperature"),
+    ("--H", "H", _positive_int, "global Q-functions"),
+    ("--kmax", "K_max", _positive_int, "Q-vectors kept"),
+    ("--epochs", "epochs", _positive_int, "budget in episodes"),
+    ("--steps", "steps", _positive_int, "budget in env steps, instead of --epochs"),
+    ("--alpha0", "alpha_0", _real, "first learning rate"),
+    ("--alpha-end", "alpha_end", _real, "last (or least) learning rate"),
+    ("--epsilon", "epsilon", _real, "exploration rate of the epsilon selectors"),
+    ("--epsilon-end", "epsilon_end", _real, "the rate epsilon falls to over the budget"),
+    ("--selector", "selector", str, "exploration: " + ", ".join(SELECTORS)),
+    ("--pairing", "pairing", str, "TD pairing: " + ", ".join(PAIRINGS)),
+    ("--step-size", "step_size", str, "learning-rate schedule: " + ", ".join(STEP_SIZES)),
+    ("--visit-power", "visit_power", _real, "exponent p of the visits schedule, alpha0/n^p"),
+    ("--targets", "targets", str, "TD targets at the next state: " + ", ".join(TARGETS)),
+    ("--extraction", "extraction", str, "policy extraction: " + ", ".join(EXTRACTIONS)),
+    ("--readout", "readout", str, "how the front is read out: " + ", ".join(READOUTS)),
+)
+
+
+def _preset_values(field: str) -> str:
+    """A flag's value in each preset, for its help."""
+    values = []
+    for name, preset in PRESETS.items():
+        value = preset.get(field, getattr(MOFQLConfig(), field))
+        values.append(f"{name}: {'none' if value is None else value}")
+    return "; ".join(values)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="mofql",
@@ -95,45 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train MOFQL on the paper's reach-avoid game (defaults: the paper's "
         "hyper-parameters) and write config, history, front, model, summary and plots.",
     )
-    # The defaults are the config's own (the paper's), so they are stated once.
-    d = MOFQLConfig()
+    # Every hyper-parameter flag defaults to the preset's value, so each is stated once.
     train.add_argument(
-        "--gamma", type=_real, default=d.gamma, help=f"discount factor ({d.gamma:g})"
-    )
-    train.add_argument(
-        "--tau", type=_real, default=d.tau, help=f"softmax inverse temperature ({d.tau:g})"
-    )
-    train.add_argument("--H", type=_positive_int, default=d.H, help=f"global Q-functions ({d.H})")
-    train.add_argument(
-        "--kmax", type=_positive_int, default=d.K_max, help=f"Q-vectors kept ({d.K_max})"
-    )
-    train.add_argument(
-        "--epochs", type=_positive_int, default=d.epochs, help=f"episodes ({d.epochs})"
-    )
+        "--preset",
+        default=None,
+        help="hyper-parameters to start from: " + ", ".join(PRESETS)
+        + " (default: paper for the reach-avoid game, front for any other --env)",
+    )  # fmt: skip
+    for flag, field, kind, what in CONFIG_FLAGS:
+        train.add_argument(
+            flag, dest=field, type=kind, default=None, help=f"{what} ({_preset_values(field)})"
+        )
     train.add_argument("--seed", type=_positive_int, default=0, help="the run's seed (0)")
-    train.add_argument(
-        "--selector", default=d.selector, help=", ".join(SELECTORS) + f" ({d.selector})"
-    )
-    train.add_argument(
-        "--pairing",
-        default=d.pairing,
-        help="TD pairing: " + ", ".join(PAIRINGS) + f" ({d.pairing})",
-    )
-    train.add_argument(
-        "--step-size",
-        default=d.step_size,
-        help="learning-rate schedule: " + ", ".join(STEP_SIZES) + f" ({d.step_size})",
-    )
-    train.add_argument(
-        "--targets",
-        default=d.targets,
-        help="TD targets at the next state: " + ", ".join(TARGETS) + f" ({d.targets})",
-    )
-    train.add_argument(
-        "--extraction",
-        default=d.extraction,
-        help="how policies are read out: " + ", ".join(EXTRACTIONS) + f" ({d.extraction})",
-    )
     train.add_argument(
         "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
     )
@@ -203,18 +215,6 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import train_run
 
     try:
-        config = MOFQLConfig(
-            gamma=args.gamma,
-            tau=args.tau,
-            H=args.H,
-            K_max=args.kmax,
-            epochs=args.epochs,
-            selector=args.selector,
-            pairing=args.pairing,
-            step_size=args.step_size,
-            extraction=args.extraction,
-            targets=args.targets,
-        )
         if args.seed < 0:
             raise ValueError(f"seed must be >= 0, got {args.seed}")
         env = None
@@ -223,6 +223,14 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             from mofql.envs import make_env
 
             env = make_env(args.env)
+        overrides = {field: getattr(args, field) for _, field, _, _ in CONFIG_FLAGS}
+        overrides = {k: v for k, v in overrides.items() if v is not None}
+        if "epochs" in overrides and "steps" in overrides:
+            raise ValueError("give --epochs or --steps, not both")
+        if "epochs" in overrides:
+            overrides["steps"] = None  # an episode budget replaces the preset's step budget
+        preset = args.preset or default_preset(env)
+        config = preset_config(preset, **overrides)
         probe = env if env is not None else None
         if args.partition is not None or args.actions is not None:
             from mofql.envs import ReachAvoidEnv
@@ -256,11 +264,12 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         )
     except ValueError as exc:
         message = str(exc).replace("K_max", "K_max (--kmax)")
+        message = message.replace("alpha_0", "alpha_0 (--alpha0)")
         message = message.replace("(partitions=...)", "(--partition)")
         message = message.replace("give the action set explicitly", "give --actions")
         parser.error(message)
     ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
-    print(f"wrote {out}")
+    print(f"wrote {out} (preset {preset}, readout {summary['readout']})")
     print(
         f"hypervolume {summary['hypervolume']:.6g} (reference ({ref_text})), "
         f"{summary['policies_on_front']}/{summary['policies']} policies on the front"

@@ -162,6 +162,7 @@ class FuzzyAgent:
         self.env_seed = int(env_seed)
         self.rng = np.random.default_rng(int(rng_seed))
         self.epochs_trained = 0
+        self.steps_trained = 0
         self._env_seeded = False
         rb = self.rule_base
         self._draws_per_step = 2 * rb.max_fired
@@ -176,8 +177,9 @@ class FuzzyAgent:
             next_strength=np.zeros(rb.max_fired),
         )
         self.draws = Draws(self._uniforms, self._upos)
-        # The learning rate of the epoch being trained (set by learn, read by _begin).
-        self.alpha = float(config.alpha(0))
+        # The learning rate of the episode being trained (set by learn, read by _begin).
+        self.alpha = float(config.alpha_at(0, 0))
+        self.epsilon = float(config.epsilon_at(0, 0))  # the exploration rate, likewise
         self._state: Any = None  # the compiled step's StepState, made by _begin
 
     def _ensure_uniforms(self) -> None:
@@ -233,17 +235,22 @@ class FuzzyAgent:
         self,
         epochs: int | None = None,
         *,
+        steps: int | None = None,
         callback: Callback | None = None,
         callback_every: int = 1,
         progress: bool = False,
     ) -> History:
-        """Train for ``epochs`` episodes (default: the rest of ``config.epochs``).
+        """Train for ``epochs`` episodes or ``steps`` env steps (default: the rest of the
+        config's budget, ``config.steps`` if set, else ``config.epochs``).
 
-        The learning rate of epoch e follows the config's schedule; epochs past
-        ``config.epochs`` keep its last value. The agent writes no files and logs nothing.
+        The learning rate of an episode follows the config's schedule (see
+        :func:`mofql.agents.config.schedule_alpha`); past the config's budget it keeps its last
+        value. With a step budget the episode running when the budget is reached is cut there
+        and learned from as a truncation. The agent writes no files and logs nothing.
 
         Args:
             epochs: episodes to run now.
+            steps: env steps to run now (not with ``epochs``).
             callback: called as ``callback(agent, epoch, row)`` after every ``callback_every``
                 epochs and after the last one, ``row`` being the epoch's history entry; if it
                 returns False, training stops there.
@@ -253,33 +260,48 @@ class FuzzyAgent:
         Returns:
             The history of the epochs run by this call.
         """
-        remaining = self.config.epochs - self.epochs_trained if epochs is None else epochs
-        if isinstance(remaining, bool) or not isinstance(remaining, int) or remaining < 0:
-            raise ValueError(f"epochs must be a non-negative integer, got {epochs!r}")
+        for name, value in (("epochs", epochs), ("steps", steps)):
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 0
+            ):
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        if epochs is not None and steps is not None:
+            raise ValueError("give epochs or steps, not both")
+        if epochs is None and steps is None:
+            if self.config.steps is not None:
+                steps = max(self.config.steps - self.steps_trained, 0)
+            else:
+                epochs = max(self.config.epochs - self.epochs_trained, 0)
         if (
             isinstance(callback_every, bool)
             or not isinstance(callback_every, int)
             or callback_every < 1
         ):
             raise ValueError(f"callback_every must be an integer >= 1, got {callback_every!r}")
+        by_steps = steps is not None
+        budget = int(steps if steps is not None else epochs or 0)
         history = History()
         bar = None
         if progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=remaining, desc=f"{self.kind} epochs", unit="epoch")
-            if remaining and self._kernels_pending():
-                # Otherwise the bar sits at epoch 0 for minutes after an install, with no word.
+            unit = "step" if by_steps else "epoch"
+            bar = tqdm(total=budget, desc=f"{self.kind} {unit}s", unit=unit)
+            if budget and self._kernels_pending():
+                # Otherwise the bar sits at 0 for minutes after an install, with no word.
                 bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env
         n_inputs = self.rule_base.n_inputs
         gamma = float(self.config.gamma)
         out = np.zeros(self.action_values.shape[1])
+        used = 0  # episodes or steps of this call's budget
+        k = 0
         try:
-            for k in range(remaining):
+            while used < budget:
                 epoch = self.epochs_trained
-                alpha = self.config.alpha(min(epoch, self.config.epochs - 1))
+                alpha = self.config.alpha_at(epoch, self.steps_trained)
                 self.alpha = alpha
+                self.epsilon = self.config.epsilon_at(epoch, self.steps_trained)
                 t0 = time.perf_counter()
                 if self._env_seeded:
                     obs, _ = env.reset()
@@ -287,7 +309,8 @@ class FuzzyAgent:
                     obs, _ = env.reset(seed=self.env_seed)
                     self._env_seeded = True
                 self._begin(observation_vector(obs, n_inputs), out)
-                steps = 0
+                limit = budget - used if by_steps else -1
+                steps_run = 0
                 ret = disc = None
                 discount = 1.0
                 while True:
@@ -302,8 +325,8 @@ class FuzzyAgent:
                         ret += r
                         disc += discount * r
                     discount *= gamma
-                    steps += 1
-                    done = bool(terminated or truncated)
+                    steps_run += 1
+                    done = bool(terminated or truncated) or steps_run == limit
                     self._step(
                         observation_vector(obs, n_inputs),
                         self._learning_reward(r),
@@ -315,23 +338,27 @@ class FuzzyAgent:
                         break
                 seconds = time.perf_counter() - t0
                 history.epoch.append(epoch)
-                history.steps.append(steps)
+                history.steps.append(steps_run)
                 history.returns.append(ret)
                 history.discounted_returns.append(disc)
                 history.mean_q_size.append(self._mean_q_size())
                 history.alpha.append(alpha)
                 history.seconds.append(seconds)
                 self.epochs_trained += 1
+                self.steps_trained += steps_run
                 self._on_learned()
+                used += steps_run if by_steps else 1
                 if bar is not None:
                     # The last epoch's rate: the first one includes compiling the kernels.
-                    bar.set_postfix(steps=steps, steps_per_s=f"{steps / max(seconds, 1e-9):,.0f}")
-                    bar.update(1)
-                last = k == remaining - 1
+                    rate = f"{steps_run / max(seconds, 1e-9):,.0f}"
+                    bar.set_postfix(steps=steps_run, steps_per_s=rate)
+                    bar.update(steps_run if by_steps else 1)
+                last = used >= budget
                 due = (k + 1) % callback_every == 0 or last
                 stop = (
                     callback is not None and due and callback(self, epoch, history.row(k)) is False
                 )
+                k += 1
                 if stop:
                     break
         finally:
@@ -366,6 +393,7 @@ class FuzzyAgent:
             "config": self.config.to_dict(),
             "seed": self.seed,
             "epochs_trained": self.epochs_trained,
+            "steps_trained": self.steps_trained,
             "env_seeded": self._env_seeded,
             "rng_state": self.rng.bit_generator.state,
             "rule_base": self.rule_base.to_dict(),
@@ -425,6 +453,7 @@ class FuzzyAgent:
 
     def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         self.epochs_trained = int(meta["epochs_trained"])
+        self.steps_trained = int(meta.get("steps_trained", 0))  # older models: 0
         self._env_seeded = bool(meta.get("env_seeded", self.epochs_trained > 0))
         self.rng.bit_generator.state = meta["rng_state"]
         uniforms = arrays.get("uniforms")

@@ -18,6 +18,11 @@ PAIRINGS = tuple(PAIRING_RULES)
 PRUNINGS = tuple(PRUNING_RULES)
 TARGETS = tuple(TARGET_RULES)
 FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
+#: How :meth:`mofql.MOFQL.evaluate` reads the learned front out: "angle", one fuzzy controller
+#: per extraction direction (Section 4.5, with the config's ``extraction``); "tracking", follow
+#: every vector of the start state's G* (:mod:`mofql.agents.tracking`; fixed-start,
+#: deterministic environments); "auto", tracking where the environment allows it, else angle.
+READOUTS = ("angle", "tracking", "auto")
 
 
 def _check_real(name: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
@@ -72,7 +77,48 @@ def constant_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> 
 STEP_SIZES: dict[str, Callable[[float, float, int, int], float]] = {
     "geometric": learning_rate,
     "constant": constant_rate,
+    # Per rule and action, in the compiled update: alpha_0 / n^visit_power (MOFQL only).
+    "visits": constant_rate,
 }
+#: The schedules FQL runs (the visit-count one lives in MOFQL's update).
+FQL_STEP_SIZES = ("geometric", "constant")
+
+
+def _check_steps(steps: Any) -> None:
+    if steps is not None:
+        _check_int("steps", steps, 1)
+
+
+def schedule_alpha(config: Any, epoch: int, steps_done: int) -> float:
+    """The learning rate of an episode by the config's schedule.
+
+    With an episode budget (``steps`` None) the schedule runs over the epochs: epoch e of E.
+    With a step budget it runs over the env steps: an episode starting after s of S steps gets
+    the rate the schedule gives "epoch" s of S. Past the budget the last value is kept.
+    """
+    rule = STEP_SIZES[config.step_size]
+    total, done = (config.epochs, epoch) if config.steps is None else (config.steps, steps_done)
+    return rule(config.alpha_0, config.alpha_end, total, min(done, total - 1))
+
+
+def _progress(config: Any, epoch: int, steps_done: int) -> float:
+    """How far through its budget a run is, in [0, 1]: by episodes or by env steps."""
+    total, done = (config.epochs, epoch) if config.steps is None else (config.steps, steps_done)
+    return 1.0 if total <= 1 else min(done, total - 1) / (total - 1)
+
+
+def schedule_epsilon(config: Any, epoch: int, steps_done: int) -> float:
+    """The exploration rate of an episode: ``epsilon`` throughout, or, with ``epsilon_end``
+    set, linear from ``epsilon`` at the start of the budget to ``epsilon_end`` at its end."""
+    if config.epsilon_end is None:
+        return float(config.epsilon)
+    share = _progress(config, epoch, steps_done)
+    return float(config.epsilon + (config.epsilon_end - config.epsilon) * share)
+
+
+def _check_epsilon_end(value: Any) -> None:
+    if value is not None:
+        _check_real("epsilon_end", value, 0.0, 1.0)
 
 
 class _ConfigIO:
@@ -108,14 +154,22 @@ class MOFQLConfig(_ConfigIO):
         alpha_0, alpha_end: the learning rate decays geometrically from alpha_0 in the first
             epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
         step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
-            (the paper's decay, above) or "constant" (alpha_0 throughout).
+            (the paper's decay, above), "constant" (alpha_0 throughout) or "visits" (beyond the
+            paper: each rule and action learns with its own rate
+            max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum of the firing strengths
+            of its updates so far; 1/n for visit_power 1, a sample average in a crisp state).
+        visit_power: the exponent p of the "visits" step size, in (0, 1] (0.5 < p <= 1 are the
+            usual conditions for stochastic approximation to converge).
         pruning: how a Q-set is cut to K_max vectors, a name of
             :data:`mofql.agents.update.PRUNING_RULES`: "crowding" (the most crowded vector
             goes first, NSGA-II's crowding distance), the only rule so far.
         extraction: how the global policies are read out of the rules, a name of
             :data:`mofql.agents.policy.EXTRACTIONS`: "angle" (the paper's direction choice) or
             "weighted-sum" (linear scalarisation of each rule's normalised G*_l).
-        epochs: number of episodes, >= 1.
+        epochs: number of episodes, >= 1 (the budget when ``steps`` is None).
+        steps: a budget of environment steps instead of episodes, >= 1, or None. When set,
+            training runs until that many env steps (the last episode is cut there, as a
+            truncation), ``epochs`` is not used, and the step-size schedule runs over the steps.
         selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
             "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
             the rule's union); "pareto" (epsilon-greedy, the greedy choice uniform among the
@@ -124,7 +178,11 @@ class MOFQLConfig(_ConfigIO):
             1 - epsilon, the action owning the vector of its G*_l chosen for it by (21), ties
             between actions holding that vector broken at random; with probability epsilon a
             uniform action).
-        epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1].
+        epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1] (direction-greedy
+            included).
+        epsilon_end: None keeps ``epsilon`` throughout; a rate in [0, 1] makes the exploration
+            rate fall linearly from ``epsilon`` at the start of the budget (episodes or steps)
+            to ``epsilon_end`` at its end (beyond the paper).
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
             the ⊕ of (26) literally and pairs every Q-vector with every row's TD error;
             "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
@@ -132,6 +190,10 @@ class MOFQLConfig(_ConfigIO):
         targets: the TD targets' Q-parts at the next state: "angle", the H global Q-functions
             of (22) (the paper's); "front" (beyond the paper), the next state's whole front
             G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.
+        readout: how :meth:`mofql.MOFQL.evaluate` reads the front out, a name of
+            :data:`READOUTS`: "angle" (the paper's global policies), "tracking" (beyond the
+            paper: follow every vector of the start state's G*; needs a fixed-start,
+            deterministic environment) or "auto" (tracking where it applies, else angle).
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
             per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
         n_memberships: triangular membership functions per continuous input, >= 1 (used when no
@@ -166,6 +228,10 @@ class MOFQLConfig(_ConfigIO):
     extraction: str = "angle"
     pruning: str = "crowding"
     targets: str = "angle"
+    steps: int | None = None
+    readout: str = "angle"
+    visit_power: float = 1.0
+    epsilon_end: float | None = None
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -174,6 +240,7 @@ class MOFQLConfig(_ConfigIO):
         _check_int("K_max", self.K_max, 1)
         _check_learning_rates(self.alpha_0, self.alpha_end)
         _check_int("epochs", self.epochs, 1)
+        _check_steps(self.steps)
         _check_choice("selector", self.selector, SELECTORS)
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_choice("pairing", self.pairing, PAIRINGS)
@@ -194,11 +261,23 @@ class MOFQLConfig(_ConfigIO):
         _check_choice("extraction", self.extraction, tuple(EXTRACTIONS))
         _check_choice("pruning", self.pruning, PRUNINGS)
         _check_choice("targets", self.targets, TARGETS)
+        _check_choice("readout", self.readout, READOUTS)
+        _check_real("visit_power", self.visit_power, 0.0, 1.0, open_low=True)
+        _check_epsilon_end(self.epsilon_end)
 
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the
         paper's: alpha_0 (alpha_end/alpha_0)^(e/(E-1)))."""
         return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
+
+    def alpha_at(self, epoch: int, steps_done: int) -> float:
+        """The learning rate of an episode starting after ``epoch`` episodes and ``steps_done``
+        env steps, see :func:`schedule_alpha`."""
+        return schedule_alpha(self, epoch, steps_done)
+
+    def epsilon_at(self, epoch: int, steps_done: int) -> float:
+        """The exploration rate of that episode, see :func:`schedule_epsilon`."""
+        return schedule_epsilon(self, epoch, steps_done)
 
 
 @dataclass(frozen=True)
@@ -211,6 +290,8 @@ class FQLConfig(_ConfigIO):
         selector: "softmax" (4) or "epsilon-greedy" (5).
         epsilon: exploration rate of epsilon-greedy, in [0, 1].
         step_size: the learning rate's schedule, as in :class:`MOFQLConfig`.
+        steps: a budget of env steps instead of episodes, as in :class:`MOFQLConfig`.
+        epsilon_end: a linear decay of ``epsilon``, as in :class:`MOFQLConfig`.
     """
 
     gamma: float = 0.8
@@ -223,13 +304,17 @@ class FQLConfig(_ConfigIO):
     n_memberships: int = 5
     n_actions: int = 5
     step_size: str = "geometric"
+    steps: int | None = None
+    epsilon_end: float | None = None
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
         _check_real("tau", self.tau, 0.0, math.inf)
         _check_learning_rates(self.alpha_0, self.alpha_end)
-        _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
+        _check_epsilon_end(self.epsilon_end)
+        _check_choice("step_size", self.step_size, FQL_STEP_SIZES)
         _check_int("epochs", self.epochs, 1)
+        _check_steps(self.steps)
         _check_choice("selector", self.selector, FQL_SELECTORS)
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_int("n_memberships", self.n_memberships, 1)
@@ -238,3 +323,11 @@ class FQLConfig(_ConfigIO):
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch``, as in :meth:`MOFQLConfig.alpha`."""
         return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
+
+    def alpha_at(self, epoch: int, steps_done: int) -> float:
+        """As :meth:`MOFQLConfig.alpha_at`."""
+        return schedule_alpha(self, epoch, steps_done)
+
+    def epsilon_at(self, epoch: int, steps_done: int) -> float:
+        """The exploration rate of that episode, see :func:`schedule_epsilon`."""
+        return schedule_epsilon(self, epoch, steps_done)

@@ -89,7 +89,7 @@ class FQL(FuzzyAgent):
         return FQLParams(
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
-            epsilon=float(cfg.epsilon),
+            epsilon=float(self.epsilon),
             alpha=float(self.alpha),
             selector=FQL_SELECTION_RULES[cfg.selector],
             action_values=self.action_values,

@@ -26,7 +26,7 @@ from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
 from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
-from mofql.envs import extraction_angle_max
+from mofql.envs import extraction_angle_max, has_fixed_start, is_deterministic
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
 from mofql.pareto.workspace import new_workspace
@@ -82,7 +82,8 @@ class MOFQL(FuzzyAgent):
         n_act = self.action_values.shape[0]
         self.q_sets = np.zeros((rb.n_rules, n_act, cfg.K_max, n_obj))
         self.counts = np.ones((rb.n_rules, n_act), dtype=np.int64)
-        self.q_table = QTable(self.q_sets, self.counts)
+        self.visits = np.zeros((rb.n_rules, n_act))
+        self.q_table = QTable(self.q_sets, self.counts, self.visits)
         self.angles, self.weights = self._directions(cfg.H)
         self._fixed_ref = np.zeros(n_obj)
         if cfg.selection_ref is not None:
@@ -107,6 +108,11 @@ class MOFQL(FuzzyAgent):
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )
+        if cfg.readout == "tracking" and not self._can_track(env):
+            raise ValueError(
+                "readout 'tracking' needs an environment with a fixed start and deterministic "
+                "transitions (see mofql.envs); use readout 'angle' or 'auto'"
+            )
         if cfg.selector == "direction-greedy":
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
@@ -130,7 +136,7 @@ class MOFQL(FuzzyAgent):
         return MOFQLParams(
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
-            epsilon=float(cfg.epsilon),
+            epsilon=float(self.epsilon),
             alpha=float(self.alpha),
             selector=SELECTION_RULES[cfg.selector],
             pairing=PAIRING_RULES[cfg.pairing],
@@ -143,6 +149,8 @@ class MOFQL(FuzzyAgent):
             weights=self.weights,
             action_values=self.action_values,
             discrete=bool(self.discrete),
+            visit_power=float(cfg.visit_power) if cfg.step_size == "visits" else 0.0,
+            alpha_floor=float(cfg.alpha_end),
         )
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
@@ -256,6 +264,16 @@ class MOFQL(FuzzyAgent):
             self._policies = policies
         return policies
 
+    @staticmethod
+    def _can_track(env: gym.Env[Any, Any]) -> bool:
+        return has_fixed_start(env) and is_deterministic(env)
+
+    def readout(self, env: gym.Env[Any, Any] | None = None) -> str:
+        """The readout :meth:`evaluate` uses: the config's, with "auto" resolved for ``env``."""
+        if self.config.readout != "auto":
+            return self.config.readout
+        return "tracking" if self._can_track(self.env if env is None else env) else "angle"
+
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""
         policies = self.global_policies()
@@ -266,7 +284,18 @@ class MOFQL(FuzzyAgent):
     def evaluate(
         self, env: gym.Env[Any, Any] | None = None, *, ref: Any = None, episodes: int | None = None
     ) -> Evaluation:
-        """Discounted returns of the global policies, their front and hypervolume (Section 5.1)."""
+        """Discounted returns of the learned policies, their front and hypervolume (Section 5.1).
+
+        The policies are those of the config's ``readout``: the global policies (angle), or
+        one tracking run per vector of the start state's G* (tracking; ``episodes`` is 1, the
+        environment being deterministic).
+        """
+        if self.readout(env) == "tracking":
+            from mofql.agents.tracking import evaluate_tracking
+
+            if env is not None and not self._can_track(env):
+                raise ValueError("tracking needs a fixed-start, deterministic environment")
+            return evaluate_tracking(self, env, ref=ref)
         return evaluate_policies(
             self.env if env is None else env,
             self.global_policies(),
@@ -278,7 +307,7 @@ class MOFQL(FuzzyAgent):
     # ---- persistence --------------------------------------------------------------------
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        return {"q_sets": self.q_sets, "counts": self.counts}
+        return {"q_sets": self.q_sets, "counts": self.counts, "visits": self.visits}
 
     @classmethod
     def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> MOFQL:
@@ -302,5 +331,10 @@ class MOFQL(FuzzyAgent):
                 raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
         agent.q_sets[...] = arrays["q_sets"]
         agent.counts[...] = arrays["counts"]
+        visits = arrays.get("visits")  # older models have none: no visits counted
+        if visits is not None:
+            if visits.shape != agent.visits.shape:
+                raise ValueError(f"{path}: array 'visits' has the wrong shape")
+            agent.visits[...] = visits
         agent._restore_common(meta, arrays)
         return agent

@@ -104,6 +104,7 @@ class Evaluation:
         hypervolume: HV(front, ref).
         ref: the reference point.
         episodes: evaluation episodes per policy.
+        labels: one name per policy (its extraction direction, or the return it tracks).
     """
 
     returns: FloatArray
@@ -111,6 +112,7 @@ class Evaluation:
     hypervolume: float
     ref: FloatArray
     episodes: int
+    labels: tuple[str, ...] = ()
 
     @property
     def front(self) -> FloatArray:
@@ -202,6 +204,7 @@ def evaluate_policies(
         hypervolume=hypervolume(returns[mask], reference),
         ref=reference,
         episodes=n_episodes,
+        labels=tuple(p.label for p in policies),
     )
 
 

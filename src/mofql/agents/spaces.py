@@ -13,6 +13,27 @@ from gymnasium import spaces
 from mofql._validation import FloatArray
 from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
 
+#: The most states an integer observation space may have to get crisp partitions by default.
+CRISP_MAX_RULES = 100_000
+
+
+def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
+    """The number of values per dimension of an integer space whose values are 0 to n - 1
+    (MultiDiscrete, or a one-dimensional integer Box with low 0), else None."""
+    if isinstance(space, spaces.MultiDiscrete):
+        if space.nvec.ndim != 1 or np.any(getattr(space, "start", 0) != 0):
+            return None
+        return [int(n) for n in space.nvec]
+    if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+        return None
+    if not np.issubdtype(space.dtype, np.integer):
+        return None
+    low = np.asarray(space.low, dtype=np.float64)
+    high = np.asarray(space.high, dtype=np.float64)
+    if np.any(low != 0) or not np.all(np.isfinite(high)) or np.any(high < 0):
+        return None
+    return [int(h) + 1 for h in high]
+
 
 def build_rule_base(
     observation_space: gym.Space[Any],
@@ -21,30 +42,42 @@ def build_rule_base(
 ) -> RuleBase:
     """The rule base for an observation space.
 
-    A Box gets ``n_memberships`` evenly spaced triangular functions per dimension, from its low
-    to its high bound; a Discrete space gets the crisp partition (one rule per state). Given
-    ``partitions`` (one per observation dimension) are used as they are, which is required when
-    a Box bound is infinite.
+    A Discrete space gets the crisp partition (one rule per state). So do a MultiDiscrete space
+    and an integer Box whose values are 0 to n - 1 in each dimension, one crisp partition per
+    dimension, when they have at most :data:`CRISP_MAX_RULES` states in all (a grid world: the
+    triangles' interpolation between cells would only blur it). Any other Box gets
+    ``n_memberships`` evenly spaced triangular functions per dimension, from its low to its high
+    bound. Given ``partitions`` (one per observation dimension) are used as they are, which is
+    required when a Box bound is infinite.
     """
     if isinstance(observation_space, spaces.Discrete):
         if partitions is not None:
             raise ValueError("a Discrete observation space takes no partitions (it is crisp)")
+        if int(observation_space.start) != 0:
+            raise ValueError("a Discrete observation space must start at 0")
         return RuleBase([CrispPartition(int(observation_space.n))])
+    sizes = crisp_sizes(observation_space)
+    if partitions is None and sizes is not None and math.prod(sizes) <= CRISP_MAX_RULES:
+        return RuleBase([CrispPartition(n) for n in sizes])
+    if isinstance(observation_space, spaces.MultiDiscrete):
+        if partitions is not None:
+            return RuleBase(_checked(partitions, len(observation_space.nvec)))
+        raise ValueError(
+            f"the MultiDiscrete observation space has {math.prod(sizes or [0]):,} states, more "
+            f"than the {CRISP_MAX_RULES:,} crisp rules made by default: give partitions=..."
+        )
     if not isinstance(observation_space, spaces.Box):
         kind = type(observation_space).__name__
-        raise ValueError(f"the observation space must be a Box or Discrete, got {kind}")
+        raise ValueError(
+            f"the observation space must be a Box, Discrete or MultiDiscrete, got {kind}"
+        )
     if len(observation_space.shape) != 1:
         raise ValueError(
             f"the observation Box must be one-dimensional, got shape {observation_space.shape}"
         )
     n_inputs = observation_space.shape[0]
     if partitions is not None:
-        parts = list(partitions)
-        if len(parts) != n_inputs:
-            raise ValueError(
-                f"got {len(parts)} partitions for an observation of {n_inputs} dimensions"
-            )
-        return RuleBase(parts)
+        return RuleBase(_checked(partitions, n_inputs))
     built: list[Partition] = []
     for i in range(n_inputs):
         low = float(observation_space.low[i])
@@ -58,6 +91,13 @@ def build_rule_base(
             raise ValueError(f"observation dimension {i} has an empty range [{low}, {high}]")
         built.append(TriangularPartition.from_range(low, high, n_memberships))
     return RuleBase(built)
+
+
+def _checked(partitions: Sequence[Partition], n_inputs: int) -> list[Partition]:
+    parts = list(partitions)
+    if len(parts) != n_inputs:
+        raise ValueError(f"got {len(parts)} partitions for an observation of {n_inputs} dimensions")
+    return parts
 
 
 def build_actions(

@@ -46,7 +46,9 @@ __all__ = [
 
 #: MOFQL's Q-table: ``sets`` of shape (rules, actions, K_max, objectives) and ``counts`` of
 #: shape (rules, actions); the first ``counts[l, a]`` rows of ``sets[l, a]`` are q(l, a).
-QTable = namedtuple("QTable", ["sets", "counts"])
+#: ``visits`` (rules, actions) sums the firing strengths of the updates of q(l, a), for the
+#: visit-count step size (kept at 0 by the other schedules).
+QTable = namedtuple("QTable", ["sets", "counts", "visits"])
 
 #: The rules fired at the current state (``index``, ``strength``, their chosen action
 #: ``choice``, and how many: ``count[0]``) and at the next state (``next_index``,
@@ -62,11 +64,13 @@ Draws = namedtuple("Draws", ["uniforms", "position"])
 #: rate; ``selector``, ``pairing``, ``pruning`` and ``targets`` are rule codes; ``fixed_ref`` is the
 #: selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
 #: ``weights`` (more) are the H lines of (21); ``action_values`` the action set, combined by
-#: vote when ``discrete``.
+#: vote when ``discrete``. With ``visit_power`` p > 0 (the visit-count step size) an update of
+#: q(l, a) steps by phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
 MOFQLParams = namedtuple(
     "MOFQLParams",
     ["gamma", "tau", "epsilon", "alpha", "selector", "pairing", "pruning", "targets", "k_max",
-     "use_fixed_ref", "fixed_ref", "angles", "weights", "action_values", "discrete"],
+     "use_fixed_ref", "fixed_ref", "angles", "weights", "action_values", "discrete",
+     "visit_power", "alpha_floor"],
 )  # fmt: skip
 
 #: FQL's hyper-parameters: as :class:`MOFQLParams`, with the FQL selector codes.

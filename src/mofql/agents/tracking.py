@@ -29,15 +29,26 @@ def _dominant_rule(agent: MOFQL, obs: Any) -> int:
     return int(index[int(np.argmax(strength))])
 
 
-def default_targets(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
-    """The start state's G* vectors chosen by the extraction directions (one per direction,
-    duplicates removed): the same trade-offs the angle extraction aims at."""
+def start_front(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+    """G* of the start state's rule: every trade-off the agent believes it can reach."""
     probe = copy.deepcopy(agent.env if env is None else env)
     obs, _ = probe.reset()
     front, _ = agent.global_set(_dominant_rule(agent, obs))
+    return front
+
+
+def default_targets(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+    """The start state's G* vectors chosen by the extraction directions (one per direction,
+    duplicates removed): the same trade-offs the angle extraction aims at."""
+    front = start_front(agent, env)
     angles, weights, _ = agent.extraction_directions()
     chosen = choose_directions(front, angles, weights)
     return np.unique(front[chosen], axis=0)
+
+
+def target_label(target: FloatArray) -> str:
+    """How a tracked policy is named: its target return vector."""
+    return "track (" + ", ".join(f"{v:.4g}" for v in target) + ")"
 
 
 def track(
@@ -82,14 +93,26 @@ def track(
 def evaluate_tracking(
     agent: MOFQL, env: gym.Env[Any, Any] | None = None, *, targets: Any = None, ref: Any = None
 ) -> Evaluation:
-    """Discounted returns of tracking each target (default :func:`default_targets`), their
-    front and its hypervolume."""
-    goals = default_targets(agent, env) if targets is None else as_points(targets, "targets")
+    """Discounted returns of tracking each target, their front and its hypervolume.
+
+    Args:
+        agent: a trained agent.
+        env: the environment (copied, not modified); default the agent's.
+        targets: the return vectors to track, shape (P, n); default every vector of the start
+            state's G* (:func:`start_front`), so that the readout keeps every trade-off learned.
+        ref: the hypervolume reference point; default :func:`default_reference`.
+    """
+    goals = start_front(agent, env) if targets is None else as_points(targets, "targets")
     returns = np.array([track(agent, g, env)[0] for g in goals])
     reference = (
         default_reference(agent.env if env is None else env, agent.config.gamma)
         if ref is None
         else np.asarray(ref, dtype=np.float64)
     )
+    if reference.shape != (agent.n_objectives,):
+        raise ValueError(f"ref must have {agent.n_objectives} entries, got {reference.shape}")
     mask = nondominated_mask(returns)
-    return Evaluation(returns, mask, hypervolume(returns[mask], reference), reference, 1)
+    return Evaluation(
+        returns, mask, hypervolume(returns[mask], reference), reference, 1,
+        tuple(target_label(g) for g in goals),
+    )  # fmt: skip

@@ -316,6 +316,11 @@ def update_rule(q, rule, action, phi, reward, q_star, params, candidates, work):
     to K_max (``q`` a :class:`~mofql.agents.state.QTable`)."""
     gamma = params.gamma
     step = params.alpha * phi
+    if params.visit_power > 0.0:
+        # The visit-count step size: alpha / n^p, n the firing strength summed over updates.
+        visits = q.visits[rule, action] + phi
+        q.visits[rule, action] = visits
+        step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)
     c = q.counts[rule, action]
     n = q_star.shape[1]
     s = q.sets[rule, action]

@@ -10,10 +10,16 @@ functions below read them with their defaults:
 
 - ``fixed_start`` (bool, default False): every reset starts from the same state, so one
   evaluation episode per policy suffices (:func:`has_fixed_start`);
+- ``deterministic`` (bool, default False): a state and an action determine the next state and
+  the reward, so a policy can be read out by tracking a return vector (:func:`is_deterministic`,
+  :mod:`mofql.agents.tracking`);
 - ``extraction_angle_max`` (radians in (0, pi/2], default pi/2): the policies of a
   two-objective agent are extracted at angles up to this one (:func:`extraction_angle_max`);
 - ``registry_id`` and ``constructor_kwargs`` (JSON-ready): how to make the environment again
   when it was made directly rather than by ``gymnasium.make`` (:func:`remake_record`).
+
+Environments made by ``gymnasium.make`` whose code cannot declare these (MO-Gymnasium's) are
+described by their registered id in :data:`KNOWN_PROPERTIES`.
 """
 
 from __future__ import annotations
@@ -30,15 +36,42 @@ __all__ = [
     "ReachAvoidEnv",
     "extraction_angle_max",
     "has_fixed_start",
+    "is_deterministic",
     "make_env",
     "register_envs",
     "remake_record",
 ]
 
 
+#: What is known of registered environments that declare nothing themselves, by id: Deep Sea
+#: Treasure always starts at the top-left cell and moves deterministically.
+KNOWN_PROPERTIES: dict[str, dict[str, bool]] = {
+    env_id: {"fixed_start": True, "deterministic": True}
+    for env_id in (
+        "deep-sea-treasure-v0",
+        "deep-sea-treasure-concave-v0",
+        "deep-sea-treasure-mirrored-v0",
+    )
+}
+
+
+def _declared(env: gymnasium.Env[Any, Any], name: str) -> bool:
+    value = getattr(env.unwrapped, name, None)
+    if value is not None:
+        return bool(value)
+    spec = env.spec if env.spec is not None else env.unwrapped.spec
+    known = KNOWN_PROPERTIES.get(spec.id, {}) if spec is not None else {}
+    return bool(known.get(name, False))
+
+
 def has_fixed_start(env: gymnasium.Env[Any, Any]) -> bool:
     """Whether every episode of ``env`` starts from the same state (its ``fixed_start``)."""
-    return bool(getattr(env.unwrapped, "fixed_start", False))
+    return _declared(env, "fixed_start")
+
+
+def is_deterministic(env: gymnasium.Env[Any, Any]) -> bool:
+    """Whether ``env``'s transitions and rewards are deterministic (its ``deterministic``)."""
+    return _declared(env, "deterministic")
 
 
 def extraction_angle_max(env: gymnasium.Env[Any, Any]) -> float:

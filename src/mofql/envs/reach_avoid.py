@@ -193,6 +193,8 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     registry_id = REACH_AVOID_ID
     #: Policies are extracted at angles up to 45 degrees, the range of the paper's figures.
     extraction_angle_max = math.pi / 4
+    #: The motion (11) and the rewards have no noise: a pose and an action fix the next pose.
+    deterministic = True
 
     @property
     def fixed_start(self) -> bool:

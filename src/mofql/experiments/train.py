@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -112,7 +113,7 @@ def train_run(
     started = time.perf_counter()
     history = agent.learn(
         callback=measure,
-        callback_every=eval_every if eval_every > 0 else config.epochs,
+        callback_every=eval_every if eval_every > 0 else sys.maxsize,
         progress=progress,
     )
     train_seconds = time.perf_counter() - started
@@ -135,6 +136,7 @@ def train_run(
         else "given",
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
+        "readout": agent.readout(),
         "epochs": agent.epochs_trained,
         "env_steps": steps,
         "training_seconds": learn_seconds,
@@ -160,9 +162,8 @@ def _rate(steps: list[int], seconds: list[float]) -> float:
 
 def write_front(path: Path, agent: MOFQL, evaluation: Evaluation) -> None:
     rows = []
-    labels = [p.label for p in agent.global_policies()]
     for i, (ret, on) in enumerate(zip(evaluation.returns, evaluation.on_front, strict=True)):
-        row: dict[str, Any] = {"policy": i, "direction": labels[i]}
+        row: dict[str, Any] = {"policy": i, "direction": evaluation.labels[i]}
         for k, v in enumerate(ret):
             row[f"return_{k}"] = float(v)
         row["on_front"] = bool(on)
@@ -182,7 +183,7 @@ def draw_run_plots(
         game = isinstance(env.unwrapped, ReachAvoidEnv)
         names = ("R1: reach the target", "R2: avoid the pit") if game else None
         written = [plots.plot_front(evaluation, folder / "front.png", objective_names=names).name]
-        if game:
+        if game and agent.readout() == "angle":
             labels = [p.label for p in agent.global_policies()]
             written.append(
                 plots.plot_trajectories(
@@ -208,6 +209,6 @@ def evaluate_run(folder: str | Path) -> dict[str, Any]:
         "on_front": evaluation.on_front,
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref,
-        "labels": [p.label for p in agent.global_policies()],
+        "labels": list(evaluation.labels),
         "recorded_hypervolume": summary.get("hypervolume"),
     }

@@ -1,0 +1,61 @@
+"""Named sets of hyper-parameters: the paper's rules, and the rules that find whole fronts.
+
+A preset is a partial :class:`~mofql.agents.config.MOFQLConfig`: the fields it sets, over the
+config's defaults (which are the paper's). ``mofql train`` picks one by the environment
+(:func:`default_preset`) unless ``--preset`` names one, and any flag given overrides it.
+
+- ``paper``: everything as the paper (Algorithm 1, Section 5.1): the default for the
+  reach-avoid game, so that every reproduced number stays what it is.
+- ``front``: the rules beyond the paper (docs/paper-notes.md, "Beyond the paper"), the default
+  for every other environment. Its values were chosen by ``benchmarks/bench_baselines.py``
+  (docs/benchmarks.md shows the runs that chose them).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from mofql.agents.config import MOFQLConfig
+from mofql.envs import REACH_AVOID_ID, remake_record
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "front": {
+        # TD targets from the successor's whole front, each moving only the vector nearest it:
+        # no phantom mixtures of continuations (docs/paper-notes.md).
+        "targets": "front",
+        "pairing": "matched",
+        # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n).
+        "step_size": "visits",
+        "visit_power": 0.5,
+        "alpha_0": 1.0,
+        "alpha_end": 0.01,
+        # A trade-off direction per episode, followed greedily; random steps fall from all to
+        # 5 % over the budget (sparse goals need the greedy end, deep fronts the random start).
+        "selector": "direction-greedy",
+        "epsilon": 1.0,
+        "epsilon_end": 0.05,
+        # Every learned trade-off read out where the environment allows it.
+        "readout": "auto",
+        "K_max": 30,
+        "steps": 200_000,
+    },
+}
+
+
+def default_preset(env: gym.Env[Any, Any] | None) -> str:
+    """``paper`` for the reach-avoid game (the default environment), ``front`` elsewhere."""
+    if env is None:
+        return "paper"
+    record = remake_record(env)
+    env_id = record["id"] if record is not None else getattr(env.spec, "id", None)
+    return "paper" if env_id == REACH_AVOID_ID else "front"
+
+
+def preset_config(name: str, **overrides: Any) -> MOFQLConfig:
+    """The config of preset ``name`` with ``overrides`` (config fields) on top."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; the presets are {', '.join(PRESETS)}")
+    return MOFQLConfig(**{**PRESETS[name], **overrides})
