@@ -88,6 +88,56 @@ class ThreeObjectiveLine(gym.Env[np.ndarray, np.ndarray]):
         return self.s.copy(), reward, False, self.t >= self.max_steps, {}
 
 
+class ObjectiveGrid(gym.Env[int, int]):
+    """A small deterministic tabular world with ``n_objectives`` conflicting rewards.
+
+    20 states, 4 actions; action a moves state s to (3 s + a + 1) mod 20 and pays a fixed
+    reward vector drawn once from [-1, 1]^n (seed 0); an episode lasts 20 steps. Every state's
+    set fills with many non-dominated vectors: a stress test of the n-objective set operations.
+    """
+
+    def __init__(self, n_objectives: int) -> None:
+        self.observation_space = spaces.Discrete(20)
+        self.action_space = spaces.Discrete(4)
+        self.reward_space = spaces.Box(-1.0, 1.0, shape=(n_objectives,), dtype=np.float64)
+        self.rewards = np.random.default_rng(0).uniform(-1.0, 1.0, size=(20, 4, n_objectives))
+        self.fixed_start = True
+        self.deterministic = True
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.s, self.t = 0, 0
+        return 0, {}
+
+    def step(self, action: Any) -> Any:
+        a = int(action)
+        reward = self.rewards[self.s, a].copy()
+        self.s = (3 * self.s + a + 1) % 20
+        self.t += 1
+        return self.s, reward, False, self.t >= 20, {}
+
+
+def objective_scaling(steps: int, repeats: int, max_objectives: int = 6) -> None:
+    """Env steps/s of both presets on :class:`ObjectiveGrid` with 2 to ``max_objectives``
+    objectives, after ``steps`` steps of filling the sets, and the size of their direction
+    lattices (the H lines of (21) and the policies extracted)."""
+    from mofql.agents.presets import preset_config
+
+    print("objectives  preset  H lines  policies  mean |q|  env steps/s")
+    for n in range(2, max_objectives + 1):
+        for preset in ("paper", "front"):
+            config = preset_config(preset, gamma=0.9, steps=steps, n_objectives=n)
+            agent = MOFQL(ObjectiveGrid(n), config)
+            agent.learn()  # compile, and fill the sets
+            rates = []
+            for _ in range(repeats):
+                history = agent.learn(steps=max(200, steps // 5))
+                rates.append(sum(history.steps) / sum(history.seconds))
+            print(f"{n:10d}  {preset:6s}  {len(agent.weights):7d}  "
+                  f"{len(agent.extraction_directions()[1]):8d}  {agent.counts.mean():8.1f}  "
+                  f"{median(rates):11,.0f}")  # fmt: skip
+
+
 def phase_split(
     agent: MOFQL, n_steps: int, repeats: int
 ) -> tuple[dict[str, float], dict[str, float]]:
@@ -207,6 +257,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, smaller table")
     parser.add_argument(
+        "--objectives",
+        action="store_true",
+        help="only the table of 2 to 6 objectives (both presets)",
+    )
+    parser.add_argument(
         "--full-run",
         action="store_true",
         help="also time a whole default training run (2000 epochs, a few minutes)",
@@ -214,6 +269,9 @@ def main() -> None:
     args = parser.parse_args()
     repeats = 3 if args.quick else 5
     epochs = 4 if args.quick else 10
+    if args.objectives:
+        objective_scaling(2000 if args.quick else 10_000, repeats)
+        return
 
     print(f"mofql {mofql.__version__}, numpy {np.__version__}, Python {platform.python_version()}")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores; one core used\n")
@@ -285,6 +343,10 @@ def main() -> None:
         rate, _ = steps_per_second(a, max(2, epochs // 2), repeats)
         label = "2 objectives (game, H=5)" if n_obj == 2 else "3 objectives (synthetic, 6 lines)"
         print(f"{label:26s} {rate:10,.0f}")
+    print()
+
+    print("## Objectives (a 20-state tabular world, each preset's defaults for n objectives)")
+    objective_scaling(2000 if args.quick else 10_000, repeats)
 
 
 if __name__ == "__main__":

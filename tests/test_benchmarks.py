@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -19,22 +20,36 @@ def test_baseline_benchmark_prints_a_table_per_environment(
     import bench_baselines
 
     envs = list(bench_baselines.ENVS)
-    argv = ["bench_baselines.py", "--epochs", "2", "--seeds", "1", "--envs", ",".join(envs)]
-    monkeypatch.setattr(sys, "argv", [*argv, "--plots", str(tmp_path / "plots")])
+    tables = sum(len(bench_baselines.ENVS[e]["gammas"]) for e in envs)
+    out_dir = tmp_path / "out"
+    argv = ["bench_baselines.py", "--scale", "0.001", "--seeds", "1", "--envs", ",".join(envs),
+            "--out", str(out_dir)]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
     bench_baselines.main()
     out = capsys.readouterr().out
     for env_id in envs:
         assert f"### {env_id} (" in out
-    # Every table has a MOFQL row and a weighted-sum row; the known fronts get their own row,
-    # deterministic ones a policy-tracking row, and a number in the off-the-hull column.
-    assert out.count("| MOFQL, angle extraction | 0 |") == len(envs)
-    assert out.count("| weighted-sum FQL (") == len(envs)
-    assert out.count("| true front |") == 2
-    assert out.count("| MOFQL, policy tracking | 0 |") == 2
+    # Every table has both presets and the weighted sums; PQL needs --peer.
+    methods = ("MOFQL paper", "MOFQL front", "weighted-sum FQL (10 weights)",
+               "weighted-sum FQL, constant alpha (10 weights)")  # fmt: skip
+    for method in methods:
+        # A seed row and a summary row, and the presets a discovery row per DST table.
+        extra = 4 if method.startswith("MOFQL") else 0
+        assert out.count(f"| {method} | ") == 2 * tables + extra
+    assert "PQL" not in out
+    assert out.count("True points found at each checkpoint") == 4  # the DST maps' discounts
     assert "scored by the mean reward per step" in out
-    # Seed 0's fronts, one figure per environment.
+    rows = json.loads((out_dir / "results.json").read_text())
+    assert len(rows) == 4 * tables
+    assert {r["method"] for r in rows} == set(methods)
+    dst = [r for r in rows if r["env"].startswith("deep-sea")]
+    assert all(r["HV ratio"] is not None and r["true points"] is not None for r in dst)
+    assert all(r["env steps"] == 200 for r in dst)  # 200,000 steps scaled
     for env_id in envs:
-        assert (tmp_path / "plots" / f"{env_id}.png").stat().st_size > 0
+        for gamma in bench_baselines.ENVS[env_id]["gammas"]:
+            name = bench_baselines.file_name(env_id)
+            assert (out_dir / f"{name}-gamma{gamma:g}.png").stat().st_size > 0
+    assert (out_dir / "discovery-deep-sea-treasure-v0-gamma0.99.png").stat().st_size > 0
 
 
 def test_plot_fronts_overlays_sets_and_rejects_mixed_dimensions(tmp_path: Path) -> None:
@@ -51,6 +66,26 @@ def test_plot_fronts_overlays_sets_and_rejects_mixed_dimensions(tmp_path: Path) 
         plot_fronts({"a": [[0.0, 1.0]], "b": [[0.0, 1.0, 2.0]]}, tmp_path / "y.png")
     with pytest.raises(ValueError, match="no sets"):
         plot_fronts({}, tmp_path / "z.png")
+
+
+def test_baseline_benchmark_runs_a_subset_of_methods(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_baselines
+
+    argv = ["bench_baselines.py", "--scale", "0.001", "--seeds", "2", "--envs",
+            "deep-sea-treasure-v0", "--gammas", "0.99", "--methods", "fql-constant"]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    bench_baselines.main()
+    out = capsys.readouterr().out
+    assert "MOFQL" not in out.split("### ")[1].split("| method | gamma | seeds")[0]
+    assert out.count("| weighted-sum FQL, constant alpha (10 weights) | 0.99 | 1 |") == 1
+    assert "(10 weights) | 0.99 | 1 | " in out and "| 200 |" in out  # the step budget, scaled
+    monkeypatch.setattr(sys, "argv", ["bench_baselines.py", "--methods", "best"])
+    with pytest.raises(SystemExit):
+        bench_baselines.main()
+    assert "--methods: choose from paper, front, fql, fql-constant, pql" in capsys.readouterr().err
 
 
 def test_baseline_benchmark_rejects_an_unknown_environment(

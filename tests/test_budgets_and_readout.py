@@ -208,3 +208,26 @@ def test_the_step_explores_at_the_episode_rate() -> None:
     for epoch in range(5):
         agent.learn(1)
         assert agent.params().epsilon == pytest.approx(0.8 * (1 - epoch / 4))
+
+
+# ---- presets -----------------------------------------------------------------------------
+
+
+def test_presets_are_partial_configs_over_the_paper_defaults() -> None:
+    from mofql.agents.presets import PRESETS, objective_defaults, preset_config
+
+    assert preset_config("paper") == MOFQLConfig()
+    front = preset_config("front", gamma=0.99)
+    assert front.gamma == 0.99 and front.targets == "front" and front.readout == "auto"
+    assert all(getattr(front, k) == v for k, v in PRESETS["front"].items())
+    assert preset_config("front", epsilon_end=None).epsilon_end is None  # overrides win
+    many = preset_config("paper", n_objectives=6)
+    assert objective_defaults("paper", 6) == objective_defaults("paper", 9) != {}
+    assert {k: getattr(many, k) for k in objective_defaults("paper", 6)} == objective_defaults(
+        "paper", 6
+    )
+    assert preset_config("paper", n_objectives=2) == MOFQLConfig()
+    with pytest.raises(ValueError, match="n_objectives must be an integer >= 2"):
+        preset_config("paper", n_objectives=1)
+    with pytest.raises(ValueError, match="unknown preset 'fast'"):
+        preset_config("fast")

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv
+from mofql.agents.presets import default_preset, preset_config
 from mofql.fuzzy import TriangularPartition
 
 
@@ -50,8 +51,11 @@ GAME = {
 
 @pytest.mark.parametrize(("selector", "pairing", "k_max"), list(GAME))
 def test_twenty_epochs_of_the_game(selector: str, pairing: str, k_max: int) -> None:
-    config = MOFQLConfig(epochs=20, selector=selector, pairing=pairing, K_max=k_max)
-    agent = MOFQL(ReachAvoidEnv(), config, seed=0)
+    # Through the preset mofql train picks for the game: the paper's rules.
+    game = ReachAvoidEnv()
+    config = preset_config(default_preset(game), epochs=20, selector=selector, pairing=pairing,
+                           K_max=k_max)  # fmt: skip
+    agent = MOFQL(game, config, seed=0)
     steps = sum(agent.learn().steps)
     hv = agent.evaluate().hypervolume
     assert (digest(agent.q_sets, agent.counts), hv, steps) == GAME[(selector, pairing, k_max)]
@@ -87,7 +91,8 @@ def test_weighted_sum_fql(
 
 @pytest.mark.slow
 def test_the_full_default_run() -> None:
-    agent = MOFQL(ReachAvoidEnv(), MOFQLConfig(), seed=0)
+    game = ReachAvoidEnv()
+    agent = MOFQL(game, preset_config(default_preset(game)), seed=0)
     steps = sum(agent.learn().steps)
     hv = agent.evaluate().hypervolume
     assert steps == 871_745

@@ -22,6 +22,7 @@ from mofql.agents.config import (
 )
 from mofql.agents.policy import EXTRACTIONS
 from mofql.agents.presets import PRESETS, default_preset, preset_config
+from mofql.agents.spaces import reward_dimension
 
 
 class _Parser(argparse.ArgumentParser):
@@ -230,7 +231,8 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if "epochs" in overrides:
             overrides["steps"] = None  # an episode budget replaces the preset's step budget
         preset = args.preset or default_preset(env)
-        config = preset_config(preset, **overrides)
+        n_objectives = 2 if env is None else reward_dimension(env)
+        config = preset_config(preset, n_objectives=n_objectives, **overrides)
         probe = env if env is not None else None
         if args.partition is not None or args.actions is not None:
             from mofql.envs import ReachAvoidEnv

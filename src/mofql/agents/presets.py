@@ -45,6 +45,27 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
+#: Per preset, by the number of objectives (the last entry holds for more): see
+#: objective_defaults. The paper's rules pay for the H lines and for exact n-dimensional
+#: hypervolumes of every action's set at every step, so they get fewer lines and smaller sets
+#: as n grows; the front preset uses neither the lines (its targets are whole fronts) nor the
+#: selection hypervolume, so it keeps K_max and only shrinks the unused lattice.
+OBJECTIVE_DEFAULTS: dict[str, dict[int, dict[str, Any]]] = {
+    "paper": {
+        2: {},
+        3: {"H": 4},  # 10 lines
+        4: {"H": 3, "K_max": 15},  # 10 lines
+        5: {"H": 2, "K_max": 10, "policy_partitions": 2},  # 5 lines, 15 policies
+        6: {"H": 2, "K_max": 10, "policy_partitions": 2},  # 6 lines, 21 policies
+    },
+    "front": {
+        2: {},
+        3: {"H": 2},
+        4: {"H": 2, "policy_partitions": 2},
+    },
+}
+
+
 def default_preset(env: gym.Env[Any, Any] | None) -> str:
     """``paper`` for the reach-avoid game (the default environment), ``front`` elsewhere."""
     if env is None:
@@ -54,8 +75,24 @@ def default_preset(env: gym.Env[Any, Any] | None) -> str:
     return "paper" if env_id == REACH_AVOID_ID else "front"
 
 
-def preset_config(name: str, **overrides: Any) -> MOFQLConfig:
-    """The config of preset ``name`` with ``overrides`` (config fields) on top."""
+def objective_defaults(name: str, n_objectives: int) -> dict[str, Any]:
+    """The fields a preset sets by the number of objectives (nothing for two).
+
+    Beyond two objectives the H lines of (21) are a simplex lattice of H - 1 partitions, with
+    C(H + n - 2, n - 1) lines, and the policies extracted one of ``policy_partitions``: both
+    grow fast with n (1,287 lines for H = 9 at n = 6), and the paper's selection computes
+    exact n-dimensional hypervolumes. :data:`OBJECTIVE_DEFAULTS` holds what each preset sets;
+    ``benchmarks/bench_step.py --objectives`` measures what they cost (docs/performance.md).
+    """
+    if isinstance(n_objectives, bool) or not isinstance(n_objectives, int) or n_objectives < 2:
+        raise ValueError(f"n_objectives must be an integer >= 2, got {n_objectives!r}")
+    table = OBJECTIVE_DEFAULTS[name]
+    return dict(table[min(n_objectives, max(table))])
+
+
+def preset_config(name: str, *, n_objectives: int = 2, **overrides: Any) -> MOFQLConfig:
+    """The config of preset ``name`` for ``n_objectives`` objectives, with ``overrides``
+    (config fields) on top."""
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; the presets are {', '.join(PRESETS)}")
-    return MOFQLConfig(**{**PRESETS[name], **overrides})
+    return MOFQLConfig(**{**PRESETS[name], **objective_defaults(name, n_objectives), **overrides})
