@@ -36,6 +36,8 @@ TESTS = [
     "tests/test_update_paths.py",
     "tests/test_agents.py",
     "tests/test_plain_step.py",
+    "tests/test_front_targets.py",
+    "tests/test_budgets_and_readout.py",
 ]
 
 # (file, original text, mutated text, what the mistake is, known equivalent?)
@@ -220,6 +222,62 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] > by):",
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] >= by):",
         "G* sweep takes the later action on exactly equal heads",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "        visits = q.visits[rule, action] + phi\n",
+        "        visits = q.visits[rule, action] + 1.0\n",
+        "the visit count adds one per update whatever the firing strength",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "        step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)",
+        "        step = phi * (params.alpha / max(visits, 1.0) ** params.visit_power)",
+        "the visit-count step size ignores its floor alpha_end",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "                if gap < best_gap:\n                    best = i",
+        "                if gap <= best_gap:\n                    best = i",
+        "matched pairing takes the last of equally near vectors",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "                candidates[m, d] = q[best, d] + step * (td_target - q[best, d])",
+        "                candidates[m, d] = q[0, d] + step * (td_target - q[best, d])",
+        "matched pairing moves the first vector, not the nearest",
+        False,
+    ),
+    (
+        "agents/config.py",
+        "    return float(config.epsilon + (config.epsilon_end - config.epsilon) * share)",
+        "    return float(config.epsilon + (config.epsilon_end - config.epsilon) * share**2)",
+        "the exploration rate falls along a parabola, not a line",
+        False,
+    ),
+    (
+        "agents/mofql.py",
+        '        return "tracking" if self._can_track(self.env if env is None else env) else "angle"',
+        '        return "angle"',
+        "readout auto never tracks",
+        False,
+    ),
+    (
+        "agents/spaces.py",
+        "    if partitions is None and sizes is not None and math.prod(sizes) <= CRISP_MAX_RULES:",
+        "    if partitions is None and sizes is not None and math.prod(sizes) < 0:",
+        "integer spaces never get crisp partitions by default",
+        False,
+    ),
+    (
+        "agents/base.py",
+        "                    done = bool(terminated or truncated) or steps_run == limit",
+        "                    done = bool(terminated or truncated)",
+        "a step budget does not cut the last episode",
         False,
     ),
 ]
