@@ -13,7 +13,7 @@ from mofql.agents.config import FQLConfig
 from mofql.agents.spaces import build_rule_base
 from mofql.experiments.train import train_run
 from mofql.fuzzy import CrispPartition, TriangularPartition
-from toy_envs import ChoiceEnv, RewardSequence, TreasureChain
+from toy_envs import ChoiceEnv, FixedPoint, RewardSequence, TreasureChain
 
 # ---- a budget of env steps ---------------------------------------------------------------
 
@@ -94,6 +94,22 @@ def test_visit_counts_follow_alpha_over_n_to_the_power() -> None:
     for n, r in enumerate(REWARDS, start=1):
         q = q + max(0.35, 0.8 / n**0.5) * (r - q)
     np.testing.assert_allclose(agent.q_set(0, 0), [q], rtol=1e-12)
+
+
+def test_visits_sum_the_firing_strengths_of_fuzzy_updates() -> None:
+    # x = 0.3 fires rule 0 at 0.7 and rule 1 at 0.3: their visits grow by those strengths, and
+    # each update steps by phi max(alpha_end, alpha_0 / max(1, n)^p).
+    cfg = MOFQLConfig(gamma=0.5, H=1, K_max=1, epochs=8, step_size="visits", visit_power=0.5,
+                      alpha_0=1.0, alpha_end=0.05)  # fmt: skip
+    agent = MOFQL(FixedPoint(0.3), cfg, partitions=[TriangularPartition.from_range(0, 1, 2)])
+    agent.learn()
+    np.testing.assert_allclose(agent.visits[:, 0], [0.7 * 8, 0.3 * 8], rtol=1e-12)
+    for rule, phi in ((0, 0.7), (1, 0.3)):
+        q, n = np.zeros(2), 0.0
+        for _ in range(8):
+            n += phi
+            q = q + phi * max(0.05, 1.0 / max(n, 1.0) ** 0.5) * (np.array([1.0, 2.0]) - q)
+        np.testing.assert_allclose(agent.q_set(rule, 0), [q], rtol=1e-12)
 
 
 def test_the_other_schedules_count_no_visits() -> None:

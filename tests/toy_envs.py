@@ -153,3 +153,22 @@ class RewardSequence(gym.Env[int, int]):
 
     def step(self, action: int) -> Any:
         return 0, self.rewards[self.episode % len(self.rewards)].copy(), True, False, {}
+
+
+class FixedPoint(gym.Env[np.ndarray, int]):
+    """One continuous input that always reads ``x``; one action ends the episode with
+    ``reward``. With two triangles over [0, 1] the state fires both rules, 1 - x and x."""
+
+    def __init__(self, x: float = 0.3, reward: Any = (1.0, 2.0)) -> None:
+        self.x = float(x)
+        self.reward = np.asarray(reward, dtype=np.float64)
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64)
+        self.action_space = spaces.Discrete(1)
+        self.reward_space = spaces.Box(0.0, float(self.reward.max()), shape=(len(self.reward),))
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        return np.array([self.x]), {}
+
+    def step(self, action: int) -> Any:
+        return np.array([self.x]), self.reward.copy(), True, False, {}

@@ -288,9 +288,11 @@ def run_mutant(k: int, timeout: float) -> tuple[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "repo"
         shutil.copytree(ROOT / "src", copy / "src", ignore=shutil.ignore_patterns("__pycache__"))
-        shutil.copytree(
-            ROOT / "tests", copy / "tests", ignore=shutil.ignore_patterns("__pycache__")
-        )
+        # The tests import from benchmarks/ too (the golden 3-objective environment).
+        for folder in ("tests", "benchmarks"):
+            shutil.copytree(
+                ROOT / folder, copy / folder, ignore=shutil.ignore_patterns("__pycache__")
+            )
         shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
         target = copy / "src" / "mofql" / path
         text = target.read_text()
