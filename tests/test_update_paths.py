@@ -138,3 +138,17 @@ def test_every_update_path_equals_the_full_update_on_coarse_values(
     if got is not None:
         np.testing.assert_array_equal(got, expected)
     np.testing.assert_array_equal(kernel_update(q, reward, 0.5, step, q_star, k_max), expected)
+
+
+def test_matched_pairing_moves_the_lower_of_two_equally_near_vectors() -> None:
+    # The target (1, 1) is as near (0, 2) as (2, 0): the lower row moves, the other stays out.
+    q = np.array([[0.0, 2.0], [2.0, 0.0]])
+    candidates = np.zeros((1, 2))
+    m = update.pair_candidates(q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
+                               update.PAIR_MATCHED, candidates)  # fmt: skip
+    assert m == 1
+    np.testing.assert_array_equal(candidates[0], [0.5, 1.5])  # (0, 2) + 0.5 ((1, 1) - (0, 2))
+    q = q[::-1].copy()
+    update.pair_candidates(q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
+                           update.PAIR_MATCHED, candidates)  # fmt: skip
+    np.testing.assert_array_equal(candidates[0], [1.5, 0.5])
