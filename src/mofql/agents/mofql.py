@@ -108,11 +108,7 @@ class MOFQL(FuzzyAgent):
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )
-        if cfg.readout == "tracking" and not self._can_track(env):
-            raise ValueError(
-                "readout 'tracking' needs an environment with a fixed start and deterministic "
-                "transitions (see mofql.envs); use readout 'angle' or 'auto'"
-            )
+        self.readout()  # refuses readout "tracking" where it does not apply
         if cfg.selector == "direction-greedy":
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
@@ -269,10 +265,17 @@ class MOFQL(FuzzyAgent):
         return has_fixed_start(env) and is_deterministic(env)
 
     def readout(self, env: gym.Env[Any, Any] | None = None) -> str:
-        """The readout :meth:`evaluate` uses: the config's, with "auto" resolved for ``env``."""
-        if self.config.readout != "auto":
-            return self.config.readout
-        return "tracking" if self._can_track(self.env if env is None else env) else "angle"
+        """The readout :meth:`evaluate` uses on ``env`` (default the agent's): the config's,
+        with "auto" resolved; "tracking" where it does not apply is refused."""
+        trackable = self._can_track(self.env if env is None else env)
+        if self.config.readout == "auto":
+            return "tracking" if trackable else "angle"
+        if self.config.readout == "tracking" and not trackable:
+            raise ValueError(
+                "readout 'tracking' needs an environment with a fixed start and deterministic "
+                "transitions (see mofql.envs); use readout 'angle' or 'auto'"
+            )
+        return str(self.config.readout)
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""
@@ -293,8 +296,6 @@ class MOFQL(FuzzyAgent):
         if self.readout(env) == "tracking":
             from mofql.agents.tracking import evaluate_tracking
 
-            if env is not None and not self._can_track(env):
-                raise ValueError("tracking needs a fixed-start, deterministic environment")
             return evaluate_tracking(self, env, ref=ref)
         return evaluate_policies(
             self.env if env is None else env,

@@ -193,7 +193,19 @@ def evaluate_policies(
     for policy in policies:
         episode_returns = [rollout(probe, policy, gamma, seed=seed)[0] for seed in seeds]
         rows.append(np.mean(episode_returns, axis=0))
-    returns = np.array(rows)
+    return scored(np.array(rows), env, gamma, ref, n_episodes, [p.label for p in policies])
+
+
+def scored(
+    returns: FloatArray,
+    env: gym.Env[Any, Any],
+    gamma: float,
+    ref: Any,
+    episodes: int,
+    labels: Sequence[str],
+) -> Evaluation:
+    """The :class:`Evaluation` of policies' ``returns``: their front and its hypervolume against
+    ``ref`` (default :func:`default_reference` of ``env`` at ``gamma``)."""
     reference = default_reference(env, gamma) if ref is None else as_vector(ref, "ref")
     if reference.shape[0] != returns.shape[1]:
         raise ValueError(f"ref must have {returns.shape[1]} entries, got {reference.shape[0]}")
@@ -203,8 +215,8 @@ def evaluate_policies(
         on_front=mask,
         hypervolume=hypervolume(returns[mask], reference),
         ref=reference,
-        episodes=n_episodes,
-        labels=tuple(p.label for p in policies),
+        episodes=episodes,
+        labels=tuple(labels),
     )
 
 

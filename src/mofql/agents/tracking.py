@@ -18,9 +18,8 @@ import numpy as np
 
 from mofql._validation import FloatArray, as_points
 from mofql.agents.mofql import MOFQL
-from mofql.agents.policy import Evaluation, default_reference
+from mofql.agents.policy import Evaluation, scored
 from mofql.agents.spaces import env_action, observation_vector
-from mofql.pareto import hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_directions
 
 
@@ -100,19 +99,10 @@ def evaluate_tracking(
         env: the environment (copied, not modified); default the agent's.
         targets: the return vectors to track, shape (P, n); default every vector of the start
             state's G* (:func:`start_front`), so that the readout keeps every trade-off learned.
-        ref: the hypervolume reference point; default :func:`default_reference`.
+        ref: the hypervolume reference point; default
+            :func:`~mofql.agents.policy.default_reference`.
     """
     goals = start_front(agent, env) if targets is None else as_points(targets, "targets")
     returns = np.array([track(agent, g, env)[0] for g in goals])
-    reference = (
-        default_reference(agent.env if env is None else env, agent.config.gamma)
-        if ref is None
-        else np.asarray(ref, dtype=np.float64)
-    )
-    if reference.shape != (agent.n_objectives,):
-        raise ValueError(f"ref must have {agent.n_objectives} entries, got {reference.shape}")
-    mask = nondominated_mask(returns)
-    return Evaluation(
-        returns, mask, hypervolume(returns[mask], reference), reference, 1,
-        tuple(target_label(g) for g in goals),
-    )  # fmt: skip
+    return scored(returns, agent.env if env is None else env, agent.config.gamma, ref, 1,
+                  [target_label(g) for g in goals])  # fmt: skip
