@@ -382,6 +382,12 @@ def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | N
     known = setup.truth is not None
     curves: dict[str, list[list[int]]] = {"MOFQL paper": [], "MOFQL front": [], "PQL": []}
     use_pql = peer is not None and setup.setting.get("pql") and "pql" in methods
+    # The weighted sums' weights: MOFQL's extraction directions (the same for every seed).
+    directions = MOFQL(make_env(env_id), setup.config("front"), partitions=setup.partitions,
+                       actions=setup.actions).extraction_directions()[1]  # fmt: skip
+    weights = (
+        directions / directions.sum(axis=1, keepdims=True) if len(setup.ref) > 2 else directions
+    )
     for seed in range(seeds):
         plotted: dict[str, np.ndarray] = {} if not known else {"true front": setup.truth}  # type: ignore[dict-item]
         mofql_steps = []
@@ -401,10 +407,6 @@ def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | N
         steps = mofql_steps[-1] if mofql_steps else setup.config("front").steps or 0
         if steps <= 0:
             raise SystemExit(f"{env_id}: the weighted sums need a MOFQL run for their budget")
-        n_obj = len(setup.ref)
-        agent_dirs = MOFQL(make_env(env_id), setup.config("front"), partitions=setup.partitions,
-                           actions=setup.actions).extraction_directions()[1]  # fmt: skip
-        weights = agent_dirs / agent_dirs.sum(axis=1, keepdims=True) if n_obj > 2 else agent_dirs
         for variant in FQL_VARIANTS:
             if variant in methods:
                 row = run_fql(setup, seed, weights, steps, variant)

@@ -247,8 +247,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/update.py",
-        "                candidates[m, d] = q[best, d] + step * (td_target - q[best, d])",
-        "                candidates[m, d] = q[0, d] + step * (td_target - q[best, d])",
+        "                out[d] = q[best, d] + step * (out[d] - q[best, d])",
+        "                out[d] = q[0, d] + step * (out[d] - q[best, d])",
         "matched pairing moves the first vector, not the nearest",
         False,
     ),

@@ -96,15 +96,21 @@ def schedule_alpha(config: Any, epoch: int, steps_done: int) -> float:
     With a step budget it runs over the env steps: an episode starting after s of S steps gets
     the rate the schedule gives "epoch" s of S. Past the budget the last value is kept.
     """
-    rule = STEP_SIZES[config.step_size]
+    total, done = _budget_position(config, epoch, steps_done)
+    return STEP_SIZES[config.step_size](config.alpha_0, config.alpha_end, total, done)
+
+
+def _budget_position(config: Any, epoch: int, steps_done: int) -> tuple[int, int]:
+    """(budget, position in it, at most budget - 1): in episodes, or in env steps when the
+    config has a step budget."""
     total, done = (config.epochs, epoch) if config.steps is None else (config.steps, steps_done)
-    return rule(config.alpha_0, config.alpha_end, total, min(done, total - 1))
+    return total, min(done, total - 1)
 
 
 def _progress(config: Any, epoch: int, steps_done: int) -> float:
-    """How far through its budget a run is, in [0, 1]: by episodes or by env steps."""
-    total, done = (config.epochs, epoch) if config.steps is None else (config.steps, steps_done)
-    return 1.0 if total <= 1 else min(done, total - 1) / (total - 1)
+    """How far through its budget a run is, in [0, 1]."""
+    total, done = _budget_position(config, epoch, steps_done)
+    return 1.0 if total <= 1 else done / (total - 1)
 
 
 def schedule_epsilon(config: Any, epoch: int, steps_done: int) -> float:

@@ -265,20 +265,23 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     if pairing == PAIR_MATCHED:
         # Each target moves the current vector nearest it (squared distance, the lowest row on
         # ties) and no other: one candidate per target.
+        # The target is written into its candidate row first, then moved toward.
         for j in range(h):
+            out = candidates[m]
+            for d in range(n):
+                out[d] = reward[d] + gamma * q_star[j, d]
             best = 0
             best_gap = np.inf
             for i in range(c):
                 gap = 0.0
                 for d in range(n):
-                    diff = reward[d] + gamma * q_star[j, d] - q[i, d]
+                    diff = out[d] - q[i, d]
                     gap += diff * diff
                 if gap < best_gap:
                     best = i
                     best_gap = gap
             for d in range(n):
-                td_target = reward[d] + gamma * q_star[j, d]
-                candidates[m, d] = q[best, d] + step * (td_target - q[best, d])
+                out[d] = q[best, d] + step * (out[d] - q[best, d])
             m += 1
         return m
     for j in range(h):
