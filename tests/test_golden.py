@@ -40,12 +40,15 @@ def three_objective_env() -> Any:
 
 
 # (selector, pairing, K_max) -> (Q-table hash, hypervolume, env steps) after 20 epochs, seed 0.
+# The hypervolumes moved in the 11th digit when the game's reward_space took a margin of 1e-12
+# for rounding (so the default reference, reward_space.low / (1 - gamma), moved by 5e-12); the
+# hashes, and so the learning, did not change.
 GAME = {
-    ("hypervolume-softmax", "row", 30): ("7d327c68cab8586c", 4.123670746086399, 9442),
-    ("hypervolume-softmax", "literal", 6): ("e426a0df2fe33f92", 4.123670746086399, 9442),
-    ("epsilon-greedy", "row", 30): ("fe3bd478813612c9", 7.94767056444867, 10000),
-    ("cardinality", "row", 30): ("abfa5e7e963e1c20", 8.124227333866223, 10000),
-    ("pareto", "row", 30): ("30652de2ff107367", 4.597235785999898, 9611),
+    ("hypervolume-softmax", "row", 30): ("7d327c68cab8586c", 4.123670746115369, 9442),
+    ("hypervolume-softmax", "literal", 6): ("e426a0df2fe33f92", 4.123670746115369, 9442),
+    ("epsilon-greedy", "row", 30): ("fe3bd478813612c9", 7.947670564479133, 10000),
+    ("cardinality", "row", 30): ("abfa5e7e963e1c20", 8.124227333899617, 10000),
+    ("pareto", "row", 30): ("30652de2ff107367", 4.597235786029248, 9611),
 }
 
 
@@ -96,5 +99,5 @@ def test_the_full_default_run() -> None:
     steps = sum(agent.learn().steps)
     hv = agent.evaluate().hypervolume
     assert steps == 871_745
-    assert hv == 8.823713355811776
+    assert hv == 8.823713355846328
     assert digest(agent.q_sets, agent.counts) == "a1925bdf6530d82b"

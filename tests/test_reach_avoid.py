@@ -88,6 +88,31 @@ def test_rewards_stay_in_reward_space(seed: int) -> None:
             env.reset()
 
 
+def test_straight_at_the_target_or_away_from_the_pit_stays_in_reward_space() -> None:
+    # Driving straight at the target gives R1 = v dt up to the rounding of two distances (from
+    # the default start, 0.5 + 7e-15): the bound leaves room for it, on both sides and for R2.
+    env = ReachAvoidEnv()
+    env.reset()
+    r = env.step(np.array([0.0]))[1]
+    assert r[0] > 0.5 and env.reward_space.contains(r)  # the case that left the space
+    rng = np.random.default_rng(7)
+    outside = 0
+    for _ in range(2000):
+        x, y = rng.uniform(0.0, env.field_size, size=2)
+        towards = rng.integers(4)
+        point = env.target if towards < 2 else env.pit
+        if math.hypot(point[0] - x, point[1] - y) < 1.0:
+            continue
+        bearing = math.atan2(point[1] - y, point[0] - x)
+        heading = bearing if towards % 2 == 0 else bearing + math.pi  # at it, or away from it
+        game = ReachAvoidEnv(start=(x, y, wrap_angle(heading)))
+        game.reset()
+        r = game.step(np.array([0.0]))[1]
+        outside += int(np.any(np.abs(r) > 0.5))
+        assert game.reward_space.contains(r), (x, y, towards, r)
+    assert outside > 0  # the rounding does exceed v dt: the test checks the margin
+
+
 def test_straight_step_and_constant_turn_follow_the_arc_formulas() -> None:
     env = ReachAvoidEnv(start=(10.0, 20.0, 0.3))
     env.reset()

@@ -14,6 +14,18 @@ from typing import Any
 _TMP = ".tmp"  # an atomic write's temporary file is ".NAME.RANDOM.tmp" beside NAME
 
 
+def _file_mode() -> int:
+    """The mode a new file gets from the process's umask (0o644 under umask 022).
+
+    mkstemp creates its file 0o600 whatever the umask; a result file must get what a plain
+    ``open(path, "w")`` would give. The umask can only be read by setting it, so it is set back
+    at once (nothing else in mofql changes it).
+    """
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def remove_stale_temporaries(path: str | Path) -> None:
     """Remove what killed atomic writes of ``path`` left beside it (never ``path`` itself)."""
     target = Path(path)
@@ -27,6 +39,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=_TMP)
     try:
         with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), _file_mode())
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())

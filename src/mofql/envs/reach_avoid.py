@@ -12,6 +12,8 @@ from gymnasium import spaces
 from mofql._validation import FloatArray, as_real
 
 REACH_AVOID_ID = "mofql/reach-avoid-v0"
+# The margin of reward_space beyond v*dt that rounding of the distances can use.
+REWARD_ROUNDING = 1e-12
 
 
 def wrap_angle(angle: float) -> float:
@@ -71,8 +73,10 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     - ``R1 = d_AT(t) - d_AT(t+1)``: reach the target (positive when getting closer);
     - ``R2 = d_AP(t+1) - d_AP(t)``: avoid the pit (positive when getting away from it).
 
-    Each entry is bounded by the distance covered in a step, so
-    ``reward_space = Box(-v*dt, v*dt, (2,))``. Over an episode the rewards telescope:
+    Each entry is bounded by the distance covered in a step, v*dt, up to the rounding of two
+    distances in the field (driving straight at the target, R1 comes out 0.5 + 7e-15), so
+    ``reward_space = Box(-v*dt - 1e-12, v*dt + 1e-12, (2,))``: every reward lies in it. Over an
+    episode the rewards telescope:
     sum R1 = d_AT(start) - d_AT(end), sum R2 = d_AP(end) - d_AP(start).
 
     ## Starting State
@@ -182,7 +186,12 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         self.action_space = spaces.Box(
             -self.steering_limit, self.steering_limit, shape=(1,), dtype=np.float64
         )
-        self.reward_space = spaces.Box(-step_bound, step_bound, shape=(2,), dtype=np.float64)
+        # A difference of two distances of at most ~100 carries a few ulps of 100 (1.4e-14 each)
+        # of rounding beyond v*dt: the bound takes a margin well above that.
+        reward_bound = step_bound + REWARD_ROUNDING
+        self.reward_space = spaces.Box(
+            -reward_bound, reward_bound, shape=(2,), dtype=np.float64
+        )
         self.reward_dim = 2
 
         self._x, self._y, self._theta = self.start
