@@ -7,12 +7,19 @@ SIGTERM), nothing lost on disk, and a rerun of the same command that finishes th
 
 from __future__ import annotations
 
+import csv
 import json
 import os
+import re
+import shutil
+import signal
 import stat
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -45,3 +52,450 @@ def test_result_files_get_the_umask_mode(tmp_path: Path) -> None:
         assert stat.S_IMODE(path.stat().st_mode) == 0o600
     finally:
         os.umask(old)
+
+
+FAULTS = str(Path(__file__).resolve().parent / "fault_inject")
+
+
+def faulty(**env: str) -> dict[str, str]:
+    """The environment of a subprocess with the faults of tests/fault_inject injected."""
+    return {**os.environ, "PYTHONPATH": FAULTS, **env}
+
+
+def start_cli(*args: str, **kwargs: object) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "mofql", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, **kwargs,
+    )  # type: ignore[call-overload, no-any-return]  # fmt: skip
+
+
+def wait_for(condition: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+def read_bar_until(proc: subprocess.Popen[str], pattern: str, timeout: float) -> str:
+    """Read the progress bar on stderr until ``pattern`` appears in it."""
+    assert proc.stderr is not None
+    seen = ""
+    deadline = time.monotonic() + timeout
+    while re.search(pattern, seen) is None:
+        if time.monotonic() > deadline or proc.poll() is not None:
+            raise AssertionError(f"no {pattern!r} in the progress bar: {seen[-500:]!r}")
+        seen += proc.stderr.read(1)
+    return seen
+
+
+def message_lines(stderr: str) -> list[str]:
+    """stderr without the progress bar's lines."""
+    lines = re.split(r"[\r\n]", stderr)
+    return [line for line in lines if line.strip() and not line.startswith("MOFQL epochs")]
+
+
+# ---- mofql train: SIGINT and SIGTERM --------------------------------------------------------
+
+
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_train_interrupted_keeps_the_epochs_done(
+    tmp_path: Path, sig: signal.Signals, status: int
+) -> None:
+    out = tmp_path / "run"
+    args = ("train", "--epochs", "100000", "--eval-every", "0", "--no-plots", "--out", str(out))
+    proc = start_cli(*args)
+    # Interrupt once a few epochs are done (the bar counts them).
+    read_bar_until(proc, r"\b([3-9]|\d{2,})/100000", timeout=240)
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    _, rest = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 15
+    assert proc.returncode == status
+    lines = message_lines(rest)
+    assert len(lines) == 1 and "Traceback" not in rest, rest
+    epochs = int(re.search(r"interrupted after (\d+) epochs", lines[0]).group(1))  # type: ignore[union-attr]
+    assert epochs >= 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["epochs"] == epochs
+    with open(out / "history.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == epochs
+    # evaluate reads the interrupted run and says so.
+    shown = run_cli("evaluate", str(out))
+    assert shown.returncode == 0, shown.stderr
+    assert f"interrupted after {epochs} epochs" in shown.stdout
+    assert f"hypervolume {summary['hypervolume']:.6g}" in shown.stdout
+    # The same command is refused with what to do; with --force it finishes.
+    again = run_cli(*args, "--quiet")
+    assert again.returncode == 2 and "interrupted after" in one_line(again.stderr)
+    done = run_cli("train", "--epochs", "3", "--no-plots", "--out", str(out), "--quiet", "--force")
+    assert done.returncode == 0, done.stderr
+    assert "interrupted" not in json.loads((out / "summary.json").read_text())
+
+
+def test_train_interrupted_before_its_first_epoch_leaves_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mofql.agents import MOFQL
+    from mofql.cli import main
+
+    def interrupted(self: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(MOFQL, "learn", interrupted)
+    out = tmp_path / "new"
+    assert main(["train", "--epochs", "5", "--out", str(out), "--quiet"]) == 130
+    assert not out.exists()  # nothing blocks the rerun
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "notes.txt").write_text("mine")
+    assert main(["train", "--epochs", "5", "--out", str(kept), "--quiet", "--force"]) == 130
+    assert [p.name for p in kept.iterdir()] == ["notes.txt"]
+
+
+# ---- mofql sweep: SIGINT and SIGTERM ---------------------------------------------------------
+
+SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 150\n[grid]\ntau = [0.0, 2.0]\n"
+
+
+def summary_statuses(out: Path) -> dict[str, str]:
+    with open(out / "summary.csv") as fh:
+        return {row["run"]: row["status"] for row in csv.DictReader(fh)}
+
+
+def check_interrupted_sweep(
+    proc: subprocess.Popen[str], out: Path, sig: int, status: int, *, dask: bool = False
+) -> None:
+    """Signal the sweep once a run is done; check the exit and the summary."""
+    wait_for(lambda: len(list(out.glob("runs/*/result.json"))) >= 1, 300, "a finished run")
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 15, "the sweep did not stop promptly"
+    assert proc.returncode == status
+    line = one_line(err)
+    done = int(re.search(r"interrupted: (\d+) of 8 runs done", line).group(1))  # type: ignore[union-attr]
+    assert "the same command resumes" in line
+    # summary.csv says what is on disk, no more and no less.
+    statuses = summary_statuses(out)
+    on_disk = {p.parent.name for p in out.glob("runs/*/result.json")}
+    summarised = {r for r, s in statuses.items() if s == "done"}
+    assert len(summarised) == done and 1 <= done < 8
+    if dask:
+        # A task already running on a Dask worker cannot be stopped: it may finish after the
+        # summary was written (and then counts on the resume).
+        assert summarised <= on_disk
+    else:
+        assert summarised == on_disk
+
+
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_sweep_interrupted_stops_at_once_and_resumes(
+    tmp_path: Path, sig: signal.Signals, status: int
+) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    args = ("sweep", str(sweep), "--out", str(out), "--workers", "2", "--quiet")
+    check_interrupted_sweep(start_cli(*args), out, sig, status)
+    resumed = run_cli(*args)
+    assert resumed.returncode == 0, resumed.stderr
+    assert set(summary_statuses(out).values()) == {"done"}
+
+
+def test_a_terminal_ctrl_c_reaches_the_workers_too(tmp_path: Path) -> None:
+    # At a terminal SIGINT goes to the whole process group: the workers must not print
+    # tracebacks or keep the sweep waiting.
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    proc = start_cli("sweep", str(sweep), "--out", str(out), "--workers", "2", "--quiet",
+                     start_new_session=True)  # fmt: skip
+    wait_for(lambda: len(list(out.glob("runs/*/result.json"))) >= 1, 300, "a finished run")
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "interrupted:" in one_line(err)
+
+
+def test_dask_sweep_interrupted_cancels_its_futures(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        args = ("sweep", str(sweep), "--out", str(out), "--scheduler", cluster.scheduler_address,
+                "--quiet")  # fmt: skip
+        check_interrupted_sweep(start_cli(*args), out, signal.SIGINT, 130, dask=True)
+        # Runs already running on the workers may finish; what finishes counts on the resume.
+        resumed = run_cli(*args)
+    assert resumed.returncode == 0, resumed.stderr
+    assert set(summary_statuses(out).values()) == {"done"}
+
+
+# ---- I/O faults ------------------------------------------------------------------------------
+
+TRAIN = ("train", "--epochs", "3", "--H", "3", "--kmax", "4", "--no-plots", "--quiet")
+
+
+@pytest.mark.parametrize(
+    ("fault", "names"),
+    [("EROFS", r"Read-only file system"), ("ENOSPC", r"No space left on device")],
+)
+def test_train_on_a_failing_disk_says_so_in_one_line(
+    tmp_path: Path, fault: str, names: str
+) -> None:
+    out = tmp_path / "run"
+    part = ":model" if fault == "ENOSPC" else ""  # a full disk met late, at the model
+    proc = run_cli(*TRAIN, "--out", str(out), env=faulty(MOFQL_FAULT=f"{fault}:{tmp_path}{part}"))
+    assert proc.returncode == 1
+    line = one_line(proc.stderr)
+    assert re.fullmatch(rf"mofql train: error: {re.escape(str(out))}\S*: {names}", line), line
+    assert not out.exists()  # nothing half-written blocks the rerun
+    again = run_cli(*TRAIN, "--out", str(out))
+    assert again.returncode == 0, again.stderr
+    assert (out / "summary.json").is_file()
+
+
+def test_sweep_report_and_archive_on_a_read_only_disk(tmp_path: Path) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base]\nepochs = 2\nK_max = 2\nH = 2\n")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    fault = faulty(MOFQL_FAULT=f"EROFS:{ro}")
+    proc = run_cli("sweep", str(sweep), "--out", str(ro / "s"), "--workers", "1", env=fault)
+    assert proc.returncode == 1 and "Read-only file system" in one_line(proc.stderr)
+    done = tmp_path / "done"
+    assert run_cli("sweep", str(sweep), "--out", str(done), "--workers", "1").returncode == 0
+    for args in (("report", str(done), "--out", str(ro / "r")),
+                 ("archive", str(done), "--out", str(ro / "a"))):  # fmt: skip
+        proc = run_cli(*args, env=fault)
+        assert proc.returncode == 1, proc.stderr
+        assert "Read-only file system" in one_line(proc.stderr)
+
+
+def test_a_run_failing_inside_a_sweep_is_recorded_and_the_others_go_on(tmp_path: Path) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[sweep]\nseeds = 2\n[base]\nepochs = 2\nK_max = 2\nH = 2\n"
+                     "[grid]\ntau = [0.0, 2.0]\n")  # fmt: skip
+    out = tmp_path / "out"
+    args = ("sweep", str(sweep), "--out", str(out), "--workers", "2")
+    # The disk fills up under one run's folder only (even error.json cannot be written there).
+    proc = run_cli(*args, env=faulty(MOFQL_FAULT=f"ENOSPC:{out}:tau=2_seed=0"))
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert "3 done now, 1 failed" in proc.stdout
+    with open(out / "summary.csv") as fh:
+        rows = {row["run"]: row for row in csv.DictReader(fh)}
+    assert rows["tau=2_seed=0"]["status"] == "failed"
+    assert "No space left on device" in rows["tau=2_seed=0"]["error"]
+    assert {r["status"] for k, r in rows.items() if k != "tau=2_seed=0"} == {"done"}
+    again = run_cli(*args)
+    assert again.returncode == 0 and "1 done now, 0 failed" in again.stdout
+    assert set(summary_statuses(out).values()) == {"done"}
+
+
+def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
+    out = tmp_path / "out"
+    hidden = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1",
+                     env=faulty(MOFQL_HIDE="distributed"))  # fmt: skip
+    assert hidden.returncode == 2 and "needs Dask" in one_line(hidden.stderr)
+    assert not out.exists()  # refused before anything was written
+    pytest.importorskip("distributed")
+    bad = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "notaurl")
+    assert bad.returncode == 2 and "not a scheduler address" in one_line(bad.stderr)
+    assert not out.exists()
+    away = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1")
+    assert away.returncode == 1
+    assert "cannot reach the Dask scheduler tcp://127.0.0.1:1" in one_line(away.stderr)
+
+
+# ---- damaged files ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("trained") / "run"
+    proc = run_cli(*TRAIN, "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def damage(run: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None]) -> Path:
+    copy = tmp_path / "damaged"
+    shutil.copytree(run, copy)
+    meta = json.loads((copy / "model.json").read_text())
+    edit(meta)
+    (copy / "model.json").write_text(json.dumps(meta))
+    return copy
+
+
+@pytest.mark.parametrize(
+    ("edit", "says"),
+    [
+        (lambda m: m.update(rng_state="garbage"), "state must be a dict"),
+        (lambda m: m.pop("config"), "the entry 'config' is missing"),
+        (lambda m: m["env"]["kwargs"].update(wind=3), "unexpected keyword argument 'wind'"),
+        (lambda m: m["config"].update(H=0), "H must be >= 1"),
+    ],
+)
+def test_a_damaged_model_json_is_one_line_naming_it(
+    trained: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None], says: str
+) -> None:
+    copy = damage(trained, tmp_path, edit)
+    proc = run_cli("evaluate", str(copy))
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert f"{copy / 'model.json'}: " in line and says in line, line
+
+
+def test_a_garbage_model_npz_is_one_line_without_numpys_advice(
+    trained: Path, tmp_path: Path
+) -> None:
+    copy = tmp_path / "garbage"
+    shutil.copytree(trained, copy)
+    (copy / "model.npz").write_bytes(b"\x93NUMPY not really" * 10)
+    proc = run_cli("evaluate", str(copy))
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert "model.npz is truncated or not a mofql model file" in line
+    assert "allow_pickle" not in line
+
+
+# ---- input gaps ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("actions", "says"),
+    [
+        ("0", "at least 2 actions"),
+        ("1", "at least 2 actions"),
+        ("0.2", "at least 2 actions"),
+        ("1,,2", "has an empty item"),
+        ("0.1,", "has an empty item"),
+        ("0.1,0.2,0.1", "repeats 0.1"),
+        ("", "is empty"),
+    ],
+)
+def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
+    proc = run_cli("train", "--epochs", "1", "--actions", actions, "--quiet")
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert says in line and line.endswith("(see 'mofql train --help')"), line
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("", "names no configuration"),
+        ("[sweep]\nseeds = 2\n", "names no configuration"),
+        ("[base]\ntau = 1.0\n[grid]\ntau = [0.0, 2.0]\n", "tau in both [base] and [grid]"),
+    ],
+)
+def test_sweep_files_that_say_nothing_or_twice_are_refused(
+    tmp_path: Path, text: str, says: str
+) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(text)
+    proc = run_cli("sweep", str(sweep), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and says in one_line(proc.stderr)
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_refuses_a_folder_that_is_not_a_sweep_and_zero_workers(
+    tmp_path: Path, trained: Path
+) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
+    before = sorted(p.name for p in trained.iterdir())
+    proc = run_cli("sweep", str(sweep), "--out", str(trained))
+    assert proc.returncode == 2 and "not a sweep folder" in one_line(proc.stderr)
+    assert sorted(p.name for p in trained.iterdir()) == before
+    out = tmp_path / "out"
+    assert run_cli("sweep", str(sweep), "--out", str(out)).returncode == 0
+    # --workers 0 is refused even when there is nothing left to run.
+    proc = run_cli("sweep", str(sweep), "--out", str(out), "--workers", "0")
+    assert proc.returncode == 2 and "--workers must be an integer >= 1" in one_line(proc.stderr)
+
+
+# ---- what a run folder records, --from and --force --------------------------------------------
+
+
+def test_a_run_folder_repeats_its_run_byte_for_byte(tmp_path: Path) -> None:
+    first = tmp_path / "first"
+    proc = run_cli("train", "--epochs", "4", "--partition", "3", "--actions", "0.3,-0.3",
+                   "--ref=-3,-3", "--seed", "7", "--eval-every", "2", "--no-plots", "--quiet",
+                   "--out", str(first))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((first / "config.json").read_text())
+    partitions = record["rule_base"]["partitions"]
+    assert len(partitions) == 3 and all(len(p["centres"]) == 3 for p in partitions)
+    assert record["action_values"] == [[0.3], [-0.3]]
+    assert record["ref"] == [-3.0, -3.0] and record["seed"] == 7 and record["eval_every"] == 2
+    assert record["preset"] == "paper" and record["env"]["id"] == "mofql/reach-avoid-v0"
+    again = tmp_path / "again"
+    proc = run_cli("train", "--from", str(first / "config.json"), "--no-plots", "--quiet",
+                   "--out", str(again))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    for name in ("front.csv", "model.npz", "config.json"):
+        assert (again / name).read_bytes() == (first / name).read_bytes(), name
+    # Flags given with --from change the recorded run.
+    other = tmp_path / "other"
+    proc = run_cli("train", "--from", str(first), "--seed", "8", "--no-plots", "--quiet",
+                   "--out", str(other))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((other / "config.json").read_text())["seed"] == 8
+    assert (other / "front.csv").read_bytes() != (first / "front.csv").read_bytes()
+    proc = run_cli("train", "--from", str(first), "--preset", "front", "--quiet")
+    assert proc.returncode == 2 and "takes no --preset" in one_line(proc.stderr)
+    proc = run_cli("train", "--from", str(tmp_path / "missing.json"), "--quiet")
+    assert proc.returncode == 2 and "missing.json does not exist" in one_line(proc.stderr)
+
+
+def test_force_removes_the_previous_runs_files_and_only_those(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = run_cli("train", "--epochs", "2", "--H", "3", "--kmax", "4", "--eval-every", "1",
+                   "--quiet", "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "trajectories.png").is_file() and (out / "convergence.png").is_file()
+    (out / "notes.md").write_text("mine")
+    proc = run_cli(*TRAIN, "--out", str(out), "--force")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json",
+         "notes.md"]
+    )  # fmt: skip
+
+
+def test_every_result_file_gets_the_umask_mode(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = run_cli("train", "--epochs", "2", "--H", "3", "--kmax", "4", "--quiet",
+                   "--out", str(out), preexec_fn=lambda: os.umask(0o022))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in out.iterdir()}
+    assert set(modes.values()) == {0o644}, modes
+
+
+def test_no_gymnasium_entry_point_is_declared() -> None:
+    # Gymnasium 1.x never loads plugins: the id "mofql:mofql/reach-avoid-v0" is the way in
+    # (tests/test_reach_avoid.py makes it in a fresh interpreter).
+    from importlib.metadata import entry_points
+
+    assert not [e for e in entry_points(group="gymnasium.envs") if e.value.startswith("mofql")]
+    assert "gymnasium.envs" not in (ROOT / "pyproject.toml").read_text()
+
+
+def test_warnings_lose_their_colour_codes_off_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
+    import warnings
+
+    from mofql import cli
+
+    monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)
+    cli._plain_warnings()
+    cli._plain_warnings()  # idempotent: wrapped once
+    text = warnings.formatwarning("\x1b[33mWARN: Box low's precision\x1b[0m", UserWarning, "f", 1)
+    assert "\x1b" not in text and "WARN: Box low's precision" in text

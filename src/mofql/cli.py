@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import re
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
 import numpy as np
 
 from mofql import pareto, selection
+from mofql._interrupt import exit_status, interrupted_message, terminate_as_interrupt
 from mofql._version import __version__
 from mofql.agents.config import (
     PAIRINGS,
@@ -146,9 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
         train.add_argument(
             flag, dest=field, type=kind, default=None, help=f"{what} ({_preset_values(field)})"
         )
-    train.add_argument("--seed", type=_positive_int, default=0, help="the run's seed (0)")
+    train.add_argument("--seed", type=_positive_int, default=None, help="the run's seed (0)")
     train.add_argument(
-        "--eval-every", type=_positive_int, default=50, help="epochs between HV measurements (50)"
+        "--eval-every",
+        type=_positive_int,
+        default=None,
+        help="epochs between HV measurements (50; 0: at the end only)",
     )
     train.add_argument(
         "--env", default=None, help="a Gymnasium / MO-Gymnasium id (default: the reach-avoid game)"
@@ -165,6 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--ref",
         default=None,
         help="hypervolume reference point, e.g. --ref=-200,-200 (default: the lowest return)",
+    )
+    train.add_argument(
+        "--from",
+        dest="from_record",
+        default=None,
+        metavar="CONFIG",
+        help="repeat the run a config.json (or its folder) records; other flags change it",
     )
     train.add_argument("--out", default=None, help="result folder (default runs/<date>-seed<S>)")
     train.add_argument("--force", action="store_true", help="write into a non-empty folder")
@@ -209,60 +223,84 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
     evaluate.add_argument("run", help="a folder written by 'mofql train'")
+    for command in (train, sweep, report, archive, evaluate):
+        command.set_defaults(subparser=command)
     return parser
+
+
+def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
+    """The arguments of ``train_run`` the flags give (with ``--from``: the recorded run's,
+    changed by the flags given), and the preset's name."""
+    from mofql.experiments.train import read_run_record
+
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"seed must be >= 0, got {args.seed}")
+    overrides = {field: getattr(args, field) for _, field, _, _ in CONFIG_FLAGS}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if "epochs" in overrides and "steps" in overrides:
+        raise ValueError("give --epochs or --steps, not both")
+    if "epochs" in overrides:
+        overrides["steps"] = None  # an episode budget replaces the preset's step budget
+    if args.from_record is not None:
+        for flag, value in (("--env", args.env), ("--preset", args.preset)):
+            if value is not None:
+                raise ValueError(f"--from repeats the recorded run: it takes no {flag}")
+        run = read_run_record(args.from_record)
+        run["config"] = dataclasses.replace(run["config"], **overrides)
+        preset = run.pop("preset") or "recorded"
+    else:
+        env = None
+        if args.env is not None:
+            from mofql.envs import make_env
+
+            env = make_env(args.env)
+        preset = args.preset or default_preset(env)
+        n_objectives = 2 if env is None else reward_dimension(env)
+        run = {
+            "config": preset_config(preset, n_objectives=n_objectives, **overrides),
+            "seed": 0,
+            "env": env,
+            "partitions": None,
+            "actions": None,
+            "ref": None,
+            "eval_every": 50,
+        }
+    if args.seed is not None:
+        run["seed"] = args.seed
+    if args.eval_every is not None:
+        run["eval_every"] = args.eval_every
+    if args.partition is not None or args.actions is not None:
+        from mofql.envs import ReachAvoidEnv
+        from mofql.experiments.specs import parse_actions, parse_partition
+
+        probe = run["env"] or ReachAvoidEnv()
+        if args.partition is not None:
+            run["partitions"] = parse_partition(args.partition, probe.observation_space)
+        if args.actions is not None:
+            run["actions"] = parse_actions(args.actions, probe.action_space)
+    if args.ref is not None:
+        try:
+            run["ref"] = [float(v) for v in args.ref.split(",")]
+        except ValueError:
+            raise ValueError(
+                f"--ref must be numbers separated by commas, got {args.ref!r}"
+            ) from None
+    return run, preset
 
 
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import train_run
 
     try:
-        if args.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {args.seed}")
-        env = None
-        partitions = actions = ref = None
-        if args.env is not None:
-            from mofql.envs import make_env
-
-            env = make_env(args.env)
-        overrides = {field: getattr(args, field) for _, field, _, _ in CONFIG_FLAGS}
-        overrides = {k: v for k, v in overrides.items() if v is not None}
-        if "epochs" in overrides and "steps" in overrides:
-            raise ValueError("give --epochs or --steps, not both")
-        if "epochs" in overrides:
-            overrides["steps"] = None  # an episode budget replaces the preset's step budget
-        preset = args.preset or default_preset(env)
-        n_objectives = 2 if env is None else reward_dimension(env)
-        config = preset_config(preset, n_objectives=n_objectives, **overrides)
-        probe = env if env is not None else None
-        if args.partition is not None or args.actions is not None:
-            from mofql.envs import ReachAvoidEnv
-            from mofql.experiments.specs import parse_actions, parse_partition
-
-            probe = probe or ReachAvoidEnv()
-            if args.partition is not None:
-                partitions = parse_partition(args.partition, probe.observation_space)
-            if args.actions is not None:
-                actions = parse_actions(args.actions, probe.action_space)
-        if args.ref is not None:
-            try:
-                ref = [float(v) for v in args.ref.split(",")]
-            except ValueError:
-                raise ValueError(
-                    f"--ref must be numbers separated by commas, got {args.ref!r}"
-                ) from None
-        out = args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-seed{args.seed}"
+        run, preset = _train_arguments(args)
+        out = args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-seed{run['seed']}"
         summary = train_run(
             out,
-            config,
-            seed=args.seed,
-            env=env,
-            partitions=partitions,
-            actions=actions,
-            ref=ref,
-            eval_every=args.eval_every,
             progress=not args.quiet,
             plots=not args.no_plots,
             force=args.force,
+            preset=preset,
+            **run,
         )
     except ValueError as exc:
         message = str(exc).replace("K_max", "K_max (--kmax)")
@@ -288,7 +326,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def run_sweep_command(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from mofql.experiments.sweep import SweepError, run_sweep
+    from mofql.experiments.sweep import run_sweep
 
     try:
         counts = run_sweep(
@@ -298,7 +336,7 @@ def run_sweep_command(args: argparse.Namespace, parser: argparse.ArgumentParser)
             scheduler=args.scheduler,
             progress=not args.quiet,
         )
-    except SweepError as exc:
+    except ValueError as exc:  # SweepError, or an unreadable file in the sweep folder
         parser.error(str(exc))
     print(
         f"{counts['runs']} runs: {counts['already_done']} were done, {counts['done']} done now, "
@@ -352,28 +390,68 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
         print(f"{i:6d}  {label:12s}  {values}  {'yes' if on else 'no'}")
     ref = ", ".join(f"{v:g}" for v in result["reference_point"])
     print(f"hypervolume {result['hypervolume']:.6g} (reference ({ref}))")
+    if result["interrupted"]:
+        print(f"note: the run was interrupted after {result['epochs']} epochs")
     recorded = result["recorded_hypervolume"]
     if recorded is not None and recorded != result["hypervolume"]:
         print(f"note: the run recorded {recorded:.6g}")
     return 0
 
 
+COMMANDS = {
+    "train": run_train,
+    "evaluate": run_evaluate,
+    "sweep": run_sweep_command,
+    "report": run_report,
+    "archive": run_archive,
+}
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def _plain_warnings() -> None:
+    """Print warnings without colour codes (Gymnasium colours its own) where stderr is not a
+    terminal: a log file should not hold escape sequences."""
+    if getattr(warnings.formatwarning, "_mofql_plain", False):
+        return
+    original = warnings.formatwarning
+
+    def plain(message: Warning | str, *args: Any, **kwargs: Any) -> str:
+        return _ANSI.sub("", original(message, *args, **kwargs))
+
+    plain._mofql_plain = True  # type: ignore[attr-defined]
+    warnings.formatwarning = plain
+
+
+def describe_os_error(exc: OSError) -> str:
+    """An OSError in a few words: the file and the cause (no errno numbers)."""
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is not None:
+        return f"{exc.filename}: {cause}"
+    return cause
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Exit status: 0 done, 1 a fault of the environment (an OSError: a
+    read-only or full disk, a missing permission) or failed sweep runs, 2 bad input, 130 / 143
+    interrupted by SIGINT / SIGTERM; every failure is one line on stderr."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not sys.stderr.isatty():
+        _plain_warnings()
     if args.command in (None, "examples"):
         return run_examples()
-    if args.command == "train":
-        return run_train(args, parser)
-    if args.command == "evaluate":
-        return run_evaluate(args, parser)
-    if args.command == "sweep":
-        return run_sweep_command(args, parser)
-    if args.command == "report":
-        return run_report(args, parser)
-    if args.command == "archive":
-        return run_archive(args, parser)
-    parser.error(f"unknown command {args.command!r}")  # unreachable: argparse checks choices
+    command = args.subparser
+    try:
+        with terminate_as_interrupt():
+            return COMMANDS[args.command](args, command)
+    except KeyboardInterrupt as exc:
+        print(f"{command.prog}: {interrupted_message(exc)}", file=sys.stderr)
+        return exit_status(exc)
+    except OSError as exc:
+        print(f"{command.prog}: error: {describe_os_error(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

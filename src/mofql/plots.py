@@ -19,7 +19,8 @@ def _pyplot() -> Any:
         import matplotlib.pyplot as plt
     except ModuleNotFoundError:
         raise ModuleNotFoundError(
-            "plotting needs matplotlib: pip install 'mofql[plot]' (or pip install matplotlib)"
+            "plotting needs matplotlib: pip install matplotlib (or, in a clone of mofql, "
+            "pip install '.[plot]')"
         ) from None
     return plt
 

@@ -6,7 +6,8 @@ import io
 import json
 import time
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -439,8 +440,34 @@ class FuzzyAgent:
             with np.load(npz_path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
-            raise ValueError(f"{npz_path} is truncated or not a mofql model file ({exc})") from None
+            # (numpy's own message for a file that is not an archive advises allow_pickle=True,
+            # which is never the answer for a model file.)
+            detail = "not a .npz archive" if isinstance(exc, ValueError) else str(exc)
+            raise ValueError(
+                f"{npz_path} is truncated or not a mofql model file ({detail})"
+            ) from None
         return meta, arrays
+
+    @staticmethod
+    @contextmanager
+    def _reading(path: str | Path) -> Iterator[None]:
+        """Turn what a damaged model.json makes loading raise (a missing entry, a value of the
+        wrong type, an environment argument the environment does not take) into one
+        ValueError that names the file."""
+        stem = Path(path)
+        if stem.suffix in (".npz", ".json"):
+            stem = stem.with_suffix("")
+        json_path = stem.with_suffix(".json")
+        try:
+            yield
+        except KeyError as exc:
+            raise ValueError(f"{json_path}: the entry {exc} is missing") from None
+        except (TypeError, ValueError, OverflowError, gym.error.Error) as exc:
+            # Gymnasium appends every argument of the failed call: the cause alone says enough.
+            message = str(exc).split(" was raised from the environment creator")[0]
+            if str(stem) in message:
+                raise
+            raise ValueError(f"{json_path}: {message}") from None
 
     @classmethod
     def _env_from(cls, meta: dict[str, Any], env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:

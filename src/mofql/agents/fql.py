@@ -146,18 +146,19 @@ class FQL(FuzzyAgent):
     def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> FQL:
         """Load an agent written by :meth:`save`."""
         meta, arrays = cls._read(path)
-        agent = cls(
-            cls._env_from(meta, env),
-            FQLConfig.from_dict(meta["config"]),
-            seed=int(meta["seed"]),
-            weights=arrays.get("weights"),
-            partitions=RuleBase.from_dict(meta["rule_base"]),
-            actions=None if meta["discrete_actions"] else arrays["action_values"],
-        )
-        if "q" not in arrays or arrays["q"].shape != agent.q.shape:
-            raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
-        agent.q[...] = arrays["q"]
-        agent._restore_common(meta, arrays)
+        with cls._reading(path):
+            agent = cls(
+                cls._env_from(meta, env),
+                FQLConfig.from_dict(meta["config"]),
+                seed=int(meta["seed"]),
+                weights=arrays.get("weights"),
+                partitions=RuleBase.from_dict(meta["rule_base"]),
+                actions=None if meta["discrete_actions"] else arrays["action_values"],
+            )
+            if "q" not in arrays or arrays["q"].shape != agent.q.shape:
+                raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
+            agent.q[...] = arrays["q"]
+            agent._restore_common(meta, arrays)
         return agent
 
 

@@ -319,23 +319,24 @@ class MOFQL(FuzzyAgent):
             env: the environment; by default made again from the recorded id and arguments.
         """
         meta, arrays = cls._read(path)
-        config = MOFQLConfig.from_dict(meta["config"])
-        agent = cls(
-            cls._env_from(meta, env),
-            config,
-            seed=int(meta["seed"]),
-            partitions=RuleBase.from_dict(meta["rule_base"]),
-            actions=None if meta["discrete_actions"] else arrays["action_values"],
-        )
-        for name in ("q_sets", "counts"):
-            if name not in arrays or arrays[name].shape != getattr(agent, name).shape:
-                raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
-        agent.q_sets[...] = arrays["q_sets"]
-        agent.counts[...] = arrays["counts"]
-        visits = arrays.get("visits")  # older models have none: no visits counted
-        if visits is not None:
-            if visits.shape != agent.visits.shape:
-                raise ValueError(f"{path}: array 'visits' has the wrong shape")
-            agent.visits[...] = visits
-        agent._restore_common(meta, arrays)
+        with cls._reading(path):
+            config = MOFQLConfig.from_dict(meta["config"])
+            agent = cls(
+                cls._env_from(meta, env),
+                config,
+                seed=int(meta["seed"]),
+                partitions=RuleBase.from_dict(meta["rule_base"]),
+                actions=None if meta["discrete_actions"] else arrays["action_values"],
+            )
+            for name in ("q_sets", "counts"):
+                if name not in arrays or arrays[name].shape != getattr(agent, name).shape:
+                    raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
+            agent.q_sets[...] = arrays["q_sets"]
+            agent.counts[...] = arrays["counts"]
+            visits = arrays.get("visits")  # older models have none: no visits counted
+            if visits is not None:
+                if visits.shape != agent.visits.shape:
+                    raise ValueError(f"{path}: array 'visits' has the wrong shape")
+                agent.visits[...] = visits
+            agent._restore_common(meta, arrays)
         return agent

@@ -105,7 +105,8 @@ def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
             import mo_gymnasium  # noqa: F401 - registers its environments
         except ModuleNotFoundError:
             raise ValueError(f"unknown environment {env_id!r} ({first}); MO-Gymnasium's "
-                             "environments need: pip install 'mofql[mo]'") from None  # fmt: skip
+                             "environments need: pip install mo-gymnasium (or, in a clone of "
+                             "mofql, pip install '.[mo]')") from None  # fmt: skip
         try:
             return gymnasium.make(env_id, disable_env_checker=True, **kwargs)
         except gymnasium.error.Error as exc:

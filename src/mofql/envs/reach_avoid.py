@@ -189,9 +189,7 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         # A difference of two distances of at most ~100 carries a few ulps of 100 (1.4e-14 each)
         # of rounding beyond v*dt: the bound takes a margin well above that.
         reward_bound = step_bound + REWARD_ROUNDING
-        self.reward_space = spaces.Box(
-            -reward_bound, reward_bound, shape=(2,), dtype=np.float64
-        )
+        self.reward_space = spaces.Box(-reward_bound, reward_bound, shape=(2,), dtype=np.float64)
         self.reward_dim = 2
 
         self._x, self._y, self._theta = self.start

@@ -90,20 +90,31 @@ def parse_actions(spec: str, action_space: gym.Space[Any]) -> np.ndarray:
         raise ValueError("--actions applies to a one-value Box action space only")
     low = float(np.asarray(action_space.low).reshape(-1)[0])
     high = float(np.asarray(action_space.high).reshape(-1)[0])
-    items = [s.strip() for s in spec.split(",") if s.strip()]
-    if len(items) == 1 and ":" not in items[0]:
-        try:
-            count = int(items[0])
-        except ValueError:
-            count = 0
-        if count >= 1 and str(count) == items[0]:
-            if not (math.isfinite(low) and math.isfinite(high)):
-                raise ValueError(f"--actions {spec!r}: the action bounds [{low}, {high}] are not "
-                                 "finite; list the values, e.g. 0,10,20")  # fmt: skip
-            return np.linspace(low, high, count)
-    values = np.array([_number(s, f"--actions value {s!r}") for s in items])
-    if len(values) == 0:
+    items = [s.strip() for s in spec.split(",")]
+    if not spec.strip():
         raise ValueError("--actions is empty")
+    if any(not item for item in items):
+        raise ValueError(f"--actions {spec!r} has an empty item")
+    if len(items) == 1 and items[0].isdigit():
+        count = int(items[0])
+        if count < 2:
+            raise ValueError(
+                f"--actions {spec!r}: a controller needs at least 2 actions (K >= 2, or a list "
+                "of two or more values)"
+            )
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise ValueError(f"--actions {spec!r}: the action bounds [{low}, {high}] are not "
+                             "finite; list the values, e.g. 0,10,20")  # fmt: skip
+        return np.linspace(low, high, count)
+    values = np.array([_number(s, f"--actions value {s!r}") for s in items])
+    if len(values) < 2:
+        raise ValueError(
+            f"--actions {spec!r}: a controller needs at least 2 actions (K >= 2, or a list of "
+            "two or more values)"
+        )
+    repeated = sorted({float(v) for v in values if np.sum(values == v) > 1})
+    if repeated:
+        raise ValueError(f"--actions {spec!r} repeats {', '.join(f'{v:g}' for v in repeated)}")
     outside = values[(values < low) | (values > high)]
     if len(outside):
         raise ValueError(

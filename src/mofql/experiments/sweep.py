@@ -49,6 +49,7 @@ from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.agents import MOFQLConfig
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
+SCHEDULER_TIMEOUT = "10s"  # how long to try reaching a Dask scheduler
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
 # The MOFQLConfig fields of the first plans. A field added since enters a run's digest only when
 # it differs from its default, so that a new option whose default keeps the old behaviour leaves
@@ -131,9 +132,19 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     ):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise SweepError(f"{p}: [sweep] {name} must be an integer >= {low}, got {value!r}")
+    if not any(table in data for table in ("base", "grid", "extra")):
+        raise SweepError(
+            f"{p} names no configuration: give a [base] table (empty for the defaults), a "
+            "[grid] or an [[extra]]"
+        )
     base = dict(data.get("base", {}))
     grid = dict(data.get("grid", {}))
     extras = list(data.get("extra", []))
+    both = sorted(set(base) & set(grid))
+    if both:
+        raise SweepError(
+            f"{p}: {', '.join(both)} in both [base] and [grid]; give each field in one of them"
+        )
     for table, keys in (("base", base), ("grid", grid), *(("extra", e) for e in extras)):
         unknown = sorted(set(keys) - CONFIG_FIELDS)
         if unknown:
@@ -233,9 +244,12 @@ def run_one(spec: dict[str, Any], runs_dir: str) -> dict[str, Any]:
         )
         write_json(folder / "result.json", row)
     except Exception as exc:
-        folder.mkdir(parents=True, exist_ok=True)
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
-        write_json(folder / "error.json", {**row, "traceback": traceback.format_exc()})
+        # Where the failure is the disk itself, error.json may not be written either: the row
+        # still reaches the summary.
+        with suppress(OSError):
+            folder.mkdir(parents=True, exist_ok=True)
+            write_json(folder / "error.json", {**row, "traceback": traceback.format_exc()})
     return row
 
 
@@ -252,8 +266,15 @@ def _row(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
     plan_path = out / "plan.json"
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"{out} exists and is not a folder")
+    if out.is_dir() and not plan_path.exists() and any(out.iterdir()):
+        raise SweepError(
+            f"{out} is not empty and is not a sweep folder (it has no plan.json): choose another "
+            "--out"
+        )
+    out.mkdir(parents=True, exist_ok=True)
     if plan_path.exists():
         old = read_json(plan_path)
         if old.get("digest") != plan["digest"]:
@@ -293,12 +314,16 @@ def write_summary(out: Path, plan: dict[str, Any], rows: dict[str, dict[str, Any
     return write_csv(out / "summary.csv", table, SUMMARY_COLUMNS)
 
 
-def _die_with_parent() -> None:
-    """Worker initialiser: on Linux, end the worker when the sweep process dies (even by
-    SIGKILL), so that no orphan keeps writing into a folder a resumed sweep is redoing."""
+def _worker_setup() -> None:
+    """Worker initialiser. Ctrl-C at a terminal reaches every process of the group: workers
+    ignore SIGINT, and the sweep process stops them (see :func:`_stop_pool`). On Linux the
+    worker also ends when the sweep process dies (even by SIGKILL), so that no orphan keeps
+    writing into a folder a resumed sweep is redoing."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         import ctypes
-        import signal
 
         pr_set_pdeathsig = 1
         with suppress(OSError):
@@ -311,19 +336,65 @@ def _executor(workers: int, scheduler: str | None) -> Iterator[cf.Executor]:
         import multiprocessing as mp
 
         with cf.ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent
+            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_setup
         ) as ex:
             yield ex
         return
+    from distributed import Client
+
     try:
-        from distributed import Client
-    except ModuleNotFoundError:
-        raise SweepError("--scheduler needs Dask: pip install 'mofql[dask]'") from None
-    client: Any = Client(scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+        client: Any = Client(scheduler, timeout=SCHEDULER_TIMEOUT)  # type: ignore[no-untyped-call]
+    except ValueError as exc:
+        raise SweepError(f"--scheduler {scheduler!r}: {exc}") from None
+    except OSError as exc:
+        # Unreachable: an environment fault (exit 1), said in one line.
+        raise OSError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
     try:
         yield client.get_executor()
     finally:
         client.close()
+
+
+def check_scheduler(scheduler: str) -> None:
+    """Refuse a scheduler address that cannot work (Dask missing, no port) before anything is
+    written."""
+    try:
+        from distributed.comm.addressing import parse_address, parse_host_port
+    except ModuleNotFoundError:
+        raise SweepError(
+            "--scheduler needs Dask: pip install '.[dask]' in a clone of mofql"
+        ) from None
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise SweepError(
+            f"--scheduler {scheduler!r} is not a scheduler address like tcp://HOST:PORT ({exc})"
+        ) from None
+
+
+def _stop_pool(ex: cf.Executor, futures: dict[cf.Future[Any], Any]) -> None:
+    """Stop at once: cancel what is queued, start nothing new, end the running runs (their
+    folders are unfinished and a resumed sweep redoes them)."""
+    for fut in futures:
+        fut.cancel()
+    if isinstance(ex, cf.ProcessPoolExecutor):
+        processes = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            with suppress(Exception):
+                process.terminate()
+        for process in processes:
+            with suppress(Exception):
+                process.join(timeout=5)
+    else:
+        # Dask: cancel every task on the cluster, and let the cancellations reach the client's
+        # futures before the client closes (else its event loop logs the closed connection of a
+        # result still being fetched). A task already running on a worker cannot be stopped:
+        # it may finish, and then counts on the resume.
+        ex.shutdown(wait=False)
+        cf.wait(list(futures), timeout=5)
 
 
 def run_sweep(
@@ -348,6 +419,11 @@ def run_sweep(
     Returns:
         Counts of the runs: total, already done, done now, failed.
     """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):  # fmt: skip
+        raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None:
+        check_scheduler(scheduler)
     plan = load_sweep(sweep_file)
     folder = Path(out)
     runs_dir = _prepare(folder, plan, Path(sweep_file))
@@ -358,26 +434,46 @@ def run_sweep(
     if not todo:
         return counts
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    if n_workers < 1:
-        raise SweepError(f"--workers must be >= 1, got {n_workers}")
     bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(plan["runs"]), initial=len(rows), desc="runs", unit="run")
     started = time.perf_counter()
     try:
         with _executor(n_workers, scheduler) as ex:
-            futures = {ex.submit(run_one, spec, str(runs_dir)): spec for spec in todo}
-            for fut in cf.as_completed(futures):
-                row = fut.result()
-                rows[row["run"]] = row
-                counts["done" if row["status"] == "done" else "failed"] += 1
-                write_summary(folder, plan, rows)
-                if on_result is not None:
-                    on_result(row)
-                if bar is not None:
-                    bar.update(1)
+            if progress:  # once connected: a scheduler that cannot be reached shows no bar
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=len(plan["runs"]), initial=len(rows), desc="runs", unit="run")
+            futures: dict[cf.Future[Any], dict[str, Any]] = {}
+            try:
+                for spec in todo:
+                    futures[ex.submit(run_one, spec, str(runs_dir))] = spec
+                for fut in cf.as_completed(futures):
+                    try:
+                        row = fut.result()
+                    except Exception as exc:  # the worker itself died, or Dask lost the task
+                        row = {**_row(futures[fut]), "status": "failed",
+                               "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
+                    rows[row["run"]] = row
+                    counts["done" if row["status"] == "done" else "failed"] += 1
+                    write_summary(folder, plan, rows)
+                    if on_result is not None:
+                        on_result(row)
+                    if bar is not None:
+                        bar.update(1)
+            except BaseException:
+                _stop_pool(ex, futures)
+                raise
+    except KeyboardInterrupt as exc:
+        if bar is not None:
+            bar.close()
+            bar = None
+        # What is on disk decides: a run that finished after the interrupt counts.
+        failed = {k: r for k, r in rows.items() if r["status"] == "failed"}
+        on_disk = {**failed, **finished_rows(folder, plan)}
+        write_summary(folder, plan, on_disk)
+        done = sum(r["status"] == "done" for r in on_disk.values())
+        raise type(exc)(
+            f"interrupted: {done} of {len(plan['runs'])} runs done; the same command resumes"
+        ) from None
     finally:
         if bar is not None:
             bar.close()

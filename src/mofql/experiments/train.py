@@ -10,9 +10,9 @@ policies every few epochs against a fixed reference, and writes the run's files:
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mofql._io import read_json, write_csv, write_json
+from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig, default_reference
 from mofql.agents.base import env_record
@@ -28,15 +28,39 @@ from mofql.agents.policy import rollout
 from mofql.envs import ReachAvoidEnv
 
 RUN_FILES = ("config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json")
+PLOT_FILES = ("front.png", "trajectories.png", "convergence.png")
+
+
+def _interrupted_run(path: Path) -> dict[str, Any] | None:
+    """The summary of an interrupted run in ``path``, if that is what it holds."""
+    try:
+        summary = read_json(path / "summary.json")
+    except ValueError:
+        return None
+    return summary if isinstance(summary, dict) and summary.get("interrupted") else None
 
 
 def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
-    """Create the run folder; refuse to mix a new run into an old one unless ``force``."""
+    """Create the run folder; refuse to mix a new run into an old one unless ``force``, which
+    removes what an earlier run wrote there (its files, figures and temporary files; nothing
+    else) so that the folder shows this run alone."""
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not force:
-        raise ValueError(f"{path} is not empty: choose another --out, or pass --force to overwrite")
+    if path.is_dir() and any(path.iterdir()):
+        if not force:
+            old = _interrupted_run(path)
+            if old is not None:
+                raise ValueError(
+                    f"{path} holds a run interrupted after {old.get('epochs')} epochs: pass "
+                    "--force to start it again, or choose another --out"
+                )
+            raise ValueError(
+                f"{path} is not empty: choose another --out, or pass --force to overwrite"
+            )
+        for name in (*RUN_FILES, *PLOT_FILES):
+            (path / name).unlink(missing_ok=True)
+            remove_stale_temporaries(path / name)
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -67,8 +91,21 @@ def train_run(
     progress: bool = False,
     plots: bool = True,
     force: bool = False,
+    preset: str | None = None,
 ) -> dict[str, Any]:
     """Train MOFQL (on the reach-avoid game by default) and write the run's folder.
+
+    ``config.json`` records everything the run was given (the config, seed, environment with
+    its arguments, the rule base and action set, the reference point, ``eval_every`` and the
+    preset), so that :func:`run_from_record` repeats it exactly.
+
+    On Ctrl-C (``KeyboardInterrupt``, or SIGTERM under
+    :func:`mofql._interrupt.terminate_as_interrupt`) the run keeps what it learned: once at
+    least one epoch has finished, the model (with whatever the episode in progress had already
+    learned), the history of the finished epochs, the front of the policies read out then and
+    a summary marked ``"interrupted": true`` are written, without plots; before that, the folder
+    is left as it was found (a new folder is removed). The interruption is then raised again,
+    with a message that says which.
 
     Args:
         out: the run folder (created; must be empty unless ``force``).
@@ -82,14 +119,15 @@ def train_run(
             the end), for the convergence curve; 0 measures at the end only.
         progress: show a progress bar.
         plots: draw the PNG figures (needs matplotlib).
-        force: allow writing into a non-empty folder.
+        force: allow writing into a non-empty folder (removing an earlier run's files).
+        preset: the name of the preset the config came from, recorded in config.json.
 
     Returns:
         The summary (also written to ``summary.json``).
     """
     if isinstance(eval_every, bool) or not isinstance(eval_every, int) or eval_every < 0:
         raise ValueError(f"eval_every must be an integer >= 0, got {eval_every!r}")
-    ref_given = ref
+    ref_given = None if ref is None else [float(v) for v in np.asarray(ref).reshape(-1)]
     game = ReachAvoidEnv() if env is None else env
     agent = MOFQL(game, config, seed=seed, partitions=partitions, actions=actions)
     if ref is None:
@@ -98,37 +136,102 @@ def train_run(
         ref = np.asarray(ref, dtype=np.float64)
         if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
             raise ValueError(f"the reference point needs {agent.n_objectives} finite values")
+    created = not Path(out).exists()
     folder = prepare_out_dir(out, force=force)
+    try:
+        return _train_into(
+            folder, agent, game, ref, ref_given, eval_every, progress, plots, preset, created
+        )
+    except OSError:
+        # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
+        _remove_run_files(folder, created)
+        raise
+
+
+def _remove_run_files(folder: Path, created: bool) -> None:
+    """Remove what this run wrote into ``folder`` (and the folder, if the run created it)."""
+    for name in (*RUN_FILES, *PLOT_FILES):
+        with contextlib.suppress(OSError):
+            (folder / name).unlink(missing_ok=True)
+    if created:
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+
+
+def _train_into(
+    folder: Path,
+    agent: MOFQL,
+    game: gym.Env[Any, Any],
+    ref: np.ndarray,
+    ref_given: list[float] | None,
+    eval_every: int,
+    progress: bool,
+    plots: bool,
+    preset: str | None,
+    created: bool,
+) -> dict[str, Any]:
+    config = agent.config
+    seed = agent.seed
     write_json(
         folder / "config.json",
         {"agent": "MOFQL", "config": config.to_dict(), "seed": seed, "env": env_record(game),
-         "mofql": __version__},
+         "mofql": __version__, "preset": preset, "rule_base": agent.rule_base.to_dict(),
+         "action_values": None if agent.discrete else agent.action_values.tolist(),
+         "ref": ref_given, "reference_point": ref.tolist(), "eval_every": eval_every},
     )  # fmt: skip
 
     curve: dict[int, float] = {}
+    rows: list[dict[str, Any]] = []
 
-    def measure(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
-        curve[epoch] = a.evaluate(ref=ref).hypervolume
+    def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
+        rows.append(row)
+        if eval_every > 0 and len(rows) % eval_every == 0:
+            curve[epoch] = a.evaluate(ref=ref).hypervolume
 
     started = time.perf_counter()
-    history = agent.learn(
-        callback=measure,
-        callback_every=eval_every if eval_every > 0 else sys.maxsize,
-        progress=progress,
-    )
-    train_seconds = time.perf_counter() - started
-    learn_seconds = float(sum(history.seconds))
-    evaluation = agent.evaluate(ref=ref)
+    try:
+        agent.learn(callback=record, progress=progress)
+    except KeyboardInterrupt as exc:
+        if not rows:
+            _remove_run_files(folder, created)
+            raise type(exc)(
+                "interrupted before the first epoch finished: nothing was kept"
+            ) from None
+        _write_results(folder, agent, ref, ref_given, rows, curve, started, interrupted=True)
+        raise type(exc)(
+            f"interrupted after {len(rows)} epochs: {folder} keeps their model, history and "
+            "front (summary.json says interrupted); rerun with --force to start again"
+        ) from None
+    summary = _write_results(folder, agent, ref, ref_given, rows, curve, started)
+    if plots:
+        evaluation = agent.evaluate(ref=ref)
+        summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
+    return summary
 
-    rows = history.rows()
-    for row in rows:
-        row["hypervolume"] = curve.get(row["epoch"], "")
-    columns = list(rows[0]) if rows else ["epoch"]
-    write_csv(folder / "history.csv", rows, columns)
+
+def _write_results(
+    folder: Path,
+    agent: MOFQL,
+    ref: np.ndarray,
+    ref_given: list[float] | None,
+    rows: list[dict[str, Any]],
+    curve: dict[int, float],
+    started: float,
+    *,
+    interrupted: bool = False,
+) -> dict[str, Any]:
+    """Write history.csv, front.csv, the model and summary.json of the epochs in ``rows``."""
+    wall = time.perf_counter() - started
+    evaluation = agent.evaluate(ref=ref)
+    if rows:
+        curve[rows[-1]["epoch"]] = evaluation.hypervolume
+    table = [{**row, "hypervolume": curve.get(row["epoch"], "")} for row in rows]
+    write_csv(folder / "history.csv", table, list(table[0]) if table else ["epoch"])
     write_front(folder / "front.csv", agent, evaluation)
     agent.save(folder / "model")
-    steps = int(sum(history.steps))
-    summary = {
+    steps = [int(row["steps"]) for row in rows]
+    seconds = [float(row["seconds"]) for row in rows]
+    summary: dict[str, Any] = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
         "reference_rule": "reward_space.low / (1 - gamma): the lowest possible return"
@@ -137,18 +240,18 @@ def train_run(
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
         "readout": agent.readout(),
-        "epochs": agent.epochs_trained,
-        "env_steps": steps,
-        "training_seconds": learn_seconds,
-        "wall_seconds": train_seconds,
+        "epochs": len(rows),
+        "env_steps": int(sum(steps)),
+        "training_seconds": float(sum(seconds)),
+        "wall_seconds": wall,
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
-        "first_epoch_seconds": float(history.seconds[0]) if len(history) else math.nan,
-        "steps_per_second": _rate(history.steps, history.seconds),
-        "seed": seed,
+        "first_epoch_seconds": seconds[0] if seconds else math.nan,
+        "steps_per_second": _rate(steps, seconds),
+        "seed": agent.seed,
     }
+    if interrupted:
+        summary["interrupted"] = True
     write_json(folder / "summary.json", summary)
-    if plots:
-        summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
     return summary
 
 
@@ -211,4 +314,61 @@ def evaluate_run(folder: str | Path) -> dict[str, Any]:
         "reference_point": evaluation.ref,
         "labels": list(evaluation.labels),
         "recorded_hypervolume": summary.get("hypervolume"),
+        "interrupted": bool(summary.get("interrupted", False)),
+        "epochs": summary.get("epochs"),
+    }
+
+
+def read_run_record(path: str | Path) -> dict[str, Any]:
+    """The arguments of :func:`train_run` that a run's ``config.json`` records: ``config``,
+    ``seed``, ``env``, ``partitions``, ``actions``, ``ref``, ``eval_every`` and ``preset``.
+
+    ``path`` is the run folder or its config.json. Raises ValueError naming the file and the
+    entry that is missing or wrong.
+    """
+    from mofql.envs import REACH_AVOID_ID, make_env
+    from mofql.fuzzy import RuleBase
+
+    p = Path(path)
+    if p.is_dir():
+        p = p / "config.json"
+    record = read_json(p)
+    if not isinstance(record, dict) or record.get("agent") != "MOFQL" or "config" not in record:
+        raise ValueError(f"{p} is not the config.json of a mofql train run")
+    missing = [k for k in ("seed", "rule_base", "eval_every") if k not in record]
+    if missing:
+        raise ValueError(
+            f"{p} does not record {', '.join(missing)} (written by an older mofql?): it cannot "
+            "be repeated exactly"
+        )
+    try:
+        config = MOFQLConfig.from_dict(record["config"])
+        rule_base = RuleBase.from_dict(record["rule_base"])
+        values = record.get("action_values")
+        actions = None if values is None else np.asarray(values, dtype=np.float64)
+        env_entry = record.get("env")
+        env: gym.Env[Any, Any] | None = None
+        if env_entry is not None:
+            kwargs = dict(env_entry.get("kwargs", {}))
+            env = (
+                ReachAvoidEnv(**kwargs)
+                if env_entry["id"] == REACH_AVOID_ID
+                else make_env(env_entry["id"], **kwargs)
+            )
+        seed = record["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    except KeyError as exc:
+        raise ValueError(f"{p}: the entry {exc} is missing") from None
+    except (TypeError, ValueError, gym.error.Error) as exc:
+        raise ValueError(f"{p}: {exc}") from None
+    return {
+        "config": config,
+        "seed": seed,
+        "env": env,
+        "partitions": rule_base,
+        "actions": actions,
+        "ref": record.get("ref"),
+        "eval_every": record["eval_every"],
+        "preset": record.get("preset"),
     }

@@ -1,0 +1,80 @@
+"""Fault injection for the subprocess tests of tests/test_faults.py.
+
+A subprocess run with this folder on PYTHONPATH imports this module at start-up (as does every
+worker process it spawns, which inherit the environment). It reads:
+
+- ``MOFQL_FAULT="ERRNO:ROOT[:PART]"``: file-system calls on paths under ROOT (whose path
+  contains PART, if given) fail with that errno: ``EROFS`` makes creating folders and opening
+  files for writing fail, as on a read-only file system; ``ENOSPC`` makes ``os.fsync`` of such a
+  file fail, as a full disk does when the data reaches it.
+- ``MOFQL_HIDE="module,..."``: importing these modules fails, as if they were not installed.
+"""
+
+from __future__ import annotations
+
+import builtins
+import errno
+import importlib.abc
+import os
+import sys
+
+
+def _install_fault(spec: str) -> None:
+    code, root, *rest = spec.split(":", 2)
+    err = getattr(errno, code)
+    root = os.path.realpath(root)
+    part = rest[0] if rest else ""
+
+    def hit(path: object) -> bool:
+        text = os.path.realpath(os.fsdecode(path))  # type: ignore[arg-type]
+        return (text == root or text.startswith(root + os.sep)) and part in text
+
+    def fail(path: object) -> None:
+        raise OSError(err, os.strerror(err), os.fsdecode(path))  # type: ignore[arg-type]
+
+    if err == errno.ENOSPC:
+        real_fsync = os.fsync
+
+        def fsync(fd: int) -> None:
+            name = os.readlink(f"/proc/self/fd/{fd}")
+            if hit(name):
+                raise OSError(err, os.strerror(err))
+            real_fsync(fd)
+
+        os.fsync = fsync
+        return
+
+    real_mkdir, real_open, real_builtin_open = os.mkdir, os.open, builtins.open
+
+    def mkdir(path, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if hit(path):
+            fail(path)
+        return real_mkdir(path, *args, **kwargs)
+
+    def os_open(path, flags, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT) and hit(path):
+            fail(path)
+        return real_open(path, flags, *args, **kwargs)
+
+    def builtin_open(file, mode="r", *args, **kwargs):  # type: ignore[no-untyped-def]
+        if isinstance(file, str | bytes | os.PathLike) and set(mode) & set("wax+") and hit(file):
+            fail(file)
+        return real_builtin_open(file, mode, *args, **kwargs)
+
+    os.mkdir, os.open, builtins.open = mkdir, os_open, builtin_open
+
+
+class _Hidden(importlib.abc.MetaPathFinder):
+    def __init__(self, names: set[str]) -> None:
+        self.names = names
+
+    def find_spec(self, fullname, path=None, target=None):  # type: ignore[no-untyped-def]
+        if fullname.split(".")[0] in self.names:
+            raise ModuleNotFoundError(f"No module named {fullname!r}", name=fullname)
+        return None
+
+
+if os.environ.get("MOFQL_FAULT"):
+    _install_fault(os.environ["MOFQL_FAULT"])
+if os.environ.get("MOFQL_HIDE"):
+    sys.meta_path.insert(0, _Hidden(set(os.environ["MOFQL_HIDE"].split(","))))
