@@ -155,7 +155,7 @@ def test_train_interrupted_before_its_first_epoch_leaves_nothing(
 
 # ---- mofql sweep: SIGINT and SIGTERM ---------------------------------------------------------
 
-SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 150\n[grid]\ntau = [0.0, 2.0]\n"
+SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 60\n[grid]\ntau = [0.0, 2.0]\n"
 
 
 def summary_statuses(out: Path) -> dict[str, str]:

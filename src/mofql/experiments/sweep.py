@@ -393,6 +393,12 @@ def _stop_pool(ex: cf.Executor, futures: dict[cf.Future[Any], Any]) -> None:
         # futures before the client closes (else its event loop logs the closed connection of a
         # result still being fetched). A task already running on a worker cannot be stopped:
         # it may finish, and then counts on the resume.
+        # Dask's client logs its own cancelled fetches as errors with tracebacks: they are the
+        # cancellation asked for, so its loggers are quietened first.
+        import logging
+
+        for name in ("distributed", "tornado.application"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
         ex.shutdown(wait=False)
         cf.wait(list(futures), timeout=5)
 
