@@ -223,7 +223,36 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
     evaluate.add_argument("run", help="a folder written by 'mofql train'")
-    for command in (train, sweep, report, archive, evaluate):
+    rules = sub.add_parser(
+        "rules",
+        help="print a learned policy as its table of IF-THEN rules",
+        description="Print one policy of a trained run as a rule table: each rule's IF part "
+        "in words, its action, whether training visited it, and the Q-vectors of that action.",
+    )
+    export = sub.add_parser(
+        "export",
+        help="write a learned policy as json, a standalone python module or FLL (fuzzylite)",
+    )
+    for command in (rules, export):
+        command.add_argument("run", help="a folder written by 'mofql train'")
+        which = command.add_mutually_exclusive_group()
+        which.add_argument("--policy", type=_positive_int, default=None,
+                           help="the K-th extracted policy (default 0)")  # fmt: skip
+        which.add_argument("--angle", type=_real, default=None,
+                           help="the policy for this trade-off, in degrees (0 to 90)")  # fmt: skip
+        which.add_argument("--weights", default=None,
+                           help="the policy for these objective weights, W1,W2,...")  # fmt: skip
+    rules.add_argument("--format", default="markdown", help="markdown (default) or csv")
+    rules.add_argument("--visited", action="store_true", help="only rules training visited")
+    rules.add_argument(
+        "--where", action="append", default=[], metavar="INPUT=TERM",
+        help="only rules whose INPUT is TERM (repeatable)",
+    )  # fmt: skip
+    from mofql.export import FORMATS
+
+    export.add_argument("--format", required=True, help="one of: " + ", ".join(FORMATS))
+    export.add_argument("--out", default=None, help="the file to write (default: stdout)")
+    for command in (train, sweep, report, archive, evaluate, rules, export):
         command.set_defaults(subparser=command)
     return parser
 
@@ -398,7 +427,81 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     return 0
 
 
+def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The run's agent and the controller of the policy the flags choose."""
+    import math
+    from pathlib import Path
+
+    from mofql.agents import MOFQL
+    from mofql.controllers import Controller
+
+    folder = Path(args.run)
+    if not (folder / "model.json").is_file():
+        raise ValueError(f"{folder} is not a run folder of 'mofql train' (no model.json)")
+    agent = MOFQL.load(folder / "model")
+    if args.angle is not None:
+        if not 0.0 <= args.angle <= 90.0:
+            raise ValueError(f"--angle must lie in [0, 90] degrees, got {args.angle:g}")
+        policy = agent.policy(angle=math.radians(args.angle))
+    elif args.weights is not None:
+        try:
+            weights = [float(v) for v in args.weights.split(",")]
+        except ValueError:
+            raise ValueError(
+                f"--weights must be numbers separated by commas, got {args.weights!r}"
+            ) from None
+        policy = agent.policy(weights=weights)
+    else:
+        policy = agent.policy(index=0 if args.policy is None else args.policy)
+    return agent, Controller.from_policy(policy, agent.env)
+
+
+def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.controllers import format_rule_table, rule_table
+
+    try:
+        if args.format not in ("markdown", "csv"):
+            raise ValueError(f"--format must be markdown or csv, got {args.format!r}")
+        where = {}
+        for item in args.where:
+            name, sep, term = item.partition("=")
+            if not sep or not name or not term:
+                raise ValueError(f"--where takes INPUT=TERM, got {item!r}")
+            where[name.strip()] = term.strip()
+        agent, controller = _chosen_controller(args)
+        rows = rule_table(agent, controller, visited_only=args.visited, where=where)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.format == "markdown":
+        print(f"Policy {controller.label}: {len(rows)} of {controller.rule_base.n_rules} rules")
+        if agent.readout() == "tracking":
+            print("(a policy of the angle extraction: this run's front.csv was read out by "
+                  "tracking, whose policies follow a return vector: no rule table)")  # fmt: skip
+        print()
+    print(format_rule_table(rows, args.format), end="")
+    return 0
+
+
+def run_export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.export import FORMATS, export
+
+    try:
+        if args.format not in FORMATS:
+            raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {args.format!r}")
+        _, controller = _chosen_controller(args)
+        text = export(controller, args.format, args.out)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.out is None:
+        print(text, end="")
+    else:
+        print(f"wrote {args.out} (policy {controller.label}, {args.format})")
+    return 0
+
+
 COMMANDS = {
+    "rules": run_rules,
+    "export": run_export,
     "train": run_train,
     "evaluate": run_evaluate,
     "sweep": run_sweep_command,
@@ -440,6 +543,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not sys.stderr.isatty():
         _plain_warnings()
+    # MO-Gymnasium's own spaces cast their float64 bounds to float32 and say so at every make:
+    # nothing a user of mofql can act on.
+    warnings.filterwarnings(
+        "ignore", message=".*precision lowered by casting", category=UserWarning
+    )
     if args.command in (None, "examples"):
         return run_examples()
     command = args.subparser

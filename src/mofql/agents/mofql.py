@@ -260,6 +260,45 @@ class MOFQL(FuzzyAgent):
             self._policies = policies
         return policies
 
+    def policy(
+        self, index: int | None = None, *, angle: float | None = None, weights: Any = None
+    ) -> FuzzyPolicy:
+        """One deterministic policy: the ``index``-th of :meth:`global_policies`, or the one
+        extracted for any trade-off, ``angle`` in radians (two objectives) or ``weights`` (any
+        number), by the same rule as the extraction. Give exactly one of the three."""
+        given = sum(v is not None for v in (index, angle, weights))
+        if given != 1:
+            raise ValueError("give exactly one of index, angle and weights")
+        if index is not None:
+            policies = self.global_policies()
+            if (
+                isinstance(index, bool)
+                or not isinstance(index, int | np.integer)
+                or not (0 <= index < len(policies))
+            ):
+                raise ValueError(f"policy index must be in [0, {len(policies) - 1}], got {index!r}")
+            return policies[int(index)]
+        if angle is not None:
+            if self.n_objectives != 2:
+                raise ValueError(
+                    f"angle needs two objectives; this agent has {self.n_objectives}: give weights"
+                )
+            return self.global_policies(angles=[angle])[0]
+        w = np.asarray(weights, dtype=np.float64).reshape(1, -1)
+        if (
+            w.shape[1] != self.n_objectives
+            or not np.all(np.isfinite(w))
+            or np.any(w < 0)
+            or (not np.any(w > 0))
+        ):
+            raise ValueError(
+                f"weights must be {self.n_objectives} non-negative numbers, not all zero"
+            )
+        if self.n_objectives == 2:
+            # The two-objective rule works on angles: the weight's direction is its angle.
+            return self.global_policies(angles=[math.atan2(w[0, 1], w[0, 0])])[0]
+        return self.global_policies(weights=w)[0]
+
     @staticmethod
     def _can_track(env: gym.Env[Any, Any]) -> bool:
         return has_fixed_start(env) and is_deterministic(env)

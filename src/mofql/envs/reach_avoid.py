@@ -12,6 +12,17 @@ from gymnasium import spaces
 from mofql._validation import FloatArray, as_real
 
 REACH_AVOID_ID = "mofql/reach-avoid-v0"
+# Names for readable controllers (mofql.controllers): the inputs, and their terms by count. An
+# angle is positive to the left of the heading (counter-clockwise), so -pi and pi are behind.
+_ANGLE_TERMS = {
+    3: ("behind_right", "ahead", "behind_left"),
+    5: ("behind_right", "right", "ahead", "left", "behind_left"),
+    7: ("behind_right", "hard_right", "right", "ahead", "left", "hard_left", "behind_left"),
+}
+_DISTANCE_TERMS = {
+    3: ("near", "medium", "far"),
+    5: ("very_near", "near", "medium", "far", "very_far"),
+}
 # The margin of reward_space beyond v*dt that rounding of the distances can use.
 REWARD_ROUNDING = 1e-12
 
@@ -124,6 +135,9 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012 (Gymnasium's API)
+    observation_names = ("angle_to_pit", "angle_to_target", "distance_to_target")
+    observation_terms = (_ANGLE_TERMS, _ANGLE_TERMS, _DISTANCE_TERMS)
+    action_names = ("steering",)
 
     def __init__(
         self,

@@ -1,0 +1,252 @@
+"""Readable controllers: rule tables, a policy for any trade-off, and exports that other code
+evaluates to the same outputs as mofql's controller."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
+from mofql.agents.policy import FuzzyPolicy
+from mofql.controllers import Controller, format_rule_table, rule_table, visited_rules
+from mofql.export import export, load_controller, to_fll, to_python
+from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "mofql", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def game_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("game") / "run"
+    proc = run_cli("train", "--epochs", "30", "--H", "5", "--kmax", "8", "--no-plots", "--quiet",
+                   "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def game_agent(game_run: Path) -> MOFQL:
+    return MOFQL.load(game_run / "model")
+
+
+def random_inputs(rule_base: RuleBase, n: int, seed: int = 0) -> np.ndarray:
+    """Inputs over and beyond every partition (the shoulders and past them), with some exactly
+    on the centres."""
+    rng = np.random.default_rng(seed)
+    columns = []
+    for part in rule_base.partitions:
+        c = np.asarray(part.centres)
+        span = c[-1] - c[0]
+        x = rng.uniform(c[0] - 0.3 * span, c[-1] + 0.3 * span, n)
+        x[: n // 10] = rng.choice(c, n // 10)
+        columns.append(x)
+    return np.stack(columns, axis=1)
+
+
+def test_the_controller_is_the_policy(game_agent: MOFQL) -> None:
+    for policy in game_agent.global_policies():
+        controller = Controller.from_policy(policy, game_agent.env)
+        for x in random_inputs(policy.rule_base, 500):
+            np.testing.assert_allclose(controller.output(x), policy.output(x), rtol=0, atol=1e-12)
+
+
+def test_names_come_from_the_environment_or_are_generic() -> None:
+    game = ReachAvoidEnv()
+    agent = MOFQL(game, MOFQLConfig(epochs=1))
+    c = Controller.from_policy(agent.global_policies()[0], game)
+    assert c.input_names == ("angle_to_pit", "angle_to_target", "distance_to_target")
+    assert c.term_names[1] == ("behind_right", "right", "ahead", "left", "behind_left")
+    assert c.output_names == ("steering",)
+    assert c.antecedent(0) == (
+        "angle_to_pit is behind_right and angle_to_target is behind_right and "
+        "distance_to_target is very_near"
+    )
+    rb = RuleBase([TriangularPartition.from_range(0, 1, 4), CrispPartition(3)])
+    plain = Controller.from_policy(
+        FuzzyPolicy(rb, np.zeros(12, dtype=np.int64), np.array([[0.0], [1.0]]), False), None
+    )
+    assert plain.input_names == ("x0", "x1") and plain.term_names[1] == ("S0", "S1", "S2")
+    assert plain.antecedent(11) == "x0 is T3 and x1 is S2"
+
+
+def test_the_rule_table_lists_every_rule_once_with_the_policys_action(game_agent: MOFQL) -> None:
+    policy = game_agent.global_policies()[3]
+    controller = Controller.from_policy(policy, game_agent.env)
+    rows = rule_table(game_agent, controller)
+    assert [r["rule"] for r in rows] == list(range(125))
+    for r in rows:
+        a = int(policy.rule_actions[r["rule"]])
+        assert r["action"] == a
+        assert r["then"] == f"steering = {policy.action_values[a, 0]:.6g}"
+        np.testing.assert_array_equal(r["q_vectors"], game_agent.q_set(r["rule"], a))
+    visited = visited_rules(game_agent)
+    assert 0 < visited.sum() < 125  # 30 epochs visit some rules, not all
+    only = rule_table(game_agent, controller, visited_only=True)
+    assert [r["rule"] for r in only] == list(np.flatnonzero(visited))
+    ahead = rule_table(game_agent, controller, where={"angle_to_target": "ahead"})
+    assert len(ahead) == 25 and all("angle_to_target is ahead" in r["if"] for r in ahead)
+    with pytest.raises(ValueError, match="no input 'speed'"):
+        rule_table(game_agent, controller, where={"speed": "fast"})
+    with pytest.raises(ValueError, match="has no term 'sideways'"):
+        rule_table(game_agent, controller, where={"angle_to_target": "sideways"})
+    table = list(csv.DictReader(io.StringIO(format_rule_table(rows, "csv"))))
+    assert len(table) == 125 and table[0]["if"] == rows[0]["if"]
+
+
+def test_a_policy_for_any_trade_off(game_agent: MOFQL) -> None:
+    angles, _, _ = game_agent.extraction_directions()
+    for k, (angle, extracted) in enumerate(zip(angles, game_agent.global_policies(), strict=True)):
+        np.testing.assert_array_equal(game_agent.policy(angle=angle).rule_actions,
+                                      extracted.rule_actions)  # fmt: skip
+        np.testing.assert_array_equal(game_agent.policy(k).rule_actions, extracted.rule_actions)
+        w = [math.cos(angle), math.sin(angle)]
+        np.testing.assert_array_equal(game_agent.policy(weights=w).rule_actions,
+                                      extracted.rule_actions)  # fmt: skip
+    for bad in ({}, {"index": 0, "angle": 0.1}):
+        with pytest.raises(ValueError, match="exactly one"):
+            game_agent.policy(**bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="policy index must be in"):
+        game_agent.policy(10)
+    with pytest.raises(ValueError, match="non-negative"):
+        game_agent.policy(weights=[-1, 1])
+    with pytest.raises(ValueError, match="non-negative"):
+        game_agent.policy(weights=[1, 1, 1])
+
+
+def test_json_round_trip(game_agent: MOFQL, tmp_path: Path) -> None:
+    controller = Controller.from_policy(game_agent.global_policies()[5], game_agent.env)
+    path = tmp_path / "c.json"
+    export(controller, "json", path)
+    back = load_controller(path)
+    assert back.to_dict() == controller.to_dict()
+    for x in random_inputs(controller.rule_base, 300):
+        assert back.output(x)[0] == controller.output(x)[0]
+    data = json.loads(path.read_text())
+    data["rules"].pop()
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="1 of the 125 rules are missing"):
+        load_controller(path)
+    path.write_text(json.dumps({"format": "something else"}))
+    with pytest.raises(ValueError, match="not a mofql controller"):
+        load_controller(path)
+
+
+def run_module(module: Path, inputs: np.ndarray) -> np.ndarray:
+    """Evaluate an exported module in a fresh interpreter that has never imported mofql."""
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); "
+        f"import {module.stem} as c; assert 'mofql' not in sys.modules; "
+        "xs = json.load(sys.stdin); print(json.dumps([list(c.output(x)) for x in xs]))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(module.parent)],
+                          input=json.dumps(inputs.tolist()), capture_output=True,
+                          text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return np.array(json.loads(proc.stdout))
+
+
+def test_the_python_module_runs_alone_and_agrees(game_agent: MOFQL, tmp_path: Path) -> None:
+    controller = Controller.from_policy(game_agent.global_policies()[7], game_agent.env)
+    module = tmp_path / "policy7.py"
+    export(controller, "python", module)
+    xs = random_inputs(controller.rule_base, 3000, seed=1)
+    expected = np.array([controller.output(x) for x in xs])
+    np.testing.assert_allclose(run_module(module, xs), expected, rtol=0, atol=1e-9)
+
+
+def test_a_vote_controller_exports_as_python_and_json_but_not_fll(tmp_path: Path) -> None:
+    rb = RuleBase([CrispPartition(4), TriangularPartition.from_range(0.0, 1.0, 3)])
+    rng = np.random.default_rng(3)
+    policy = FuzzyPolicy(rb, rng.integers(0, 3, rb.n_rules), np.array([[0.0], [1.0], [2.0]]),
+                         True)  # fmt: skip
+    controller = Controller.from_policy(policy, None)
+    xs = np.c_[rng.integers(0, 4, 500), rng.uniform(-0.5, 1.5, 500)]
+    for x in xs:
+        assert controller.output(x)[0] == policy.output(x)[0]
+    module = tmp_path / "vote.py"
+    export(controller, "python", module)
+    np.testing.assert_array_equal(run_module(module, xs)[:, 0], [policy.output(x)[0] for x in xs])
+    assert load_controller(Path(export(controller, "json", tmp_path / "v.json") and
+                                tmp_path / "v.json")).discrete  # fmt: skip
+    with pytest.raises(ValueError, match="cannot be written in FLL"):
+        to_fll(controller)
+
+
+def test_fll_evaluates_the_same_in_pyfuzzylite(game_agent: MOFQL) -> None:
+    fl = pytest.importorskip("fuzzylite")
+    for k in (0, 9):
+        controller = Controller.from_policy(game_agent.global_policies()[k], game_agent.env)
+        engine = fl.FllImporter().from_string(to_fll(controller))
+        inputs = [engine.input_variable(n) for n in controller.input_names]
+        out = engine.output_variable("steering")
+        for x in random_inputs(controller.rule_base, 1000, seed=k):  # 2000 in all
+            for variable, v in zip(inputs, x, strict=True):
+                variable.value = float(v)
+            engine.process()
+            assert float(np.asarray(out.value).reshape(-1)[0]) == pytest.approx(
+                controller.output(x)[0], abs=1e-9
+            )
+
+
+def test_fll_of_a_crisp_input(tmp_path: Path) -> None:
+    fl = pytest.importorskip("fuzzylite")
+    rb = RuleBase([CrispPartition(3), TriangularPartition([0.0, 0.25, 1.0])])
+    rng = np.random.default_rng(5)
+    policy = FuzzyPolicy(rb, rng.integers(0, 2, rb.n_rules), np.array([[-1.5], [2.0]]), False)
+    controller = Controller.from_policy(policy, None)
+    engine = fl.FllImporter().from_string(to_fll(controller))
+    for s in range(3):
+        for v in rng.uniform(-0.5, 1.5, 50):
+            engine.input_variable("x0").value = float(s)
+            engine.input_variable("x1").value = float(v)
+            engine.process()
+            value = float(np.asarray(engine.output_variable("u").value).reshape(-1)[0])
+            assert value == pytest.approx(policy.output([s, v])[0], abs=1e-9)
+
+
+def test_python_text_names_the_inputs(game_agent: MOFQL) -> None:
+    text = to_python(Controller.from_policy(game_agent.global_policies()[0], game_agent.env))
+    assert "angle_to_pit, angle_to_target, distance_to_target" in text
+    assert "import mofql" not in text
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--policy", "10"], "policy index must be in [0, 9]"),
+        (["--angle", "95"], "--angle must lie in [0, 90]"),
+        (["--weights", "1,x"], "--weights must be numbers"),
+        (["--weights", "1,1,1"], "non-negative"),
+        (["--format", "xml"], "--format must be markdown or csv"),
+        (["--where", "distance"], "--where takes INPUT=TERM"),
+    ],
+)
+def test_bad_rules_arguments_are_one_line(game_run: Path, args: list[str], says: str) -> None:
+    proc = run_cli("rules", str(game_run), *args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], proc.stderr
+
+
+def test_rules_and_export_commands(game_run: Path, tmp_path: Path) -> None:
+    proc = run_cli("rules", str(game_run), "--angle", "45", "--visited")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("Policy 45.00 deg: ") and "| rule | if | then |" in proc.stdout
+    proc = run_cli("export", str(game_run), "--policy", "2", "--format", "json",
+                   "--out", str(tmp_path / "p.json"))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert load_controller(tmp_path / "p.json").label == "10.00 deg"  # 0 to 45 in 5s
+    proc = run_cli("export", str(game_run), "--format", "fis")
+    assert proc.returncode == 2 and "--format must be one of json, python, fll" in proc.stderr
+    proc = run_cli("rules", str(tmp_path))
+    assert proc.returncode == 2 and "not a run folder" in proc.stderr
