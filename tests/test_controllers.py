@@ -250,3 +250,33 @@ def test_rules_and_export_commands(game_run: Path, tmp_path: Path) -> None:
     assert proc.returncode == 2 and "--format must be one of json, python, fll" in proc.stderr
     proc = run_cli("rules", str(tmp_path))
     assert proc.returncode == 2 and "not a run folder" in proc.stderr
+
+
+def test_the_control_surface_is_the_controllers_output(game_agent: MOFQL) -> None:
+    from mofql.controllers import control_surface
+
+    controller = Controller.from_policy(game_agent.global_policies()[4], game_agent.env)
+    xs, ys, z = control_surface(controller, 1, 2, fixed={0: 0.7}, n=9)
+    assert z.shape == (9, 9) and xs[0] == -math.pi and ys[-1] == pytest.approx(50 * math.sqrt(2))
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            assert z[j, i] == controller.output([0.7, x, y])[0]
+    with pytest.raises(ValueError, match="two different inputs"):
+        control_surface(controller, 1, 1)
+
+
+def test_plot_policy_draws_the_surface_and_the_field(game_run: Path, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "p.png"
+    proc = run_cli("plot-policy", str(game_run), "--angle", "20", "--x", "angle_to_target",
+                   "--y", "distance_to_target", "--at", "angle_to_pit=0.5",
+                   "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    proc = run_cli("plot-policy", str(game_run), "--policy", "3")
+    assert proc.returncode == 0 and (game_run / "policy-3.png").is_file()
+    for args, says in ((["--x", "speed"], "--x: no input 'speed'"),
+                       (["--x", "angle_to_pit", "--y", "angle_to_pit"], "must be different"),
+                       (["--at", "angle_to_pit=left"], "the value must be a number")):  # fmt: skip
+        proc = run_cli("plot-policy", str(game_run), *args, "--out", str(tmp_path / "x.png"))
+        assert proc.returncode == 2 and says in proc.stderr.strip(), proc.stderr

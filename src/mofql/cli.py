@@ -233,7 +233,11 @@ def build_parser() -> argparse.ArgumentParser:
         "export",
         help="write a learned policy as json, a standalone python module or FLL (fuzzylite)",
     )
-    for command in (rules, export):
+    plot_policy = sub.add_parser(
+        "plot-policy",
+        help="draw a learned policy's control surface (and, for the game, its field)",
+    )
+    for command in (rules, export, plot_policy):
         command.add_argument("run", help="a folder written by 'mofql train'")
         which = command.add_mutually_exclusive_group()
         which.add_argument("--policy", type=_positive_int, default=None,
@@ -252,7 +256,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     export.add_argument("--format", required=True, help="one of: " + ", ".join(FORMATS))
     export.add_argument("--out", default=None, help="the file to write (default: stdout)")
-    for command in (train, sweep, report, archive, evaluate, rules, export):
+    plot_policy.add_argument("--x", default=None, help="the input across (default the first)")
+    plot_policy.add_argument("--y", default=None, help="the input up (default the second)")
+    plot_policy.add_argument(
+        "--at", action="append", default=[], metavar="INPUT=VALUE",
+        help="the value of an input not drawn (default its middle centre; repeatable)",
+    )  # fmt: skip
+    plot_policy.add_argument("--out", default=None, help="the PNG (default RUN/policy-K.png)")
+    for command in (train, sweep, report, archive, evaluate, rules, export, plot_policy):
         command.set_defaults(subparser=command)
     return parser
 
@@ -427,8 +438,8 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     return 0
 
 
-def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any]:
-    """The run's agent and the controller of the policy the flags choose."""
+def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    """The run's agent, the policy the flags choose, and its controller."""
     import math
     from pathlib import Path
 
@@ -453,7 +464,7 @@ def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any]:
         policy = agent.policy(weights=weights)
     else:
         policy = agent.policy(index=0 if args.policy is None else args.policy)
-    return agent, Controller.from_policy(policy, agent.env)
+    return agent, policy, Controller.from_policy(policy, agent.env)
 
 
 def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -468,7 +479,7 @@ def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             if not sep or not name or not term:
                 raise ValueError(f"--where takes INPUT=TERM, got {item!r}")
             where[name.strip()] = term.strip()
-        agent, controller = _chosen_controller(args)
+        agent, _, controller = _chosen_controller(args)
         rows = rule_table(agent, controller, visited_only=args.visited, where=where)
     except ValueError as exc:
         parser.error(str(exc))
@@ -488,7 +499,7 @@ def run_export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     try:
         if args.format not in FORMATS:
             raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {args.format!r}")
-        _, controller = _chosen_controller(args)
+        _, _, controller = _chosen_controller(args)
         text = export(controller, args.format, args.out)
     except ValueError as exc:
         parser.error(str(exc))
@@ -499,7 +510,52 @@ def run_export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     return 0
 
 
+def run_plot_policy(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from pathlib import Path
+
+    try:
+        agent, policy, controller = _chosen_controller(args)
+        names: tuple[str, ...] = controller.input_names
+
+        def index(name: str, flag: str) -> int:
+            if name not in names:
+                raise ValueError(f"{flag}: no input {name!r}; the inputs are {', '.join(names)}")
+            return names.index(name)
+
+        if len(names) < 2:
+            raise ValueError("a control surface needs two inputs; this controller has one")
+        x_input = 0 if args.x is None else index(args.x, "--x")
+        y_input = (1 if x_input != 1 else 0) if args.y is None else index(args.y, "--y")
+        if x_input == y_input:
+            raise ValueError("--x and --y must be different inputs")
+        fixed = {}
+        for item in args.at:
+            name, sep, value = item.partition("=")
+            if not sep:
+                raise ValueError(f"--at takes INPUT=VALUE, got {item!r}")
+            try:
+                fixed[index(name.strip(), "--at")] = float(value)
+            except ValueError as exc:
+                if "no input" in str(exc):
+                    raise
+                raise ValueError(f"--at {item!r}: the value must be a number") from None
+        label = args.policy if args.policy is not None else (
+            f"angle{args.angle:g}" if args.angle is not None else
+            "weights" + args.weights.replace(",", "_") if args.weights is not None else 0
+        )  # fmt: skip
+        out = Path(args.out) if args.out else Path(args.run) / f"policy-{label}.png"
+        from mofql import plots
+
+        plots.plot_policy(controller, out, x_input=x_input, y_input=y_input, fixed=fixed,
+                          policy=policy, env=agent.env)  # fmt: skip
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(f"wrote {out}")
+    return 0
+
+
 COMMANDS = {
+    "plot-policy": run_plot_policy,
     "rules": run_rules,
     "export": run_export,
     "train": run_train,

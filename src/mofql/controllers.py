@@ -344,3 +344,47 @@ def format_rule_table(rows: Sequence[Mapping[str, Any]], fmt: str = "markdown") 
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] * len(header)) + " |"]
     lines += ["| " + " | ".join(cells) + " |" for cells in body]
     return "\n".join(lines) + "\n"
+
+
+def control_surface(
+    controller: Controller,
+    x_input: int,
+    y_input: int,
+    fixed: Mapping[int, float] | None = None,
+    n: int = 101,
+    output: int = 0,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The controller's output over a grid of two inputs, the others held fixed.
+
+    Args:
+        x_input, y_input: the two inputs varied, over their partitions' ranges.
+        fixed: values of the other inputs; by default the middle centre of each.
+        n: grid points per axis.
+        output: which output dimension.
+
+    Returns:
+        (xs, ys, z), z[j, i] the output at (xs[i], ys[j]).
+    """
+    k = controller.rule_base.n_inputs
+    if k < 2 or x_input == y_input or not (0 <= x_input < k and 0 <= y_input < k):
+        raise ValueError(f"choose two different inputs of the {k}")
+    point = np.zeros(k)
+    for i, part in enumerate(controller.rule_base.partitions):
+        centres = part.centres
+        point[i] = centres[len(centres) // 2]
+    for i, v in (fixed or {}).items():
+        point[i] = v
+    axes = []
+    for i in (x_input, y_input):
+        c = controller.rule_base.partitions[i].centres
+        if isinstance(controller.rule_base.partitions[i], CrispPartition):
+            axes.append(np.arange(len(c), dtype=np.float64))
+        else:
+            axes.append(np.linspace(c[0], c[-1], n))
+    xs, ys = axes
+    z = np.empty((len(ys), len(xs)))
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            point[x_input], point[y_input] = x, y
+            z[j, i] = controller.output(point)[output]
+    return xs, ys, z

@@ -218,3 +218,79 @@ def plot_convergence(curve: dict[int, float], out: str | Path, *, title: str | N
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return Path(out)
+
+
+def plot_policy(
+    controller: Any,
+    out: str | Path,
+    *,
+    x_input: int = 0,
+    y_input: int = 1,
+    fixed: dict[int, float] | None = None,
+    policy: Any = None,
+    env: Any = None,
+) -> Path:
+    """The control surface of a controller (:class:`mofql.controllers.Controller`): a heat
+    map of its output over two inputs, the others fixed (at their middle centres by default),
+    with the rule centres marked. With the reach-avoid game as ``env`` and the ``policy``, a
+    second panel draws the field: the heading the policy takes after one step from each point
+    of a grid (the robot facing the target), and the policy's trajectory from the start."""
+    from mofql.controllers import control_surface
+    from mofql.envs.reach_avoid import arc_step
+
+    xs, ys, z = control_surface(controller, x_input, y_input, fixed)
+    game = env is not None and isinstance(getattr(env, "unwrapped", env), ReachAvoidEnv)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2 if game else 1, figsize=(12 if game else 6.5, 5),
+                             squeeze=False)  # fmt: skip
+    ax = axes[0][0]
+    mesh = ax.pcolormesh(xs, ys, z, shading="auto", cmap="coolwarm")
+    fig.colorbar(mesh, ax=ax, label=controller.output_names[0])
+    cx = controller.rule_base.partitions[x_input].centres
+    cy = controller.rule_base.partitions[y_input].centres
+    gx, gy = np.meshgrid(cx, cy)
+    ax.scatter(gx.ravel(), gy.ravel(), s=12, c="black", marker="+", label="rule centres")
+    ax.set_xlabel(controller.input_names[x_input])
+    ax.set_ylabel(controller.input_names[y_input])
+    held_values = []
+    for i, part in enumerate(controller.rule_base.partitions):
+        if i not in (x_input, y_input):
+            value = (fixed or {}).get(i, part.centres[len(part.centres) // 2])
+            held_values.append(f"{controller.input_names[i]} = {value:.3g}")
+    held = ", ".join(held_values)
+    ax.set_title(f"policy {controller.label}" + (f" ({held})" if held else ""), fontsize=10)
+    ax.legend(fontsize="small", loc="upper right")
+    if game:
+        field = axes[0][1]
+        game_env = env.unwrapped
+        size = game_env.field_size
+        points = np.linspace(size * 0.04, size * 0.96, 13)
+        for x in points:
+            for y in points:
+                bearing = np.arctan2(game_env.target[1] - y, game_env.target[0] - x)
+                probe = ReachAvoidEnv(start=(x, y, float(bearing)))
+                obs, _ = probe.reset()
+                steer = float(policy.output(obs)[0])
+                _, _, theta = arc_step(x, y, float(bearing), steer, probe.speed,
+                                       probe.axle_length, probe.dt)  # fmt: skip
+                field.quiver(x, y, np.cos(theta), np.sin(theta), angles="xy", scale=30,
+                             color="tab:gray", width=0.003)  # fmt: skip
+        from mofql.agents.policy import rollout
+
+        walker = ReachAvoidEnv(**game_env.constructor_kwargs)
+        rollout(walker, policy, 1.0)
+        path = np.asarray(walker.path)
+        field.plot(path[:, 0], path[:, 1], color="tab:blue", lw=2, label="trajectory")
+        field.add_patch(plt.Circle(game_env.target, game_env.capture_radius, color="tab:green",
+                                   alpha=0.5, label="target"))  # fmt: skip
+        field.add_patch(plt.Circle(game_env.pit, game_env.pit_radius or 1.5, color="tab:red",
+                                   alpha=0.5, label="pit"))  # fmt: skip
+        field.set_xlim(0, size)
+        field.set_ylim(0, size)
+        field.set_aspect("equal")
+        field.set_title("heading after one step, facing the target", fontsize=10)
+        field.legend(fontsize="small", loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return Path(out)
