@@ -280,3 +280,30 @@ def test_plot_policy_draws_the_surface_and_the_field(game_run: Path, tmp_path: P
                        (["--at", "angle_to_pit=left"], "the value must be a number")):  # fmt: skip
         proc = run_cli("plot-policy", str(game_run), *args, "--out", str(tmp_path / "x.png"))
         assert proc.returncode == 2 and says in proc.stderr.strip(), proc.stderr
+
+
+def test_evaluate_one_trade_off_or_a_sweep_of_them(game_run: Path, game_agent: MOFQL) -> None:
+    from mofql.experiments.train import evaluate_run
+
+    ref = json.loads((game_run / "summary.json").read_text())["reference_point"]
+    whole = game_agent.evaluate(ref=ref)
+    one = evaluate_run(game_run, choice={"policy": 4, "angle": None, "weights": None})
+    np.testing.assert_array_equal(one["returns"], whole.returns[4:5])
+    angle = math.degrees(game_agent.extraction_directions()[0][4])
+    same = evaluate_run(game_run, choice={"policy": None, "angle": angle, "weights": None})
+    np.testing.assert_array_equal(same["returns"], whole.returns[4:5])
+    swept = evaluate_run(game_run, sweep_angles=7)
+    assert len(swept["returns"]) == 7 and swept["labels"][-1] == "90.00 deg"
+    last = game_agent.policy(angle=math.pi / 2)
+    from mofql.agents.policy import evaluate_policies
+
+    np.testing.assert_array_equal(
+        swept["returns"][-1], evaluate_policies(game_agent.env, [last], 0.8, ref=ref).returns[0]
+    )
+    proc = run_cli("evaluate", str(game_run), "--sweep-angles", "5")
+    assert proc.returncode == 0, proc.stderr
+    assert "plot " in proc.stdout and "note: the run recorded" not in proc.stdout
+    proc = run_cli("evaluate", str(game_run), "--sweep-angles", "1")
+    assert proc.returncode == 2 and "needs N >= 2" in proc.stderr
+    proc = run_cli("evaluate", str(game_run), "--angle", "-1")
+    assert proc.returncode == 2 and "--angle must lie in [0, 90]" in proc.stderr

@@ -223,6 +223,17 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
     evaluate.add_argument("run", help="a folder written by 'mofql train'")
+    chosen = evaluate.add_mutually_exclusive_group()
+    chosen.add_argument("--policy", type=_positive_int, default=None,
+                        help="evaluate only the K-th extracted policy")  # fmt: skip
+    chosen.add_argument("--angle", type=_real, default=None,
+                        help="evaluate the policy of this trade-off, 0 to 90 degrees")  # fmt: skip
+    chosen.add_argument("--weights", default=None,
+                        help="evaluate the policy of these weights, W1,W2,...")  # fmt: skip
+    chosen.add_argument(
+        "--sweep-angles", type=_positive_int, default=None, metavar="N",
+        help="evaluate N evenly spaced trade-offs (0 to 90 degrees) and plot them by the front",
+    )  # fmt: skip
     rules = sub.add_parser(
         "rules",
         help="print a learned policy as its table of IF-THEN rules",
@@ -417,7 +428,12 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     from mofql.experiments.train import evaluate_run
 
     try:
-        result = evaluate_run(args.run)
+        if args.sweep_angles is not None and args.sweep_angles < 2:
+            raise ValueError(f"--sweep-angles needs N >= 2, got {args.sweep_angles}")
+        choice = None
+        if args.policy is not None or args.angle is not None or args.weights is not None:
+            choice = {"policy": args.policy, "angle": args.angle, "weights": args.weights}
+        result = evaluate_run(args.run, choice=choice, sweep_angles=args.sweep_angles)
     except ValueError as exc:
         parser.error(str(exc))
     returns = result["returns"]
@@ -433,8 +449,10 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     if result["interrupted"]:
         print(f"note: the run was interrupted after {result['epochs']} epochs")
     recorded = result["recorded_hypervolume"]
-    if recorded is not None and recorded != result["hypervolume"]:
+    if result["readout_of_run"] and recorded is not None and recorded != result["hypervolume"]:
         print(f"note: the run recorded {recorded:.6g}")
+    if result.get("plot"):
+        print(f"plot {result['plot']}")
     return 0
 
 

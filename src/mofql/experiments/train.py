@@ -301,12 +301,52 @@ def draw_run_plots(
     return written
 
 
-def evaluate_run(folder: str | Path) -> dict[str, Any]:
-    """Reload a run's model, replay its policies, and return the front and hypervolume."""
+def evaluate_run(
+    folder: str | Path,
+    *,
+    choice: dict[str, Any] | None = None,
+    sweep_angles: int | None = None,
+) -> dict[str, Any]:
+    """Reload a run's model, replay its policies, and return the front and hypervolume.
+
+    Args:
+        folder: the run folder.
+        choice: evaluate one policy only: ``{"policy": K}``, ``{"angle": degrees}`` or
+            ``{"weights": "W1,W2,..."}`` (the others None).
+        sweep_angles: evaluate this many trade-offs evenly spaced from 0 to 90 degrees (two
+            objectives), and plot their returns beside the run's front (``sweep-angles.png``).
+    """
+    from mofql.agents.policy import evaluate_policies
+
     path = Path(folder)
     summary = read_json(path / "summary.json")
     agent = MOFQL.load(path / "model")
-    evaluation = agent.evaluate(ref=summary["reference_point"])
+    ref = summary["reference_point"]
+    gamma = float(agent.config.gamma)
+    plot = None
+    if choice is not None:
+        evaluation = evaluate_policies(agent.env, [_chosen_policy(agent, choice)], gamma, ref=ref)
+    elif sweep_angles is not None:
+        if agent.n_objectives != 2:
+            raise ValueError(
+                f"--sweep-angles needs two objectives; this run has {agent.n_objectives}: "
+                "give --weights"
+            )
+        angles = np.linspace(0.0, math.pi / 2, sweep_angles)
+        evaluation = evaluate_policies(agent.env, agent.global_policies(angles=angles), gamma,
+                                       ref=ref)  # fmt: skip
+        try:
+            from mofql import plots
+
+            plot = str(plots.plot_fronts(
+                {"the run's readout": agent.evaluate(ref=ref).returns,
+                 f"{sweep_angles} trade-offs": evaluation.returns},
+                path / "sweep-angles.png", title="Returns of evenly spaced trade-offs",
+            ))  # fmt: skip
+        except ModuleNotFoundError as exc:
+            plot = f"skipped: {exc}"
+    else:
+        evaluation = agent.evaluate(ref=ref)
     return {
         "returns": evaluation.returns,
         "on_front": evaluation.on_front,
@@ -316,7 +356,27 @@ def evaluate_run(folder: str | Path) -> dict[str, Any]:
         "recorded_hypervolume": summary.get("hypervolume"),
         "interrupted": bool(summary.get("interrupted", False)),
         "epochs": summary.get("epochs"),
+        "readout_of_run": choice is None and sweep_angles is None,
+        "plot": plot,
     }
+
+
+def _chosen_policy(agent: MOFQL, choice: dict[str, Any]) -> Any:
+    """The policy ``choice`` names (see :func:`evaluate_run`)."""
+    if choice.get("angle") is not None:
+        degrees = float(choice["angle"])
+        if not 0.0 <= degrees <= 90.0:
+            raise ValueError(f"--angle must lie in [0, 90] degrees, got {degrees:g}")
+        return agent.policy(angle=math.radians(degrees))
+    if choice.get("weights") is not None:
+        try:
+            weights = [float(v) for v in str(choice["weights"]).split(",")]
+        except ValueError:
+            raise ValueError(
+                f"--weights must be numbers separated by commas, got {choice['weights']!r}"
+            ) from None
+        return agent.policy(weights=weights)
+    return agent.policy(index=int(choice.get("policy") or 0))
 
 
 def read_run_record(path: str | Path) -> dict[str, Any]:
