@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -246,8 +247,9 @@ def test_rules_and_export_commands(game_run: Path, tmp_path: Path) -> None:
                    "--out", str(tmp_path / "p.json"))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert load_controller(tmp_path / "p.json").label == "10.00 deg"  # 0 to 45 in 5s
-    proc = run_cli("export", str(game_run), "--format", "fis")
-    assert proc.returncode == 2 and "--format must be one of json, python, fll" in proc.stderr
+    proc = run_cli("export", str(game_run), "--format", "xml")
+    assert proc.returncode == 2
+    assert "--format must be one of json, python, fll, fis, fcl" in proc.stderr
     proc = run_cli("rules", str(tmp_path))
     assert proc.returncode == 2 and "not a run folder" in proc.stderr
 
@@ -307,3 +309,58 @@ def test_evaluate_one_trade_off_or_a_sweep_of_them(game_run: Path, game_agent: M
     assert proc.returncode == 2 and "needs N >= 2" in proc.stderr
     proc = run_cli("evaluate", str(game_run), "--angle", "-1")
     assert proc.returncode == 2 and "--angle must lie in [0, 90]" in proc.stderr
+
+
+FUZZYLITE = shutil.which("fuzzylite")
+
+
+def fuzzylite_outputs(path: Path, fmt: str, inputs: np.ndarray, tmp_path: Path) -> np.ndarray:
+    """fuzzylite's own command line (C++, version 6) evaluates the engine in ``path``."""
+    data, out = tmp_path / "inputs.fld", tmp_path / "outputs.fld"
+    np.savetxt(data, inputs, fmt="%.17g")
+    proc = subprocess.run([FUZZYLITE, "-i", str(path), "-if", fmt, "-o", str(out), "-of", "fld",
+                           "-d", str(data), "-decimals", "17", "-dheader", "false",
+                           "-dinputs", "false"], capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0 and "error" not in proc.stdout + proc.stderr, proc.stdout
+    return np.loadtxt(out).reshape(len(inputs), -1)
+
+
+@pytest.mark.parametrize("fmt", ["fis", "fcl"])
+def test_fis_and_fcl_read_back_exactly(game_agent: MOFQL, fmt: str) -> None:
+    from mofql.export import read_fcl, read_fis, to_fcl, to_fis
+
+    write, read = (to_fis, read_fis) if fmt == "fis" else (to_fcl, read_fcl)
+    rb = RuleBase([CrispPartition(3), TriangularPartition([0.0, 0.25, 1.0])])
+    crisp = Controller.from_policy(
+        FuzzyPolicy(rb, np.arange(9) % 2, np.array([[-1.5], [2.0]]), False), None
+    )
+    for controller in (
+        Controller.from_policy(game_agent.global_policies()[6], game_agent.env),
+        crisp,
+    ):
+        back = read(write(controller))
+        expected = {**controller.to_dict(), "label": ""}
+        assert back.to_dict() == expected
+    vote = FuzzyPolicy(rb, np.zeros(9, np.int64), np.array([[0.0], [1.0]]), True)
+    with pytest.raises(ValueError, match="cannot be written in"):
+        write(Controller.from_policy(vote, None))
+
+
+@pytest.mark.skipif(FUZZYLITE is None, reason="fuzzylite's command line is not installed "
+                    "(apt-get install fuzzylite)")  # fmt: skip
+@pytest.mark.parametrize("fmt", ["fll", "fis", "fcl"])
+def test_fuzzylite_evaluates_every_format_the_same(
+    game_agent: MOFQL, tmp_path: Path, fmt: str
+) -> None:
+    controller = Controller.from_policy(game_agent.global_policies()[2], game_agent.env)
+    text = export(controller, fmt)
+    if fmt == "fcl":
+        # fuzzylite 6 takes ACCU in DEFUZZIFY, not in the RULEBLOCK where IEC 61131-7 puts it;
+        # with singletons and COGS it does not use it.
+        text = text.replace("    ACCU : BSUM;\n", "")
+    path = tmp_path / f"c.{fmt}"
+    path.write_text(text)
+    xs = random_inputs(controller.rule_base, 2000, seed=11)
+    got = fuzzylite_outputs(path, fmt, xs, tmp_path)[:, 0]
+    expected = np.array([controller.output(x)[0] for x in xs])
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)

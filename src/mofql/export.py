@@ -4,7 +4,15 @@
   :func:`load_controller` reads back;
 - ``python``: a standalone module that evaluates the controller with numpy alone;
 - ``fll``: the FuzzyLite Language, a Takagi-Sugeno engine (product AND, weighted average) that
-  fuzzylite and pyfuzzylite load.
+  fuzzylite and pyfuzzylite load;
+- ``fis``: MATLAB's Fuzzy Logic Toolbox, a Sugeno system (AndMethod prod, DefuzzMethod wtaver):
+  shoulders are ``trapmf`` with an infinite side, crisp states ``trimf`` peaking at the state;
+- ``fcl``: IEC 61131-7 Fuzzy Control Language: point-list terms, singleton outputs, ``COGS``
+  (the weighted average of singletons) with ``ACCU : BSUM`` (the activations of a term add up;
+  they never exceed 1, the firing strengths summing to 1).
+
+:func:`read_fis` and :func:`read_fcl` read back what :func:`to_fis` and :func:`to_fcl` write
+(the round trip is exact), so that each file can be checked without the tools it is for.
 
 Numbers are written with 17 significant digits, so that an exported controller gives the same
 outputs as mofql's to the last bits of rounding. A Discrete action space's vote (the action
@@ -15,12 +23,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from mofql._io import atomic_write_text, read_json
 from mofql.controllers import Controller
 from mofql.fuzzy import CrispPartition
 
-FORMATS = ("json", "python", "fll")
+FORMATS = ("json", "python", "fll", "fis", "fcl")
 
 
 def _num(value: float) -> str:
@@ -65,10 +76,7 @@ def _input_range(controller: Controller, i: int) -> tuple[float, float]:
 
 def to_fll(controller: Controller) -> str:
     """The controller in the FuzzyLite Language."""
-    if controller.discrete:
-        raise ValueError(
-            "a Discrete action's vote cannot be written in FLL: export it as json or python"
-        )
+    _no_vote(controller, "FLL")
     lines = ["Engine: mofql_controller", f"description: {controller.label or 'mofql policy'}"]
     for i, name in enumerate(controller.input_names):
         lo, hi = _input_range(controller, i)
@@ -177,8 +185,221 @@ def export(controller: Controller, fmt: str, path: str | Path | None = None) -> 
     elif fmt == "python":
         module = Path(path).stem if path is not None else "controller"
         text = to_python(controller, module)
-    else:
+    elif fmt == "fll":
         text = to_fll(controller)
+    elif fmt == "fis":
+        text = to_fis(controller)
+    else:
+        text = to_fcl(controller)
     if path is not None:
         atomic_write_text(path, text)
     return text
+
+
+def _no_vote(controller: Controller, fmt: str) -> None:
+    if controller.discrete:
+        raise ValueError(
+            f"a Discrete action's vote cannot be written in {fmt}: export it as json or python"
+        )
+
+
+def _fis_num(value: float) -> str:
+    if value == float("inf"):
+        return "inf"
+    if value == float("-inf"):
+        return "-inf"
+    return _num(value)
+
+
+def _fis_mfs(controller: Controller, i: int) -> list[tuple[str, str, list[float]]]:
+    """(name, MATLAB membership type, parameters) of every term of input ``i``."""
+    inf = float("inf")
+    part = controller.rule_base.partitions[i]
+    names = controller.term_names[i]
+    if isinstance(part, CrispPartition):
+        return [(n, "trimf", [s - 1.0, float(s), s + 1.0]) for s, n in enumerate(names)]
+    c = list(part.centres)
+    if len(c) == 1:
+        return [(names[0], "trapmf", [-inf, -inf, inf, inf])]
+    mfs = [(names[0], "trapmf", [-inf, -inf, c[0], c[1]])]
+    mfs += [(names[j], "trimf", [c[j - 1], c[j], c[j + 1]]) for j in range(1, len(c) - 1)]
+    mfs.append((names[-1], "trapmf", [c[-2], c[-1], inf, inf]))
+    return mfs
+
+
+def to_fis(controller: Controller) -> str:
+    """The controller as a MATLAB Fuzzy Logic Toolbox ``.fis`` file (a Sugeno system)."""
+    _no_vote(controller, "fis")
+    rb = controller.rule_base
+    values = controller.action_values
+    lines = ["[System]", "Name='mofql_controller'", "Type='sugeno'", "Version=2.0",
+             f"NumInputs={rb.n_inputs}", f"NumOutputs={values.shape[1]}",
+             f"NumRules={rb.n_rules}", "AndMethod='prod'", "OrMethod='probor'",
+             "ImpMethod='prod'", "AggMethod='sum'", "DefuzzMethod='wtaver'"]  # fmt: skip
+    for i, name in enumerate(controller.input_names):
+        lo, hi = _input_range(controller, i)
+        mfs = _fis_mfs(controller, i)
+        lines += ["", f"[Input{i + 1}]", f"Name='{name}'", f"Range=[{_num(lo)} {_num(hi)}]",
+                  f"NumMFs={len(mfs)}"]  # fmt: skip
+        lines += [f"MF{j + 1}='{n}':'{kind}',[{' '.join(_fis_num(v) for v in params)}]"
+                  for j, (n, kind, params) in enumerate(mfs)]  # fmt: skip
+    for k, name in enumerate(controller.output_names):
+        lines += ["", f"[Output{k + 1}]", f"Name='{name}'",
+                  f"Range=[{_num(values[:, k].min())} {_num(values[:, k].max())}]",
+                  f"NumMFs={len(values)}"]  # fmt: skip
+        lines += [f"MF{a + 1}='a{a}':'constant',[{_num(values[a, k])}]"
+                  for a in range(len(values))]  # fmt: skip
+    lines += ["", "[Rules]"]
+    for rule, action in enumerate(controller.rule_actions):
+        terms = " ".join(str(j + 1) for j in rb.mf_indices(rule))
+        outs = " ".join(str(int(action) + 1) for _ in controller.output_names)
+        lines.append(f"{terms}, {outs} (1) : 1")
+    return "\n".join(lines) + "\n"
+
+
+def to_fcl(controller: Controller) -> str:
+    """The controller in IEC 61131-7 Fuzzy Control Language."""
+    _no_vote(controller, "fcl")
+    values = controller.action_values
+    lines = ["FUNCTION_BLOCK mofql_controller", "", "VAR_INPUT"]
+    lines += [f"    {name} : REAL;" for name in controller.input_names]
+    lines += ["END_VAR", "", "VAR_OUTPUT"]
+    lines += [f"    {name} : REAL;" for name in controller.output_names]
+    lines += ["END_VAR"]
+    for i, name in enumerate(controller.input_names):
+        part = controller.rule_base.partitions[i]
+        lines += ["", f"FUZZIFY {name}"]
+        names = controller.term_names[i]
+        if isinstance(part, CrispPartition):
+            points = [[(s - 1.0, 0.0), (float(s), 1.0), (s + 1.0, 0.0)] for s in range(part.size)]
+        else:
+            c = list(part.centres)
+            if len(c) == 1:
+                points = [[(c[0], 1.0)]]
+            else:
+                points = [[(c[0], 1.0), (c[1], 0.0)]]
+                points += [[(c[j - 1], 0.0), (c[j], 1.0), (c[j + 1], 0.0)]
+                           for j in range(1, len(c) - 1)]  # fmt: skip
+                points.append([(c[-2], 0.0), (c[-1], 1.0)])
+        for term, pts in zip(names, points, strict=True):
+            shape = " ".join(f"({_num(x)}, {_num(y)})" for x, y in pts)
+            lines.append(f"    TERM {term} := {shape};")
+        lo, hi = _input_range(controller, i)
+        lines += [f"    RANGE := ({_num(lo)} .. {_num(hi)});", "END_FUZZIFY"]
+    for k, name in enumerate(controller.output_names):
+        lines += ["", f"DEFUZZIFY {name}"]
+        lines += [f"    TERM a{a} := {_num(values[a, k])};" for a in range(len(values))]
+        lines += ["    METHOD : COGS;", "    DEFAULT := 0.0;",
+                  f"    RANGE := ({_num(values[:, k].min())} .. {_num(values[:, k].max())});",
+                  "END_DEFUZZIFY"]  # fmt: skip
+    lines += ["", "RULEBLOCK rules", "    AND : PROD;", "    ACCU : BSUM;"]
+    for rule, action in enumerate(controller.rule_actions):
+        # Keywords are case-insensitive in IEC 61131; fuzzylite reads rules in lower case only.
+        antecedent = " and ".join(
+            f"{name} is {controller.term_names[i][j]}"
+            for i, (name, j) in enumerate(
+                zip(controller.input_names, controller.rule_base.mf_indices(rule), strict=True)
+            )
+        )
+        then = ", ".join(f"{name} is a{action}" for name in controller.output_names)
+        lines.append(f"    RULE {rule + 1} : if {antecedent} then {then};")
+    lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
+    return "\n".join(lines) + "\n"
+
+
+def read_fis(text: str) -> Controller:
+    """Read a ``.fis`` file written by :func:`to_fis` back into a controller (exactly)."""
+    from mofql.fuzzy import RuleBase, TriangularPartition
+
+    sections: dict[str, dict[str, str]] = {}
+    rules: list[str] = []
+    current = ""
+    for raw in text.splitlines():
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("[") and line.endswith("]"):
+            current = line[1:-1]
+            sections[current] = {}
+            continue
+        if current == "Rules":
+            rules.append(line)
+            continue
+        key, _, value = line.partition("=")
+        sections[current][key] = value
+    system = sections["System"]
+    if system.get("Type") != "'sugeno'":
+        raise ValueError("only Sugeno systems are read")
+
+    def mfs(section: dict[str, str]) -> list[tuple[str, str, list[float]]]:
+        out = []
+        for j in range(int(section["NumMFs"])):
+            name, _, rest = section[f"MF{j + 1}"].partition(":")
+            kind, _, params = rest.partition(",")
+            numbers = [float(v) for v in params.strip("[]").split()]
+            out.append((name.strip("'"), kind.strip("'"), numbers))
+        return out
+
+    partitions: list[Any] = []
+    inputs, terms = [], []
+    for i in range(int(system["NumInputs"])):
+        section = sections[f"Input{i + 1}"]
+        shapes = mfs(section)
+        inputs.append(section["Name"].strip("'"))
+        terms.append(tuple(n for n, _, _ in shapes))
+        if all(kind == "trimf" for _, kind, _ in shapes):
+            partitions.append(CrispPartition(len(shapes)))
+        elif len(shapes) == 1:
+            low = float(section["Range"].strip("[]").split()[0])
+            partitions.append(TriangularPartition([low]))
+        else:
+            centres = [shapes[0][2][2]] + [p[1] for _, _, p in shapes[1:-1]] + [shapes[-1][2][1]]
+            partitions.append(TriangularPartition(centres))
+    outputs, columns = [], []
+    for k in range(int(system["NumOutputs"])):
+        section = sections[f"Output{k + 1}"]
+        outputs.append(section["Name"].strip("'"))
+        columns.append([p[0] for _, _, p in mfs(section)])
+    rb = RuleBase(partitions)
+    actions = np.zeros(rb.n_rules, dtype=np.int64)
+    for line in rules:
+        antecedent, _, rest = line.partition(",")
+        index = rb.rule_index([int(v) - 1 for v in antecedent.split()])
+        actions[index] = int(rest.split("(")[0].split()[0]) - 1
+    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False, tuple(inputs),
+                      tuple(terms), tuple(outputs))  # fmt: skip
+
+
+def read_fcl(text: str) -> Controller:
+    """Read an FCL file written by :func:`to_fcl` back into a controller (exactly)."""
+    import re
+
+    from mofql.fuzzy import RuleBase, TriangularPartition
+
+    inputs = re.findall(r"FUZZIFY (\w+)\n(.*?)END_FUZZIFY", text, flags=re.S)
+    outputs = re.findall(r"DEFUZZIFY (\w+)\n(.*?)END_DEFUZZIFY", text, flags=re.S)
+    partitions: list[Any] = []
+    terms = []
+    for _, body in inputs:
+        shapes = re.findall(r"TERM (\w+) := (.*?);", body)
+        terms.append(tuple(n for n, _ in shapes))
+        points = [[tuple(float(v) for v in p.split(","))
+                   for p in re.findall(r"\(([^)]*)\)", shape)] for _, shape in shapes]  # fmt: skip
+        if all(len(p) == 3 and p[1][1] == 1.0 and p[1][0] == s for s, p in enumerate(points)):
+            partitions.append(CrispPartition(len(points)))
+        elif len(points) == 1:
+            partitions.append(TriangularPartition([points[0][0][0]]))
+        else:
+            centres = [points[0][0][0]] + [p[1][0] for p in points[1:-1]] + [points[-1][1][0]]
+            partitions.append(TriangularPartition(centres))
+    columns = [[float(v) for _, v in re.findall(r"TERM (\w+) := ([^;]*);", body)]
+               for _, body in outputs]  # fmt: skip
+    rb = RuleBase(partitions)
+    actions = np.zeros(rb.n_rules, dtype=np.int64)
+    names = [n for n, _ in inputs]
+    for antecedent, consequent in re.findall(r"RULE \d+ : if (.*?) then (.*?);", text):
+        picked = dict(re.findall(r"(\w+) is (\w+)", antecedent))
+        index = rb.rule_index([terms[i].index(picked[n]) for i, n in enumerate(names)])
+        actions[index] = int(re.findall(r"is a(\d+)", consequent)[0])
+    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False, tuple(names),
+                      tuple(terms), tuple(n for n, _ in outputs))  # fmt: skip
