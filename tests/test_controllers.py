@@ -364,3 +364,27 @@ def test_fuzzylite_evaluates_every_format_the_same(
     got = fuzzylite_outputs(path, fmt, xs, tmp_path)[:, 0]
     expected = np.array([controller.output(x)[0] for x in xs])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+
+
+def test_a_grid_world_policy_reads_and_exports_as_a_vote(tmp_path: Path) -> None:
+    pytest.importorskip("mo_gymnasium")
+    out = tmp_path / "dst"
+    proc = run_cli("train", "--env", "deep-sea-treasure-concave-v0", "--steps", "2000",
+                   "--no-plots", "--quiet", "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("rules", str(out), "--format", "csv")
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader(io.StringIO(proc.stdout)))
+    assert len(rows) == 144 and rows[13]["if"] == "x0 is S1 and x1 is S1"
+    assert {r["then"].split()[0] for r in rows} == {"action"}
+    proc = run_cli("rules", str(out))
+    assert "read out by tracking" in proc.stdout  # says which policies it shows
+    module = tmp_path / "dst_policy.py"
+    assert run_cli("export", str(out), "--format", "python", "--out", str(module)).returncode == 0
+    agent = MOFQL.load(out / "model")
+    policy = agent.policy(0)
+    cells = np.array([[r, c] for r in range(12) for c in range(12)], dtype=float)
+    np.testing.assert_array_equal(run_module(module, cells)[:, 0],
+                                  [policy.output(x)[0] for x in cells])  # fmt: skip
+    proc = run_cli("export", str(out), "--format", "fis")
+    assert proc.returncode == 2 and "vote cannot be written in fis" in proc.stderr

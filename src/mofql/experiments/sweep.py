@@ -340,8 +340,13 @@ def _executor(workers: int, scheduler: str | None) -> Iterator[cf.Executor]:
         ) as ex:
             yield ex
         return
+    import logging
+
     from distributed import Client
 
+    # The client logs its transient retries ("Couldn't gather ..., rescheduling") as warnings,
+    # which would break the command's one-line output: only errors are shown.
+    logging.getLogger("distributed.client").setLevel(logging.ERROR)
     try:
         client: Any = Client(scheduler, timeout=SCHEDULER_TIMEOUT)  # type: ignore[no-untyped-call]
     except ValueError as exc:
