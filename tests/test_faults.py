@@ -463,6 +463,8 @@ def test_force_removes_the_previous_runs_files_and_only_those(tmp_path: Path) ->
     assert proc.returncode == 0, proc.stderr
     assert (out / "trajectories.png").is_file() and (out / "convergence.png").is_file()
     (out / "notes.md").write_text("mine")
+    (out / "policy-3.png").write_bytes(b"a figure of the old model")  # as plot-policy draws
+    (out / "sweep-angles.png").write_bytes(b"another")
     proc = run_cli(*TRAIN, "--out", str(out), "--force")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(

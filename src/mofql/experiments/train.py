@@ -58,7 +58,10 @@ def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
             raise ValueError(
                 f"{path} is not empty: choose another --out, or pass --force to overwrite"
             )
-        for name in (*RUN_FILES, *PLOT_FILES):
+        # The run's files, and the figures later commands drew from its model
+        # (plot-policy, evaluate --sweep-angles), which would show another run's policies.
+        derived = [p.name for p in path.glob("policy-*.png")] + ["sweep-angles.png"]
+        for name in (*RUN_FILES, *PLOT_FILES, *derived):
             (path / name).unlink(missing_ok=True)
             remove_stale_temporaries(path / name)
     path.mkdir(parents=True, exist_ok=True)
