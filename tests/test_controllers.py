@@ -380,7 +380,8 @@ def test_a_grid_world_policy_reads_and_exports_as_a_vote(tmp_path: Path) -> None
     proc = run_cli("rules", str(out))
     assert "read out by tracking" in proc.stdout  # says which policies it shows
     module = tmp_path / "dst_policy.py"
-    assert run_cli("export", str(out), "--format", "python", "--out", str(module)).returncode == 0
+    proc = run_cli("export", str(out), "--format", "python", "--out", str(module))
+    assert proc.returncode == 0 and "read out by tracking" in proc.stderr
     agent = MOFQL.load(out / "model")
     policy = agent.policy(0)
     cells = np.array([[r, c] for r in range(12) for c in range(12)], dtype=float)

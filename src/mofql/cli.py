@@ -517,10 +517,13 @@ def run_export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     try:
         if args.format not in FORMATS:
             raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {args.format!r}")
-        _, _, controller = _chosen_controller(args)
+        agent, _, controller = _chosen_controller(args)
         text = export(controller, args.format, args.out)
     except ValueError as exc:
         parser.error(str(exc))
+    if agent.readout() == "tracking":
+        print("note: a policy of the angle extraction (this run's front.csv was read out by "
+              "tracking, whose policies are no rule table)", file=sys.stderr)  # fmt: skip
     if args.out is None:
         print(text, end="")
     else:
