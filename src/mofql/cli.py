@@ -124,6 +124,18 @@ def _preset_values(field: str) -> str:
     return "; ".join(values)
 
 
+def _policy_flags(command: argparse.ArgumentParser, policy_help: str) -> Any:
+    """The flags that choose one policy of a run (see ``chosen_policy`` in
+    :mod:`mofql.experiments.train`), as a mutually exclusive group."""
+    group = command.add_mutually_exclusive_group()
+    group.add_argument("--policy", type=_positive_int, default=None, help=policy_help)
+    group.add_argument("--angle", type=_real, default=None,
+                       help="the policy for this trade-off, in degrees (0 to 90)")  # fmt: skip
+    group.add_argument("--weights", default=None,
+                       help="the policy for these objective weights, W1,W2,...")  # fmt: skip
+    return group
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="mofql",
@@ -223,13 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate", help="reload a run's model, replay its policies, print front and HV"
     )
     evaluate.add_argument("run", help="a folder written by 'mofql train'")
-    chosen = evaluate.add_mutually_exclusive_group()
-    chosen.add_argument("--policy", type=_positive_int, default=None,
-                        help="evaluate only the K-th extracted policy")  # fmt: skip
-    chosen.add_argument("--angle", type=_real, default=None,
-                        help="evaluate the policy of this trade-off, 0 to 90 degrees")  # fmt: skip
-    chosen.add_argument("--weights", default=None,
-                        help="evaluate the policy of these weights, W1,W2,...")  # fmt: skip
+    chosen = _policy_flags(evaluate, "evaluate only the K-th extracted policy")
     chosen.add_argument(
         "--sweep-angles", type=_positive_int, default=None, metavar="N",
         help="evaluate N evenly spaced trade-offs (0 to 90 degrees) and plot them by the front",
@@ -250,13 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     for command in (rules, export, plot_policy):
         command.add_argument("run", help="a folder written by 'mofql train'")
-        which = command.add_mutually_exclusive_group()
-        which.add_argument("--policy", type=_positive_int, default=None,
-                           help="the K-th extracted policy (default 0)")  # fmt: skip
-        which.add_argument("--angle", type=_real, default=None,
-                           help="the policy for this trade-off, in degrees (0 to 90)")  # fmt: skip
-        which.add_argument("--weights", default=None,
-                           help="the policy for these objective weights, W1,W2,...")  # fmt: skip
+        _policy_flags(command, "the K-th extracted policy (default 0)")
     rules.add_argument("--format", default="markdown", help="markdown (default) or csv")
     rules.add_argument("--visited", action="store_true", help="only rules training visited")
     rules.add_argument(
@@ -458,30 +458,17 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
 
 def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     """The run's agent, the policy the flags choose, and its controller."""
-    import math
     from pathlib import Path
 
     from mofql.agents import MOFQL
     from mofql.controllers import Controller
+    from mofql.experiments.train import chosen_policy
 
     folder = Path(args.run)
     if not (folder / "model.json").is_file():
         raise ValueError(f"{folder} is not a run folder of 'mofql train' (no model.json)")
     agent = MOFQL.load(folder / "model")
-    if args.angle is not None:
-        if not 0.0 <= args.angle <= 90.0:
-            raise ValueError(f"--angle must lie in [0, 90] degrees, got {args.angle:g}")
-        policy = agent.policy(angle=math.radians(args.angle))
-    elif args.weights is not None:
-        try:
-            weights = [float(v) for v in args.weights.split(",")]
-        except ValueError:
-            raise ValueError(
-                f"--weights must be numbers separated by commas, got {args.weights!r}"
-            ) from None
-        policy = agent.policy(weights=weights)
-    else:
-        policy = agent.policy(index=0 if args.policy is None else args.policy)
+    policy = chosen_policy(agent, args.policy, args.angle, args.weights)
     return agent, policy, Controller.from_policy(policy, agent.env)
 
 

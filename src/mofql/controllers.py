@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -85,7 +85,6 @@ class Controller:
     term_names: tuple[tuple[str, ...], ...]
     output_names: tuple[str, ...] = ("u",)
     label: str = ""
-    _flat: tuple[FloatArray, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         actions = np.asarray(self.rule_actions, dtype=np.int64)

@@ -205,9 +205,8 @@ def _train_into(
             f"interrupted after {len(rows)} epochs: {folder} keeps their model, history and "
             "front (summary.json says interrupted); rerun with --force to start again"
         ) from None
-    summary = _write_results(folder, agent, ref, ref_given, rows, curve, started)
+    summary, evaluation = _write_results(folder, agent, ref, ref_given, rows, curve, started)
     if plots:
-        evaluation = agent.evaluate(ref=ref)
         summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
     return summary
 
@@ -222,8 +221,9 @@ def _write_results(
     started: float,
     *,
     interrupted: bool = False,
-) -> dict[str, Any]:
-    """Write history.csv, front.csv, the model and summary.json of the epochs in ``rows``."""
+) -> tuple[dict[str, Any], Evaluation]:
+    """Write history.csv, front.csv, the model and summary.json of the epochs in ``rows``;
+    return the summary and the evaluation it was made from."""
     wall = time.perf_counter() - started
     evaluation = agent.evaluate(ref=ref)
     if rows:
@@ -255,7 +255,7 @@ def _write_results(
     if interrupted:
         summary["interrupted"] = True
     write_json(folder / "summary.json", summary)
-    return summary
+    return summary, evaluation
 
 
 def _rate(steps: list[int], seconds: list[float]) -> float:
@@ -314,8 +314,7 @@ def evaluate_run(
 
     Args:
         folder: the run folder.
-        choice: evaluate one policy only: ``{"policy": K}``, ``{"angle": degrees}`` or
-            ``{"weights": "W1,W2,..."}`` (the others None).
+        choice: evaluate one policy only: the keyword arguments of :func:`chosen_policy`.
         sweep_angles: evaluate this many trade-offs evenly spaced from 0 to 90 degrees (two
             objectives), and plot their returns beside the run's front (``sweep-angles.png``).
     """
@@ -328,7 +327,7 @@ def evaluate_run(
     gamma = float(agent.config.gamma)
     plot = None
     if choice is not None:
-        evaluation = evaluate_policies(agent.env, [_chosen_policy(agent, choice)], gamma, ref=ref)
+        evaluation = evaluate_policies(agent.env, [chosen_policy(agent, **choice)], gamma, ref=ref)
     elif sweep_angles is not None:
         if agent.n_objectives != 2:
             raise ValueError(
@@ -364,22 +363,24 @@ def evaluate_run(
     }
 
 
-def _chosen_policy(agent: MOFQL, choice: dict[str, Any]) -> Any:
-    """The policy ``choice`` names (see :func:`evaluate_run`)."""
-    if choice.get("angle") is not None:
-        degrees = float(choice["angle"])
-        if not 0.0 <= degrees <= 90.0:
-            raise ValueError(f"--angle must lie in [0, 90] degrees, got {degrees:g}")
-        return agent.policy(angle=math.radians(degrees))
-    if choice.get("weights") is not None:
+def chosen_policy(
+    agent: MOFQL, policy: int | None = None, angle: float | None = None, weights: str | None = None
+) -> Any:
+    """The policy the command-line flags name: ``--angle`` in degrees (0 to 90), ``--weights``
+    as ``W1,W2,...``, else ``--policy`` (default 0)."""
+    if angle is not None:
+        if not 0.0 <= angle <= 90.0:
+            raise ValueError(f"--angle must lie in [0, 90] degrees, got {angle:g}")
+        return agent.policy(angle=math.radians(angle))
+    if weights is not None:
         try:
-            weights = [float(v) for v in str(choice["weights"]).split(",")]
+            values = [float(v) for v in weights.split(",")]
         except ValueError:
             raise ValueError(
-                f"--weights must be numbers separated by commas, got {choice['weights']!r}"
+                f"--weights must be numbers separated by commas, got {weights!r}"
             ) from None
-        return agent.policy(weights=weights)
-    return agent.policy(index=int(choice.get("policy") or 0))
+        return agent.policy(weights=values)
+    return agent.policy(index=0 if policy is None else policy)
 
 
 def read_run_record(path: str | Path) -> dict[str, Any]:
