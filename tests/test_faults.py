@@ -501,3 +501,13 @@ def test_warnings_lose_their_colour_codes_off_a_terminal(monkeypatch: pytest.Mon
     cli._plain_warnings()  # idempotent: wrapped once
     text = warnings.formatwarning("\x1b[33mWARN: Box low's precision\x1b[0m", UserWarning, "f", 1)
     assert "\x1b" not in text and "WARN: Box low's precision" in text
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly(trained: Path) -> None:
+    # ``mofql rules RUN | head -1`` where the reader has gone before the table is written:
+    # ``true`` exits at once, so the first write meets a closed pipe.
+    script = '"$0" -m mofql rules "$1" --format csv | true; echo "status=${PIPESTATUS[0]}"'
+    proc = subprocess.run(["bash", "-c", script, sys.executable, str(trained)],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert "status=141" in proc.stdout, proc.stdout + proc.stderr
+    assert proc.stderr == "", proc.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import re
 import sys
 import time
@@ -621,6 +622,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"{command.prog}: {interrupted_message(exc)}", file=sys.stderr)
         return exit_status(exc)
+    except BrokenPipeError:
+        # The reader went away (``mofql rules RUN | head``): stop quietly, as a filter does.
+        # Python would try again to flush stdout at exit and complain: point it at devnull.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + 13  # SIGPIPE
     except OSError as exc:
         print(f"{command.prog}: error: {describe_os_error(exc)}", file=sys.stderr)
         return 1
