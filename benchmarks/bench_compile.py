@@ -42,6 +42,7 @@ agent = MOFQL(env, config, seed=0)
 set_up = time.perf_counter()
 agent.learn()
 learned = time.perf_counter()
+learned_at = time.time()  # the clock of numba's event stamps
 agent.evaluate(ref=None if env_id == "game" else [-1e3] * agent.n_objectives)
 done = time.perf_counter()
 
@@ -57,7 +58,8 @@ for stamp, ev in listener.buffer:
     func = ev.data["dispatcher"].py_func
     where = f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', func)}"
     rows.append({"function": where, "signature": str(ev.data["args"]), "total": total,
-                 "self": total - children})
+                 "self": total - children,
+                 "phase": "evaluate" if begun > learned_at else "learn"})
 print(json.dumps({"set_up": set_up - started, "learn": learned - set_up,
                   "evaluate": done - learned, "rows": rows}))
 """
@@ -86,17 +88,22 @@ def main() -> None:
         print(f"  {label}: set-up {run['set_up']:.1f} s, first learn() {run['learn']:.1f} s, "
               f"evaluate {run['evaluate']:.1f} s")  # fmt: skip
     print(f"  {len(rows)} compilations, {compiled:.1f} s in all "
-          f"({len({r['function'] for r in rows})} functions)\n")  # fmt: skip
+          f"({len({r['function'] for r in rows})} functions)")  # fmt: skip
+    for phase in ("learn", "evaluate"):
+        seconds = sum(r["self"] for r in rows if r["phase"] == phase)
+        print(f"  compiled during {phase}: {seconds:.1f} s")
+    print()
     by_function: dict[str, list[dict]] = {}
     for r in rows:
         by_function.setdefault(r["function"], []).append(r)
     table = sorted(by_function.items(), key=lambda kv: -sum(r["self"] for r in kv[1]))
-    print("| function | specialisations | self (s) | largest total (s) |")
-    print("| --- | ---: | ---: | ---: |")
+    print("| function | specialisations | self (s) | largest total (s) | compiled during |")
+    print("| --- | ---: | ---: | ---: | --- |")
     for name, specs in table[: args.top]:
         self_time = sum(r["self"] for r in specs)
         total = max(r["total"] for r in specs)
-        print(f"| `{name}` | {len(specs)} | {self_time:.2f} | {total:.2f} |")
+        phases = "/".join(sorted({r["phase"] for r in specs}, reverse=True))
+        print(f"| `{name}` | {len(specs)} | {self_time:.2f} | {total:.2f} | {phases} |")
 
 
 if __name__ == "__main__":

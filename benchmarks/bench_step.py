@@ -170,7 +170,7 @@ def phase_split(
     draws = Draws(agent.rng.random(len(x_arr) * 2 * agent.rule_base.max_fired + 16),
                   np.zeros(1, dtype=np.int64))  # fmt: skip
     state = new_step_state(agent.rule_base.grid, agent.q_table, agent.params(), agent.firing,
-                           draws, agent.scratch, np.zeros(1))  # fmt: skip
+                           draws, agent.scratch, np.zeros(1), agent.step_rules())  # fmt: skip
     results: dict[int, float] = {}
     paths = np.zeros(3, dtype=np.int64)  # updates by path: cluster edges, grouped, merged
     for stage in range(5):
@@ -204,12 +204,13 @@ def phase_split(
 @njit
 def _drive(stage, xs, rs, state, paths):
     # mofql_step's stages (two objectives, row pairing), switched on one by one.
-    grid, q, firing, params, scratch = (
+    grid, q, firing, params, scratch, rules = (
         state.grid,
         state.q,
         state.firing,
         state.params,
         state.scratch,
+        state.rules,
     )
     work = scratch.work
     front = ws.front(work)
@@ -217,7 +218,8 @@ def _drive(stage, xs, rs, state, paths):
         n_next = fire(xs[t], grid.centres, grid.offsets, grid.kinds, grid.strides,
                       firing.next_index, firing.next_strength)  # fmt: skip
         if stage >= 2:
-            global_q_star(q, firing.next_index, firing.next_strength, n_next, params, scratch)
+            global_q_star(rules, q, firing.next_index, firing.next_strength, n_next, params,
+                          scratch)  # fmt: skip
         if stage >= 3:
             for e in range(firing.count[0]):
                 rule = firing.index[e]
@@ -234,7 +236,7 @@ def _drive(stage, xs, rs, state, paths):
                     q.counts[rule, action] = kept
         advance(firing, n_next)
         if stage >= 1:
-            select_actions(q, firing, n_next, params, state.draws, scratch)
+            select_actions(rules, q, firing, n_next, params, state.draws, scratch)
 
 
 def compile_seconds() -> tuple[float, float]:

@@ -15,9 +15,13 @@ from hypothesis import strategies as st
 
 from mofql import pareto
 from mofql.agents import update
+from mofql.agents.rules import StepRules
 from mofql.agents.state import MOFQLParams, QTable
 from mofql.pareto import workspace as ws
 from reference import brute_nondominated_mask, reference_prune
+
+# The rules of the update the learning step runs by default: row pairing, crowding pruning.
+ROW_PAIRING = StepRules(pairing=update.PAIR_ROW, pruning=update.PRUNE_CROWDING)
 
 
 def _sorted_front(points: np.ndarray) -> np.ndarray:
@@ -62,19 +66,18 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     q_sets = np.zeros((1, 1, max(k_max, c), 2))
     q_sets[0, 0, :c] = q
     counts = np.array([[c]], dtype=np.int64)
-    params = update_params(gamma=gamma, alpha=step, k_max=k_max, pairing=update.PAIR_ROW)
+    params = update_params(gamma=gamma, alpha=step, k_max=k_max)
     work = ws.new_workspace(max(k_max, c) * len(q_star))
     candidates = np.zeros((max(k_max, c) * len(q_star), 2))
     table = QTable(q_sets, counts, np.zeros((1, 1)))
-    update.update_rule(table, 0, 0, 1.0, reward, q_star, params, candidates, work)
+    update.update_rule(ROW_PAIRING, table, 0, 0, 1.0, reward, q_star, params, candidates, work)
     return q_sets[0, 0, : counts[0, 0]].copy()
 
 
 def update_params(**given: object) -> MOFQLParams:
     """MOFQLParams for an update alone: what it reads is given, the rest is neutral."""
     fields: dict[str, object] = {
-        "gamma": 0.0, "tau": 0.0, "epsilon": 0.0, "alpha": 1.0, "selector": 0,
-        "pairing": update.PAIR_ROW, "pruning": update.PRUNE_CROWDING, "targets": 0, "k_max": 1,
+        "gamma": 0.0, "tau": 0.0, "epsilon": 0.0, "alpha": 1.0, "k_max": 1,
         "use_fixed_ref": False, "fixed_ref": np.zeros(2), "angles": np.zeros(1),
         "weights": np.zeros((1, 2)), "action_values": np.zeros((1, 1)), "discrete": False,
         "visit_power": 0.0, "alpha_floor": 0.0,

@@ -156,8 +156,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/update.py",
-        "        prune_sorted_2d(front, front.shape[0], k_max, keep)",
-        "        prune_sorted_2d(front, front.shape[0], k_max + 1, keep)",
+        "    prune_sorted_2d(front, front.shape[0], k_max, keep)",
+        "    prune_sorted_2d(front, front.shape[0], k_max + 1, keep)",
         "the general path keeps K_max + 1 vectors",
         False,
     ),
@@ -170,8 +170,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/update.py",
-        "    if n == 2 and params.pairing == PAIR_ROW and params.pruning == PRUNE_CROWDING:",
-        "    if n == 2 and params.pruning == PRUNE_CROWDING:",
+        "    fast = rules.two_objectives and rules.pairing == PAIR_ROW and rules.pruning == PRUNE_CROWDING",
+        "    fast = rules.two_objectives and rules.pruning == PRUNE_CROWDING",
         "literal pairing takes the row-pairing fast path",
         False,
     ),
@@ -184,9 +184,16 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/step.py",
-        "    if terminated:\n",
-        "    if False:\n",
-        "a terminal state bootstraps",
+        "    if terminated:\n        scratch.q_star[:, :] = 0.0\n    else:",
+        "    if False:\n        scratch.q_star[:, :] = 0.0\n    else:",
+        "a terminal state bootstraps (the paper's targets)",
+        False,
+    ),
+    (
+        "agents/step.py",
+        "    if terminated:\n        scratch.q_star[:, :] = 0.0\n        return 1",
+        "    if False:\n        scratch.q_star[:, :] = 0.0\n        return 1",
+        "a terminal state bootstraps (the whole-front targets)",
         False,
     ),
     (
@@ -205,8 +212,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/selectors.py",
-        "    return argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True)\ndef select_actions(",
-        "    return 0 * argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True)\ndef select_actions(",
+        "    return argmax_random_tie(scores, n_act, draws)\n\n\n#: direction_choice(",
+        "    return 0 * argmax_random_tie(scores, n_act, draws)\n\n\n#: direction_choice(",
         "direction-greedy always takes the first action",
         False,
     ),
@@ -261,8 +268,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/mofql.py",
-        '        return "tracking" if self._can_track(self.env if env is None else env) else "angle"',
-        '        return "angle"',
+        '            return "tracking" if trackable else "angle"',
+        '            return "angle"',
         "readout auto never tracks",
         False,
     ),

@@ -16,10 +16,14 @@ from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import FQLConfig
 from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
+from mofql.agents.rules import StepRules
 from mofql.agents.selectors import FQL_SELECTION_RULES
 from mofql.agents.spaces import reward_space
 from mofql.agents.state import FQLParams, new_step_state
 from mofql.fuzzy import Partition, RuleBase
+
+#: FQL's step reads no MOFQL rules; its StepState carries the default ones.
+NO_RULES = StepRules()
 
 
 class FQL(FuzzyAgent):
@@ -99,7 +103,14 @@ class FQL(FuzzyAgent):
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
         self._state = new_step_state(
-            self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs, out
+            self.rule_base.grid,
+            self.q,
+            self.params(),
+            self.firing,
+            self.draws,
+            self._probs,
+            out,
+            NO_RULES,
         )
         kernels.fql_begin(x, self._state)
 

@@ -21,7 +21,8 @@ from mofql.agents.policy import (
     evaluate_policies,
     policy_angles,
 )
-from mofql.agents.qtable import TARGET_RULES, rule_global_set
+from mofql.agents.qtable import TARGET_RULES, global_set
+from mofql.agents.rules import StepRules
 from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
@@ -112,6 +113,7 @@ class MOFQL(FuzzyAgent):
         if cfg.selector == "direction-greedy":
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
+        self._rules = self.step_rules()
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -134,10 +136,6 @@ class MOFQL(FuzzyAgent):
             tau=float(cfg.tau),
             epsilon=float(self.epsilon),
             alpha=float(self.alpha),
-            selector=SELECTION_RULES[cfg.selector],
-            pairing=PAIRING_RULES[cfg.pairing],
-            pruning=PRUNING_RULES[cfg.pruning],
-            targets=TARGET_RULES[cfg.targets],
             k_max=int(cfg.K_max),
             use_fixed_ref=cfg.selection_ref is not None,
             fixed_ref=self._fixed_ref,
@@ -149,12 +147,23 @@ class MOFQL(FuzzyAgent):
             alpha_floor=float(cfg.alpha_end),
         )
 
+    def step_rules(self) -> StepRules:
+        """The rule codes the compiled step runs (and is compiled for)."""
+        cfg = self.config
+        return StepRules(
+            selector=SELECTION_RULES[cfg.selector],
+            targets=TARGET_RULES[cfg.targets],
+            pairing=PAIRING_RULES[cfg.pairing],
+            pruning=PRUNING_RULES[cfg.pruning],
+            two_objectives=self.n_objectives == 2,
+        )
+
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
         # Made once per episode: the step reads the epoch's alpha from it.
         self._state = new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
-            self.scratch, out,
+            self.scratch, out, self._rules,
         )  # fmt: skip
         kernels.mofql_begin(x, self._state)
 
@@ -190,7 +199,7 @@ class MOFQL(FuzzyAgent):
         """G*_l of (20): the rule's non-dominated union, and the action owning each vector."""
         if not 0 <= rule < self.rule_base.n_rules:
             raise ValueError(f"rule must be in [0, {self.rule_base.n_rules - 1}], got {rule}")
-        front, owner = rule_global_set(self.q_table, rule, self.scratch.union, self.scratch.owner)
+        front, owner = global_set(self.q_table, rule, self.scratch.union, self.scratch.owner)
         return front.copy(), owner.copy()
 
     def extraction_directions(self) -> tuple[FloatArray, FloatArray, list[str]]:
@@ -245,9 +254,7 @@ class MOFQL(FuzzyAgent):
         choose = EXTRACTIONS[self.config.extraction]
         rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
         for rule in range(self.rule_base.n_rules):
-            front, owner = rule_global_set(
-                self.q_table, rule, self.scratch.union, self.scratch.owner
-            )
+            front, owner = global_set(self.q_table, rule, self.scratch.union, self.scratch.owner)
             chosen = choose(front, a, w)
             rule_actions[:, rule] = owner[chosen]
         policies = [

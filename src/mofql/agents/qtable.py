@@ -9,12 +9,15 @@ beyond two objectives the sets keep the order in which they were formed.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
+from mofql.agents.rules import by_rules
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
-from mofql.pareto.directions import choose_directions
+from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, nondominated_sorted_2d
 from mofql.pareto.nd import nondominated_mask, set_add
 from mofql.pareto.prune2d import prune_sorted_2d
@@ -35,57 +38,95 @@ def rule_union(q, rule, union, owner):
 
 
 @njit(cache=True)
-def rule_global_set(q, rule, union, owner):
-    """G*_l of (20): ND of the rule's union, and the (lowest) action owning each vector.
+def rule_global_set_2d(q, rule):
+    """G*_l of (20) with two objectives: the rule's non-dominated union sorted by ascending
+    objective 1, computed by :func:`~mofql.pareto.front2d.global_front_2d` as in the learning
+    step, and the (lowest) action owning each vector. Returns new arrays."""
+    work = new_workspace(q.sets.shape[1] * q.sets.shape[2])
+    rows = ws.front(work)
+    k = global_front_2d(q.sets, q.counts, rule, work)
+    front = np.empty((k, 2))
+    front[:, 0] = rows.x[:k]
+    front[:, 1] = rows.y[:k]
+    return front, rows.tag[:k].copy()
 
-    Two objectives: sorted by ascending objective 1, computed by
-    :func:`~mofql.pareto.front2d.global_front_2d` as in the learning step; more: in the union's
-    order. Returns new arrays.
-    """
-    if union.shape[1] == 2:
-        work = new_workspace(union.shape[0])
-        rows = ws.front(work)
-        k = global_front_2d(q.sets, q.counts, rule, work)
-        front = np.empty((k, 2))
-        front[:, 0] = rows.x[:k]
-        front[:, 1] = rows.y[:k]
-        return front, rows.tag[:k].copy()
+
+@njit(cache=True)
+def rule_global_set_nd(q, rule, union, owner):
+    """G*_l of (20) beyond two objectives, in the union's order (``union`` and ``owner`` are
+    buffers for it), and the action owning each vector. Returns new arrays."""
     c = rule_union(q, rule, union, owner)
     mask = nondominated_mask(union[:c])
     return union[:c][mask], owner[:c][mask]
 
 
 @njit(cache=True)
-def global_q_star(q, index, strength, count, params, scratch):
-    """The H global Q-functions (22) at a state, into ``scratch.q_star``: the sum over the fired
-    rules (``index``, ``strength``, ``count``) of Phi_l G*_l,theta_j, the vector of G*_l chosen
-    for line j by (21)."""
+def _rule_global_set_2d(rules, q, rule, union, owner):
+    return rule_global_set_2d(q, rule)
+
+
+@njit(cache=True)
+def _rule_global_set_nd(rules, q, rule, union, owner):
+    return rule_global_set_nd(q, rule, union, owner)
+
+
+#: rule_global_set(rules, q, rule, union, owner): G*_l of (20) and the action owning each
+#: vector, for compiled code (:func:`global_set` from Python).
+rule_global_set = by_rules(
+    "rule_global_set", lambda r: _rule_global_set_2d if r.two_objectives else _rule_global_set_nd
+)
+
+
+def global_set(q: Any, rule: int, union: Any, owner: Any) -> Any:
+    """G*_l of (20) and the (lowest) action owning each vector, from Python: sorted by
+    ascending objective 1 with two objectives, in the union's order beyond (``union``,
+    ``owner``: buffers of the agent's scratch). Returns new arrays."""
+    if q.sets.shape[3] == 2:
+        return rule_global_set_2d(q, rule)
+    return rule_global_set_nd(q, rule, union, owner)
+
+
+@njit(cache=True)
+def _global_q_star_2d(rules, q, index, strength, count, params, scratch):
     q_star = scratch.q_star
     q_star[:, :] = 0.0
-    if q_star.shape[1] == 2:
-        # The views and arrays are taken once: in numba every read of a bundle's field
-        # updates a reference count.
-        work = scratch.work
-        sets = q.sets
-        counts = q.counts
-        front = ws.front(work)
-        angles = params.angles
-        chosen = ws.angles(work).chosen
-        fx = front.x
-        fy = front.y
-        for e in range(count):
-            k = global_front_2d(sets, counts, index[e], work)
-            choose_by_angle_xy(fx, fy, k, angles, work)
-            for j in range(q_star.shape[0]):
-                q_star[j, 0] += strength[e] * fx[chosen[j]]
-                q_star[j, 1] += strength[e] * fy[chosen[j]]
-        return
+    # The views and arrays are taken once: in numba every read of a bundle's field updates a
+    # reference count.
+    work = scratch.work
+    sets = q.sets
+    counts = q.counts
+    front = ws.front(work)
+    angles = params.angles
+    chosen = ws.angles(work).chosen
+    fx = front.x
+    fy = front.y
     for e in range(count):
-        front, _ = rule_global_set(q, index[e], scratch.union, scratch.owner)
-        chosen = choose_directions(front, params.angles, params.weights)
+        k = global_front_2d(sets, counts, index[e], work)
+        choose_by_angle_xy(fx, fy, k, angles, work)
+        for j in range(q_star.shape[0]):
+            q_star[j, 0] += strength[e] * fx[chosen[j]]
+            q_star[j, 1] += strength[e] * fy[chosen[j]]
+
+
+@njit(cache=True)
+def _global_q_star_nd(rules, q, index, strength, count, params, scratch):
+    q_star = scratch.q_star
+    q_star[:, :] = 0.0
+    for e in range(count):
+        front, _ = rule_global_set_nd(q, index[e], scratch.union, scratch.owner)
+        chosen = choose_by_weights(front, params.weights)
         for j in range(q_star.shape[0]):
             for d in range(q_star.shape[1]):
                 q_star[j, d] += strength[e] * front[chosen[j], d]
+
+
+#: global_q_star(rules, q, index, strength, count, params, scratch): the H global Q-functions
+#: (22) at a state, into ``scratch.q_star``: the sum over the fired rules (``index``,
+#: ``strength``, ``count``) of Phi_l G*_l,theta_j, the vector of G*_l chosen for line j by
+#: (21) (the sorted two-objective sweep, or the n-objective choice).
+global_q_star = by_rules(
+    "global_q_star", lambda r: _global_q_star_2d if r.two_objectives else _global_q_star_nd
+)
 
 
 # The TD targets at the next state (params.targets): the H global Q-functions of (22), or the
@@ -96,23 +137,30 @@ TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
 
 
 @njit(cache=True)
-def _nd_pruned(points, k_max):
-    """ND of ``points`` cut to ``k_max`` by crowding: sorted by objective 1 with two objectives,
-    in the input's order beyond (the order rule of docs/paper-notes.md)."""
-    m, n = points.shape
-    if n == 2:
-        index = np.empty(m, dtype=np.int64)
-        k = nondominated_sorted_2d(points, m, np.zeros(m, dtype=np.int64), index)
-        front = points[index[:k]]
-        keep = np.empty(k, dtype=np.bool_)
-        prune_sorted_2d(front, k, k_max, keep)
-        return front[keep]
+def _nd_pruned_2d(rules, points, k_max):
+    m = points.shape[0]
+    index = np.empty(m, dtype=np.int64)
+    k = nondominated_sorted_2d(points, m, np.zeros(m, dtype=np.int64), index)
+    front = points[index[:k]]
+    keep = np.empty(k, dtype=np.bool_)
+    prune_sorted_2d(front, k, k_max, keep)
+    return front[keep]
+
+
+@njit(cache=True)
+def _nd_pruned_nd(rules, points, k_max):
     front = points[nondominated_mask(points)]
     return front[prune_mask(front, k_max)]
 
 
+#: nd_pruned(rules, points, k_max): ND of ``points`` cut to ``k_max`` by crowding: sorted by
+#: objective 1 with two objectives, in the input's order beyond (the order rule of
+#: docs/paper-notes.md).
+nd_pruned = by_rules("nd_pruned", lambda r: _nd_pruned_2d if r.two_objectives else _nd_pruned_nd)
+
+
 @njit(cache=True)
-def front_targets(q, index, strength, count, k_max, scratch):
+def front_targets(rules, q, index, strength, count, k_max, scratch):
     """The successor's whole front as the targets' Q-parts, into ``scratch.q_star``; returns
     how many rows it wrote.
 
@@ -125,9 +173,9 @@ def front_targets(q, index, strength, count, k_max, scratch):
     out = scratch.q_star
     total = np.zeros((1, out.shape[1]))
     for e in range(count):
-        front, _ = rule_global_set(q, index[e], scratch.union, scratch.owner)
+        front, _ = rule_global_set(rules, q, index[e], scratch.union, scratch.owner)
         weighted = strength[e] * front
-        total = _nd_pruned(set_add(total, weighted) if e > 0 else weighted, k_max)
+        total = nd_pruned(rules, set_add(total, weighted) if e > 0 else weighted, k_max)
     m = total.shape[0]
     out[:m] = total
     return m

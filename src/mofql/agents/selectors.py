@@ -2,7 +2,8 @@
 
 A selection rule chooses rule l's action from its Q-sets. :data:`SELECTION_RULES` names every
 MOFQL rule (the names ``MOFQLConfig.selector`` takes) and gives its code, the branch of
-:func:`select_actions` that runs it; :data:`FQL_SELECTION_RULES` does the same for FQL's scalar
+:func:`select_actions` that runs it (the code is fixed when the step is compiled:
+:mod:`mofql.agents.rules`); :data:`FQL_SELECTION_RULES` does the same for FQL's scalar
 q-values. Random draws come from the agent's :class:`~mofql.agents.state.Draws`.
 
 To add a selection rule: write its scores or its choice as a function here, give it a code and
@@ -15,7 +16,8 @@ import numpy as np
 from numba import njit
 
 from mofql.agents.qtable import rule_global_set, rule_union
-from mofql.pareto.directions import choose_directions
+from mofql.agents.rules import by_rules
+from mofql.pareto.directions import choose_by_angle, choose_by_weights
 from mofql.pareto.front2d import hypervolume_sorted_2d
 from mofql.pareto.nd import hypervolume, nondominated_mask
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
@@ -111,14 +113,24 @@ def selection_ref(sets, counts, rule, ref, lo, hi):
         ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])
 
 
-@njit(cache=True, inline="always")
-def hypervolume_scores(sets, counts, rule, ref, scores):
-    """HV(q(rule, a), ref) of every action a, into ``scores`` (the Q-table's arrays)."""
+@njit(cache=True)
+def _hypervolume_scores_2d(rules, sets, counts, rule, ref, scores):
     for a in range(counts.shape[1]):
-        if sets.shape[3] == 2:
-            scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
-        else:
-            scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
+        scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
+
+
+@njit(cache=True)
+def _hypervolume_scores_nd(rules, sets, counts, rule, ref, scores):
+    for a in range(counts.shape[1]):
+        scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
+
+
+#: hypervolume_scores(rules, sets, counts, rule, ref, scores): HV(q(rule, a), ref) of every
+#: action a, into ``scores`` (the Q-table's arrays; sorted sets with two objectives).
+hypervolume_scores = by_rules(
+    "hypervolume_scores",
+    lambda r: _hypervolume_scores_2d if r.two_objectives else _hypervolume_scores_nd,
+)
 
 
 @njit(cache=True)
@@ -148,6 +160,26 @@ def cardinalities(union, owner, c, n_actions, out):
 
 
 @njit(cache=True)
+def _rule_cardinalities(rules, q, rule, union, owner, n_actions, out):
+    c = rule_union(q, rule, union, owner)
+    cardinalities(union, owner, c, n_actions, out)
+
+
+@njit(cache=True)
+def _not_run(rules, *args):
+    """The stand-in for a rule's kernel in a step whose rules never call it."""
+    return 0
+
+
+#: rule_cardinalities(rules, q, rule, union, owner, n_actions, out): :func:`cardinalities` of
+#: the rule's union (compiled for the cardinality and pareto rules only).
+rule_cardinalities = by_rules(
+    "rule_cardinalities",
+    lambda r: _rule_cardinalities if r.selector in (CARDINALITY, PARETO) else _not_run,
+)
+
+
+@njit(cache=True)
 def draw_direction(params, draws, scratch):
     """The direction-greedy selector's direction for an episode: a uniform angle in [0, pi/2]
     with two objectives, a uniform point of the simplex (normalised exponentials) beyond."""
@@ -165,11 +197,14 @@ def draw_direction(params, draws, scratch):
 
 
 @njit(cache=True)
-def direction_choice(q, rule, scratch, draws):
+def _direction_choice(rules, q, rule, scratch, draws):
     """The action owning the vector of G*_l chosen for the episode's direction by (21); among
     actions whose sets hold that very vector, a uniform one."""
-    front, _ = rule_global_set(q, rule, scratch.union, scratch.owner)
-    v = front[choose_directions(front, scratch.direction_angle, scratch.direction_weight)[0]]
+    front, _ = rule_global_set(rules, q, rule, scratch.union, scratch.owner)
+    if rules.two_objectives:
+        v = front[choose_by_angle(front, scratch.direction_angle)[0]]
+    else:
+        v = front[choose_by_weights(front, scratch.direction_weight)[0]]
     scores = scratch.scores
     n_act = q.counts.shape[1]
     for a in range(n_act):
@@ -186,11 +221,21 @@ def direction_choice(q, rule, scratch, draws):
     return argmax_random_tie(scores, n_act, draws)
 
 
+#: direction_choice(rules, q, rule, scratch, draws): the action owning the vector of G*_l
+#: chosen for the episode's direction by (21); among actions whose sets hold that very vector,
+#: a uniform one (compiled for the direction-greedy rule only).
+direction_choice = by_rules(
+    "direction_choice",
+    lambda r: _direction_choice if r.selector == DIRECTION_GREEDY else _not_run,
+)
+
+
 @njit(cache=True)
-def select_actions(q, firing, count, params, draws, scratch):
+def select_actions(rules, q, firing, count, params, draws, scratch):
     """Choose an action for each of the first ``count`` rules of ``firing.index``, into
-    ``firing.choice``, by the selection rule ``params.selector`` (a code of
-    :data:`SELECTION_RULES`).
+    ``firing.choice``, by the selection rule ``rules.selector`` (a code of
+    :data:`SELECTION_RULES`, fixed when the step is compiled: the other rules' branches are
+    folded away, and their costly kernels are not compiled at all).
 
     The bundles' arrays are taken out once, before the loop over the fired rules: in numba
     every read of a bundle's field updates a reference count.
@@ -203,7 +248,7 @@ def select_actions(q, firing, count, params, draws, scratch):
     probs = scratch.probs
     union = scratch.union
     owner = scratch.owner
-    code = params.selector
+    code = rules.selector
     n_act = counts.shape[1]
     n_obj = sets.shape[3]
     ref = np.empty(n_obj)
@@ -216,7 +261,7 @@ def select_actions(q, firing, count, params, draws, scratch):
                 ref[:] = params.fixed_ref
             else:
                 selection_ref(sets, counts, rule, ref, lo, hi)
-            hypervolume_scores(sets, counts, rule, ref, scores)
+            hypervolume_scores(rules, sets, counts, rule, ref, scores)
             if code == HV_SOFTMAX:
                 # (19) into probs, then (18) back into scores: no allocation.
                 normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
@@ -224,8 +269,7 @@ def select_actions(q, firing, count, params, draws, scratch):
                 choice[e] = sample_index(scores, n_act, draws)
                 continue
         elif code in (CARDINALITY, PARETO):
-            c = rule_union(q, rule, union, owner)
-            cardinalities(union, owner, c, n_act, scores)
+            rule_cardinalities(rules, q, rule, union, owner, n_act, scores)
             if code == PARETO:
                 for a in range(n_act):
                     scores[a] = 1.0 if scores[a] > 0.0 else 0.0
@@ -233,7 +277,7 @@ def select_actions(q, firing, count, params, draws, scratch):
             if next_uniform(draws) < params.epsilon:
                 choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
             else:
-                choice[e] = direction_choice(q, rule, scratch, draws)
+                choice[e] = direction_choice(rules, q, rule, scratch, draws)
             continue
         choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
 

@@ -10,9 +10,12 @@ numba compiles as structs):
   actions, and the rules fired at the next one;
 - :class:`Draws`, the uniform random numbers the step consumes, drawn in advance by the agent
   from its numpy Generator (the same stream as drawing one value at a time);
-- :class:`MOFQLParams` / :class:`FQLParams`, the hyper-parameters by name, rule codes included
+- :class:`MOFQLParams` / :class:`FQLParams`, the hyper-parameters by name (FQL's selector
+  code included);
+- :class:`~mofql.agents.rules.StepRules`, MOFQL's rule codes, which fix what numba compiles
   (the tables that name them are :data:`mofql.agents.selectors.SELECTION_RULES`,
-  :data:`mofql.agents.update.PAIRING_RULES` and :data:`mofql.agents.update.PRUNING_RULES`);
+  :data:`mofql.agents.qtable.TARGET_RULES`, :data:`mofql.agents.update.PAIRING_RULES` and
+  :data:`mofql.agents.update.PRUNING_RULES`);
 - :class:`MOFQLScratch`, the buffers of one step, with the two-objective
   :class:`~mofql.pareto.workspace.Workspace`.
 
@@ -60,17 +63,16 @@ Firing = namedtuple(
 #: Uniform draws in [0, 1): the step reads ``uniforms[position[0]]`` and advances ``position``.
 Draws = namedtuple("Draws", ["uniforms", "position"])
 
-#: MOFQL's hyper-parameters as the step uses them. ``alpha`` is the current epoch's learning
-#: rate; ``selector``, ``pairing``, ``pruning`` and ``targets`` are rule codes; ``fixed_ref`` is the
-#: selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
+#: MOFQL's hyper-parameters as the step uses them (its rules, which fix what is compiled, are
+#: the StepState's ``rules``). ``alpha`` is the current epoch's learning rate; ``fixed_ref`` is
+#: the selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
 #: ``weights`` (more) are the H lines of (21); ``action_values`` the action set, combined by
 #: vote when ``discrete``. With ``visit_power`` p > 0 (the visit-count step size) an update of
 #: q(l, a) steps by phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
 MOFQLParams = namedtuple(
     "MOFQLParams",
-    ["gamma", "tau", "epsilon", "alpha", "selector", "pairing", "pruning", "targets", "k_max",
-     "use_fixed_ref", "fixed_ref", "angles", "weights", "action_values", "discrete",
-     "visit_power", "alpha_floor"],
+    ["gamma", "tau", "epsilon", "alpha", "k_max", "use_fixed_ref", "fixed_ref", "angles",
+     "weights", "action_values", "discrete", "visit_power", "alpha_floor"],
 )  # fmt: skip
 
 #: FQL's hyper-parameters: as :class:`MOFQLParams`, with the FQL selector codes.
@@ -105,16 +107,18 @@ class StepState(structref.StructRefProxy):
     MOFQL, the (rules, actions) array of q-values for FQL), ``params``, ``firing``
     (:class:`Firing`), ``draws`` (:class:`Draws`), ``scratch`` (:class:`MOFQLScratch`, or the
     probabilities buffer for FQL) and ``out``, the controller's output. The arrays are shared
-    with the agent, not copied.
+    with the agent, not copied. ``rules`` (:class:`~mofql.agents.rules.StepRules`) are the
+    rule codes the step is compiled for (FQL's step does not read them).
     """
 
 
 structref.define_proxy(
-    StepState, StepStateType, ["grid", "q", "params", "firing", "draws", "scratch", "out"]
-)
+    StepState, StepStateType,
+    ["grid", "q", "params", "firing", "draws", "scratch", "out", "rules"],
+)  # fmt: skip
 
 
 @njit(cache=True)
-def new_step_state(grid, q, params, firing, draws, scratch, out):
+def new_step_state(grid, q, params, firing, draws, scratch, out, rules):
     """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
-    return StepState(grid, q, params, firing, draws, scratch, out)
+    return StepState(grid, q, params, firing, draws, scratch, out, rules)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
+from mofql.agents.rules import by_rules
 from mofql.agents.selectors import DIRECTION_GREEDY, draw_direction, fql_select, select_actions
 from mofql.agents.update import update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
@@ -57,6 +58,35 @@ def advance(firing, n_next):
 # ---------------------------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def _angle_targets(rules, q, firing, n_next, terminated, params, scratch):
+    """The H global Q-functions (22) at the next state (all 0 past a terminal one)."""
+    if terminated:
+        scratch.q_star[:, :] = 0.0
+    else:
+        global_q_star(rules, q, firing.next_index, firing.next_strength, n_next, params, scratch)
+    return scratch.q_star.shape[0]
+
+
+@njit(cache=True)
+def _front_targets(rules, q, firing, n_next, terminated, params, scratch):
+    """The next state's whole front, cut to K_max (past a terminal one: the one target
+    r + gamma 0)."""
+    if terminated:
+        scratch.q_star[:, :] = 0.0
+        return 1
+    return front_targets(rules, q, firing.next_index, firing.next_strength, n_next,
+                         params.k_max, scratch)  # fmt: skip
+
+
+#: next_targets(rules, q, firing, n_next, terminated, params, scratch): the TD targets'
+#: Q-parts at the next state by the rules' targets (:data:`~mofql.agents.qtable.TARGET_RULES`),
+#: into ``scratch.q_star``; returns how many rows they take.
+next_targets = by_rules(
+    "next_targets", lambda r: _front_targets if r.targets == TARGETS_FRONT else _angle_targets
+)
+
+
 @njit(cache=True, inline="always")
 def fire_start(grid, firing, x):
     """Fire the rules at an episode's first state ``x`` as the current ones; their count."""
@@ -71,10 +101,11 @@ def mofql_begin(x, state):
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     firing = state.firing
     params = state.params
+    rules = state.rules
     n = fire_start(state.grid, firing, x)
-    if params.selector == DIRECTION_GREEDY:
+    if rules.selector == DIRECTION_GREEDY:
         draw_direction(params, state.draws, state.scratch)
-    select_actions(state.q, firing, n, params, state.draws, state.scratch)
+    select_actions(rules, state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
 
@@ -90,32 +121,23 @@ def mofql_step(x_next, reward, terminated, done, state):
     q = state.q
     firing = state.firing
     params = state.params
+    rules = state.rules
     scratch = state.scratch
     index = firing.index
     strength = firing.strength
     choice = firing.choice
-    q_star = scratch.q_star
     candidates = scratch.candidates
     work = scratch.work
     n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
                   firing.next_index, firing.next_strength)  # fmt: skip
-    n_targets = q_star.shape[0]
-    if terminated:
-        q_star[:, :] = 0.0
-        if params.targets == TARGETS_FRONT:
-            n_targets = 1  # the one target r + gamma 0
-    elif params.targets == TARGETS_FRONT:
-        n_targets = front_targets(q, firing.next_index, firing.next_strength, n_next,
-                                  params.k_max, scratch)  # fmt: skip
-    else:
-        global_q_star(q, firing.next_index, firing.next_strength, n_next, params, scratch)
-    targets = q_star[:n_targets]
+    n_targets = next_targets(rules, q, firing, n_next, terminated, params, scratch)
+    targets = scratch.q_star[:n_targets]
     for e in range(firing.count[0]):
-        update_rule(q, index[e], choice[e], strength[e], reward, targets, params, candidates,
-                    work)  # fmt: skip
+        update_rule(rules, q, index[e], choice[e], strength[e], reward, targets, params,
+                    candidates, work)  # fmt: skip
     advance(firing, n_next)
     if not done:
-        select_actions(q, firing, n_next, params, state.draws, scratch)
+        select_actions(rules, q, firing, n_next, params, state.draws, scratch)
         controller_output(strength, n_next, choice, params.action_values, params.discrete,
                           state.out)  # fmt: skip
 

@@ -3,10 +3,11 @@ their tables (numba, cached).
 
 :data:`PAIRING_RULES` names how a Q-vector is paired with the TD targets (the names
 ``MOFQLConfig.pairing`` takes) and :data:`PRUNING_RULES` how a front is cut to K_max; each maps
-a name to the code :func:`update_rule` dispatches on. Any pairing and pruning rule runs on the
-general path (every candidate, the non-dominated filter, the pruning rule's keep mask). With
-two objectives, row pairing and crowding pruning, the fast path below gives the same sets bit
-for bit with far less work.
+a name to the code the update dispatches on (carried by the step's
+:class:`~mofql.agents.rules.StepRules`, so that only the path a run takes is compiled). Any
+pairing and pruning rule runs on the general path (every candidate, the non-dominated filter,
+the pruning rule's keep mask). With two objectives, row pairing and crowding pruning, the fast
+path below gives the same sets bit for bit with far less work (:data:`update_set` chooses).
 
 **The fast path.** The candidates q_i + step (t_j - q_i) of a sorted set are H copies of it,
 each moved a small step towards one target. For one row i they rise in objective 1 with the
@@ -16,8 +17,9 @@ alone (:func:`cluster_edges_xy`), then the candidates written row by row, then t
 runs merged. Its stages are :func:`row_front_2d` (the front before pruning, and which of the
 three paths made it), :func:`prune_row_front_2d` and :func:`store_kept_2d`.
 
-To add a pruning or pairing rule: a function that writes the candidates (pairing) or a keep
-mask (pruning), a code and a name in the table, and a branch where the table says.
+To add a pruning or pairing rule: a function that writes the candidates (pairing, a branch of
+:func:`pair_candidates`) or a keep mask (pruning, chosen by :data:`keep_mask`), a code and a
+name in the table.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mofql.agents.rules import StepRules, by_rules
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
 from mofql.pareto.front2d import nondominated_sorted_2d, nondominated_xy, sorted_front_xy
@@ -301,23 +304,82 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
 
 
 @njit(cache=True)
-def keep_mask(pruning, front, k_max):
-    """Which rows of a non-dominated ``front`` the pruning rule ``pruning`` (a code of
-    :data:`PRUNING_RULES`) keeps, at most ``k_max``; a two-objective front is sorted by
-    objective 1."""
-    # PRUNE_CROWDING, the only rule so far.
-    if front.shape[1] == 2:
-        keep = np.empty(front.shape[0], dtype=np.bool_)
-        prune_sorted_2d(front, front.shape[0], k_max, keep)
-        return keep
-    return prune_mask(front, k_max)
+def _keep_crowding_2d(rules, front, k_max):
+    keep = np.empty(front.shape[0], dtype=np.bool_)
+    prune_sorted_2d(front, front.shape[0], k_max, keep)
+    return keep
 
 
 @njit(cache=True)
-def update_rule(q, rule, action, phi, reward, q_star, params, candidates, work):
+def _keep_crowding_nd(rules, front, k_max):
+    return prune_mask(front, k_max)
+
+
+#: keep_mask(rules, front, k_max): which rows of a non-dominated ``front`` the pruning rule
+#: keeps, at most ``k_max`` (a two-objective front is sorted by objective 1). PRUNE_CROWDING
+#: is the only rule so far: the sorted two-objective pruning, or the n-objective one.
+keep_mask = by_rules(
+    "keep_mask", lambda r: _keep_crowding_2d if r.two_objectives else _keep_crowding_nd
+)
+
+
+@njit(cache=True)
+def _candidates_front_2d(rules, candidates, m):
+    index = np.empty(m, dtype=np.int64)
+    k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
+    return candidates[index[:k]]
+
+
+@njit(cache=True)
+def _candidates_front_nd(rules, candidates, m):
+    pts = candidates[:m]
+    return pts[nondominated_mask(pts)]
+
+
+#: candidates_front(rules, candidates, m): ND of the first ``m`` candidates (sorted by
+#: objective 1 with two objectives, in their order beyond).
+candidates_front = by_rules(
+    "candidates_front",
+    lambda r: _candidates_front_2d if r.two_objectives else _candidates_front_nd,
+)
+
+
+@njit(cache=True)
+def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work):
+    """The fast path (two objectives, row pairing, crowding pruning); returns the kept count.
+    The views are taken once per update (each take costs reference-count updates)."""
+    front = ws.front(work)
+    k, path = row_front_2d(s, c, reward, params.gamma, step, q_star, params.k_max, work, front)
+    kept = prune_row_front_2d(k, path, params.k_max, work, front)
+    store_kept_2d(s, kept, front, ws.prune_next(work))
+    return kept
+
+
+@njit(cache=True)
+def _update_general(rules, s, c, reward, step, q_star, params, candidates, work):
+    """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
+    returns the kept count."""
+    m = pair_candidates(s, c, reward, params.gamma, step, q_star, rules.pairing, candidates)
+    front = candidates_front(rules, candidates, m)
+    kept = front[keep_mask(rules, front, params.k_max)]
+    s[: kept.shape[0], :] = kept
+    return kept.shape[0]
+
+
+def _update_path(rules: StepRules) -> object:
+    """The fast path where it gives the general path's sets bit for bit, else the general."""
+    fast = rules.two_objectives and rules.pairing == PAIR_ROW and rules.pruning == PRUNE_CROWDING
+    return _update_fast_2d if fast else _update_general
+
+
+update_set = by_rules("update_set", _update_path)
+
+
+@njit(cache=True)
+def update_rule(rules, q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
-    to K_max (``q`` a :class:`~mofql.agents.state.QTable`)."""
-    gamma = params.gamma
+    to K_max (``q`` a :class:`~mofql.agents.state.QTable`), by the ``rules``'s pairing and
+    pruning (:class:`~mofql.agents.rules.StepRules`)."""
     step = params.alpha * phi
     if params.visit_power > 0.0:
         # The visit-count step size: alpha / n^p, n the firing strength summed over updates.
@@ -325,25 +387,6 @@ def update_rule(q, rule, action, phi, reward, q_star, params, candidates, work):
         q.visits[rule, action] = visits
         step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)
     c = q.counts[rule, action]
-    n = q_star.shape[1]
-    s = q.sets[rule, action]
-    k_max = params.k_max
-    if n == 2 and params.pairing == PAIR_ROW and params.pruning == PRUNE_CROWDING:
-        # The views are taken once per update (each take costs reference-count updates).
-        front = ws.front(work)
-        k, path = row_front_2d(s, c, reward, gamma, step, q_star, k_max, work, front)
-        kept = prune_row_front_2d(k, path, k_max, work, front)
-        store_kept_2d(s, kept, front, ws.prune_next(work))
-        q.counts[rule, action] = kept
-        return
-    m = pair_candidates(s, c, reward, gamma, step, q_star, params.pairing, candidates)
-    if n == 2:
-        index = np.empty(m, dtype=np.int64)
-        k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
-        front = candidates[index[:k]]
-    else:
-        pts = candidates[:m]
-        front = pts[nondominated_mask(pts)]
-    kept = front[keep_mask(params.pruning, front, k_max)]
-    q.counts[rule, action] = kept.shape[0]
-    s[: kept.shape[0], :] = kept
+    q.counts[rule, action] = update_set(
+        rules, q.sets[rule, action], c, reward, step, q_star, params, candidates, work
+    )

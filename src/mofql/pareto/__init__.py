@@ -43,6 +43,13 @@ __all__ = [
 ]
 
 
+def _mask(arr: FloatArray) -> BoolArray:
+    """The compiled ND filter for the set's number of objectives (the two-objective kernel
+    alone, where it is enough, is faster to compile)."""
+    out: BoolArray = (nd.nondominated_mask_2d if arr.shape[1] == 2 else nd.nondominated_mask)(arr)
+    return out
+
+
 def nondominated_mask(points: Any) -> BoolArray:
     """Mark the non-dominated vectors of a set.
 
@@ -57,14 +64,14 @@ def nondominated_mask(points: Any) -> BoolArray:
         u dominates v when u >= v in every objective and u != v. Two objectives take
         O(m log m) (a sort and one sweep); more take O(m log m + m * k * n) for k kept rows.
     """
-    out: BoolArray = nd.nondominated_mask(as_points(points))
+    out: BoolArray = _mask(as_points(points))
     return out
 
 
 def nondominated(points: Any) -> FloatArray:
     """ND(points): the non-dominated rows, in their input order, duplicates kept once."""
     arr = as_points(points)
-    mask: BoolArray = nd.nondominated_mask(arr)
+    mask: BoolArray = _mask(arr)
     return arr[mask]
 
 
@@ -114,6 +121,8 @@ def hypervolume(points: Any, ref: Any) -> float:
     """
     arr = as_points(points)
     r = as_vector(ref, "ref", size=arr.shape[1])
+    if arr.shape[1] == 2:
+        return float(nd.hypervolume_2d(arr, r))
     return float(nd.hypervolume(arr, r))
 
 

@@ -7,6 +7,7 @@ Ties and normalisation as docs/paper-notes.md (Direction choice) says.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -184,9 +185,11 @@ def choose_by_weighted_sum(points, angles, weights):
     return chosen
 
 
-@njit(cache=True)
-def choose_directions(front, angles, weights):
-    """Indices into ``front`` of the vector chosen for each direction (21)."""
+def choose_directions(front: Any, angles: Any, weights: Any) -> Any:
+    """Indices into ``front`` of the vector chosen for each direction (21): by angle with two
+    objectives, by weights beyond. A Python function: compiled code calls
+    :func:`choose_by_angle` or :func:`choose_by_weights`, whichever its rules need, so that
+    only that one is compiled."""
     if front.shape[1] == 2:
         return choose_by_angle(front, angles)
     return choose_by_weights(front, weights)

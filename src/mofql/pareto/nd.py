@@ -70,6 +70,24 @@ def _staircase_insert(sx, sy, size, px, py):
 
 
 @njit(cache=True)
+def nondominated_mask_2d(points):
+    """:func:`nondominated_mask` of a two-objective set (compiled apart, so that a
+    two-objective run does not compile the n-objective filter)."""
+    m = points.shape[0]
+    mask = np.zeros(m, dtype=np.bool_)
+    if m == 0:
+        return mask
+    order = lex_descending_order(points)
+    best_second = -np.inf
+    for t in range(m):
+        i = order[t]
+        if points[i, 1] > best_second:
+            mask[i] = True
+            best_second = points[i, 1]
+    return mask
+
+
+@njit(cache=True)
 def nondominated_mask(points):
     """Boolean mask of the non-dominated rows; of identical rows only the first is kept.
 
@@ -78,18 +96,12 @@ def nondominated_mask(points):
     in O(1) (O(m log m) in all); beyond two, each row is compared with the rows kept so far.
     """
     m, n = points.shape
+    if n == 2:
+        return nondominated_mask_2d(points)
     mask = np.zeros(m, dtype=np.bool_)
     if m == 0:
         return mask
     order = lex_descending_order(points)
-    if n == 2:
-        best_second = -np.inf
-        for t in range(m):
-            i = order[t]
-            if points[i, 1] > best_second:
-                mask[i] = True
-                best_second = points[i, 1]
-        return mask
     if n == 3:
         # Earlier rows have x at least as large, so a kept row covers row i iff its (y, z)
         # covers (y_i, z_i): a staircase of the kept rows' (y, z) answers that.
@@ -273,16 +285,25 @@ def _hv_sweep(points, ref, n):
 
 
 @njit(cache=True)
+def hypervolume_2d(points, ref):
+    """:func:`hypervolume` of a two-objective set (compiled apart from the n-objective one)."""
+    above = _strictly_above(points, ref)
+    if above.shape[0] == 0:
+        return 0.0
+    return _hv2d_above(above, ref)
+
+
+@njit(cache=True)
 def hypervolume(points, ref):
     """Exact hypervolume dominated by ``points`` above ``ref`` (maximisation).
 
     Rows not strictly above ``ref`` in every objective contribute nothing.
     """
     n = points.shape[1]
+    if n == 2:
+        return hypervolume_2d(points, ref)
     above = _strictly_above(points, ref)
     if above.shape[0] == 0:
         return 0.0
-    if n == 2:
-        return _hv2d_above(above, ref)
     front = above[nondominated_mask(above)]
     return _hv_sweep(front, ref, n)
