@@ -68,3 +68,18 @@ def test_an_agents_rules_are_its_configs_codes() -> None:
     assert three.step_rules().two_objectives is False
     # The rules survive a round trip through compiled code (numba boxes them from the type).
     assert njit(lambda r: r)(agent.step_rules()) == agent.step_rules()
+
+
+@njit
+def _parts(rules):
+    return rules.for_selection, rules.for_targets, rules.for_update
+
+
+def test_each_part_of_the_step_gets_only_the_rules_it_depends_on() -> None:
+    rules = StepRules(selector=4, targets=1, pairing=2, pruning=0, two_objectives=False)
+    selection, targets, update = _parts(rules)
+    assert selection == StepRules(selector=4, two_objectives=False)
+    assert targets == StepRules(targets=1, two_objectives=False)
+    assert update == StepRules(pairing=2, pruning=0, two_objectives=False)
+    # Two runs that differ only in their selector hand the update the same rules (one compile).
+    assert _parts(StepRules(selector=1, targets=1, pairing=2, two_objectives=False))[2] == update

@@ -31,7 +31,8 @@ def rule_union(q, rule, union, owner):
     c = 0
     for a in range(q.counts.shape[1]):
         for k in range(q.counts[rule, a]):
-            union[c, :] = q.sets[rule, a, k, :]
+            for d in range(union.shape[1]):  # not a slice copy (numba's shape-error message)
+                union[c, d] = q.sets[rule, a, k, d]
             owner[c] = a
             c += 1
     return c
@@ -46,8 +47,9 @@ def rule_global_set_2d(q, rule):
     rows = ws.front(work)
     k = global_front_2d(q.sets, q.counts, rule, work)
     front = np.empty((k, 2))
-    front[:, 0] = rows.x[:k]
-    front[:, 1] = rows.y[:k]
+    for i in range(k):  # not a slice copy, which compiles numba's shape-error message
+        front[i, 0] = rows.x[i]
+        front[i, 1] = rows.y[i]
     return front, rows.tag[:k].copy()
 
 
@@ -177,5 +179,7 @@ def front_targets(rules, q, index, strength, count, k_max, scratch):
         weighted = strength[e] * front
         total = nd_pruned(rules, set_add(total, weighted) if e > 0 else weighted, k_max)
     m = total.shape[0]
-    out[:m] = total
+    for i in range(m):  # not a slice copy (numba's shape-error message)
+        for d in range(out.shape[1]):
+            out[i, d] = total[i, d]
     return m

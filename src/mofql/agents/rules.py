@@ -14,6 +14,9 @@ Inside compiled code the rules are read in two ways:
 - through a kernel made by :func:`by_rules`, which picks one implementation when the step is
   compiled, so that only that one is compiled at all: for the costly ones (an n-objective
   hypervolume, the whole-front targets, the general update path).
+
+The step hands each of its parts only the rules that part depends on (:data:`PARTS`), so that
+runs which differ elsewhere share its compiled code.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from numba import types
 from numba.extending import (
     NativeValue,
     box,
+    intrinsic,
     models,
     overload,
     overload_attribute,
@@ -99,6 +103,41 @@ def _constant_field(name: str) -> None:
 
 for _name in StepRules.__dataclass_fields__:
     _constant_field(_name)
+
+
+#: The parts of the step and the rules each depends on: ``rules.for_selection`` and the others
+#: are the rules with every other field at its default. A kernel given a part is compiled once
+#: for all the runs that agree on that part (the update of two runs that differ only in their
+#: selector is compiled once).
+PARTS = {
+    "for_selection": ("selector", "two_objectives"),
+    "for_targets": ("targets", "two_objectives"),
+    "for_update": ("pairing", "pruning", "two_objectives"),
+}
+
+
+def _part(name: str, kept: tuple[str, ...]) -> None:
+    @intrinsic
+    def project(typingctx, rules):
+        if not isinstance(rules, StepRulesType):
+            return None
+        part = StepRulesType(StepRules(**{f: getattr(rules.rules, f) for f in kept}))
+
+        def codegen(context, builder, signature, args):
+            return context.get_dummy_value()
+
+        return part(rules), codegen
+
+    @overload_attribute(StepRulesType, name)
+    def _attribute(rules):
+        def get(rules):
+            return project(rules)
+
+        return get
+
+
+for _name, _kept in PARTS.items():
+    _part(_name, _kept)
 
 
 def by_rules(name: str, choose: Callable[[StepRules], Any]) -> Callable[..., Any]:

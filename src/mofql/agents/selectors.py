@@ -258,7 +258,9 @@ def select_actions(rules, q, firing, count, params, draws, scratch):
         rule = index[e]
         if code in (HV_SOFTMAX, EPSILON_HV):
             if params.use_fixed_ref:
-                ref[:] = params.fixed_ref
+                # An element loop: a slice copy would compile numba's shape-error message.
+                for d in range(n_obj):
+                    ref[d] = params.fixed_ref[d]
             else:
                 selection_ref(sets, counts, rule, ref, lo, hi)
             hypervolume_scores(rules, sets, counts, rule, ref, scores)

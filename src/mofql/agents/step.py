@@ -105,7 +105,7 @@ def mofql_begin(x, state):
     n = fire_start(state.grid, firing, x)
     if rules.selector == DIRECTION_GREEDY:
         draw_direction(params, state.draws, state.scratch)
-    select_actions(rules, state.q, firing, n, params, state.draws, state.scratch)
+    select_actions(rules.for_selection, state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
 
@@ -130,14 +130,14 @@ def mofql_step(x_next, reward, terminated, done, state):
     work = scratch.work
     n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
                   firing.next_index, firing.next_strength)  # fmt: skip
-    n_targets = next_targets(rules, q, firing, n_next, terminated, params, scratch)
+    n_targets = next_targets(rules.for_targets, q, firing, n_next, terminated, params, scratch)
     targets = scratch.q_star[:n_targets]
     for e in range(firing.count[0]):
-        update_rule(rules, q, index[e], choice[e], strength[e], reward, targets, params,
-                    candidates, work)  # fmt: skip
+        update_rule(rules.for_update, q, index[e], choice[e], strength[e], reward, targets,
+                    params, candidates, work)  # fmt: skip
     advance(firing, n_next)
     if not done:
-        select_actions(rules, q, firing, n_next, params, state.draws, scratch)
+        select_actions(rules.for_selection, q, firing, n_next, params, state.draws, scratch)
         controller_output(strength, n_next, choice, params.action_values, params.discrete,
                           state.out)  # fmt: skip
 

@@ -362,7 +362,9 @@ def _update_general(rules, s, c, reward, step, q_star, params, candidates, work)
     m = pair_candidates(s, c, reward, params.gamma, step, q_star, rules.pairing, candidates)
     front = candidates_front(rules, candidates, m)
     kept = front[keep_mask(rules, front, params.k_max)]
-    s[: kept.shape[0], :] = kept
+    for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
+        for d in range(kept.shape[1]):
+            s[i, d] = kept[i, d]
     return kept.shape[0]
 
 

@@ -214,7 +214,8 @@ def argmin_last(v, lo, hi):
     return pick_later(b0, i0, b2, i2)
 
 
-@njit(cache=True, inline="always")
+# Not inlined: inlining it at its call sites took 4 s more to compile for no measurable speed.
+@njit(cache=True)
 def rescan_block(dist, block_d, block_i, block, m):
     lo = block * PRUNE_BLOCK
     best, at = argmin_last(dist, lo, min(lo + PRUNE_BLOCK, m))

@@ -185,7 +185,9 @@ def _strictly_above(points, ref):
     c = 0
     for i in range(m):
         if keep[i]:
-            out[c, :] = points[i, :]
+            # Element by element: a row slice copy compiles numba's shape-error message (2 s).
+            for d in range(n):
+                out[c, d] = points[i, d]
             c += 1
     return out
 
