@@ -88,8 +88,10 @@ def main() -> None:
     runs = 16 * args.seeds
     print(f"sample: {runs} runs (H = 9, 7, 5, 3 x gamma 0.2, 0.8 x tau 2, 8; {args.seeds} "
           f"seed(s) each), {args.workers} workers\n")  # fmt: skip
-    print("| executor | sample wall (s) | sample env steps | env steps/s (all workers) "
-          "| the grid, projected |")
+    print(
+        "| executor | sample wall (s) | sample env steps | env steps/s (all workers) "
+        "| the grid, projected |"
+    )
     print("| --- | ---: | ---: | ---: | ---: |")
     for name, (seconds, steps) in figures.items():
         rate = steps / seconds

@@ -131,7 +131,7 @@ def _part(name: str, kept: tuple[str, ...]) -> None:
     @overload_attribute(StepRulesType, name)
     def _attribute(rules):
         def get(rules):
-            return project(rules)
+            return project(rules)  # type: ignore[call-arg]  # numba passes the typing context
 
         return get
 
