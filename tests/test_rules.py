@@ -4,8 +4,11 @@ rules are its config's codes."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
 from numba import njit
+from numba.core import event
 
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.qtable import TARGET_RULES
@@ -33,11 +36,20 @@ def _run(rules, x, y):
     return _combine(rules, x, y), rules.selector, rules.two_objectives
 
 
+def _compiled_during(call: Callable[[], object]) -> set[str]:
+    """The names of the Python functions numba compiled during ``call()``."""
+    with event.install_recorder("numba:compile") as recorder:
+        call()
+    return {ev.data["dispatcher"].py_func.__name__ for _, ev in recorder.buffer if ev.is_start}
+
+
 def test_a_kernel_chosen_by_the_rules_compiles_only_the_chosen_implementation() -> None:
+    first = _compiled_during(lambda: _run(StepRules(targets=1, selector=3), 3.0, 4.0))
+    assert "_times" in first and "_plus" not in first
     assert _run(StepRules(targets=1, selector=3), 3.0, 4.0) == (12.0, 3, True)
-    assert not _plus.signatures  # never compiled: the rules never chose it
+    second = _compiled_during(lambda: _run(StepRules(two_objectives=False), 3.0, 4.0))
+    assert "_plus" in second and "_times" not in second
     assert _run(StepRules(two_objectives=False), 3.0, 4.0) == (7.0, 0, False)
-    assert _plus.signatures and len(_times.signatures) == 1
     # One compiled caller per combination of rules.
     assert len(_run.signatures) == 2
 

@@ -153,15 +153,12 @@ def by_rules(name: str, choose: Callable[[StepRules], Any]) -> Callable[..., Any
 
     kernel.__name__ = kernel.__qualname__ = name
 
-    @overload(kernel)
+    # Not strict: the chosen function itself is the implementation (its own parameter names,
+    # not the stub's *args), so no wrapper is compiled around it.
+    @overload(kernel, strict=False)
     def _chosen(rules: Any, *args: Any) -> Any:
         if not isinstance(rules, StepRulesType):
             return None
-        implementation = choose(rules.rules)
-
-        def run(rules: Any, *args: Any) -> Any:
-            return implementation(rules, *args)
-
-        return run
+        return choose(rules.rules).py_func
 
     return kernel
