@@ -131,8 +131,8 @@ global_q_star = by_rules(
 )
 
 
-# The TD targets at the next state (params.targets): the H global Q-functions of (22), or the
-# whole front (docs/paper-notes.md, TD targets from the whole successor front).
+# The TD targets at the next state (StepRules.targets): the H global Q-functions of (22), or
+# the whole front (docs/paper-notes.md, TD targets from the whole successor front).
 TARGETS_ANGLE = 0
 TARGETS_FRONT = 1
 TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
