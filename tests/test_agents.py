@@ -311,6 +311,11 @@ def test_load_errors_name_the_file(tmp_path: Path) -> None:
     (tmp_path / "bad.npz").write_bytes(b"x")
     with pytest.raises(ValueError, match=r"bad\.json is not a mofql model file \(not JSON"):
         MOFQL.load(tmp_path / "bad")
+    meta = json.loads((tmp_path / "model.json").read_text())
+    (tmp_path / "newer.json").write_text(json.dumps({**meta, "format_version": 99}))
+    (tmp_path / "newer.npz").write_bytes(b"x")
+    with pytest.raises(ValueError, match=r"newer\.json has model file format version 99; this"):
+        MOFQL.load(tmp_path / "newer")
 
 
 # ---------------------------------------------------------------------------------------------

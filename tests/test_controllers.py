@@ -140,6 +140,9 @@ def test_json_round_trip(game_agent: MOFQL, tmp_path: Path) -> None:
     path.write_text(json.dumps({"format": "something else"}))
     with pytest.raises(ValueError, match="not a mofql controller"):
         load_controller(path)
+    path.write_text(json.dumps({**controller.to_dict(), "format_version": 99}))
+    with pytest.raises(ValueError, match="controller format version 99; this mofql reads"):
+        load_controller(path)
 
 
 def run_module(module: Path, inputs: np.ndarray) -> np.ndarray:

@@ -83,3 +83,17 @@ def as_count(value: Any, name: str, *, minimum: int = 1) -> int:
     if out < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {out}")
     return out
+
+
+def check_format(data: Any, marker: str, version: int, kind: str, where: str = "") -> None:
+    """Refuse a JSON document that is not a mofql ``kind`` (its "format" is not ``marker``) or
+    not of format ``version``; ``where`` (the file it came from) starts the message."""
+    if not isinstance(data, dict) or data.get("format") != marker:
+        subject = f"{where} is not" if where else "not"
+        raise ValueError(f"{subject} a mofql {kind} (no '{marker}' marker)")
+    if data.get("format_version") != version:
+        subject = f"{where} has {kind}" if where else kind
+        raise ValueError(
+            f"{subject} format version {data.get('format_version')}; this mofql reads "
+            f"version {version}"
+        )

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mofql._validation import BoolArray, FloatArray, IntArray
+from mofql._validation import BoolArray, FloatArray, IntArray, check_format
 from mofql.fuzzy import CrispPartition, RuleBase, partition_from_dict
 
 CONTROLLER_FORMAT = "mofql-controller"
@@ -201,13 +201,7 @@ class Controller:
     @classmethod
     def from_dict(cls, data: Any) -> Controller:
         """Inverse of :meth:`to_dict`; raises ValueError saying what is wrong."""
-        if not isinstance(data, dict) or data.get("format") != CONTROLLER_FORMAT:
-            raise ValueError(f"not a mofql controller (no '{CONTROLLER_FORMAT}' marker)")
-        if data.get("format_version") != CONTROLLER_FORMAT_VERSION:
-            raise ValueError(
-                f"controller format version {data.get('format_version')}; this mofql reads "
-                f"version {CONTROLLER_FORMAT_VERSION}"
-            )
+        check_format(data, CONTROLLER_FORMAT, CONTROLLER_FORMAT_VERSION, "controller")
         try:
             inputs = data["inputs"]
             rule_base = RuleBase([partition_from_dict(i["partition"]) for i in inputs])

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._io import atomic_write_bytes, atomic_write_text
-from mofql._validation import FloatArray
+from mofql._validation import FloatArray, check_format
 from mofql._version import __version__
 from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
 from mofql.agents.state import Draws, Firing
@@ -427,13 +427,7 @@ class FuzzyAgent:
             meta = json.loads(json_path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"{json_path} is not a mofql model file (not JSON: {exc})") from None
-        if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
-            raise ValueError(f"{json_path} is not a mofql model file (no '{MODEL_FORMAT}' marker)")
-        if meta.get("format_version") != MODEL_FORMAT_VERSION:
-            raise ValueError(
-                f"{json_path} has model format version {meta.get('format_version')}; this mofql "
-                f"reads version {MODEL_FORMAT_VERSION}"
-            )
+        check_format(meta, MODEL_FORMAT, MODEL_FORMAT_VERSION, "model file", where=str(json_path))
         if meta.get("agent") != cls.kind:
             raise ValueError(f"{json_path} holds a {meta.get('agent')} model, not {cls.kind}")
         try:
