@@ -282,7 +282,9 @@ def test_plot_policy_draws_the_surface_and_the_field(game_run: Path, tmp_path: P
     assert proc.returncode == 0 and (game_run / "policy-3.png").is_file()
     for args, says in ((["--x", "speed"], "--x: no input 'speed'"),
                        (["--x", "angle_to_pit", "--y", "angle_to_pit"], "must be different"),
-                       (["--at", "angle_to_pit=left"], "the value must be a number")):  # fmt: skip
+                       (["--at", "angle_to_pit=left"], "the value must be a number"),
+                       (["--at", "speed=1"], "--at: no input 'speed'"),
+                       (["--at", "speed"], "--at takes INPUT=VALUE")):  # fmt: skip
         proc = run_cli("plot-policy", str(game_run), *args, "--out", str(tmp_path / "x.png"))
         assert proc.returncode == 2 and says in proc.stderr.strip(), proc.stderr
 

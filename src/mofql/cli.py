@@ -457,6 +457,13 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     return 0
 
 
+#: What ``rules`` and ``export`` say of a run whose front was read out by tracking.
+TRACKING_NOTE = (
+    "a policy of the angle extraction: this run's front.csv was read out by tracking, whose "
+    "policies follow a return vector and are no rule table"
+)
+
+
 def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     """The run's agent, the policy the flags choose, and its controller."""
     from pathlib import Path
@@ -492,8 +499,7 @@ def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.format == "markdown":
         print(f"Policy {controller.label}: {len(rows)} of {controller.rule_base.n_rules} rules")
         if agent.readout() == "tracking":
-            print("(a policy of the angle extraction: this run's front.csv was read out by "
-                  "tracking, whose policies follow a return vector: no rule table)")  # fmt: skip
+            print(f"({TRACKING_NOTE})")
         print()
     print(format_rule_table(rows, args.format), end="")
     return 0
@@ -510,8 +516,7 @@ def run_export(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     except ValueError as exc:
         parser.error(str(exc))
     if agent.readout() == "tracking":
-        print("note: a policy of the angle extraction (this run's front.csv was read out by "
-              "tracking, whose policies are no rule table)", file=sys.stderr)  # fmt: skip
+        print(f"note: {TRACKING_NOTE}", file=sys.stderr)
     if args.out is None:
         print(text, end="")
     else:
@@ -543,15 +548,16 @@ def run_plot_policy(args: argparse.Namespace, parser: argparse.ArgumentParser) -
             if not sep:
                 raise ValueError(f"--at takes INPUT=VALUE, got {item!r}")
             try:
-                fixed[index(name.strip(), "--at")] = float(value)
-            except ValueError as exc:
-                if "no input" in str(exc):
-                    raise
+                number = float(value)
+            except ValueError:
                 raise ValueError(f"--at {item!r}: the value must be a number") from None
-        label = args.policy if args.policy is not None else (
-            f"angle{args.angle:g}" if args.angle is not None else
-            "weights" + args.weights.replace(",", "_") if args.weights is not None else 0
-        )  # fmt: skip
+            fixed[index(name.strip(), "--at")] = number
+        if args.angle is not None:
+            label = f"angle{args.angle:g}"
+        elif args.weights is not None:
+            label = "weights" + args.weights.replace(",", "_")
+        else:
+            label = str(0 if args.policy is None else args.policy)
         out = Path(args.out) if args.out else Path(args.run) / f"policy-{label}.png"
         from mofql import plots
 

@@ -295,14 +295,8 @@ def to_fcl(controller: Controller) -> str:
     lines += ["", "RULEBLOCK rules", "    AND : PROD;", "    ACCU : BSUM;"]
     for rule, action in enumerate(controller.rule_actions):
         # Keywords are case-insensitive in IEC 61131; fuzzylite reads rules in lower case only.
-        antecedent = " and ".join(
-            f"{name} is {controller.term_names[i][j]}"
-            for i, (name, j) in enumerate(
-                zip(controller.input_names, controller.rule_base.mf_indices(rule), strict=True)
-            )
-        )
         then = ", ".join(f"{name} is a{action}" for name in controller.output_names)
-        lines.append(f"    RULE {rule + 1} : if {antecedent} then {then};")
+        lines.append(f"    RULE {rule + 1} : if {controller.antecedent(rule)} then {then};")
     lines += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK"]
     return "\n".join(lines) + "\n"
 
