@@ -15,12 +15,11 @@ import numpy as np
 from numba import njit
 
 from mofql.agents.rules import by_rules
+from mofql.agents.update import nd_pruned
 from mofql.pareto import workspace as ws
-from mofql.pareto.crowding import prune_mask
 from mofql.pareto.directions import choose_by_weights
-from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, nondominated_sorted_2d
+from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d
 from mofql.pareto.nd import nondominated_mask, set_add
-from mofql.pareto.prune2d import prune_sorted_2d
 from mofql.pareto.workspace import new_workspace
 
 
@@ -139,29 +138,6 @@ TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
 
 
 @njit(cache=True)
-def _nd_pruned_2d(rules, points, k_max):
-    m = points.shape[0]
-    index = np.empty(m, dtype=np.int64)
-    k = nondominated_sorted_2d(points, m, np.zeros(m, dtype=np.int64), index)
-    front = points[index[:k]]
-    keep = np.empty(k, dtype=np.bool_)
-    prune_sorted_2d(front, k, k_max, keep)
-    return front[keep]
-
-
-@njit(cache=True)
-def _nd_pruned_nd(rules, points, k_max):
-    front = points[nondominated_mask(points)]
-    return front[prune_mask(front, k_max)]
-
-
-#: nd_pruned(rules, points, k_max): ND of ``points`` cut to ``k_max`` by crowding: sorted by
-#: objective 1 with two objectives, in the input's order beyond (the order rule of
-#: docs/paper-notes.md).
-nd_pruned = by_rules("nd_pruned", lambda r: _nd_pruned_2d if r.two_objectives else _nd_pruned_nd)
-
-
-@njit(cache=True)
 def front_targets(rules, q, index, strength, count, k_max, scratch):
     """The successor's whole front as the targets' Q-parts, into ``scratch.q_star``; returns
     how many rows it wrote.
@@ -177,7 +153,9 @@ def front_targets(rules, q, index, strength, count, k_max, scratch):
     for e in range(count):
         front, _ = rule_global_set(rules, q, index[e], scratch.union, scratch.owner)
         weighted = strength[e] * front
-        total = nd_pruned(rules, set_add(total, weighted) if e > 0 else weighted, k_max)
+        points = set_add(total, weighted) if e > 0 else weighted
+        # rules.for_targets carries the default pruning, crowding (docs/paper-notes.md).
+        total = nd_pruned(rules, points, points.shape[0], k_max)
     m = total.shape[0]
     for i in range(m):  # not a slice copy (numba's shape-error message)
         for d in range(out.shape[1]):

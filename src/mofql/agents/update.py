@@ -345,6 +345,14 @@ candidates_front = by_rules(
 
 
 @njit(cache=True)
+def nd_pruned(rules, points, m, k_max):
+    """ND of the first ``m`` rows of ``points`` cut to ``k_max`` by the rules' pruning (sorted
+    by objective 1 with two objectives, in the input's order beyond): new arrays."""
+    front = candidates_front(rules, points, m)
+    return front[keep_mask(rules, front, k_max)]
+
+
+@njit(cache=True)
 def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work):
     """The fast path (two objectives, row pairing, crowding pruning); returns the kept count.
     The views are taken once per update (each take costs reference-count updates)."""
@@ -360,8 +368,7 @@ def _update_general(rules, s, c, reward, step, q_star, params, candidates, work)
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
     m = pair_candidates(s, c, reward, params.gamma, step, q_star, rules.pairing, candidates)
-    front = candidates_front(rules, candidates, m)
-    kept = front[keep_mask(rules, front, params.k_max)]
+    kept = nd_pruned(rules, candidates, m, params.k_max)
     for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
         for d in range(kept.shape[1]):
             s[i, d] = kept[i, d]
