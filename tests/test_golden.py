@@ -4,7 +4,7 @@ Each case trains a small run with a fixed seed and compares a hash of its Q-tabl
 hypervolume and step count) with the value recorded when the learning step was last changed
 on purpose. A refactoring of the compiled step must leave all of them as they are; a change of
 the learning rules changes them, and then the new values are recorded here with the reason.
-(The full default run, 871,745 steps and HV 8.82371, is the slow test at the end.)
+(The full default run, 878,708 steps and HV 9.05495, is the slow test at the end.)
 """
 
 from __future__ import annotations
@@ -42,13 +42,18 @@ def three_objective_env() -> Any:
 # (selector, pairing, K_max) -> (Q-table hash, hypervolume, env steps) after 20 epochs, seed 0.
 # The hypervolumes moved in the 11th digit when the game's reward_space took a margin of 1e-12
 # for rounding (so the default reference, reward_space.low / (1 - gamma), moved by 5e-12); the
-# hashes, and so the learning, did not change.
+# hashes, and so the learning, did not change. All of them changed when the game's dynamics
+# were compiled (issue #20): a distance is now sqrt(dx * dx + dy * dy), which differs from
+# CPython's math.hypot in the last bit for about 16 % of inputs, and the trajectories move from
+# the first such difference on (docs/paper-notes.md, the reach-avoid game; the old values:
+# 7d327c68cab8586c, e426a0df2fe33f92, fe3bd478813612c9, abfa5e7e963e1c20 with HV 8.124227,
+# 30652de2ff107367 with HV 4.597236 and 9611 steps).
 GAME = {
-    ("hypervolume-softmax", "row", 30): ("7d327c68cab8586c", 4.123670746115369, 9442),
-    ("hypervolume-softmax", "literal", 6): ("e426a0df2fe33f92", 4.123670746115369, 9442),
-    ("epsilon-greedy", "row", 30): ("fe3bd478813612c9", 7.947670564479133, 10000),
-    ("cardinality", "row", 30): ("abfa5e7e963e1c20", 8.124227333899617, 10000),
-    ("pareto", "row", 30): ("30652de2ff107367", 4.597235786029248, 9611),
+    ("hypervolume-softmax", "row", 30): ("4ed4cbeed4ad8464", 4.123670746115367, 9442),
+    ("hypervolume-softmax", "literal", 6): ("cafbbc9fb4fae2c5", 4.123670746115367, 9442),
+    ("epsilon-greedy", "row", 30): ("169f477f53762fd2", 7.9476705644791314, 10000),
+    ("cardinality", "row", 30): ("f39ae49fc866d675", 7.420806726413354, 10000),
+    ("pareto", "row", 30): ("a003877c019f28b9", 4.601563801296197, 9167),
 }
 
 
@@ -80,8 +85,9 @@ def test_three_objectives(H: int, expected: tuple[str, float, int]) -> None:
 
 @pytest.mark.parametrize(
     ("selector", "weights", "seed", "expected"),
-    [("softmax", [0.5, 0.5], 0, ("30362d151effe31c", 9554)),
-     ("epsilon-greedy", [0.3, 0.7], 2, ("579ecb0e4a1b58a2", 10000))],
+    # (Before the game's dynamics were compiled: 30362d151effe31c and 579ecb0e4a1b58a2.)
+    [("softmax", [0.5, 0.5], 0, ("7f292cd390328e51", 9554)),
+     ("epsilon-greedy", [0.3, 0.7], 2, ("c889cdd00b871835", 10000))],
 )  # fmt: skip
 def test_weighted_sum_fql(
     selector: str, weights: list[float], seed: int, expected: tuple[str, int]
@@ -94,10 +100,12 @@ def test_weighted_sum_fql(
 
 @pytest.mark.slow
 def test_the_full_default_run() -> None:
+    # Before the game's dynamics were compiled (issue #20): 871,745 steps, HV 8.823713355846328,
+    # hash a1925bdf6530d82b.
     game = ReachAvoidEnv()
     agent = MOFQL(game, preset_config(default_preset(game)), seed=0)
     steps = sum(agent.learn().steps)
     hv = agent.evaluate().hypervolume
-    assert steps == 871_745
-    assert hv == 8.823713355846328
-    assert digest(agent.q_sets, agent.counts) == "a1925bdf6530d82b"
+    assert steps == 878_708
+    assert hv == 9.05495327938783
+    assert digest(agent.q_sets, agent.counts) == "81578451f11afa2d"

@@ -14,7 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv
-from mofql.envs.reach_avoid import arc_step, wrap_angle
+from mofql.envs.reach_avoid import arc_step, wrap, wrap_angle
 
 mo_gym = pytest.importorskip("mo_gymnasium")
 
@@ -324,3 +324,47 @@ def test_plot_trajectories(tmp_path: Path) -> None:
         plot_trajectories([np.zeros((3, 3))], tmp_path / "x.png")
     with pytest.raises(ValueError, match="labels"):
         plot_trajectories(paths, tmp_path / "x.png", labels=["a"])
+
+
+def test_the_compiled_wrap_is_math_remainder_bit_for_bit() -> None:
+    rng = np.random.default_rng(0)
+    edges = [math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, -3 * math.pi, 0.0, -0.0,
+             math.nextafter(math.pi, 0.0), math.nextafter(-math.pi, 0.0),
+             math.nextafter(math.pi, 4.0), 1e-300, 1e6, -1e6]  # fmt: skip
+    for angle in [*edges, *rng.uniform(-30.0, 30.0, 20_000), *rng.uniform(-1e5, 1e5, 2_000)]:
+        got, want = wrap(float(angle)), wrap_angle(float(angle))
+        assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want), angle
+
+
+def test_the_game_steps_as_the_closed_forms_say() -> None:
+    # The compiled dynamics against the formulas of (11) and (13) in plain Python.
+    env = ReachAvoidEnv()
+    rng = np.random.default_rng(3)
+    env.reset(options={"pose": (20.0, 5.0, 1.0)})
+    for steer in rng.uniform(-0.6, 0.6, 300):
+        x, y, theta = env.pose
+        d_t, d_p = math.dist((x, y), (40, 40)), math.dist((x, y), (30, 10))
+        obs, reward, *_ = env.step(np.array([steer]))
+        u = min(max(steer, -math.pi / 6), math.pi / 6)
+        h = 0.5 * u * 5.0 / 0.3 * 0.1
+        chord = 0.5 * math.sin(h) / h
+        nx = min(max(x + chord * math.cos(theta + h), 0.0), 50.0)
+        ny = min(max(y + chord * math.sin(theta + h), 0.0), 50.0)
+        assert env.pose[:2] == pytest.approx((nx, ny), abs=1e-12)
+        assert env.pose[2] == pytest.approx(wrap_angle(theta + 2 * h), abs=1e-12)
+        new_t, new_p = math.dist((nx, ny), (40, 40)), math.dist((nx, ny), (30, 10))
+        assert reward == pytest.approx([d_t - new_t, new_p - d_p], abs=1e-12)
+        assert obs[2] == pytest.approx(new_t, abs=1e-12)
+    assert arc_step(1.0, 2.0, 0.5, 0.0, 5.0, 0.3, 0.1) == (
+        1.0 + 0.5 * math.cos(0.5),
+        2.0 + 0.5 * math.sin(0.5),
+        0.5,
+    )
+
+
+def test_the_game_refuses_a_change_its_compiled_dynamics_would_miss() -> None:
+    env = ReachAvoidEnv(max_steps=30)
+    with pytest.raises(AttributeError, match=r"max_steps is fixed .* ReachAvoidEnv\(max_steps="):
+        env.max_steps = 100
+    assert env.max_steps == 30 and env.game.max_steps == 30
+    env.render_mode = None  # what the dynamics do not read may change

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 from mofql._validation import FloatArray, as_real
 
@@ -27,12 +29,43 @@ _DISTANCE_TERMS = {
 REWARD_ROUNDING = 1e-12
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_angle(angle: float) -> float:
     """Wrap an angle to (-pi, pi]."""
     wrapped = math.remainder(angle, 2.0 * math.pi)  # in [-pi, pi]
     return math.pi if wrapped == -math.pi else wrapped
 
 
+# ---------------------------------------------------------------------------------------------
+# The dynamics, compiled: the Gymnasium env and the compiled training episode
+# (mofql.agents.episode) both step through these functions, so the two are bit-identical.
+# ---------------------------------------------------------------------------------------------
+
+#: The game's constants as the compiled dynamics read them; ``has_pit`` says whether
+#: ``pit_radius`` ends episodes.
+GameSpec = namedtuple(
+    "GameSpec",
+    ["speed", "axle_length", "dt", "field_size", "target_x", "target_y", "pit_x", "pit_y",
+     "capture_radius", "has_pit", "pit_radius", "max_steps", "steering_limit"],
+)  # fmt: skip
+
+
+@njit(cache=True)
+def wrap(angle: float) -> float:
+    """:func:`wrap_angle` for compiled code, bit for bit: the remainder by ``fmod`` (exact)
+    moved into (-pi, pi] by one exact addition of 2 pi (Sterbenz), as ``math.remainder``
+    is not available."""
+    r = float(np.fmod(angle, _TWO_PI))
+    if r > math.pi:
+        r -= _TWO_PI
+    elif r <= -math.pi:
+        r += _TWO_PI
+    return r
+
+
+@njit(cache=True)
 def arc_step(
     x: float, y: float, theta: float, steer: float, speed: float, axle: float, dt: float
 ) -> tuple[float, float, float]:
@@ -50,6 +83,58 @@ def arc_step(
     chord = speed * dt * (math.sin(h) / h if h != 0.0 else 1.0)
     mid = theta + h
     return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + 2.0 * h
+
+
+@njit(cache=True, inline="always")
+def _length(dx: float, dy: float) -> float:
+    # IEEE products, sum and square root, with no call into the platform's libm (whose hypot
+    # differs between systems): the same bits on every machine. Within 1 ulp or so of the
+    # exact length; no overflow or underflow at the field's scale.
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def game_distances(game: Any, pose: Any) -> tuple[float, float]:
+    """(d_AT, d_AP) at ``pose`` (x, y, theta)."""
+    x = pose[0]
+    y = pose[1]
+    return _length(game.target_x - x, game.target_y - y), _length(game.pit_x - x, game.pit_y - y)
+
+
+@njit(cache=True)
+def game_observe(game: Any, pose: Any, d_target: float, obs: Any) -> None:
+    """The observation (12) at ``pose``, whose distance to the target is ``d_target``."""
+    x = pose[0]
+    y = pose[1]
+    theta = pose[2]
+    obs[0] = wrap(math.atan2(game.pit_y - y, game.pit_x - x) - theta)
+    obs[1] = wrap(math.atan2(game.target_y - y, game.target_x - x) - theta)
+    obs[2] = d_target
+
+
+@njit(cache=True)
+def game_move(game: Any, pose: Any, steer: float, obs: Any, reward: Any) -> tuple[float, float]:
+    """One step of the game with the steering angle ``steer`` (already clipped): ``pose``
+    moves in place, the new observation goes to ``obs`` and the reward vector (13) to
+    ``reward``. Returns the new (d_AT, d_AP)."""
+    d_target, d_pit = game_distances(game, pose)
+    x, y, theta = arc_step(pose[0], pose[1], pose[2], steer, game.speed, game.axle_length,
+                           game.dt)  # fmt: skip
+    pose[0] = min(max(x, 0.0), game.field_size)
+    pose[1] = min(max(y, 0.0), game.field_size)
+    pose[2] = wrap(theta)
+    new_target, new_pit = game_distances(game, pose)
+    reward[0] = d_target - new_target
+    reward[1] = new_pit - d_pit
+    game_observe(game, pose, new_target, obs)
+    return new_target, new_pit
+
+
+@njit(cache=True)
+def game_ends(game: Any, d_target: float, d_pit: float) -> bool:
+    """Whether the episode terminates at these distances (target reached or, if the pit ends
+    episodes, fallen in)."""
+    return bool(d_target < game.capture_radius or (game.has_pit and d_pit < game.pit_radius))
 
 
 class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
@@ -122,6 +207,9 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     | random_start | False | draw the start pose at every reset |
     | min_start_distance | 5.0 | random starts keep this far from T and P |
     | render_mode | None | ``"rgb_array"`` draws the field, target, pit and path |
+
+    The arguments of the dynamics are fixed once the game is made (setting ``speed``, ``target``
+    and the like afterwards raises AttributeError): make a new game to change them.
 
     ## Departures from the paper
     - The signs of (13) are corrected: as printed, R1 rewards moving away from the target and R2
@@ -206,9 +294,32 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         self.reward_space = spaces.Box(-reward_bound, reward_bound, shape=(2,), dtype=np.float64)
         self.reward_dim = 2
 
-        self._x, self._y, self._theta = self.start
-        self._steps = 0
-        self._path: list[tuple[float, float]] = [(self._x, self._y)]
+        self.game = GameSpec(
+            speed=self.speed, axle_length=self.axle_length, dt=self.dt,
+            field_size=self.field_size, target_x=self.target[0], target_y=self.target[1],
+            pit_x=self.pit[0], pit_y=self.pit[1], capture_radius=self.capture_radius,
+            has_pit=self.pit_radius is not None,
+            pit_radius=0.0 if self.pit_radius is None else self.pit_radius,
+            max_steps=self.max_steps, steering_limit=self.steering_limit,
+        )  # fmt: skip
+        # The robot's (x, y, theta), moved in place by the compiled dynamics.
+        self.pose_array = np.array(self.start, dtype=np.float64)
+        self.steps_taken = 0  # steps since the last reset
+        self._path: list[tuple[float, float]] = [self.start[:2]]
+
+    # The arguments the compiled dynamics hold in ``game``: fixed once it is made.
+    _FIXED = frozenset(
+        {"speed", "axle_length", "dt", "field_size", "target", "pit", "capture_radius",
+         "pit_radius", "max_steps", "steering_limit"}
+    )  # fmt: skip
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._FIXED and "game" in self.__dict__:
+            raise AttributeError(
+                f"{name} is fixed when the game is made (its compiled dynamics hold it): make a "
+                f"new ReachAvoidEnv({name}=...)"
+            )
+        super().__setattr__(name, value)
 
     #: The id it is registered under (for remaking it from a saved model).
     registry_id = REACH_AVOID_ID
@@ -266,7 +377,8 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     @property
     def pose(self) -> tuple[float, float, float]:
         """The robot's current (x, y, theta), theta in (-pi, pi]."""
-        return self._x, self._y, self._theta
+        x, y, theta = self.pose_array.tolist()
+        return x, y, theta
 
     @property
     def path(self) -> FloatArray:
@@ -275,24 +387,19 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
 
     def distances(self) -> tuple[float, float]:
         """(d_AT, d_AP): the distances from the robot to the target and to the pit."""
-        return (
-            math.hypot(self.target[0] - self._x, self.target[1] - self._y),
-            math.hypot(self.pit[0] - self._x, self.pit[1] - self._y),
-        )
+        d_target, d_pit = game_distances(self.game, self.pose_array)
+        return d_target, d_pit
 
-    def _observation(self, d_target: float | None = None) -> FloatArray:
-        bearing_pit = math.atan2(self.pit[1] - self._y, self.pit[0] - self._x)
-        bearing_target = math.atan2(self.target[1] - self._y, self.target[0] - self._x)
-        if d_target is None:
-            d_target, _ = self.distances()
-        return np.array(
-            [
-                wrap_angle(bearing_pit - self._theta),
-                wrap_angle(bearing_target - self._theta),
-                d_target,
-            ],
-            dtype=np.float64,
-        )
+    def append_path(self, positions: FloatArray) -> None:
+        """Add positions (rows of x, y) visited by steps run outside :meth:`step` (the compiled
+        training episode) to :attr:`path`."""
+        self._path.extend((x, y) for x, y in positions.tolist())
+
+    def _observation(self) -> FloatArray:
+        obs = np.empty(3, dtype=np.float64)
+        d_target, _ = self.distances()
+        game_observe(self.game, self.pose_array, d_target, obs)
+        return obs
 
     def _info(self, distances: tuple[float, float] | None = None) -> dict[str, Any]:
         d_target, d_pit = self.distances() if distances is None else distances
@@ -300,7 +407,7 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             "pose": np.array(self.pose),
             "d_target": d_target,
             "d_pit": d_pit,
-            "reached_target": d_target < self.capture_radius,
+            "reached_target": bool(d_target < self.capture_radius),
             "in_pit": self.pit_radius is not None and d_pit < self.pit_radius,
         }
 
@@ -327,13 +434,14 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     ) -> tuple[FloatArray, dict[str, Any]]:
         super().reset(seed=seed)
         if options and "pose" in options:
-            self._x, self._y, self._theta = self._pose("options['pose']", options["pose"])
+            pose = self._pose("options['pose']", options["pose"])
         elif self.random_start:
-            self._x, self._y, self._theta = self._random_pose()
+            pose = self._random_pose()
         else:
-            self._x, self._y, self._theta = self.start
-        self._steps = 0
-        self._path = [(self._x, self._y)]
+            pose = self.start
+        self.pose_array[:] = pose
+        self.steps_taken = 0
+        self._path = [pose[:2]]
         return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[FloatArray, FloatArray, bool, bool, dict[str, Any]]:
@@ -344,23 +452,15 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         if not math.isfinite(steer):
             raise ValueError(f"action must be finite, got {steer}")
         steer = min(max(steer, -self.steering_limit), self.steering_limit)
-
-        d_target, d_pit = self.distances()
-        x, y, theta = arc_step(
-            self._x, self._y, self._theta, steer, self.speed, self.axle_length, self.dt
-        )
-        self._x = min(max(x, 0.0), self.field_size)
-        self._y = min(max(y, 0.0), self.field_size)
-        self._theta = wrap_angle(theta)
-        self._steps += 1
-        self._path.append((self._x, self._y))
-
-        new_target, new_pit = self.distances()
-        reward = np.array([d_target - new_target, new_pit - d_pit], dtype=np.float64)
-        info = self._info((new_target, new_pit))
-        terminated = bool(info["reached_target"] or info["in_pit"])
-        truncated = not terminated and self._steps >= self.max_steps
-        return self._observation(new_target), reward, terminated, truncated, info
+        obs = np.empty(3, dtype=np.float64)
+        reward = np.empty(2, dtype=np.float64)
+        distances = game_move(self.game, self.pose_array, steer, obs, reward)
+        self.steps_taken += 1
+        x, y, _ = self.pose_array.tolist()
+        self._path.append((x, y))
+        terminated = bool(game_ends(self.game, *distances))
+        truncated = not terminated and self.steps_taken >= self.max_steps
+        return obs, reward, terminated, truncated, self._info(distances)
 
     def render(self) -> Any:
         if self.render_mode != "rgb_array":
