@@ -239,6 +239,47 @@ def _drive(stage, xs, rs, state, paths):
             select_actions(rules, q, firing, n_next, params, state.draws, scratch)
 
 
+def episode_side_by_side(H: int, warm: int, epochs: int, repeats: int) -> tuple[float, float]:
+    """Env steps/s of the game's compiled episode and of the Python loop, after ``warm``
+    epochs: two agents of the same seed (so the same trajectories, bit for bit), measured in
+    turns so that both see the machine alike. Returns (compiled, python) medians."""
+    agents = {}
+    for compiled in (True, False):
+        agent = game_agent(H=H)
+        agent.compiled_episodes = compiled
+        agent.learn(1 + warm)
+        agents[compiled] = agent
+    rates: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(repeats):
+        for compiled, agent in agents.items():
+            history = agent.learn(epochs)
+            rates[compiled].append(sum(history.steps) / sum(history.seconds))
+    return median(rates[True]), median(rates[False])
+
+
+def print_episode_table(warm: int, epochs: int, repeats: int) -> None:
+    print(f"## The game's compiled episode against the Python loop (env steps/s after {warm} "
+          "epochs, median, same run)")  # fmt: skip
+    print(f"{'setting':10s} {'compiled':>10s} {'Python':>10s} {'ratio':>7s}")
+    for H in (3, 9):
+        compiled, python = episode_side_by_side(H, warm, epochs, repeats)
+        print(f"{'H = ' + str(H):10s} {compiled:10,.0f} {python:10,.0f} {compiled / python:6.2f}x")
+    print()
+
+
+def full_runs() -> None:
+    """Time a whole default run twice: the compiled episode, then the Python loop (the same
+    run, bit for bit). The sets fill up over training, so early epochs are cheaper than the
+    run's average."""
+    for loop in ("compiled episode", "Python loop"):
+        full = game_agent()
+        full.compiled_episodes = loop == "compiled episode"
+        history = full.learn()
+        seconds, steps = sum(history.seconds), sum(history.steps)
+        print(f"measured full run, {loop + ':':17s} {seconds:6.1f} s, {steps:,} steps, "
+              f"{steps / seconds:,.0f} env steps/s")  # fmt: skip
+
+
 def compile_seconds() -> tuple[float, float]:
     """Seconds to import mofql and run one short epoch: with an empty numba cache, then warm."""
     code = (
@@ -264,6 +305,12 @@ def main() -> None:
         help="only the table of 2 to 6 objectives (both presets)",
     )
     parser.add_argument(
+        "--episode",
+        action="store_true",
+        help="only the compiled episode against the Python loop, at H = 3 and 9 (with "
+        "--full-run: and a whole default run of each)",
+    )
+    parser.add_argument(
         "--full-run",
         action="store_true",
         help="also time a whole default training run (2000 epochs, a few minutes)",
@@ -273,6 +320,11 @@ def main() -> None:
     epochs = 4 if args.quick else 10
     if args.objectives:
         objective_scaling(2000 if args.quick else 10_000, repeats)
+        return
+    if args.episode:
+        print_episode_table(30 if args.quick else WARM_EPOCHS, epochs, repeats)
+        if args.full_run:
+            full_runs()
         return
 
     print(f"mofql {mofql.__version__}, numpy {np.__version__}, Python {platform.python_version()}")
@@ -301,13 +353,10 @@ def main() -> None:
     print(f"2000-epoch run at the later rate:  {PAPER_EPOCHS * 436 / fast:10.0f} s "
           f"(872k steps; {steps_per_epoch:.0f} steps per epoch measured)")  # fmt: skip
     if args.full_run:
-        # The sets fill up over training, so early epochs are cheaper than the run's average.
-        full = game_agent()
-        history = full.learn()
-        seconds, steps = sum(history.seconds), sum(history.steps)
-        print(f"measured full run:  {seconds:10.0f} s, {steps:,} steps, "
-              f"{steps / seconds:,.0f} env steps/s (first epoch compiles)")  # fmt: skip
+        full_runs()
     print()
+
+    print_episode_table(30 if args.quick else WARM_EPOCHS, epochs, repeats)
 
     print("## Cost per step by phase (microseconds, median)")
     split, shares = phase_split(agent, 400 if args.quick else 1500, repeats)

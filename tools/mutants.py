@@ -38,6 +38,7 @@ TESTS = [
     "tests/test_plain_step.py",
     "tests/test_front_targets.py",
     "tests/test_budgets_and_readout.py",
+    "tests/test_episode.py",
 ]
 
 # (file, original text, mutated text, what the mistake is, known equivalent?)
@@ -282,9 +283,30 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/base.py",
-        "                    done = bool(terminated or truncated) or steps_run == limit",
-        "                    done = bool(terminated or truncated)",
-        "a step budget does not cut the last episode",
+        "            done = bool(terminated or truncated) or steps_run == limit",
+        "            done = bool(terminated or truncated)",
+        "a step budget does not cut the last episode (the Python loop)",
+        False,
+    ),
+    (
+        "agents/episode.py",
+        "        done = terminated or truncated or steps == limit",
+        "        done = terminated or truncated",
+        "a step budget does not cut the last episode (the compiled game episode)",
+        False,
+    ),
+    (
+        "agents/episode.py",
+        "        truncated = not terminated and game_steps >= game.max_steps",
+        "        truncated = not terminated and game_steps > game.max_steps",
+        "the compiled game episode runs one step past the game's time limit",
+        False,
+    ),
+    (
+        "agents/episode.py",
+        "                disc[k] += discount * reward[k]",
+        "                disc[k] += gamma * reward[k]",
+        "the compiled episode's discounted return discounts every step by gamma once",
         False,
     ),
 ]

@@ -119,11 +119,16 @@ class FuzzyAgent:
 
     Sets up the rule base from the observation space and the action set from the action space,
     seeds everything from one seed, and runs episodes: Python steps the environment, and one
-    compiled call per step does the learning (see :mod:`mofql.agents.step`).
+    compiled call per step does the learning (see :mod:`mofql.agents.step`); on the built-in
+    game MOFQL runs the whole episode compiled instead (:mod:`mofql.agents.episode`).
     """
 
     kind: ClassVar[str] = ""
     config: Any
+    #: Run training episodes in one compiled loop where the agent has one for the environment
+    #: (MOFQL on the built-in game, :mod:`mofql.agents.episode`); the same results as the
+    #: Python loop, bit for bit. Set False to time or test the Python loop.
+    compiled_episodes: bool = True
 
     def __init__(
         self,
@@ -293,8 +298,8 @@ class FuzzyAgent:
                 bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env
         n_inputs = self.rule_base.n_inputs
-        gamma = float(self.config.gamma)
         out = np.zeros(self.action_values.shape[1])
+        compiled = self._compiled_episode() if self.compiled_episodes else None
         used = 0  # episodes or steps of this call's budget
         k = 0
         try:
@@ -311,32 +316,10 @@ class FuzzyAgent:
                     self._env_seeded = True
                 self._begin(observation_vector(obs, n_inputs), out)
                 limit = budget - used if by_steps else -1
-                steps_run = 0
-                ret = disc = None
-                discount = 1.0
-                while True:
-                    obs, reward, terminated, truncated, _ = env.step(
-                        env_action(out, env.action_space, self.discrete)
-                    )
-                    r = np.asarray(reward, dtype=np.float64).reshape(-1)
-                    if ret is None or disc is None:
-                        ret = r.copy()
-                        disc = r.copy()  # discount 1 at the first step
-                    else:
-                        ret += r
-                        disc += discount * r
-                    discount *= gamma
-                    steps_run += 1
-                    done = bool(terminated or truncated) or steps_run == limit
-                    self._step(
-                        observation_vector(obs, n_inputs),
-                        self._learning_reward(r),
-                        bool(terminated),
-                        done,
-                        out,
-                    )
-                    if done:
-                        break
+                if compiled is not None:
+                    steps_run, ret, disc = compiled(limit)
+                else:
+                    steps_run, ret, disc = self._python_episode(out, limit)
                 seconds = time.perf_counter() - t0
                 history.epoch.append(epoch)
                 history.steps.append(steps_run)
@@ -366,6 +349,45 @@ class FuzzyAgent:
             if bar is not None:
                 bar.close()
         return history
+
+    def _python_episode(self, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
+        """Run the episode begun by ``_begin`` (its first action in ``out``) through the env's
+        Python ``step``, learning at every step, until it ends or ``limit`` steps are run (-1:
+        no limit). Returns the steps run and the undiscounted and discounted returns."""
+        env = self.env
+        n_inputs = self.rule_base.n_inputs
+        gamma = float(self.config.gamma)
+        steps_run = 0
+        ret = disc = None
+        discount = 1.0
+        while True:
+            obs, reward, terminated, truncated, _ = env.step(
+                env_action(out, env.action_space, self.discrete)
+            )
+            r = np.asarray(reward, dtype=np.float64).reshape(-1)
+            if ret is None or disc is None:
+                ret = r.copy()
+                disc = r.copy()  # discount 1 at the first step
+            else:
+                ret += r
+                disc += discount * r
+            discount *= gamma
+            steps_run += 1
+            done = bool(terminated or truncated) or steps_run == limit
+            self._step(
+                observation_vector(obs, n_inputs),
+                self._learning_reward(r),
+                bool(terminated),
+                done,
+                out,
+            )
+            if done:
+                return steps_run, ret, disc
+
+    def _compiled_episode(self) -> Callable[[int], tuple[int, FloatArray, FloatArray]] | None:
+        """A function that runs an episode as :meth:`_python_episode` does, in compiled code,
+        where the agent has one for its environment (None: the Python loop)."""
+        return None
 
     # ---- persistence --------------------------------------------------------------------
 

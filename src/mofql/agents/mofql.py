@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,9 +11,11 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points, as_vector
+from mofql.agents import episode
 from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
+from mofql.agents.episode import compiled_game
 from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
@@ -160,6 +162,7 @@ class MOFQL(FuzzyAgent):
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
+        self._out = out
         # Made once per episode: the step reads the epoch's alpha from it.
         self._state = new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
@@ -168,7 +171,35 @@ class MOFQL(FuzzyAgent):
         kernels.mofql_begin(x, self._state)
 
     def _kernels_pending(self) -> bool:
+        if self.compiled_episodes and compiled_game(self.env) is not None:
+            return kernels.not_yet_compiled(episode.mofql_game_episode)
         return kernels.not_yet_compiled(kernels.mofql_step)
+
+    def _compiled_episode(self) -> Callable[[int], tuple[int, FloatArray, FloatArray]] | None:
+        game = compiled_game(self.env)
+        cls = type(self)
+        if game is None or any(
+            getattr(cls, hook) is not getattr(MOFQL, hook)
+            for hook in ("_begin", "_step", "_learning_reward")
+        ):
+            return None  # a subclass with a step of its own keeps the Python loop
+
+        def run(limit: int) -> tuple[int, FloatArray, FloatArray]:
+            tally = episode.new_tally(game, limit, self._draws_per_step)
+            while True:
+                status, rows = episode.mofql_game_episode(
+                    game.game, game.pose_array, self._state, tally
+                )
+                game.append_path(tally.path[:rows])
+                game.steps_taken = int(tally.counters[episode.GAME_STEPS])
+                if status == episode.NEEDS_DRAWS:
+                    self._ensure_uniforms()
+                elif status == episode.BAD_ACTION:
+                    raise ValueError(f"action must be finite, got {float(self._out[0])}")
+                else:
+                    return int(tally.counters[episode.STEPS]), tally.ret, tally.disc
+
+        return run
 
     def _step(
         self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray

@@ -4,8 +4,9 @@ fixed fuzzy policy.
 One call per environment step: the kernel fires the rules at the new state, computes the global
 Q-functions there, updates the rules that fired at the previous state, and (unless the episode
 is over) chooses the rules' actions at the new state and writes the controller's output (2).
-Python only steps the environment in between. Each step takes the transition and one
-:class:`~mofql.agents.state.StepState`, whose bundles (:mod:`mofql.agents.state`) name
+Python only steps the environment in between (on the built-in game, the compiled episode of
+:mod:`mofql.agents.episode` calls the step in a loop instead). Each step takes the transition
+and one :class:`~mofql.agents.state.StepState`, whose bundles (:mod:`mofql.agents.state`) name
 everything the step reads and writes.
 """
 
