@@ -11,8 +11,9 @@ run twice, once with ``mofql sweep --workers N`` (local processes) and once with
 here. Both start with the numba
 cache warm (a first, discarded run of one epoch compiles it), so the figures are the runs'.
 The projection divides the grid's env steps (summed from the archived results in
-docs/reproduction/results, which the current code reproduces step for step) by the sample's
-env steps per wall second. Dask's extra (``pip install '.[dask]'``) is needed for the second
+docs/reproduction/results; today's code makes runs of the same distribution, steps included,
+though no longer the same runs: docs/reproduction/NOTES.md) by the sample's env steps per wall
+second. Dask's extra (``pip install '.[dask]'``) is needed for the second
 half. Nothing here asserts a time: it prints.
 """
 
