@@ -18,7 +18,7 @@ from mofql._validation import FloatArray, as_float_array, as_real
 __all__ = ["normalize_hypervolumes", "softmax"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normalize_hypervolumes_kernel(hvs: FloatArray, out: FloatArray) -> None:
     """(19): c_i = (HV_i + 2|min HV| + 0.01) / sum_k (HV_k + 2|min HV| + 0.01)."""
     shift = 2.0 * abs(hvs.min()) + 0.01
@@ -30,7 +30,7 @@ def normalize_hypervolumes_kernel(hvs: FloatArray, out: FloatArray) -> None:
         out[i] /= total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def softmax_kernel(scores: FloatArray, tau: float, out: FloatArray) -> None:
     """(18): Pr(a_i) = exp(tau c_i) / sum_k exp(tau c_k), computed without overflow."""
     top = (tau * scores).max()

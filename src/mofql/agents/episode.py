@@ -71,7 +71,7 @@ def new_tally(game: ReachAvoidEnv, limit: int, draws_per_step: int) -> Any:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mofql_game_episode(game: Any, pose: Any, state: Any, tally: Any) -> tuple[int, int]:
     """Run MOFQL on the game from the current ``pose`` (the episode begun by
     :func:`~mofql.agents.step.mofql_begin`) until the episode ends, its step budget is spent,

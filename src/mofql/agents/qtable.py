@@ -23,7 +23,7 @@ from mofql.pareto.nd import nondominated_mask, set_add
 from mofql.pareto.workspace import new_workspace
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rule_union(q, rule, union, owner):
     """Stack q(rule, a) for every action a (action-major) into ``union``, each row's action into
     ``owner``; return the row count."""
@@ -37,7 +37,7 @@ def rule_union(q, rule, union, owner):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rule_global_set_2d(q, rule):
     """G*_l of (20) with two objectives: the rule's non-dominated union sorted by ascending
     objective 1, computed by :func:`~mofql.pareto.front2d.global_front_2d` as in the learning
@@ -52,7 +52,7 @@ def rule_global_set_2d(q, rule):
     return front, rows.tag[:k].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rule_global_set_nd(q, rule, union, owner):
     """G*_l of (20) beyond two objectives, in the union's order (``union`` and ``owner`` are
     buffers for it), and the action owning each vector. Returns new arrays."""
@@ -61,12 +61,12 @@ def rule_global_set_nd(q, rule, union, owner):
     return union[:c][mask], owner[:c][mask]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rule_global_set_2d(rules, q, rule, union, owner):
     return rule_global_set_2d(q, rule)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rule_global_set_nd(rules, q, rule, union, owner):
     return rule_global_set_nd(q, rule, union, owner)
 
@@ -87,7 +87,7 @@ def global_set(q: Any, rule: int, union: Any, owner: Any) -> Any:
     return rule_global_set_nd(q, rule, union, owner)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _global_q_star_2d(rules, q, index, strength, count, params, scratch):
     q_star = scratch.q_star
     q_star[:, :] = 0.0
@@ -109,7 +109,7 @@ def _global_q_star_2d(rules, q, index, strength, count, params, scratch):
             q_star[j, 1] += strength[e] * fy[chosen[j]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _global_q_star_nd(rules, q, index, strength, count, params, scratch):
     q_star = scratch.q_star
     q_star[:, :] = 0.0
@@ -137,7 +137,7 @@ TARGETS_FRONT = 1
 TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def front_targets(rules, q, index, strength, count, k_max, scratch):
     """The successor's whole front as the targets' Q-parts, into ``scratch.q_star``; returns
     how many rows it wrote.

@@ -155,7 +155,7 @@ def by_rules(name: str, choose: Callable[[StepRules], Any]) -> Callable[..., Any
 
     # Not strict: the chosen function itself is the implementation (its own parameter names,
     # not the stub's *args), so no wrapper is compiled around it.
-    @overload(kernel, strict=False)
+    @overload(kernel, strict=False, jit_options={"error_model": "numpy"})
     def _chosen(rules: Any, *args: Any) -> Any:
         if not isinstance(rules, StepRulesType):
             return None

@@ -42,7 +42,7 @@ FQL_EPSILON = 1
 FQL_SELECTION_RULES = {"softmax": FQL_SOFTMAX, "epsilon-greedy": FQL_EPSILON}
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def next_uniform(draws):
     """The next draw of the agent's uniform stream (filled from its numpy Generator)."""
     u = draws.uniforms[draws.position[0]]
@@ -50,7 +50,7 @@ def next_uniform(draws):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_index(probs, n, draws):
     """Draw an index from the first ``n`` probabilities."""
     u = next_uniform(draws)
@@ -62,7 +62,7 @@ def sample_index(probs, n, draws):
     return n - 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def argmax_random_tie(values, n, draws):
     """Index of the largest of the first ``n`` values, uniform among ties."""
     best = values[0]
@@ -82,7 +82,7 @@ def argmax_random_tie(values, n, draws):
     return n - 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def epsilon_greedy(scores, n, epsilon, draws):
     """A uniform action with probability ``epsilon``, else the best score (ties uniform)."""
     if next_uniform(draws) < epsilon:
@@ -90,7 +90,7 @@ def epsilon_greedy(scores, n, epsilon, draws):
     return argmax_random_tie(scores, n, draws)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def selection_ref(sets, counts, rule, ref, lo, hi):
     """ref_l = lo - 0.1 (hi - lo) over the union of the rule's Q-sets (docs/paper-notes.md)."""
     n_obj = sets.shape[3]
@@ -113,13 +113,13 @@ def selection_ref(sets, counts, rule, ref, lo, hi):
         ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hypervolume_scores_2d(rules, sets, counts, rule, ref, scores):
     for a in range(counts.shape[1]):
         scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hypervolume_scores_nd(rules, sets, counts, rule, ref, scores):
     for a in range(counts.shape[1]):
         scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
@@ -133,7 +133,7 @@ hypervolume_scores = by_rules(
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cardinalities(union, owner, c, n_actions, out):
     """How many of each action's vectors lie in ND of the union (as a set), into ``out``."""
     for a in range(n_actions):
@@ -159,13 +159,13 @@ def cardinalities(union, owner, c, n_actions, out):
             out[owner[i]] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rule_cardinalities(rules, q, rule, union, owner, n_actions, out):
     c = rule_union(q, rule, union, owner)
     cardinalities(union, owner, c, n_actions, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _not_run(rules, *args):
     """The stand-in for a rule's kernel in a step whose rules never call it."""
     return 0
@@ -179,7 +179,7 @@ rule_cardinalities = by_rules(
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def draw_direction(params, draws, scratch):
     """The direction-greedy selector's direction for an episode: a uniform angle in [0, pi/2]
     with two objectives, a uniform point of the simplex (normalised exponentials) beyond."""
@@ -196,7 +196,7 @@ def draw_direction(params, draws, scratch):
         weight[0, d] /= total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _direction_choice(rules, q, rule, scratch, draws):
     """The action owning the vector of G*_l chosen for the episode's direction by (21); among
     actions whose sets hold that very vector, a uniform one."""
@@ -230,7 +230,7 @@ direction_choice = by_rules(
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def select_actions(rules, q, firing, count, params, draws, scratch):
     """Choose an action for each of the first ``count`` rules of ``firing.index``, into
     ``firing.choice``, by the selection rule ``rules.selector`` (a code of
@@ -284,7 +284,7 @@ def select_actions(rules, q, firing, count, params, draws, scratch):
         choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fql_select(q, firing, count, params, draws, probs):
     """FQL: softmax (4) or epsilon-greedy (5) over each fired rule's q-values."""
     n_act = q.shape[1]

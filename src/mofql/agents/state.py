@@ -118,7 +118,7 @@ structref.define_proxy(
 )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_step_state(grid, q, params, firing, draws, scratch, out, rules):
     """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
     return StepState(grid, q, params, firing, draws, scratch, out, rules)

@@ -27,7 +27,7 @@ def not_yet_compiled(kernel: object) -> bool:
     return not getattr(kernel, "signatures", True)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def controller_output(strength, count, choice, action_values, discrete, out):
     """The FLC output (2) of the fired rules' chosen actions, or their vote for a discrete
     action space (the action index goes to ``out[0]``)."""
@@ -37,7 +37,7 @@ def controller_output(strength, count, choice, action_values, discrete, out):
         blend(strength, count, choice, action_values, out)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def policy_output(x, grid, rule_actions, action_values, discrete, index, strength, out):
     """A deterministic fuzzy policy: fire at ``x`` and apply each rule's fixed action."""
     count = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, index, strength)
@@ -45,7 +45,7 @@ def policy_output(x, grid, rule_actions, action_values, discrete, index, strengt
     controller_output(strength, count, choice, action_values, discrete, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def advance(firing, n_next):
     """The next state's rules become the current ones."""
     firing.count[0] = n_next
@@ -59,7 +59,7 @@ def advance(firing, n_next):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _angle_targets(rules, q, firing, n_next, terminated, params, scratch):
     """The H global Q-functions (22) at the next state (all 0 past a terminal one)."""
     if terminated:
@@ -69,7 +69,7 @@ def _angle_targets(rules, q, firing, n_next, terminated, params, scratch):
     return scratch.q_star.shape[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _front_targets(rules, q, firing, n_next, terminated, params, scratch):
     """The next state's whole front, cut to K_max (past a terminal one: the one target
     r + gamma 0)."""
@@ -88,7 +88,7 @@ next_targets = by_rules(
 )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def fire_start(grid, firing, x):
     """Fire the rules at an episode's first state ``x`` as the current ones; their count."""
     n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
@@ -97,7 +97,7 @@ def fire_start(grid, firing, x):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mofql_begin(x, state):
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     firing = state.firing
@@ -111,7 +111,7 @@ def mofql_begin(x, state):
                       state.out)  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mofql_step(x_next, reward, terminated, done, state):
     """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``.
 
@@ -148,7 +148,7 @@ def mofql_step(x_next, reward, terminated, done, state):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fql_begin(x, state):
     """Start an FQL episode at state ``x``."""
     firing = state.firing
@@ -159,7 +159,7 @@ def fql_begin(x, state):
                       state.out)  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fql_step(x_next, reward, terminated, done, state):
     """One FQL step: TD (9) with Q_t (7) and Q*_t (8), update (10)."""
     grid = state.grid

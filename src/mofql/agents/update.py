@@ -50,7 +50,7 @@ PATH_GROUPED = 1  # the candidates came sorted, in groups: grouped pruning
 PATH_MERGED = 2  # the clusters overlap: the H sorted runs were merged
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def sorted_targets_xy(reward, gamma, q_star, targets):
     """The TD targets r + gamma Q*_j into ``targets.x``, ``targets.y``, and ``targets.tag``
     ordering them by ascending objective 1 (an insertion sort: H is small)."""
@@ -67,7 +67,7 @@ def sorted_targets_xy(reward, gamma, q_star, targets):
         order[t] = j
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def row_candidates_xy(q, c, reward, gamma, step, q_star, work):
     """The row-wise TD candidates of a sorted 2-D set ``q[:c]``, into ``ws.cand(work)``.
 
@@ -122,7 +122,7 @@ def row_candidates_xy(q, c, reward, gamma, step, q_star, work):
     return m, False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def candidates_front_xy(work, m, in_order, n_runs):
     """ND of the candidates written by :func:`row_candidates_xy`, into ``ws.front(work)``.
 
@@ -136,7 +136,7 @@ def candidates_front_xy(work, m, in_order, n_runs):
     return sorted_front_xy(work, m, n_runs)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
     """The edges of the row-wise candidates' clusters, when pruning them is the update.
 
@@ -221,7 +221,7 @@ def cluster_edges_xy(q, c, reward, gamma, step, q_star, k_max, work):
     return m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work, front):
     """Stage 1 of the fast path: the update's front before pruning, in ``front`` (the
     workspace's :func:`~mofql.pareto.workspace.front` view).
@@ -237,7 +237,7 @@ def row_front_2d(q, c, reward, gamma, step, q_star, k_max, work, front):
     return k, (PATH_GROUPED if in_order else PATH_MERGED)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def prune_row_front_2d(k, path, k_max, work, front):
     """Stage 2: prune the front of :func:`row_front_2d` to ``k_max`` by crowding distance; the
     kept rows are linked by ``ws.prune(work).nxt`` from row 0. Returns their count."""
@@ -246,7 +246,7 @@ def prune_row_front_2d(k, path, k_max, work, front):
     return prune_xy(front.x, front.y, k, k_max, work)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def store_kept_2d(q, kept, front, nxt):
     """Stage 3: write the ``kept`` rows of ``front`` linked by ``nxt`` from row 0 into the set
     ``q`` (rows [0, kept))."""
@@ -259,7 +259,7 @@ def store_kept_2d(q, kept, front, nxt):
         i = nxt[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     """The TD candidates of the set ``q[:c]`` by the pairing rule ``pairing`` (a code of
     :data:`PAIRING_RULES`), target by target, into ``candidates``; returns their count."""
@@ -303,14 +303,14 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _keep_crowding_2d(rules, front, k_max):
     keep = np.empty(front.shape[0], dtype=np.bool_)
     prune_sorted_2d(front, front.shape[0], k_max, keep)
     return keep
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _keep_crowding_nd(rules, front, k_max):
     return prune_mask(front, k_max)
 
@@ -323,14 +323,14 @@ keep_mask = by_rules(
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _candidates_front_2d(rules, candidates, m):
     index = np.empty(m, dtype=np.int64)
     k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
     return candidates[index[:k]]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _candidates_front_nd(rules, candidates, m):
     pts = candidates[:m]
     return pts[nondominated_mask(pts)]
@@ -344,7 +344,7 @@ candidates_front = by_rules(
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nd_pruned(rules, points, m, k_max):
     """ND of the first ``m`` rows of ``points`` cut to ``k_max`` by the rules' pruning (sorted
     by objective 1 with two objectives, in the input's order beyond): new arrays."""
@@ -352,7 +352,7 @@ def nd_pruned(rules, points, m, k_max):
     return front[keep_mask(rules, front, k_max)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work):
     """The fast path (two objectives, row pairing, crowding pruning); returns the kept count.
     The views are taken once per update (each take costs reference-count updates)."""
@@ -363,7 +363,7 @@ def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work)
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _update_general(rules, s, c, reward, step, q_star, params, candidates, work):
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
@@ -384,7 +384,7 @@ def _update_path(rules: StepRules) -> object:
 update_set = by_rules("update_set", _update_path)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update_rule(rules, q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
     to K_max (``q`` a :class:`~mofql.agents.state.QTable`), by the ``rules``'s pairing and

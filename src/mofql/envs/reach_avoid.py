@@ -52,7 +52,7 @@ GameSpec = namedtuple(
 )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap(angle: float) -> float:
     """:func:`wrap_angle` for compiled code, bit for bit: the remainder by ``fmod`` (exact)
     moved into (-pi, pi] by one exact addition of 2 pi (Sterbenz), as ``math.remainder``
@@ -65,7 +65,7 @@ def wrap(angle: float) -> float:
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def arc_step(
     x: float, y: float, theta: float, steer: float, speed: float, axle: float, dt: float
 ) -> tuple[float, float, float]:
@@ -85,7 +85,7 @@ def arc_step(
     return x + chord * math.cos(mid), y + chord * math.sin(mid), theta + 2.0 * h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _length(dx: float, dy: float) -> float:
     # IEEE products, sum and square root, with no call into the platform's libm (whose hypot
     # differs between systems): the same bits on every machine. Within 1 ulp or so of the
@@ -93,7 +93,7 @@ def _length(dx: float, dy: float) -> float:
     return math.sqrt(dx * dx + dy * dy)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def game_distances(game: Any, pose: Any) -> tuple[float, float]:
     """(d_AT, d_AP) at ``pose`` (x, y, theta)."""
     x = pose[0]
@@ -101,7 +101,7 @@ def game_distances(game: Any, pose: Any) -> tuple[float, float]:
     return _length(game.target_x - x, game.target_y - y), _length(game.pit_x - x, game.pit_y - y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def game_observe(game: Any, pose: Any, d_target: float, obs: Any) -> None:
     """The observation (12) at ``pose``, whose distance to the target is ``d_target``."""
     x = pose[0]
@@ -112,7 +112,7 @@ def game_observe(game: Any, pose: Any, d_target: float, obs: Any) -> None:
     obs[2] = d_target
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def game_move(game: Any, pose: Any, steer: float, obs: Any, reward: Any) -> tuple[float, float]:
     """One step of the game with the steering angle ``steer`` (already clipped): ``pose``
     moves in place, the new observation goes to ``obs`` and the reward vector (13) to
@@ -130,7 +130,7 @@ def game_move(game: Any, pose: Any, steer: float, obs: Any, reward: Any) -> tupl
     return new_target, new_pit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def game_ends(game: Any, d_target: float, d_pit: float) -> bool:
     """Whether the episode terminates at these distances (target reached or, if the pit ends
     episodes, fallen in)."""

@@ -22,7 +22,7 @@ CRISP = 1
 RuleGrid = namedtuple("RuleGrid", ["centres", "offsets", "kinds", "strides"])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fire(x, centres, offsets, kinds, strides, out_index, out_strength):
     """Sparse firing of (3): write the fired rules' indices and strengths, return their count.
 
@@ -87,7 +87,7 @@ def fire(x, centres, offsets, kinds, strides, out_index, out_strength):
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def blend(strength, count, rows, table, out):
     """Takagi-Sugeno output (2): out = sum over the ``count`` fired rules of Phi_e * table[rows[e]]
     (``rows[e]`` the fired rule itself for per-rule consequents, or its chosen action)."""
@@ -99,7 +99,7 @@ def blend(strength, count, rows, table, out):
             out[k] += strength[e] * table[rows[e], k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def vote(strength, count, actions, n_actions):
     """Discrete output: the action of largest total firing strength over the ``count`` fired
     rules (``actions[e]`` the action of fired rule e), lowest index on ties."""

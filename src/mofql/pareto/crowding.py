@@ -12,7 +12,7 @@ from numba import njit
 PRUNE_BLOCK = 16  # rows per block of the pruning's two-level minimum
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _crowding_terms(points, k, order, contrib):
     """Objective k's crowding terms into ``contrib[:, k]``, ``order`` sorting that objective."""
     m = points.shape[0]
@@ -27,7 +27,7 @@ def _crowding_terms(points, k, order, contrib):
         contrib[order[t], k] = (points[order[t + 1], k] - points[order[t - 1], k]) / spread
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _crowding_contributions(points):
     """Per-objective crowding terms, shape (m, n); the distance is their sum over objectives."""
     m, n = points.shape
@@ -39,7 +39,7 @@ def _crowding_contributions(points):
     return contrib
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sum_row(contrib, i):
     total = 0.0
     for k in range(contrib.shape[1]):
@@ -47,7 +47,7 @@ def _sum_row(contrib, i):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def crowding_distance(points):
     """NSGA-II crowding distance of every row (docs/paper-notes.md, Conventions)."""
     contrib = _crowding_contributions(points)
@@ -58,7 +58,7 @@ def crowding_distance(points):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def prune_mask(points, k_max):
     """Rows kept when the most crowded row is removed until ``k_max`` remain.
 
@@ -167,13 +167,13 @@ def prune_mask(points, k_max):
     return alive
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def pick_later(b0, i0, b1, i1):
     take = (b1 < b0) | ((b1 == b0) & (i1 > i0))
     return (b1 if take else b0), (i1 if take else i0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def argmin_last(v, lo, hi):
     """The smallest of v[lo:hi] and its last index, in four independent branch-free chains."""
     b0 = np.inf
@@ -215,7 +215,7 @@ def argmin_last(v, lo, hi):
 
 
 # Not inlined: inlining it at its call sites took 4 s more to compile for no measurable speed.
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rescan_block(dist, block_d, block_i, block, m):
     lo = block * PRUNE_BLOCK
     best, at = argmin_last(dist, lo, min(lo + PRUNE_BLOCK, m))

@@ -21,7 +21,7 @@ ANGLE_TIE = 1e-12
 ANGLE_MARGIN = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _normalise(points):
     """Scale each objective to [0, 1] by its own min and max (no spread maps to 0)."""
     m, n = points.shape
@@ -42,7 +42,7 @@ def _normalise(points):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def choose_by_angle(points, angles):
     """For each angle, the index of the row whose normalised angle is nearest (21).
 
@@ -67,7 +67,7 @@ def choose_by_angle(points, angles):
     return chosen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _nearest(gaps, norm):
     """The row of smallest gap; gaps within ANGLE_TIE of the smallest tie, and ties go to the
     larger norm, then to the lower index."""
@@ -79,7 +79,7 @@ def _nearest(gaps, norm):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def choose_by_weights(points, weights):
     """For each weight vector, the index of the row of largest cosine similarity.
 
@@ -150,7 +150,7 @@ def choose_by_weights(points, weights):
     return chosen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def choose_by_weighted_sum(points, angles, weights):
     """For each weight vector, the index of the row of largest weighted sum, the rows scaled per
     objective by their own min and max as in :func:`choose_by_angle`. Sums within ANGLE_TIE of

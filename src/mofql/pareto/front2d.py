@@ -21,7 +21,7 @@ from mofql.pareto import workspace as ws
 from mofql.pareto.directions import ANGLE_MARGIN, ANGLE_TIE, QUARTER_PI
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nondominated_sorted_2d(points, m, owner, out_index):
     """ND of the first ``m`` rows, as row indices in ascending order of objective 1.
 
@@ -60,7 +60,7 @@ def nondominated_sorted_2d(points, m, owner, out_index):
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hypervolume_sorted_2d(points, m, ref):
     """Hypervolume of a 2-D non-dominated set sorted by ascending objective 1 (no sorting)."""
     area = 0.0
@@ -74,7 +74,7 @@ def hypervolume_sorted_2d(points, m, ref):
     return area
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _merge_xyo(ax, ay, ao, lo, mid, hi, bx, by, bo):
     """Merge the ascending runs [lo, mid) and [mid, hi) of (ax, ay, ao) into (bx, by, bo)."""
     i = lo
@@ -101,7 +101,7 @@ def _merge_xyo(ax, ay, ao, lo, mid, hi, bx, by, bo):
         rest += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sort_runs_xy(work, m, n_runs):
     """Sort rows [0, m) of ``ws.cand(work)`` by x, given as ``n_runs`` runs.
 
@@ -160,7 +160,7 @@ def sort_runs_xy(work, m, n_runs):
     return src
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nondominated_xy(x, y, o, m, fx, fy, fo):
     """ND of rows [0, m) sorted ascending by x, into (fx, fy, fo) ascending; returns the count.
 
@@ -190,7 +190,7 @@ def nondominated_xy(x, y, o, m, fx, fy, fo):
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reverse_xyo(fx, fy, fo, count):
     """Reverse rows [0, count) of a set held as (fx, fy, fo)."""
     for k in range(count // 2):
@@ -200,7 +200,7 @@ def reverse_xyo(fx, fy, fo, count):
         fo[k], fo[j] = fo[j], fo[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sorted_front_xy(work, m, n_runs):
     """ND of the ``n_runs`` nearly sorted runs in rows [0, m) of ``ws.cand(work)``.
 
@@ -211,7 +211,7 @@ def sorted_front_xy(work, m, n_runs):
     return nondominated_xy(s.x, s.y, s.tag, m, f.x, f.y, f.tag)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def global_front_2d(sets, counts, rule, work):
     """G*_l of (20) for two objectives, into ``ws.front(work)``; returns its size.
 
@@ -267,7 +267,7 @@ def global_front_2d(sets, counts, rule, work):
     return count
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _unit_angle(x, y, lo_x, spread_x, lo_y, spread_y):
     """The angle of (x, y) scaled to the unit square, as :func:`choose_by_angle` computes it."""
     ux = (x - lo_x) / spread_x
@@ -275,7 +275,7 @@ def _unit_angle(x, y, lo_x, spread_x, lo_y, spread_y):
     return QUARTER_PI if (ux == 0.0 and uy == 0.0) else math.atan2(uy, ux)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def choose_by_angle_xy(fx, fy, k, angles, work):
     """:func:`choose_by_angle` for a sorted 2-D non-dominated set in rows [0, k) of fx, fy.
 

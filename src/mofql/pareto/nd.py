@@ -15,7 +15,7 @@ from numba import njit
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lex_descending_order(points):
     """Indices that sort the rows lexicographically, largest first; ties keep input order."""
     m, n = points.shape
@@ -29,7 +29,7 @@ def lex_descending_order(points):
     return order
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _staircase_insert(sx, sy, size, px, py):
     """Add (px, py) to a 2-D staircase, unless a vector already there is at least as good.
 
@@ -69,7 +69,7 @@ def _staircase_insert(sx, sy, size, px, py):
     return size - removed + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nondominated_mask_2d(points):
     """:func:`nondominated_mask` of a two-objective set (compiled apart, so that a
     two-objective run does not compile the n-objective filter)."""
@@ -87,7 +87,7 @@ def nondominated_mask_2d(points):
     return mask
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nondominated_mask(points):
     """Boolean mask of the non-dominated rows; of identical rows only the first is kept.
 
@@ -137,7 +137,7 @@ def nondominated_mask(points):
     return mask
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pairwise(V, W, sign):
     """Row i*h + j is V[i] + sign * W[j] (sign is +1 or -1, so the sum is exact as written)."""
     m, n = V.shape
@@ -150,13 +150,13 @@ def _pairwise(V, W, sign):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def set_add(V, W):
     """V ⊕ W of (23): row i*h + j is V[i] + W[j]."""
     return _pairwise(V, W, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def set_sub(V, W):
     """V ⊖ W of (23): row i*h + j is V[i] - W[j]."""
     return _pairwise(V, W, -1.0)
@@ -167,7 +167,7 @@ def set_sub(V, W):
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _strictly_above(points, ref):
     m, n = points.shape
     keep = np.zeros(m, dtype=np.bool_)
@@ -192,7 +192,7 @@ def _strictly_above(points, ref):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hv2d_above(points, ref):
     """2-D hypervolume of rows that are all strictly above ``ref`` (first two columns)."""
     m = points.shape[0]
@@ -213,7 +213,7 @@ def _hv2d_above(points, ref):
     return area
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hv3d_above(points, ref):
     """3-D hypervolume of rows strictly above ``ref``: the dimension sweep of
     :func:`_hv_sweep` with the slab's 2-D front kept as a staircase instead of refiltered.
@@ -247,7 +247,7 @@ def _hv3d_above(points, ref):
     return volume
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hv_sweep(points, ref, n):
     """Hypervolume of the first ``n`` columns of rows strictly above ``ref``.
 
@@ -286,7 +286,7 @@ def _hv_sweep(points, ref, n):
     return volume
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hypervolume_2d(points, ref):
     """:func:`hypervolume` of a two-objective set (compiled apart from the n-objective one)."""
     above = _strictly_above(points, ref)
@@ -295,7 +295,7 @@ def hypervolume_2d(points, ref):
     return _hv2d_above(above, ref)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hypervolume(points, ref):
     """Exact hypervolume dominated by ``points`` above ``ref`` (maximisation).
 

@@ -18,7 +18,7 @@ from mofql.pareto.crowding import PRUNE_BLOCK, argmin_last, rescan_block
 from mofql.pareto.workspace import new_workspace
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def crowding_xy(x, y, p, n, spread_x, spread_y):
     # The same expression, term order and sum as the general crowding distance.
     total = 0.0
@@ -27,7 +27,7 @@ def crowding_xy(x, y, p, n, spread_x, spread_y):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rth_largest(v, lo, hi, r, buf):
     """The r-th largest of ``v[lo:hi]`` (1 <= r <= hi - lo), by quickselect in ``buf``.
 
@@ -65,7 +65,7 @@ def _rth_largest(v, lo, hi, r, buf):
     return buf[start]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _prune_blocks_xy(x, y, m, k_max, work):
     """:func:`prune_xy` by removing the global minimum each time (for k_max >= 2 < m).
 
@@ -117,7 +117,7 @@ def _prune_blocks_xy(x, y, m, k_max, work):
     return remaining
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _prune_local_xy(x, y, m, k_max, work):
     """:func:`prune_xy` (for k_max >= 2 < m) without replaying the removals in their order:
 
@@ -198,7 +198,7 @@ def _prune_local_xy(x, y, m, k_max, work):
     return k_max
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def prune_xy(x, y, m, k_max, work):
     """Prune a sorted 2-D non-dominated set (rows [0, m) of ``x``, ``y``) to ``k_max`` rows.
 
@@ -225,7 +225,7 @@ def prune_xy(x, y, m, k_max, work):
     return _prune_local_xy(x, y, m, k_max, work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def prune_grouped_xy(x, y, group, m, k_max, work):
     """:func:`prune_xy` for a front whose rows come in groups (runs of equal ``group``).
 
@@ -288,7 +288,7 @@ def prune_grouped_xy(x, y, group, m, k_max, work):
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def prune_sorted_2d(points, m, k_max, keep):
     """:func:`prune_mask` for a 2-D non-dominated set sorted by ascending objective 1.
 

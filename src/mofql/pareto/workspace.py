@@ -58,72 +58,72 @@ _RUNS, _STAR, _PREV, _NXT, _BLOCK_AT, _KNOWN, _CHOSEN = range(7, 14)
 _N_INTS = 14
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_workspace(n_rows):
     """A :class:`Workspace` for sets of up to ``n_rows`` vectors (callable from compiled code)."""
     width = max(n_rows, 1) + 1
     return Workspace(np.zeros((_N_FLOATS, width)), np.zeros((_N_INTS, width), dtype=np.int64))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def cand(w):
     return Rows(w.floats[_CAND_X], w.floats[_CAND_Y], w.ints[_CAND_TAG])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def merge(w):
     return Rows(w.floats[_MERGE_X], w.floats[_MERGE_Y], w.ints[_MERGE_TAG])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def front(w):
     return Rows(w.floats[_FRONT_X], w.floats[_FRONT_Y], w.ints[_FRONT_TAG])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def targets(w):
     return Rows(w.floats[_TARGET_X], w.floats[_TARGET_Y], w.ints[_TARGET_ORDER])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def heads(w):
     return Rows(w.floats[_HEAD_X], w.floats[_HEAD_Y], w.ints[_HEAD_AT])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def edges(w):
     return Rows(w.floats[_EDGE_X], w.floats[_EDGE_Y], w.ints[_EDGE_ROW])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def kept_rows(w):
     return w.ints[_KEPT_ROWS]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def runs(w):
     return w.ints[_RUNS]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def star(w):
     return w.ints[_STAR]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def prune(w):
     """The pruning's views (:class:`PruneWork`)."""
     return PruneWork(w.ints[_PREV], w.ints[_NXT], w.floats[_DIST], w.floats[_BLOCK_MIN],
                      w.ints[_BLOCK_AT], w.floats[_SELECT])  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def prune_next(w):
     """The pruning's list of kept rows alone (``prune(w).nxt``, without the other views)."""
     return w.ints[_NXT]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def angles(w):
     """The direction choice's views (:class:`AngleWork`)."""
     return AngleWork(w.floats[_ANGLE], w.ints[_KNOWN], w.ints[_CHOSEN])
