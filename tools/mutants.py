@@ -39,6 +39,7 @@ TESTS = [
     "tests/test_front_targets.py",
     "tests/test_budgets_and_readout.py",
     "tests/test_episode.py",
+    "tests/test_reach_avoid.py",
 ]
 
 # (file, original text, mutated text, what the mistake is, known equivalent?)
@@ -307,6 +308,20 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "                disc[k] += discount * reward[k]",
         "                disc[k] += gamma * reward[k]",
         "the compiled episode's discounted return discounts every step by gamma once",
+        False,
+    ),
+    (
+        "envs/reach_avoid.py",
+        "    elif r <= -math.pi:",
+        "    elif r < -math.pi:",
+        "the compiled wrap leaves -pi at -pi instead of mapping it to pi",
+        False,
+    ),
+    (
+        "envs/reach_avoid.py",
+        "    pose[1] = min(max(y, 0.0), game.field_size)",
+        "    pose[1] = max(y, 0.0)",
+        "the compiled game no longer clamps y to the top edge of the field",
         False,
     ),
 ]
