@@ -252,8 +252,7 @@ def episode_side_by_side(H: int, warm: int, epochs: int, repeats: int) -> tuple[
     rates: dict[bool, list[float]] = {True: [], False: []}
     for _ in range(repeats):
         for compiled, agent in agents.items():
-            history = agent.learn(epochs)
-            rates[compiled].append(sum(history.steps) / sum(history.seconds))
+            rates[compiled].append(steps_per_second(agent, epochs, 1)[0])
     return median(rates[True]), median(rates[False])
 
 

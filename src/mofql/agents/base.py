@@ -317,7 +317,7 @@ class FuzzyAgent:
                 self._begin(observation_vector(obs, n_inputs), out)
                 limit = budget - used if by_steps else -1
                 if compiled is not None:
-                    steps_run, ret, disc = compiled(limit)
+                    steps_run, ret, disc = compiled(out, limit)
                 else:
                     steps_run, ret, disc = self._python_episode(out, limit)
                 seconds = time.perf_counter() - t0
@@ -384,9 +384,11 @@ class FuzzyAgent:
             if done:
                 return steps_run, ret, disc
 
-    def _compiled_episode(self) -> Callable[[int], tuple[int, FloatArray, FloatArray]] | None:
-        """A function that runs an episode as :meth:`_python_episode` does, in compiled code,
-        where the agent has one for its environment (None: the Python loop)."""
+    def _compiled_episode(
+        self,
+    ) -> Callable[[FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
+        """A function ``(out, limit)`` that runs an episode as :meth:`_python_episode` does, in
+        compiled code, where the agent has one for its environment (None: the Python loop)."""
         return None
 
     # ---- persistence --------------------------------------------------------------------

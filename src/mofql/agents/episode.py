@@ -98,12 +98,10 @@ def mofql_game_episode(game: Any, pose: Any, state: Any, tally: Any) -> tuple[in
         if uniforms.shape[0] - position[0] < per_step:
             status = NEEDS_DRAWS
             break
-        steer = out[0]
-        if not math.isfinite(steer):
+        if not math.isfinite(out[0]):
             status = BAD_ACTION
             break
-        steer = min(max(steer, -game.steering_limit), game.steering_limit)
-        d_target, d_pit = game_move(game, pose, steer, obs, reward)
+        d_target, d_pit = game_move(game, pose, out[0], obs, reward)
         path[rows, 0] = pose[0]
         path[rows, 1] = pose[1]
         rows += 1

@@ -15,7 +15,6 @@ from mofql.agents import episode
 from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
-from mofql.agents.episode import compiled_game
 from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
@@ -29,7 +28,7 @@ from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
 from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
-from mofql.envs import extraction_angle_max, has_fixed_start, is_deterministic
+from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
 from mofql.pareto.workspace import new_workspace
@@ -162,7 +161,6 @@ class MOFQL(FuzzyAgent):
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         self._ensure_uniforms()
-        self._out = out
         # Made once per episode: the step reads the epoch's alpha from it.
         self._state = new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
@@ -170,21 +168,29 @@ class MOFQL(FuzzyAgent):
         )  # fmt: skip
         kernels.mofql_begin(x, self._state)
 
-    def _kernels_pending(self) -> bool:
-        if self.compiled_episodes and compiled_game(self.env) is not None:
-            return kernels.not_yet_compiled(episode.mofql_game_episode)
-        return kernels.not_yet_compiled(kernels.mofql_step)
-
-    def _compiled_episode(self) -> Callable[[int], tuple[int, FloatArray, FloatArray]] | None:
-        game = compiled_game(self.env)
+    def _episode_game(self) -> ReachAvoidEnv | None:
+        """The game the compiled episode runs for this agent, if it applies (else None)."""
         cls = type(self)
-        if game is None or any(
+        if any(
             getattr(cls, hook) is not getattr(MOFQL, hook)
             for hook in ("_begin", "_step", "_learning_reward")
         ):
             return None  # a subclass with a step of its own keeps the Python loop
+        return episode.compiled_game(self.env)
 
-        def run(limit: int) -> tuple[int, FloatArray, FloatArray]:
+    def _kernels_pending(self) -> bool:
+        if self.compiled_episodes and self._episode_game() is not None:
+            return kernels.not_yet_compiled(episode.mofql_game_episode)
+        return kernels.not_yet_compiled(kernels.mofql_step)
+
+    def _compiled_episode(
+        self,
+    ) -> Callable[[FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
+        game = self._episode_game()
+        if game is None:
+            return None
+
+        def run(out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
             tally = episode.new_tally(game, limit, self._draws_per_step)
             while True:
                 status, rows = episode.mofql_game_episode(
@@ -195,7 +201,7 @@ class MOFQL(FuzzyAgent):
                 if status == episode.NEEDS_DRAWS:
                     self._ensure_uniforms()
                 elif status == episode.BAD_ACTION:
-                    raise ValueError(f"action must be finite, got {float(self._out[0])}")
+                    raise ValueError(f"action must be finite, got {float(out[0])}")
                 else:
                     return int(tally.counters[episode.STEPS]), tally.ret, tally.disc
 

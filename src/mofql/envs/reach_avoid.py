@@ -114,9 +114,10 @@ def game_observe(game: Any, pose: Any, d_target: float, obs: Any) -> None:
 
 @njit(cache=True, error_model="numpy")
 def game_move(game: Any, pose: Any, steer: float, obs: Any, reward: Any) -> tuple[float, float]:
-    """One step of the game with the steering angle ``steer`` (already clipped): ``pose``
-    moves in place, the new observation goes to ``obs`` and the reward vector (13) to
-    ``reward``. Returns the new (d_AT, d_AP)."""
+    """One step of the game with the steering angle ``steer`` (finite; clipped here to the
+    action bounds): ``pose`` moves in place, the new observation goes to ``obs`` and the reward
+    vector (13) to ``reward``. Returns the new (d_AT, d_AP)."""
+    steer = min(max(steer, -game.steering_limit), game.steering_limit)
     d_target, d_pit = game_distances(game, pose)
     x, y, theta = arc_step(pose[0], pose[1], pose[2], steer, game.speed, game.axle_length,
                            game.dt)  # fmt: skip
@@ -451,7 +452,6 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
         steer = float(steer_arr.reshape(-1)[0])
         if not math.isfinite(steer):
             raise ValueError(f"action must be finite, got {steer}")
-        steer = min(max(steer, -self.steering_limit), self.steering_limit)
         obs = np.empty(3, dtype=np.float64)
         reward = np.empty(2, dtype=np.float64)
         distances = game_move(self.game, self.pose_array, steer, obs, reward)
