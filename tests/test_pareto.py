@@ -166,6 +166,33 @@ def test_hypervolume_matches_moocore_property(points: np.ndarray) -> None:
     assert pareto.hypervolume(points, ref) == pytest.approx(expected, rel=1e-9, abs=1e-9)
 
 
+@given(mixed_point_sets(max_obj=2), st.data())
+def test_two_objective_python_paths_equal_the_compiled_kernels(
+    points: np.ndarray, data: st.DataObject
+) -> None:
+    # Callers outside the compiled step get numpy versions of the two-objective filter and
+    # hypervolume (nothing to compile); the learning step uses the kernels: the same bits.
+    from mofql.pareto import nd
+
+    np.testing.assert_array_equal(pareto.nondominated_mask(points), nd.nondominated_mask_2d(points))
+    low = points.min(axis=0) if len(points) else np.zeros(2)
+    ref = low - data.draw(st.sampled_from([0.0, 0.5, 3.0]))
+    assert pareto.hypervolume(points, ref).hex() == float(nd.hypervolume_2d(points, ref)).hex()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_two_objective_python_paths_equal_the_kernels_on_large_sets(seed: int) -> None:
+    from mofql.pareto import nd
+
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(3000, 2)) * 10.0 ** rng.uniform(-3, 3)
+    if seed % 2:
+        points = np.round(points, 1)  # many ties and duplicates
+    ref = np.quantile(points, 0.3, axis=0)  # part of the set below the reference
+    np.testing.assert_array_equal(pareto.nondominated_mask(points), nd.nondominated_mask_2d(points))
+    assert pareto.hypervolume(points, ref).hex() == float(nd.hypervolume_2d(points, ref)).hex()
+
+
 @given(point_sets(min_rows=0, max_rows=12, max_obj=4), st.data())
 def test_hypervolume_monotone_and_dominated_invariant(
     points: np.ndarray, data: st.DataObject

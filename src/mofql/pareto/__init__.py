@@ -44,10 +44,29 @@ __all__ = [
 
 
 def _mask(arr: FloatArray) -> BoolArray:
-    """The compiled ND filter for the set's number of objectives (the two-objective kernel
-    alone, where it is enough, is faster to compile)."""
-    out: BoolArray = (nd.nondominated_mask_2d if arr.shape[1] == 2 else nd.nondominated_mask)(arr)
+    """The ND filter for the set's number of objectives: numpy for two (the same mask as the
+    compiled :func:`~mofql.pareto.nd.nondominated_mask_2d`, without compiling it and numba's
+    merge sort for a caller outside the compiled step), the compiled kernel beyond."""
+    if arr.shape[1] == 2:
+        return _mask_2d(arr)
+    out: BoolArray = nd.nondominated_mask(arr)
     return out
+
+
+def _mask_2d(arr: FloatArray) -> BoolArray:
+    """The kernel's rule in numpy: rows in descending lexicographic order (a stable sort, ties
+    in input order), each kept when its second objective beats every earlier row's."""
+    m = arr.shape[0]
+    mask = np.zeros(m, dtype=np.bool_)
+    if m == 0:
+        return mask
+    order = np.lexsort((-arr[:, 1], -arr[:, 0]))
+    second = arr[order, 1]
+    best_before = np.empty(m)
+    best_before[0] = -np.inf
+    np.maximum.accumulate(second[:-1], out=best_before[1:])
+    mask[order] = second > best_before
+    return mask
 
 
 def nondominated_mask(points: Any) -> BoolArray:
@@ -122,8 +141,27 @@ def hypervolume(points: Any, ref: Any) -> float:
     arr = as_points(points)
     r = as_vector(ref, "ref", size=arr.shape[1])
     if arr.shape[1] == 2:
-        return float(nd.hypervolume_2d(arr, r))
+        return _hypervolume_2d(arr, r)
     return float(nd.hypervolume(arr, r))
+
+
+def _hypervolume_2d(arr: FloatArray, ref: FloatArray) -> float:
+    """The compiled :func:`~mofql.pareto.nd.hypervolume_2d` in numpy, bit for bit: the rows
+    strictly above ``ref`` by descending first objective (stably), each adding the strip its
+    second objective gains over the best before it, summed in that order (``cumsum`` adds
+    sequentially, as the kernel's loop does)."""
+    above = arr[np.all(arr > ref, axis=1)]
+    if above.shape[0] == 0:
+        return 0.0
+    order = np.argsort(-above[:, 0], kind="stable")
+    first = above[order, 0]
+    second = above[order, 1]
+    top = np.empty_like(second)
+    top[0] = ref[1]
+    np.maximum.accumulate(second[:-1], out=top[1:])  # every row is above ref[1]
+    gains = second > top
+    strips = (first[gains] - ref[0]) * (second[gains] - top[gains])
+    return float(np.cumsum(strips)[-1])
 
 
 def crowding_distance(points: Any) -> FloatArray:
