@@ -193,13 +193,19 @@ def test_fll_evaluates_the_same_in_pyfuzzylite(game_agent: MOFQL) -> None:
         engine = fl.FllImporter().from_string(to_fll(controller))
         inputs = [engine.input_variable(n) for n in controller.input_names]
         out = engine.output_variable("steering")
-        for x in random_inputs(controller.rule_base, 1000, seed=k):  # 2000 in all
+        xs = random_inputs(controller.rule_base, 1000, seed=k)  # 2000 in all
+        expected = np.array([controller.output(x)[0] for x in xs])
+        # pyfuzzylite takes a whole array per input (its vectorised engine) ...
+        for variable, column in zip(inputs, np.asarray(xs, dtype=float).T, strict=True):
+            variable.value = column
+        engine.process()
+        np.testing.assert_allclose(np.asarray(out.value).reshape(-1), expected, rtol=0, atol=1e-9)
+        # ... and one value at a time, as a controller in a loop would feed it.
+        for x, want in zip(xs[:40], expected[:40], strict=True):
             for variable, v in zip(inputs, x, strict=True):
                 variable.value = float(v)
             engine.process()
-            assert float(np.asarray(out.value).reshape(-1)[0]) == pytest.approx(
-                controller.output(x)[0], abs=1e-9
-            )
+            assert float(np.asarray(out.value).reshape(-1)[0]) == pytest.approx(want, abs=1e-9)
 
 
 def test_fll_of_a_crisp_input(tmp_path: Path) -> None:
