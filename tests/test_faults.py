@@ -62,10 +62,17 @@ def faulty(**env: str) -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": FAULTS, **env}
 
 
+def _as_at_a_terminal() -> None:
+    # A child inherits an ignored SIGINT (a test run started as a background job of a script
+    # has one, and Python then leaves Ctrl-C ignored): give the command the disposition it has
+    # when a user starts it, so the signal tests test the command, not how pytest was started.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_cli(*args: str, **kwargs: object) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "mofql", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True, **kwargs,
+        text=True, preexec_fn=_as_at_a_terminal, **kwargs,
     )  # type: ignore[call-overload, no-any-return]  # fmt: skip
 
 
