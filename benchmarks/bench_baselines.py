@@ -59,8 +59,10 @@ ENVS: dict[str, dict[str, Any]] = {
     "deep-sea-treasure-v0": DST,
     "mo-mountaincar-timemove-v0": {"partition": "9", "gammas": (0.99,), "ref": (-100.0, -100.0),
                                    "budget": {"epochs": 2000}, "goal": MOUNTAIN_CAR_GOAL},
+    # The 3-objective car runs each preset's own budget, as `mofql train --env ID` does (it ran
+    # 500 episodes, about 100,000 steps, until 2026-12-17).
     "mo-mountaincar-v0": {"partition": "9", "gammas": (0.99,),
-                          "ref": (-100.0, -100.0, -100.0), "budget": {"epochs": 500},
+                          "ref": (-100.0, -100.0, -100.0), "budget": None,
                           "goal": MOUNTAIN_CAR_GOAL},
     "water-reservoir-v0": {"partition": "0:200:5", "actions": "0,25,50,75,100", "gammas": (0.9,),
                            "ref": (-2.5, -11.0), "budget": {"epochs": 2000}, "per_step": True},
