@@ -201,7 +201,7 @@ def phase_split(
     return split, shares
 
 
-@njit
+@njit(error_model="numpy")  # as every kernel of the step: the stages cost what they do there
 def _drive(stage, xs, rs, state, paths):
     # mofql_step's stages (two objectives, row pairing), switched on one by one.
     grid, q, firing, params, scratch, rules = (
