@@ -29,6 +29,7 @@ from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
 from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
 from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
+from mofql.envs.reach_avoid import steer_not_finite
 from mofql.fuzzy import Partition, RuleBase
 from mofql.pareto import direction_angles, simplex_lattice
 from mofql.pareto.workspace import new_workspace
@@ -201,7 +202,7 @@ class MOFQL(FuzzyAgent):
                 if status == episode.NEEDS_DRAWS:
                     self._ensure_uniforms()
                 elif status == episode.BAD_ACTION:
-                    raise ValueError(f"action must be finite, got {float(out[0])}")
+                    raise steer_not_finite(float(out[0]))
                 else:
                     return int(tally.counters[episode.STEPS]), tally.ret, tally.disc
 

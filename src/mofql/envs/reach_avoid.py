@@ -132,10 +132,22 @@ def game_move(game: Any, pose: Any, steer: float, obs: Any, reward: Any) -> tupl
 
 
 @njit(cache=True, error_model="numpy")
+def game_outcome(game: Any, d_target: float, d_pit: float) -> tuple[bool, bool]:
+    """(reached the target, fallen in a pit that ends episodes) at these distances."""
+    return d_target < game.capture_radius, game.has_pit and d_pit < game.pit_radius
+
+
+@njit(cache=True, error_model="numpy")
 def game_ends(game: Any, d_target: float, d_pit: float) -> bool:
-    """Whether the episode terminates at these distances (target reached or, if the pit ends
-    episodes, fallen in)."""
-    return bool(d_target < game.capture_radius or (game.has_pit and d_pit < game.pit_radius))
+    """Whether the episode terminates at these distances (either of :func:`game_outcome`)."""
+    reached, fallen = game_outcome(game, d_target, d_pit)
+    return reached or fallen
+
+
+def steer_not_finite(steer: float) -> ValueError:
+    """The error a steering angle that is not finite is refused with (by :meth:`ReachAvoidEnv.step`
+    and by the compiled training episode alike)."""
+    return ValueError(f"action must be finite, got {steer}")
 
 
 class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
@@ -404,12 +416,13 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
 
     def _info(self, distances: tuple[float, float] | None = None) -> dict[str, Any]:
         d_target, d_pit = self.distances() if distances is None else distances
+        reached, fallen = game_outcome(self.game, d_target, d_pit)
         return {
             "pose": np.array(self.pose),
             "d_target": d_target,
             "d_pit": d_pit,
-            "reached_target": bool(d_target < self.capture_radius),
-            "in_pit": self.pit_radius is not None and d_pit < self.pit_radius,
+            "reached_target": bool(reached),
+            "in_pit": bool(fallen),
         }
 
     def _random_pose(self) -> tuple[float, float, float]:
@@ -451,7 +464,7 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             raise ValueError(f"action must hold one steering angle, got shape {steer_arr.shape}")
         steer = float(steer_arr.reshape(-1)[0])
         if not math.isfinite(steer):
-            raise ValueError(f"action must be finite, got {steer}")
+            raise steer_not_finite(steer)
         obs = np.empty(3, dtype=np.float64)
         reward = np.empty(2, dtype=np.float64)
         distances = game_move(self.game, self.pose_array, steer, obs, reward)
