@@ -74,27 +74,20 @@ def plain_nondominated_sorted(points: np.ndarray, owner: np.ndarray) -> np.ndarr
 
 
 def plain_prune_sorted(front: np.ndarray, k_max: int) -> np.ndarray:
-    """Crowding-distance pruning by full recomputation after every removal."""
-    rows = list(range(len(front)))
-    if len(rows) <= k_max:
+    """Crowding-distance pruning by full recomputation after every removal: every inner row's
+    distance computed afresh in numpy, the smallest removed (ties: the later row goes)."""
+    if len(front) <= k_max:
         return front
     if k_max == 1:
         return front[:1]
     sx = front[-1, 0] - front[0, 0]
     sy = front[0, 1] - front[-1, 1]
-    while len(rows) > k_max:
-        pts = front[rows]
-        best_i = -1
-        best_d = math.inf
-        for i in range(1, len(rows) - 1):
-            d = 0.0
-            d += (pts[i + 1, 0] - pts[i - 1, 0]) / sx
-            d += (pts[i - 1, 1] - pts[i + 1, 1]) / sy
-            if d <= best_d:  # ties: the later row goes
-                best_d = d
-                best_i = i
-        del rows[best_i]
-    return front[rows]
+    kept = front
+    while len(kept) > k_max:
+        d = (kept[2:, 0] - kept[:-2, 0]) / sx + (kept[:-2, 1] - kept[2:, 1]) / sy
+        last_smallest = len(d) - 1 - int(np.argmin(d[::-1]))
+        kept = np.delete(kept, last_smallest + 1, axis=0)
+    return kept
 
 
 def plain_choose(front: np.ndarray, angles: np.ndarray) -> list[int]:
