@@ -160,6 +160,70 @@ def test_train_interrupted_before_its_first_epoch_leaves_nothing(
     assert [p.name for p in kept.iterdir()] == ["notes.txt"]
 
 
+def test_a_signal_during_an_epochs_bookkeeping_waits_for_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # SIGTERM sent while the second epoch is being recorded (from inside the bookkeeping):
+    # the epoch is recorded whole, then the run stops, and the run folder counts it, though
+    # the callback that reports epochs never saw it.
+    from mofql import MOFQL, MOFQLConfig
+    from mofql._interrupt import Terminated, terminate_as_interrupt
+    from mofql.experiments.train import train_run
+
+    calls = []
+    measure = MOFQL._mean_q_size
+
+    def signalling(self: MOFQL) -> float:
+        calls.append(1)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return measure(self)
+
+    monkeypatch.setattr(MOFQL, "_mean_q_size", signalling)
+    out = tmp_path / "run"
+    config = MOFQLConfig(H=3, K_max=4, epochs=6)
+    with terminate_as_interrupt(), pytest.raises(Terminated, match="after 2 epochs"):
+        train_run(out, config, eval_every=0, plots=False)
+    assert len(calls) == 2  # nothing ran after the held signal
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["epochs"] == 2
+    with open(out / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [row["epoch"] for row in rows] == ["0", "1"]
+    assert all(row["mean_q_size"] not in ("", None) for row in rows)
+    assert json.loads((out / "model.json").read_text())["epochs_trained"] == 2
+
+
+def test_held_signals_reach_the_handler_they_would_have_reached() -> None:
+    from mofql._interrupt import HeldSignals, holding_signals
+
+    seen: list[str] = []
+
+    def handler(signum: int, frame: object) -> None:
+        seen.append(f"handled {signum}")
+
+    old_term = signal.signal(signal.SIGTERM, handler)
+    try:
+        with holding_signals() as held:
+            assert isinstance(held, HeldSignals)
+            with held:
+                os.kill(os.getpid(), signal.SIGTERM)
+                with held:  # blocks nest: only the outermost end delivers
+                    seen.append("inner")
+                seen.append("still held")
+            seen.append("after")
+            os.kill(os.getpid(), signal.SIGTERM)  # outside a block: at once
+            seen.append("end")
+        assert seen == ["inner", "still held", "handled 15", "after", "handled 15", "end"]
+        # An ignored signal stays ignored when its block ends.
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        with holding_signals() as held, held:
+            os.kill(os.getpid(), signal.SIGTERM)
+        assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN  # restored on the way out
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+
+
 # ---- mofql sweep: SIGINT and SIGTERM ---------------------------------------------------------
 
 SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 60\n[grid]\ntau = [0.0, 2.0]\n"

@@ -4,16 +4,18 @@ Python turns SIGINT (Ctrl-C) into :class:`KeyboardInterrupt`; SIGTERM, by defaul
 process at once, with no chance to write what a run has done. Inside
 :func:`terminate_as_interrupt` SIGTERM raises :class:`Terminated`, a ``KeyboardInterrupt``, so
 that one ``except KeyboardInterrupt`` handles both. The command line exits 130 after SIGINT and
-143 after SIGTERM (128 + the signal's number, as shells report them).
+143 after SIGTERM (128 + the signal's number, as shells report them). :func:`holding_signals`
+keeps either from landing inside a stretch that must finish whole (an epoch's bookkeeping).
 """
 
 from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 
 class Terminated(KeyboardInterrupt):
@@ -46,3 +48,66 @@ def terminate_as_interrupt() -> Iterator[None]:
 def interrupted_message(exc: BaseException, default: str = "interrupted") -> str:
     """What an interruption says: the message it was raised with, or ``default``."""
     return str(exc) if str(exc) else default
+
+
+class HeldSignals:
+    """Marks the stretches of code that SIGINT and SIGTERM must not cut in two.
+
+    ``with held:`` blocks nest; a signal arriving inside one is recorded and delivered when the
+    outermost block ends, to the handler that was in place before :func:`holding_signals`
+    (so a held Ctrl-C still raises ``KeyboardInterrupt``, a held SIGTERM still ends a process
+    that leaves it at its default). Outside the blocks signals are delivered at once.
+    """
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.pending: list[int] = []
+        self.previous: dict[int, Callable[[int, FrameType | None], Any] | int] = {}
+
+    def __enter__(self) -> HeldSignals:
+        self.depth += 1
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.depth -= 1
+        if self.depth == 0 and self.pending:
+            signums, self.pending = self.pending, []
+            for signum in signums:
+                self.deliver(signum, None)
+
+    def handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.depth > 0:
+            self.pending.append(signum)
+            return
+        self.deliver(signum, frame)
+
+    def deliver(self, signum: int, frame: FrameType | None) -> None:
+        previous = self.previous.get(signum)
+        if callable(previous):
+            previous(signum, frame)
+        elif previous == signal.SIG_DFL:
+            # The default action (for SIGTERM: the end of the process), as if never held.
+            signal.signal(signum, signal.SIG_DFL)
+            signal.raise_signal(signum)
+        # SIG_IGN: ignored, as it would have been.
+
+
+@contextmanager
+def holding_signals() -> Iterator[HeldSignals]:
+    """Within the block, SIGINT and SIGTERM wait for the end of any ``with held:`` stretch of
+    the :class:`HeldSignals` it yields (main thread only; elsewhere, and for a signal whose
+    handler was not installed from Python, they are delivered as before)."""
+    held = HeldSignals()
+    if threading.current_thread() is not threading.main_thread():
+        yield held
+        return
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        previous = signal.getsignal(signum)
+        if previous is not None:
+            held.previous[signum] = previous
+            signal.signal(signum, held.handle)
+    try:
+        yield held
+    finally:
+        for number, handler in held.previous.items():
+            signal.signal(number, handler)

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from mofql._interrupt import holding_signals
 from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray, check_format
 from mofql._version import __version__
@@ -186,6 +187,7 @@ class FuzzyAgent:
         # The learning rate of the episode being trained (set by learn, read by _begin).
         self.alpha = float(config.alpha_at(0, 0))
         self.epsilon = float(config.epsilon_at(0, 0))  # the exploration rate, likewise
+        self.last_history = History()  # of the latest learn() call, as far as it got
         self._state: Any = None  # the compiled step's StepState, made by _begin
 
     def _ensure_uniforms(self) -> None:
@@ -264,7 +266,10 @@ class FuzzyAgent:
             progress: show a progress bar on stderr.
 
         Returns:
-            The history of the epochs run by this call.
+            The history of the epochs run by this call. It is also kept as ``last_history``,
+            for a caller whose call a Ctrl-C or SIGTERM cut short: such a signal never lands
+            inside an epoch's bookkeeping (it waits for its end), so ``last_history`` holds
+            every epoch that finished, the progress bar's count, and the agent's counters agree.
         """
         for name, value in (("epochs", epochs), ("steps", steps)):
             if value is not None and (
@@ -302,49 +307,58 @@ class FuzzyAgent:
         compiled = self._compiled_episode() if self.compiled_episodes else None
         used = 0  # episodes or steps of this call's budget
         k = 0
+        # The history of this call as far as it got, also for a caller whose learn() a Ctrl-C
+        # cut short (it then holds every epoch the bar counted).
+        self.last_history = history
         try:
-            while used < budget:
-                epoch = self.epochs_trained
-                alpha = self.config.alpha_at(epoch, self.steps_trained)
-                self.alpha = alpha
-                self.epsilon = self.config.epsilon_at(epoch, self.steps_trained)
-                t0 = time.perf_counter()
-                if self._env_seeded:
-                    obs, _ = env.reset()
-                else:
-                    obs, _ = env.reset(seed=self.env_seed)
-                    self._env_seeded = True
-                self._begin(observation_vector(obs, n_inputs), out)
-                limit = budget - used if by_steps else -1
-                if compiled is not None:
-                    steps_run, ret, disc = compiled(out, limit)
-                else:
-                    steps_run, ret, disc = self._python_episode(out, limit)
-                seconds = time.perf_counter() - t0
-                history.epoch.append(epoch)
-                history.steps.append(steps_run)
-                history.returns.append(ret)
-                history.discounted_returns.append(disc)
-                history.mean_q_size.append(self._mean_q_size())
-                history.alpha.append(alpha)
-                history.seconds.append(seconds)
-                self.epochs_trained += 1
-                self.steps_trained += steps_run
-                self._on_learned()
-                used += steps_run if by_steps else 1
-                if bar is not None:
-                    # The last epoch's rate: the first one includes compiling the kernels.
-                    rate = f"{steps_run / max(seconds, 1e-9):,.0f}"
-                    bar.set_postfix(steps=steps_run, steps_per_s=rate)
-                    bar.update(steps_run if by_steps else 1)
-                last = used >= budget
-                due = (k + 1) % callback_every == 0 or last
-                stop = (
-                    callback is not None and due and callback(self, epoch, history.row(k)) is False
-                )
-                k += 1
-                if stop:
-                    break
+            with holding_signals() as held:
+                while used < budget:
+                    epoch = self.epochs_trained
+                    alpha = self.config.alpha_at(epoch, self.steps_trained)
+                    self.alpha = alpha
+                    self.epsilon = self.config.epsilon_at(epoch, self.steps_trained)
+                    t0 = time.perf_counter()
+                    if self._env_seeded:
+                        obs, _ = env.reset()
+                    else:
+                        obs, _ = env.reset(seed=self.env_seed)
+                        self._env_seeded = True
+                    self._begin(observation_vector(obs, n_inputs), out)
+                    limit = budget - used if by_steps else -1
+                    if compiled is not None:
+                        steps_run, ret, disc = compiled(out, limit)
+                    else:
+                        steps_run, ret, disc = self._python_episode(out, limit)
+                    seconds = time.perf_counter() - t0
+                    # An epoch is recorded whole or not at all: a signal landing here waits
+                    # for the end of the block.
+                    with held:
+                        history.epoch.append(epoch)
+                        history.steps.append(steps_run)
+                        history.returns.append(ret)
+                        history.discounted_returns.append(disc)
+                        history.mean_q_size.append(self._mean_q_size())
+                        history.alpha.append(alpha)
+                        history.seconds.append(seconds)
+                        self.epochs_trained += 1
+                        self.steps_trained += steps_run
+                        self._on_learned()
+                        used += steps_run if by_steps else 1
+                        if bar is not None:
+                            # The last epoch's rate: the first one includes compiling.
+                            rate = f"{steps_run / max(seconds, 1e-9):,.0f}"
+                            bar.set_postfix(steps=steps_run, steps_per_s=rate)
+                            bar.update(steps_run if by_steps else 1)
+                    last = used >= budget
+                    due = (k + 1) % callback_every == 0 or last
+                    stop = (
+                        callback is not None
+                        and due
+                        and callback(self, epoch, history.row(k)) is False
+                    )
+                    k += 1
+                    if stop:
+                        break
         finally:
             if bar is not None:
                 bar.close()

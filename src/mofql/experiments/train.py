@@ -195,6 +195,9 @@ def _train_into(
     try:
         agent.learn(callback=record, progress=progress)
     except KeyboardInterrupt as exc:
+        # Every epoch the agent finished, also one whose callback the interruption cut off.
+        done = agent.last_history
+        rows = [done.row(i) for i in range(len(done))]
         if not rows:
             _remove_run_files(folder, created)
             raise type(exc)(
