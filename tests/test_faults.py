@@ -380,9 +380,19 @@ def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
     bad = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "notaurl")
     assert bad.returncode == 2 and "not a scheduler address" in one_line(bad.stderr)
     assert not out.exists()
-    away = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1")
+    for timeout in ("0", "nan", "inf"):
+        refused = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler",
+                          "tcp://127.0.0.1:1", "--scheduler-timeout", timeout)  # fmt: skip
+        assert refused.returncode == 2
+        assert "--scheduler-timeout must be a number of seconds > 0" in one_line(refused.stderr)
+    # Dask retries an address that does not answer (a scheduler may be starting) until the
+    # timeout (10 s by default), then the sweep fails in one line.
+    sent = time.monotonic()
+    away = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1",
+                   "--scheduler-timeout", "1.5")  # fmt: skip
     assert away.returncode == 1
     assert "cannot reach the Dask scheduler tcp://127.0.0.1:1" in one_line(away.stderr)
+    assert time.monotonic() - sent < 9  # the given timeout, not the default
 
 
 # ---- damaged files ---------------------------------------------------------------------------

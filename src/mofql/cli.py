@@ -211,6 +211,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers", type=_positive_int, default=None, help="local processes (default: all cores)"
     )
     sweep.add_argument("--scheduler", default=None, help="a Dask scheduler, tcp://HOST:PORT")
+    sweep.add_argument(
+        "--scheduler-timeout",
+        type=_real,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long to keep trying to reach the scheduler (default 10)",
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
 
     report = sub.add_parser(
@@ -386,6 +393,7 @@ def run_sweep_command(args: argparse.Namespace, parser: argparse.ArgumentParser)
             args.out,
             workers=args.workers,
             scheduler=args.scheduler,
+            scheduler_timeout=args.scheduler_timeout,
             progress=not args.quiet,
         )
     except ValueError as exc:  # SweepError, or an unreadable file in the sweep folder

@@ -49,7 +49,7 @@ from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.agents import MOFQLConfig
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
-SCHEDULER_TIMEOUT = "10s"  # how long to try reaching a Dask scheduler
+SCHEDULER_TIMEOUT = 10.0  # seconds to try reaching a Dask scheduler, by default
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
 # The MOFQLConfig fields of the first plans. A field added since enters a run's digest only when
 # it differs from its default, so that a new option whose default keeps the old behaviour leaves
@@ -331,7 +331,9 @@ def _worker_setup() -> None:
 
 
 @contextmanager
-def _executor(workers: int, scheduler: str | None) -> Iterator[cf.Executor]:
+def _executor(
+    workers: int, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT
+) -> Iterator[cf.Executor]:
     if scheduler is None:
         import multiprocessing as mp
 
@@ -348,7 +350,7 @@ def _executor(workers: int, scheduler: str | None) -> Iterator[cf.Executor]:
     # which would break the command's one-line output: only errors are shown.
     logging.getLogger("distributed.client").setLevel(logging.ERROR)
     try:
-        client: Any = Client(scheduler, timeout=SCHEDULER_TIMEOUT)  # type: ignore[no-untyped-call]
+        client: Any = Client(scheduler, timeout=timeout)  # type: ignore[no-untyped-call]
     except ValueError as exc:
         raise SweepError(f"--scheduler {scheduler!r}: {exc}") from None
     except OSError as exc:
@@ -414,6 +416,7 @@ def run_sweep(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    scheduler_timeout: float = SCHEDULER_TIMEOUT,
     progress: bool = False,
     on_result: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
@@ -424,6 +427,8 @@ def run_sweep(
         out: the sweep folder; a folder of the same sweep is resumed.
         workers: local worker processes (default: all cores); ignored with ``scheduler``.
         scheduler: a Dask scheduler address (``tcp://HOST:PORT``) to run the runs there.
+        scheduler_timeout: seconds to keep trying to reach ``scheduler`` (Dask retries while
+            a scheduler is still starting) before the sweep fails.
         progress: a progress bar over the runs.
         on_result: called with each finished run's row.
 
@@ -433,6 +438,14 @@ def run_sweep(
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):  # fmt: skip
         raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
+    if (
+        isinstance(scheduler_timeout, bool)
+        or not isinstance(scheduler_timeout, int | float)
+        or not 0 < scheduler_timeout < math.inf
+    ):
+        raise SweepError(
+            f"--scheduler-timeout must be a number of seconds > 0, got {scheduler_timeout!r}"
+        )
     if scheduler is not None:
         check_scheduler(scheduler)
     plan = load_sweep(sweep_file)
@@ -448,7 +461,7 @@ def run_sweep(
     bar = None
     started = time.perf_counter()
     try:
-        with _executor(n_workers, scheduler) as ex:
+        with _executor(n_workers, scheduler, scheduler_timeout) as ex:
             if progress:  # once connected: a scheduler that cannot be reached shows no bar
                 from tqdm.auto import tqdm
 
