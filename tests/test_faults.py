@@ -226,7 +226,7 @@ def test_held_signals_reach_the_handler_they_would_have_reached() -> None:
 
 # ---- mofql sweep: SIGINT and SIGTERM ---------------------------------------------------------
 
-SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 60\n[grid]\ntau = [0.0, 2.0]\n"
+SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 20\n[grid]\ntau = [0.0, 2.0]\n"
 
 
 def summary_statuses(out: Path) -> dict[str, str]:
