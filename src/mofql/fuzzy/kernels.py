@@ -51,7 +51,12 @@ def fire(x, centres, offsets, kinds, strides, out_index, out_strength):
             j = size - 1
         else:
             c = centres[lo : lo + size]
-            j = np.searchsorted(c, x[i], side="right") - 1
+            # The last centre at or below x (c[0] < x < c[-1] here): what
+            # np.searchsorted(c, x, side="right") - 1 gives, by a scan of the few centres,
+            # which compiles in a fraction of the time numba's searchsorted takes.
+            j = 0
+            while c[j + 1] <= x[i]:
+                j += 1
             t = (x[i] - c[j]) / (c[j + 1] - c[j])
             mu_high = t
             mu_low = 1.0 - t
