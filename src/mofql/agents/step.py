@@ -111,7 +111,7 @@ def mofql_begin(x, state):
                       state.out)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mofql_step(x_next, reward, terminated, done, state):
     """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``.
 
