@@ -307,9 +307,7 @@ class FuzzyAgent:
         compiled = self._compiled_episode() if self.compiled_episodes else None
         used = 0  # episodes or steps of this call's budget
         k = 0
-        # The history of this call as far as it got, also for a caller whose learn() a Ctrl-C
-        # cut short (it then holds every epoch the bar counted).
-        self.last_history = history
+        self.last_history = history  # as far as this call gets (see Returns)
         try:
             with holding_signals() as held:
                 while used < budget:

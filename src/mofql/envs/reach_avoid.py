@@ -416,7 +416,9 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
 
     def _info(self, distances: tuple[float, float] | None = None) -> dict[str, Any]:
         d_target, d_pit = self.distances() if distances is None else distances
-        reached, fallen = game_outcome(self.game, d_target, d_pit)
+        # The same definition as the compiled episode's, run as Python: a compiled call from
+        # Python costs several times these two comparisons.
+        reached, fallen = game_outcome.py_func(self.game, d_target, d_pit)
         return {
             "pose": np.array(self.pose),
             "d_target": d_target,

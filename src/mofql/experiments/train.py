@@ -184,11 +184,9 @@ def _train_into(
     )  # fmt: skip
 
     curve: dict[int, float] = {}
-    rows: list[dict[str, Any]] = []
 
     def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
-        rows.append(row)
-        if eval_every > 0 and len(rows) % eval_every == 0:
+        if eval_every > 0 and len(a.last_history) % eval_every == 0:
             curve[epoch] = a.evaluate(ref=ref).hypervolume
 
     started = time.perf_counter()
@@ -196,8 +194,7 @@ def _train_into(
         agent.learn(callback=record, progress=progress)
     except KeyboardInterrupt as exc:
         # Every epoch the agent finished, also one whose callback the interruption cut off.
-        done = agent.last_history
-        rows = [done.row(i) for i in range(len(done))]
+        rows = agent.last_history.rows()
         if not rows:
             _remove_run_files(folder, created)
             raise type(exc)(
@@ -208,7 +205,9 @@ def _train_into(
             f"interrupted after {len(rows)} epochs: {folder} keeps their model, history and "
             "front (summary.json says interrupted); rerun with --force to start again"
         ) from None
-    summary, evaluation = _write_results(folder, agent, ref, ref_given, rows, curve, started)
+    summary, evaluation = _write_results(
+        folder, agent, ref, ref_given, agent.last_history.rows(), curve, started
+    )
     if plots:
         summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
     return summary
