@@ -54,15 +54,15 @@ class HeldSignals:
     """Marks the stretches of code that SIGINT and SIGTERM must not cut in two.
 
     ``with held:`` blocks nest; a signal arriving inside one is recorded and delivered when the
-    outermost block ends, to the handler that was in place before :func:`holding_signals`
-    (so a held Ctrl-C still raises ``KeyboardInterrupt``, a held SIGTERM still ends a process
-    that leaves it at its default). Outside the blocks signals are delivered at once.
+    outermost block ends, to the Python handler that was in place before
+    :func:`holding_signals` (so a held Ctrl-C still raises ``KeyboardInterrupt``). Outside the
+    blocks signals are delivered at once.
     """
 
     def __init__(self) -> None:
         self.depth = 0
         self.pending: list[int] = []
-        self.previous: dict[int, Callable[[int, FrameType | None], Any] | int] = {}
+        self.previous: dict[int, Callable[[int, FrameType | None], Any]] = {}
 
     def __enter__(self) -> HeldSignals:
         self.depth += 1
@@ -82,28 +82,23 @@ class HeldSignals:
         self.deliver(signum, frame)
 
     def deliver(self, signum: int, frame: FrameType | None) -> None:
-        previous = self.previous.get(signum)
-        if callable(previous):
-            previous(signum, frame)
-        elif previous == signal.SIG_DFL:
-            # The default action (for SIGTERM: the end of the process), as if never held.
-            signal.signal(signum, signal.SIG_DFL)
-            signal.raise_signal(signum)
-        # SIG_IGN: ignored, as it would have been.
+        self.previous[signum](signum, frame)
 
 
 @contextmanager
 def holding_signals() -> Iterator[HeldSignals]:
     """Within the block, SIGINT and SIGTERM wait for the end of any ``with held:`` stretch of
-    the :class:`HeldSignals` it yields (main thread only; elsewhere, and for a signal whose
-    handler was not installed from Python, they are delivered as before)."""
+    the :class:`HeldSignals` it yields. Only a signal with a Python handler is held: one left
+    at its default (SIGTERM in a sweep's worker: the end of the process) or ignored acts at
+    once as before, since nothing then runs that could see half a record; outside the main
+    thread nothing is held."""
     held = HeldSignals()
     if threading.current_thread() is not threading.main_thread():
         yield held
         return
     for signum in (signal.SIGINT, signal.SIGTERM):
         previous = signal.getsignal(signum)
-        if previous is not None:
+        if callable(previous):
             held.previous[signum] = previous
             signal.signal(signum, held.handle)
     try:
