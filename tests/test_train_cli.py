@@ -134,6 +134,9 @@ def test_other_environments_default_to_the_front_preset() -> None:
         (["--readout", "best"], "readout must be one of angle, tracking, auto"),
         (["--visit-power", "2"], "visit_power must lie in (0, 1]"),
         (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
+        (["--td-error", "mean"], "td_error must be one of own, blended"),
+        (["--td-error", "blended", "--pairing", "row"],
+         "use pairing 'matched' or 'rank', not 'row'"),  # fmt: skip
     ],
 )
 def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) -> None:

@@ -18,6 +18,7 @@ from mofql import pareto, selection
 from mofql._interrupt import exit_status, interrupted_message, terminate_as_interrupt
 from mofql._version import __version__
 from mofql.agents.config import (
+    ERRORS,
     PAIRINGS,
     READOUTS,
     SELECTORS,
@@ -108,6 +109,7 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--epsilon-end", "epsilon_end", _real, "the rate epsilon falls to over the budget"),
     ("--selector", "selector", str, "exploration: " + ", ".join(SELECTORS)),
     ("--pairing", "pairing", str, "TD pairing: " + ", ".join(PAIRINGS)),
+    ("--td-error", "td_error", str, "what a TD target is compared with: " + ", ".join(ERRORS)),
     ("--step-size", "step_size", str, "learning-rate schedule: " + ", ".join(STEP_SIZES)),
     ("--visit-power", "visit_power", _real, "exponent p of the visits schedule, alpha0/n^p"),
     ("--targets", "targets", str, "TD targets at the next state: " + ", ".join(TARGETS)),

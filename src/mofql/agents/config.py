@@ -10,11 +10,12 @@ from typing import Any
 from mofql.agents.policy import EXTRACTIONS
 from mofql.agents.qtable import TARGET_RULES
 from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
-from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
+from mofql.agents.update import ONE_PER_TARGET, PAIRING_RULES, PRUNING_RULES, TD_ERRORS
 
 # The rule names come from the tables beside the kernels that run them.
 SELECTORS = tuple(SELECTION_RULES)
 PAIRINGS = tuple(PAIRING_RULES)
+ERRORS = tuple(TD_ERRORS)
 PRUNINGS = tuple(PRUNING_RULES)
 TARGETS = tuple(TARGET_RULES)
 FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
@@ -192,7 +193,13 @@ class MOFQLConfig(_ConfigIO):
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
             the ⊕ of (26) literally and pairs every Q-vector with every row's TD error;
             "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
-            so that no candidate mixes two continuations.
+            so that no candidate mixes two continuations; "rank" (beyond the paper, two
+            objectives) moves, for each target, the Q-vector of the same relative rank along
+            the front, so that noisy targets do not pull a whole set onto one vector.
+        td_error: what each target is compared with: "own", the rule's own Q-vector (25) (the
+            paper's); "blended" (beyond the paper; with "matched" or "rank" pairing), the
+            fired rules' paired Q-vectors blended by firing strength, as FQL's (9) compares
+            with (7).
         targets: the TD targets' Q-parts at the next state: "angle", the H global Q-functions
             of (22) (the paper's); "front" (beyond the paper), the next state's whole front
             G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.
@@ -238,6 +245,7 @@ class MOFQLConfig(_ConfigIO):
     readout: str = "angle"
     visit_power: float = 1.0
     epsilon_end: float | None = None
+    td_error: str = "own"
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -250,6 +258,13 @@ class MOFQLConfig(_ConfigIO):
         _check_choice("selector", self.selector, SELECTORS)
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_choice("pairing", self.pairing, PAIRINGS)
+        _check_choice("td_error", self.td_error, ERRORS)
+        one_per_target = [n for n, code in PAIRING_RULES.items() if code in ONE_PER_TARGET]
+        if self.td_error == "blended" and self.pairing not in one_per_target:
+            raise ValueError(
+                f"td_error 'blended' pairs each target with one vector per rule: use pairing "
+                f"{' or '.join(repr(n) for n in one_per_target)}, not {self.pairing!r}"
+            )
         if self.selection_ref is not None:
             if not isinstance(self.selection_ref, tuple) or not self.selection_ref:
                 raise ValueError(

@@ -27,7 +27,7 @@ from mofql.agents.rules import StepRules
 from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
 from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
-from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
+from mofql.agents.update import ERROR_BLENDED, PAIRING_RULES, PRUNING_RULES, TD_ERRORS
 from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
 from mofql.envs.reach_avoid import steer_not_finite
 from mofql.fuzzy import Partition, RuleBase
@@ -79,6 +79,11 @@ class MOFQL(FuzzyAgent):
         if not isinstance(cfg, MOFQLConfig):
             raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
         n_obj = reward_dimension(env)
+        if cfg.pairing == "rank" and n_obj != 2:
+            raise ValueError(
+                f"pairing 'rank' orders the vectors along a two-objective front; the environment "
+                f"has {n_obj} objectives: use pairing 'matched'"
+            )
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
         self.n_objectives = n_obj
         rb = self.rule_base
@@ -158,6 +163,7 @@ class MOFQL(FuzzyAgent):
             pairing=PAIRING_RULES[cfg.pairing],
             pruning=PRUNING_RULES[cfg.pruning],
             two_objectives=self.n_objectives == 2,
+            blended=TD_ERRORS[cfg.td_error] == ERROR_BLENDED,
         )
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:

@@ -23,10 +23,12 @@ from mofql.envs import REACH_AVOID_ID, remake_record
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "front": {
-        # TD targets from the successor's whole front, each moving only the vector nearest it:
-        # no phantom mixtures of continuations (docs/paper-notes.md).
+        # TD targets from the successor's whole front, each moving one vector, the one of its
+        # rank along the front (no phantom mixtures of continuations, no collapse of a noisy
+        # set), by its error against the fired rules' blended vectors (docs/paper-notes.md).
         "targets": "front",
-        "pairing": "matched",
+        "pairing": "rank",
+        "td_error": "blended",
         # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n).
         "step_size": "visits",
         "visit_power": 0.5,
@@ -60,8 +62,10 @@ OBJECTIVE_DEFAULTS: dict[str, dict[int, dict[str, Any]]] = {
     },
     "front": {
         2: {},
-        3: {"H": 2},
-        4: {"H": 2, "policy_partitions": 2},
+        # Rank pairing needs the order of a two-objective front; beyond two, each target
+        # moves the vector nearest it, by that rule's own error (as benchmarked).
+        3: {"H": 2, "pairing": "matched", "td_error": "own"},
+        4: {"H": 2, "policy_partitions": 2, "pairing": "matched", "td_error": "own"},
     },
 }
 

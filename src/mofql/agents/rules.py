@@ -45,18 +45,20 @@ __all__ = ["StepRules", "by_rules"]
 class StepRules:
     """The rule codes of one agent's step (the tables that name them:
     :data:`mofql.agents.selectors.SELECTION_RULES`, :data:`mofql.agents.qtable.TARGET_RULES`,
-    :data:`mofql.agents.update.PAIRING_RULES`, :data:`mofql.agents.update.PRUNING_RULES`) and
-    whether the Q-vectors have two objectives (the sorted two-objective kernels) or more."""
+    :data:`mofql.agents.update.PAIRING_RULES`, :data:`mofql.agents.update.PRUNING_RULES`),
+    whether the Q-vectors have two objectives (the sorted two-objective kernels) or more, and
+    whether the TD error is the blended one (:data:`mofql.agents.update.TD_ERRORS`)."""
 
     selector: int = 0
     targets: int = 0
     pairing: int = 0
     pruning: int = 0
     two_objectives: bool = True
+    blended: bool = False
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            kind = bool if name == "two_objectives" else int
+            kind = bool if name in ("two_objectives", "blended") else int
             if type(value) is not kind or (kind is int and value < 0):
                 raise ValueError(f"StepRules.{name} must be a {kind.__name__} code, got {value!r}")
 
@@ -112,7 +114,7 @@ for _name in StepRules.__dataclass_fields__:
 PARTS = {
     "for_selection": ("selector", "two_objectives"),
     "for_targets": ("targets", "two_objectives"),
-    "for_update": ("pairing", "pruning", "two_objectives"),
+    "for_update": ("pairing", "pruning", "two_objectives", "blended"),
 }
 
 

@@ -17,7 +17,7 @@ from numba import njit
 from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
 from mofql.agents.rules import by_rules
 from mofql.agents.selectors import DIRECTION_GREEDY, draw_direction, fql_select, select_actions
-from mofql.agents.update import update_rule
+from mofql.agents.update import update_blended, update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
 
 
@@ -133,9 +133,12 @@ def mofql_step(x_next, reward, terminated, done, state):
                   firing.next_index, firing.next_strength)  # fmt: skip
     n_targets = next_targets(rules.for_targets, q, firing, n_next, terminated, params, scratch)
     targets = scratch.q_star[:n_targets]
-    for e in range(firing.count[0]):
-        update_rule(rules.for_update, q, index[e], choice[e], strength[e], reward, targets,
-                    params, candidates, work)  # fmt: skip
+    if rules.blended:
+        update_blended(rules.for_update, q, firing, reward, targets, params, candidates)
+    else:
+        for e in range(firing.count[0]):
+            update_rule(rules.for_update, q, index[e], choice[e], strength[e], reward, targets,
+                        params, candidates, work)  # fmt: skip
     advance(firing, n_next)
     if not done:
         select_actions(rules.for_selection, q, firing, n_next, params, state.draws, scratch)

@@ -38,7 +38,17 @@ from mofql.pareto.prune2d import crowding_xy, prune_grouped_xy, prune_sorted_2d,
 PAIR_ROW = 0  # q_i + alpha Phi (y_j - q_i): each vector with its own error (the default)
 PAIR_LITERAL = 1  # q_i + alpha Phi (y_j - q_k) for every k: the literal reading of (26)
 PAIR_MATCHED = 2  # q_i(j) + alpha Phi (y_j - q_i(j)), q_i(j) the vector nearest y_j: no mixing
-PAIRING_RULES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED}
+PAIR_RANK = 3  # as matched, q_i(j) the vector of y_j's relative rank along the front
+PAIRING_RULES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED,
+                 "rank": PAIR_RANK}  # fmt: skip
+#: The pairings that pair each target with one vector of the set (the blended TD error needs
+#: one): :func:`paired_rows`.
+ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK)
+
+# TD errors: what a target is compared with.
+ERROR_OWN = 0  # the rule's own paired vector, (25): each rule learns as if it fired alone
+ERROR_BLENDED = 1  # the fired rules' paired vectors blended by firing strength, as FQL's (9)
+TD_ERRORS = {"own": ERROR_OWN, "blended": ERROR_BLENDED}
 
 # Pruning rules: how a front is cut to K_max vectors.
 PRUNE_CROWDING = 0  # remove the most crowded vector until K_max remain (docs/paper-notes.md)
@@ -260,33 +270,62 @@ def store_kept_2d(q, kept, front, nxt):
 
 
 @njit(cache=True, error_model="numpy")
+def nearest_row(q, c, target):
+    """The row of ``q[:c]`` nearest ``target`` (squared distance; the lowest row on ties)."""
+    n = target.shape[0]
+    best = 0
+    best_gap = np.inf
+    for i in range(c):
+        gap = 0.0
+        for d in range(n):
+            diff = target[d] - q[i, d]
+            gap += diff * diff
+        if gap < best_gap:
+            best = i
+            best_gap = gap
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def paired_rows(q, c, y, pairing, rows):
+    """For one-per-target pairings (:data:`ONE_PER_TARGET`): the row of ``q[:c]`` each TD
+    target ``y[j]`` moves, into ``rows[j]``.
+
+    Matched: the row nearest the target. Rank (two objectives; ``q`` sorted by objective 1):
+    the targets are ranked by objective 1 (equal values by their order) and the target of rank
+    r of h >= 2 moves row round(r (c - 1) / (h - 1)), halves rounded up: the vectors keep
+    their order along the front, however noisy the targets; a lone target (h = 1, e.g. past
+    a terminal state) moves the row nearest it.
+    """
+    h = y.shape[0]
+    if pairing == PAIR_RANK and h >= 2:
+        order = np.argsort(y[:, 0], kind="mergesort")
+        for r in range(h):
+            rows[order[r]] = (2 * r * (c - 1) + (h - 1)) // (2 * (h - 1))
+        return
+    for j in range(h):
+        rows[j] = nearest_row(q, c, y[j])
+
+
+@njit(cache=True, error_model="numpy")
 def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     """The TD candidates of the set ``q[:c]`` by the pairing rule ``pairing`` (a code of
     :data:`PAIRING_RULES`), target by target, into ``candidates``; returns their count."""
     h, n = q_star.shape
     m = 0
-    if pairing == PAIR_MATCHED:
-        # Each target moves the current vector nearest it (squared distance, the lowest row on
-        # ties) and no other: one candidate per target.
-        # The target is written into its candidate row first, then moved toward.
+    if pairing in ONE_PER_TARGET:
+        # Each target moves one current vector (paired_rows) and no other: one candidate per
+        # target. The targets are written into their candidate rows first, then moved toward.
         for j in range(h):
-            out = candidates[m]
             for d in range(n):
-                out[d] = reward[d] + gamma * q_star[j, d]
-            best = 0
-            best_gap = np.inf
-            for i in range(c):
-                gap = 0.0
-                for d in range(n):
-                    diff = out[d] - q[i, d]
-                    gap += diff * diff
-                if gap < best_gap:
-                    best = i
-                    best_gap = gap
+                candidates[j, d] = reward[d] + gamma * q_star[j, d]
+        rows = np.empty(h, dtype=np.int64)
+        paired_rows(q, c, candidates[:h], pairing, rows)
+        for j in range(h):
+            i = rows[j]
             for d in range(n):
-                out[d] = q[best, d] + step * (out[d] - q[best, d])
-            m += 1
-        return m
+                candidates[j, d] = q[i, d] + step * (candidates[j, d] - q[i, d])
+        return h
     for j in range(h):
         for i in range(c):
             if pairing == PAIR_ROW:
@@ -384,18 +423,85 @@ def _update_path(rules: StepRules) -> object:
 update_set = by_rules("update_set", _update_path)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def rule_step(q, rule, action, phi, params):
+    """The step alpha Phi of an update of q(rule, action) with firing strength ``phi`` (with
+    visit-count step sizes, alpha / n^p, n the firing strength summed over its updates, this
+    one counted)."""
+    step = params.alpha * phi
+    if params.visit_power > 0.0:
+        visits = q.visits[rule, action] + phi
+        q.visits[rule, action] = visits
+        step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)
+    return step
+
+
 @njit(cache=True, error_model="numpy")
 def update_rule(rules, q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
     to K_max (``q`` a :class:`~mofql.agents.state.QTable`), by the ``rules``'s pairing and
     pruning (:class:`~mofql.agents.rules.StepRules`)."""
-    step = params.alpha * phi
-    if params.visit_power > 0.0:
-        # The visit-count step size: alpha / n^p, n the firing strength summed over updates.
-        visits = q.visits[rule, action] + phi
-        q.visits[rule, action] = visits
-        step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)
+    step = rule_step(q, rule, action, phi, params)
     c = q.counts[rule, action]
     q.counts[rule, action] = update_set(
         rules, q.sets[rule, action], c, reward, step, q_star, params, candidates, work
     )
+
+
+@njit(cache=True, error_model="numpy")
+def _update_blended(rules, q, firing, reward, q_star, params, candidates):
+    """The fired rules' updates by the blended TD error (beyond the paper).
+
+    Each target y_j = r + gamma Q*_j is paired with one vector of every fired rule's set
+    (:func:`paired_rows`); the error is taken against those vectors blended by the firing
+    strengths, y_j - sum_l Phi_l q_l(j), as FQL's (9) takes it against Q_t (7); and each
+    rule's vector moves by its own step times that error: one candidate per target and rule,
+    then ND and pruning as usual. All errors are taken before any set changes. In a crisp
+    state (one rule, Phi = 1) this is the rule's own error.
+    """
+    index = firing.index
+    strength = firing.strength
+    choice = firing.choice
+    count = firing.count[0]
+    h, n = q_star.shape
+    y = np.empty((h, n))
+    for j in range(h):
+        for d in range(n):
+            y[j, d] = reward[d] + params.gamma * q_star[j, d]
+    rows = np.empty((count, h), dtype=np.int64)
+    steps = np.empty(count)
+    for e in range(count):
+        rule = index[e]
+        action = choice[e]
+        steps[e] = rule_step(q, rule, action, strength[e], params)
+        paired_rows(q.sets[rule, action], q.counts[rule, action], y, rules.pairing, rows[e])
+    error = y.copy()
+    for e in range(count):
+        s = q.sets[index[e], choice[e]]
+        for j in range(h):
+            for d in range(n):
+                error[j, d] -= strength[e] * s[rows[e, j], d]
+    for e in range(count):
+        s = q.sets[index[e], choice[e]]
+        for j in range(h):
+            i = rows[e, j]
+            for d in range(n):
+                candidates[j, d] = s[i, d] + steps[e] * error[j, d]
+        kept = nd_pruned(rules, candidates, h, params.k_max)
+        for i in range(kept.shape[0]):
+            for d in range(n):
+                s[i, d] = kept[i, d]
+        q.counts[index[e], choice[e]] = kept.shape[0]
+
+
+@njit(cache=True, error_model="numpy")
+def _not_blended(rules, q, firing, reward, q_star, params, candidates):
+    """Never called: the step's branch for the rules' own errors runs instead."""
+
+
+#: update_blended(rules, q, firing, reward, q_star, params, candidates): the fired rules'
+#: updates by the blended TD error (:data:`TD_ERRORS`) where the rules ask for it; the step
+#: branches on ``rules.blended``, and this keeps the other branch's code out of the paper's.
+update_blended = by_rules(
+    "update_blended", lambda r: _update_blended if r.blended else _not_blended
+)

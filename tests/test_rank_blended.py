@@ -1,0 +1,209 @@
+"""Rank pairing and the blended TD error (beyond the paper; docs/paper-notes.md).
+
+- Rank pairing pairs each TD target with the Q-vector of the same relative rank along the
+  front: the rule itself, and a noisy fork where the nearest-vector (matched) pairing pulls a
+  set onto one vector while rank pairing keeps it spread.
+- The blended TD error compares a target with the fired rules' paired vectors blended by
+  firing strength, as FQL's (9) does: two updates worked by hand, the crisp case (the rule's
+  own error, bit for bit), and a linear value that the blended error fits where the rule's own
+  error averages it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from mofql import MOFQL, MOFQLConfig
+from mofql.agents.presets import preset_config
+from mofql.agents.update import PAIR_MATCHED, PAIR_RANK, paired_rows
+from mofql.fuzzy import TriangularPartition
+from toy_envs import FixedPoint, TreasureChain
+
+GAMMA = 0.9
+
+
+class NoisyFork(gym.Env[int, int]):
+    """Cell 0 leads (reward 0) to cell 1 or 2 at random, each with probability 1/2; there,
+    action a ends the episode with reward ``front[a]`` (cell 1) or ``front[a] + (3, -3)``
+    (cell 2, the same front moved along itself). So the start's TD targets jump between two
+    fronts, and the second lies wholly to one side of the first."""
+
+    def __init__(self) -> None:
+        self.front = np.array([[0.0, 2.0], [1.0, 1.0], [2.0, 0.0]])
+        self.shift = np.array([3.0, -3.0])
+        self.observation_space = spaces.Discrete(3)
+        self.action_space = spaces.Discrete(3)
+        self.reward_space = spaces.Box(-3.0, 5.0, shape=(2,))
+        self.cell = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.cell = 0
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        if self.cell == 0:
+            self.cell = 1 + int(self.np_random.integers(2))
+            return self.cell, np.zeros(2), False, False, {}
+        reward = self.front[int(action)] + (self.shift if self.cell == 2 else 0.0)
+        return self.cell, reward, True, False, {}
+
+
+class RandomPoint(gym.Env[np.ndarray, int]):
+    """A uniform x in [0, 1] at each reset; the one action ends the episode with reward
+    (x, 1 - x), which two triangles at 0 and 1 represent exactly (their blend is linear)."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float64)
+        self.action_space = spaces.Discrete(1)
+        self.reward_space = spaces.Box(0.0, 1.0, shape=(2,))
+        self.x = 0.0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.x = float(self.np_random.uniform())
+        return np.array([self.x]), {}
+
+    def step(self, action: int) -> Any:
+        return np.array([self.x]), np.array([self.x, 1.0 - self.x]), True, False, {}
+
+
+def rows_for(q: list[list[float]], y: list[list[float]], pairing: int) -> list[int]:
+    rows = np.zeros(len(y), dtype=np.int64)
+    paired_rows(np.array(q, dtype=np.float64), len(q), np.array(y, dtype=np.float64), pairing,
+                rows)  # fmt: skip
+    return rows.tolist()
+
+
+def test_rank_pairing_pairs_each_target_with_the_vector_of_its_rank() -> None:
+    q = [[0.0, 3.0], [1.0, 2.0], [2.0, 1.0], [3.0, 0.0]]  # sorted by objective 1
+    # Targets of ranks 2, 0, 1 (by objective 1): rank r of 3 moves row round(r 3 / 2), halves
+    # up: rows 0, 2 (1.5 rounded up) and 3, wherever the targets lie.
+    y = [[9.0, -9.0], [-5.0, 5.0], [-4.0, 4.0]]
+    assert rows_for(q, y, PAIR_RANK) == [3, 0, 2]
+    # Equal objective-1 values keep their order.
+    assert rows_for(q, [[1.0, 0.0], [1.0, 5.0]], PAIR_RANK) == [0, 3]
+    # A lone target moves the nearest vector; one vector takes every target.
+    assert rows_for(q, [[2.2, 0.7]], PAIR_RANK) == [2]
+    assert rows_for(q[:1], y, PAIR_RANK) == [0, 0, 0]
+    # Matched pairing: the nearest vector, whatever the ranks.
+    assert rows_for(q, y, PAIR_MATCHED) == [3, 0, 0]
+
+
+def fork_start_set(pairing: str, seed: int) -> np.ndarray:
+    cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, targets="front", pairing=pairing,
+                      step_size="constant", alpha_0=0.1, alpha_end=0.1, epochs=3000)  # fmt: skip
+    agent = MOFQL(NoisyFork(), cfg, seed=seed)
+    agent.learn()
+    start = agent.q_set(0, 0)
+    return start[np.argsort(start[:, 0])]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_rank_pairing_keeps_a_noisy_set_spread_where_matched_pairing_collapses_it(
+    seed: int,
+) -> None:
+    fork = NoisyFork()
+    # Rank pairing: the vector of rank r follows the targets of rank r, which are the same
+    # trade-off in both cells, so the set keeps the front's shape exactly (its place moves
+    # with the last targets seen: a constant step does not average the noise out).
+    rank = fork_start_set("rank", seed)
+    assert len(rank) == 3
+    np.testing.assert_allclose(np.diff(rank, axis=0), GAMMA * np.diff(fork.front, axis=0),
+                               atol=1e-9)  # fmt: skip
+    # Matched pairing: each target moves the vector nearest it, and all of the moved cell's
+    # targets are nearest the set's last vector, so they pull it alone: the set shrinks to a
+    # step's share of the front (spread 0.18 to 0.41 against 1.8, measured).
+    matched = fork_start_set("matched", seed)
+    assert np.ptp(matched[:, 0]) < 0.3 * GAMMA * np.ptp(fork.front[:, 0]), matched
+
+
+def fixed_point_sets(td_error: str, episodes: int) -> np.ndarray:
+    cfg = MOFQLConfig(gamma=GAMMA, K_max=5, targets="front", pairing="matched",
+                      td_error=td_error, step_size="constant", alpha_0=0.5, alpha_end=0.5,
+                      epochs=episodes)  # fmt: skip
+    agent = MOFQL(FixedPoint(x=0.3, reward=(1.0, 2.0)), cfg, seed=0,
+                  partitions=[TriangularPartition([0.0, 1.0])])  # fmt: skip
+    agent.learn()
+    return np.vstack([agent.q_set(0, 0), agent.q_set(1, 0)])
+
+
+def test_blended_error_two_updates_by_hand() -> None:
+    y = np.array([1.0, 2.0])  # terminal: the target is the reward
+    # Firing 0.7 and 0.3, step 0.5 Phi. First update from {0}: both errors are y.
+    np.testing.assert_allclose(fixed_point_sets("blended", 1), [0.35 * y, 0.15 * y])
+    np.testing.assert_allclose(fixed_point_sets("own", 1), [0.35 * y, 0.15 * y])
+    # Second: the blended error is y - (0.7 0.35 y + 0.3 0.15 y) = 0.71 y for both rules; each
+    # rule's own errors are 0.65 y and 0.85 y.
+    np.testing.assert_allclose(fixed_point_sets("blended", 2),
+                               [(0.35 + 0.35 * 0.71) * y, (0.15 + 0.15 * 0.71) * y])  # fmt: skip
+    np.testing.assert_allclose(fixed_point_sets("own", 2),
+                               [(0.35 + 0.35 * 0.65) * y, (0.15 + 0.15 * 0.85) * y])  # fmt: skip
+
+
+@pytest.mark.parametrize("pairing", ["matched", "rank"])
+def test_blended_error_in_crisp_states_is_the_rules_own_bit_for_bit(pairing: str) -> None:
+    sets = []
+    for td_error in ("own", "blended"):
+        cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, H=3, epochs=300, targets="front",
+                          pairing=pairing, td_error=td_error, step_size="visits",
+                          visit_power=0.5, alpha_0=1.0, alpha_end=0.01)  # fmt: skip
+        agent = MOFQL(TreasureChain(), cfg, seed=0)
+        agent.learn()
+        sets.append((agent.q_sets.copy(), agent.counts.copy(), agent.visits.copy()))
+    for own, blended in zip(sets[0], sets[1], strict=True):
+        np.testing.assert_array_equal(own, blended)
+
+
+@pytest.mark.parametrize("td_error", ["own", "blended"])
+def test_rank_pairing_with_step_one_learns_the_exact_q_sets(td_error: str) -> None:
+    cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, H=3, epochs=400, targets="front",
+                      pairing="rank", td_error=td_error, step_size="constant", alpha_0=1.0,
+                      alpha_end=1.0)  # fmt: skip
+    agent = MOFQL(TreasureChain(), cfg, seed=0)
+    agent.learn()
+    for (cell, action), exact in TreasureChain().true_q_sets(GAMMA).items():
+        learned = agent.q_set(cell, action)
+        np.testing.assert_allclose(np.sort(learned, axis=0), np.sort(exact, axis=0), atol=1e-12)
+
+
+def line_fit(td_error: str) -> np.ndarray:
+    cfg = MOFQLConfig(gamma=GAMMA, K_max=5, targets="front", pairing="matched",
+                      td_error=td_error, step_size="constant", alpha_0=0.05, alpha_end=0.05,
+                      epochs=4000)  # fmt: skip
+    agent = MOFQL(RandomPoint(), cfg, seed=0, partitions=[TriangularPartition([0.0, 1.0])])
+    agent.learn()
+    return np.vstack([agent.q_set(0, 0), agent.q_set(1, 0)])
+
+
+def test_blended_error_fits_a_linear_value_that_the_rules_own_error_averages() -> None:
+    # The blend (1 - x) q_0 + x q_1 equals (x, 1 - x) for every x only with q_0 = (0, 1) and
+    # q_1 = (1, 0): the blended error's fixed point (least squares, as FQL's).
+    np.testing.assert_allclose(line_fit("blended"), [[0.0, 1.0], [1.0, 0.0]], atol=0.06)
+    # Each rule's own error makes q_l the firing-weighted mean of the rewards where it fires:
+    # E[(1 - x) (x, 1 - x)] / E[1 - x] = (1/3, 2/3) for rule 0, and (2/3, 1/3) for rule 1.
+    np.testing.assert_allclose(line_fit("own"), [[1 / 3, 2 / 3], [2 / 3, 1 / 3]], atol=0.06)
+
+
+def test_blended_error_and_rank_pairing_are_refused_where_they_do_not_apply() -> None:
+    with pytest.raises(ValueError, match="td_error 'blended' pairs each target with one vector"):
+        MOFQLConfig(td_error="blended")  # row pairing
+    with pytest.raises(ValueError, match="td_error must be one of"):
+        MOFQLConfig(td_error="mean")
+    three = FixedPoint(reward=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="pairing 'rank' orders the vectors along a two-obj"):
+        MOFQL(three, MOFQLConfig(pairing="rank"), partitions=[TriangularPartition([0.0, 1.0])])
+
+
+def test_the_front_preset_pairs_by_rank_with_the_blended_error_for_two_objectives() -> None:
+    two = preset_config("front")
+    assert (two.pairing, two.td_error) == ("rank", "blended")
+    # Beyond two objectives a front has no rank order: the nearest vector, each rule's error.
+    for n in (3, 6):
+        many = preset_config("front", n_objectives=n)
+        assert (many.pairing, many.td_error) == ("matched", "own")
