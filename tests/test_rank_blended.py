@@ -200,10 +200,17 @@ def test_blended_error_and_rank_pairing_are_refused_where_they_do_not_apply() ->
         MOFQL(three, MOFQLConfig(pairing="rank"), partitions=[TriangularPartition([0.0, 1.0])])
 
 
-def test_the_front_preset_pairs_by_rank_with_the_blended_error_for_two_objectives() -> None:
+def test_the_front_preset_pairs_by_the_environment_with_the_blended_error() -> None:
     two = preset_config("front")
-    assert (two.pairing, two.td_error) == ("rank", "blended")
-    # Beyond two objectives a front has no rank order: the nearest vector, each rule's error.
+    assert (two.pairing, two.td_error) == ("auto", "blended")
+    # "auto": the nearest vector on deterministic transitions (TreasureChain declares them),
+    # the vector of the target's rank where the successor is random, and beyond two
+    # objectives (no rank order) the nearest, by each rule's own error.
+    assert MOFQL(TreasureChain(), two).pairing() == "matched"
+    assert MOFQL(NoisyFork(), two).pairing() == "rank"
     for n in (3, 6):
         many = preset_config("front", n_objectives=n)
         assert (many.pairing, many.td_error) == ("matched", "own")
+    three = FixedPoint(reward=(1.0, 2.0, 3.0))
+    cfg = MOFQLConfig(pairing="auto")
+    assert MOFQL(three, cfg, partitions=[TriangularPartition([0.0, 1.0])]).pairing() == "matched"

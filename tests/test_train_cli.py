@@ -135,8 +135,7 @@ def test_other_environments_default_to_the_front_preset() -> None:
         (["--visit-power", "2"], "visit_power must lie in (0, 1]"),
         (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
         (["--td-error", "mean"], "td_error must be one of own, blended"),
-        (["--td-error", "blended", "--pairing", "row"],
-         "use pairing 'matched' or 'rank', not 'row'"),  # fmt: skip
+        (["--td-error", "blended", "--pairing", "row"], "'matched' or 'rank' or 'auto', not"),
     ],
 )
 def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) -> None:

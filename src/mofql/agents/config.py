@@ -14,7 +14,9 @@ from mofql.agents.update import ONE_PER_TARGET, PAIRING_RULES, PRUNING_RULES, TD
 
 # The rule names come from the tables beside the kernels that run them.
 SELECTORS = tuple(SELECTION_RULES)
-PAIRINGS = tuple(PAIRING_RULES)
+#: "auto" resolves per environment (:meth:`mofql.MOFQL.pairing`): matched pairing where the
+#: transitions are deterministic or there are more than two objectives, rank pairing elsewhere.
+PAIRINGS = (*PAIRING_RULES, "auto")
 ERRORS = tuple(TD_ERRORS)
 PRUNINGS = tuple(PRUNING_RULES)
 TARGETS = tuple(TARGET_RULES)
@@ -195,7 +197,9 @@ class MOFQLConfig(_ConfigIO):
             "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
             so that no candidate mixes two continuations; "rank" (beyond the paper, two
             objectives) moves, for each target, the Q-vector of the same relative rank along
-            the front, so that noisy targets do not pull a whole set onto one vector.
+            the front, so that noisy targets do not pull a whole set onto one vector; "auto"
+            (beyond the paper) is "matched" on an environment with deterministic transitions
+            (mofql.envs) or more than two objectives and "rank" elsewhere.
         td_error: what each target is compared with: "own", the rule's own Q-vector (25) (the
             paper's); "blended" (beyond the paper; with "matched" or "rank" pairing), the
             fired rules' paired Q-vectors blended by firing strength, as FQL's (9) compares
@@ -260,6 +264,7 @@ class MOFQLConfig(_ConfigIO):
         _check_choice("pairing", self.pairing, PAIRINGS)
         _check_choice("td_error", self.td_error, ERRORS)
         one_per_target = [n for n, code in PAIRING_RULES.items() if code in ONE_PER_TARGET]
+        one_per_target.append("auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise ValueError(
                 f"td_error 'blended' pairs each target with one vector per rule: use pairing "

@@ -79,7 +79,7 @@ class MOFQL(FuzzyAgent):
         if not isinstance(cfg, MOFQLConfig):
             raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
         n_obj = reward_dimension(env)
-        if cfg.pairing == "rank" and n_obj != 2:
+        if cfg.pairing == "rank" and n_obj != 2:  # "auto" resolves to "matched" there
             raise ValueError(
                 f"pairing 'rank' orders the vectors along a two-objective front; the environment "
                 f"has {n_obj} objectives: use pairing 'matched'"
@@ -160,7 +160,7 @@ class MOFQL(FuzzyAgent):
         return StepRules(
             selector=SELECTION_RULES[cfg.selector],
             targets=TARGET_RULES[cfg.targets],
-            pairing=PAIRING_RULES[cfg.pairing],
+            pairing=PAIRING_RULES[self.pairing()],
             pruning=PRUNING_RULES[cfg.pruning],
             two_objectives=self.n_objectives == 2,
             blended=TD_ERRORS[cfg.td_error] == ERROR_BLENDED,
@@ -349,6 +349,15 @@ class MOFQL(FuzzyAgent):
             # The two-objective rule works on angles: the weight's direction is its angle.
             return self.global_policies(angles=[math.atan2(w[0, 1], w[0, 0])])[0]
         return self.global_policies(weights=w)[0]
+
+    def pairing(self) -> str:
+        """The pairing the step runs: the config's, with "auto" resolved (matched pairing on
+        deterministic transitions, where the targets do not jump and the nearest vector is the
+        one that follows the same continuation, and beyond two objectives; rank pairing
+        elsewhere)."""
+        if self.config.pairing != "auto":
+            return str(self.config.pairing)
+        return "matched" if is_deterministic(self.env) or self.n_objectives != 2 else "rank"
 
     @staticmethod
     def _can_track(env: gym.Env[Any, Any]) -> bool:

@@ -23,11 +23,12 @@ from mofql.envs import REACH_AVOID_ID, remake_record
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "front": {
-        # TD targets from the successor's whole front, each moving one vector, the one of its
-        # rank along the front (no phantom mixtures of continuations, no collapse of a noisy
-        # set), by its error against the fired rules' blended vectors (docs/paper-notes.md).
+        # TD targets from the successor's whole front, each moving one vector (no phantom
+        # mixtures of continuations): the nearest on deterministic transitions, else the one
+        # of its rank along the front (a noisy set does not collapse onto one vector), by its
+        # error against the fired rules' blended vectors (docs/paper-notes.md).
         "targets": "front",
-        "pairing": "rank",
+        "pairing": "auto",
         "td_error": "blended",
         # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n).
         "step_size": "visits",
