@@ -200,17 +200,34 @@ def test_blended_error_and_rank_pairing_are_refused_where_they_do_not_apply() ->
         MOFQL(three, MOFQLConfig(pairing="rank"), partitions=[TriangularPartition([0.0, 1.0])])
 
 
-def test_the_front_preset_pairs_by_the_environment_with_the_blended_error() -> None:
+def test_the_front_preset_pairs_by_the_environment() -> None:
     two = preset_config("front")
-    assert (two.pairing, two.td_error) == ("auto", "blended")
-    # "auto": the nearest vector on deterministic transitions (TreasureChain declares them),
-    # the vector of the target's rank where the successor is random, and beyond two
-    # objectives (no rank order) the nearest, by each rule's own error.
-    assert MOFQL(TreasureChain(), two).pairing() == "matched"
-    assert MOFQL(NoisyFork(), two).pairing() == "rank"
+    assert (two.pairing, two.td_error) == ("auto", "auto")
+
+    def resolved(env: gym.Env[Any, Any], cfg: MOFQLConfig, **kw: Any) -> tuple[str, str]:
+        agent = MOFQL(env, cfg, **kw)
+        return agent.pairing(), agent.td_error()
+
+    # On deterministic transitions (TreasureChain declares them) the nearest vector by each
+    # rule's own error; where the successor is random the vector of the target's rank by the
+    # blended error; beyond two objectives (no rank order) the nearest, by the own error.
+    assert resolved(TreasureChain(), two) == ("matched", "own")
+    assert resolved(NoisyFork(), two) == ("rank", "blended")
+    three = FixedPoint(reward=(1.0, 2.0, 3.0))
+    line = {"partitions": [TriangularPartition([0.0, 1.0])]}
+    assert resolved(three, MOFQLConfig(pairing="auto", td_error="auto"), **line) == (
+        "matched",
+        "own",
+    )
     for n in (3, 6):
         many = preset_config("front", n_objectives=n)
         assert (many.pairing, many.td_error) == ("matched", "own")
-    three = FixedPoint(reward=(1.0, 2.0, 3.0))
-    cfg = MOFQLConfig(pairing="auto")
-    assert MOFQL(three, cfg, partitions=[TriangularPartition([0.0, 1.0])]).pairing() == "matched"
+    # Row pairing has no one vector per target: "auto" is the own error.
+    assert resolved(NoisyFork(), MOFQLConfig(td_error="auto")) == ("row", "own")
+
+
+def test_the_mountain_cars_are_known_to_move_deterministically_from_a_random_start() -> None:
+    from mofql.envs import KNOWN_PROPERTIES
+
+    for env_id in ("mo-mountaincar-v0", "mo-mountaincar-timemove-v0"):
+        assert KNOWN_PROPERTIES[env_id] == {"fixed_start": False, "deterministic": True}

@@ -17,7 +17,9 @@ SELECTORS = tuple(SELECTION_RULES)
 #: "auto" resolves per environment (:meth:`mofql.MOFQL.pairing`): matched pairing where the
 #: transitions are deterministic or there are more than two objectives, rank pairing elsewhere.
 PAIRINGS = (*PAIRING_RULES, "auto")
-ERRORS = tuple(TD_ERRORS)
+#: "auto" resolves per environment (:meth:`mofql.MOFQL.td_error`): the blended error with
+#: rank pairing (two objectives, transitions not declared deterministic), the own elsewhere.
+ERRORS = (*TD_ERRORS, "auto")
 PRUNINGS = tuple(PRUNING_RULES)
 TARGETS = tuple(TARGET_RULES)
 FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
@@ -203,7 +205,8 @@ class MOFQLConfig(_ConfigIO):
         td_error: what each target is compared with: "own", the rule's own Q-vector (25) (the
             paper's); "blended" (beyond the paper; with "matched" or "rank" pairing), the
             fired rules' paired Q-vectors blended by firing strength, as FQL's (9) compares
-            with (7).
+            with (7); "auto" (beyond the paper) is "blended" where the pairing resolves to
+            "rank" and "own" elsewhere.
         targets: the TD targets' Q-parts at the next state: "angle", the H global Q-functions
             of (22) (the paper's); "front" (beyond the paper), the next state's whole front
             G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.

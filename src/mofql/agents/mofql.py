@@ -163,7 +163,7 @@ class MOFQL(FuzzyAgent):
             pairing=PAIRING_RULES[self.pairing()],
             pruning=PRUNING_RULES[cfg.pruning],
             two_objectives=self.n_objectives == 2,
-            blended=TD_ERRORS[cfg.td_error] == ERROR_BLENDED,
+            blended=TD_ERRORS[self.td_error()] == ERROR_BLENDED,
         )
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
@@ -358,6 +358,14 @@ class MOFQL(FuzzyAgent):
         if self.config.pairing != "auto":
             return str(self.config.pairing)
         return "matched" if is_deterministic(self.env) or self.n_objectives != 2 else "rank"
+
+    def td_error(self) -> str:
+        """The TD error the step runs: the config's, with "auto" resolved (blended where the
+        pairing is rank pairing, the noisy transitions of :meth:`pairing`; each rule's own
+        elsewhere, as the front preset was benchmarked on deterministic transitions)."""
+        if self.config.td_error != "auto":
+            return str(self.config.td_error)
+        return "blended" if self.pairing() == "rank" else "own"
 
     @staticmethod
     def _can_track(env: gym.Env[Any, Any]) -> bool:

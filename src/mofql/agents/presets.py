@@ -24,12 +24,13 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "front": {
         # TD targets from the successor's whole front, each moving one vector (no phantom
-        # mixtures of continuations): the nearest on deterministic transitions, else the one
-        # of its rank along the front (a noisy set does not collapse onto one vector), by its
-        # error against the fired rules' blended vectors (docs/paper-notes.md).
+        # mixtures of continuations): on deterministic transitions the nearest, by each rule's
+        # own error; on noisy ones the vector of its rank along the front (a noisy set does not
+        # collapse onto one vector), by its error against the fired rules' blended vectors
+        # (docs/paper-notes.md).
         "targets": "front",
         "pairing": "auto",
-        "td_error": "blended",
+        "td_error": "auto",
         # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n).
         "step_size": "visits",
         "visit_power": 0.5,

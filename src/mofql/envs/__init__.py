@@ -44,14 +44,25 @@ __all__ = [
 
 
 #: What is known of registered environments that declare nothing themselves, by id: Deep Sea
-#: Treasure always starts at the top-left cell and moves deterministically.
+#: Treasure always starts at the top-left cell and moves deterministically; the mountain cars
+#: start at a random position and move deterministically from there.
 KNOWN_PROPERTIES: dict[str, dict[str, bool]] = {
-    env_id: {"fixed_start": True, "deterministic": True}
-    for env_id in (
-        "deep-sea-treasure-v0",
-        "deep-sea-treasure-concave-v0",
-        "deep-sea-treasure-mirrored-v0",
-    )
+    **{
+        env_id: {"fixed_start": True, "deterministic": True}
+        for env_id in (
+            "deep-sea-treasure-v0",
+            "deep-sea-treasure-concave-v0",
+            "deep-sea-treasure-mirrored-v0",
+        )
+    },
+    **{
+        env_id: {"fixed_start": False, "deterministic": True}
+        for env_id in (
+            "mo-mountaincar-v0",
+            "mo-mountaincar-timemove-v0",
+            "mo-mountaincar-timeseq-v0",
+        )
+    },
 }
 
 
