@@ -464,18 +464,18 @@ def _update_blended(rules, q, firing, reward, q_star, params, candidates):
     choice = firing.choice
     count = firing.count[0]
     h, n = q_star.shape
-    y = np.empty((h, n))
+    # The targets y_j; once every rule's rows are paired with them, the errors in place.
+    error = np.empty((h, n))
     for j in range(h):
         for d in range(n):
-            y[j, d] = reward[d] + params.gamma * q_star[j, d]
+            error[j, d] = reward[d] + params.gamma * q_star[j, d]
     rows = np.empty((count, h), dtype=np.int64)
     steps = np.empty(count)
     for e in range(count):
         rule = index[e]
         action = choice[e]
         steps[e] = rule_step(q, rule, action, strength[e], params)
-        paired_rows(q.sets[rule, action], q.counts[rule, action], y, rules.pairing, rows[e])
-    error = y.copy()
+        paired_rows(q.sets[rule, action], q.counts[rule, action], error, rules.pairing, rows[e])
     for e in range(count):
         s = q.sets[index[e], choice[e]]
         for j in range(h):
