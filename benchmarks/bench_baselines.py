@@ -1,16 +1,16 @@
 """MOFQL's two presets against weighted-sum FQL and Pareto Q-learning, on known fronts.
 
-    python benchmarks/bench_baselines.py [--seeds 5] [--envs ...] [--out docs/benchmarks]
-                                         [--peer PYTHON] [--scale 1.0]
+    python benchmarks/bench_baselines.py [--seeds 5] [--first-seed 0] [--envs ...]
+                                         [--out docs/benchmarks] [--peer PYTHON] [--scale 1.0]
 
 Per environment, discount and seed: MOFQL with the ``paper`` preset and with the ``front``
 preset (each as ``mofql train --env ID --preset P`` would set it up), weighted-sum scalarised
 FQL (10 weight vectors sharing the ``front`` run's env steps), and, on the Deep Sea Treasure
 maps, MORL-Baselines' Pareto Q-learning (PQL), run in its own virtual environment
 (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python, and without it PQL is left
-out). Every row is printed as it comes out, as Markdown; ``--out`` also writes seed 0's fronts
-and, on the Deep Sea Treasure maps, the discovery curves (true points found against env steps,
-averaged over the seeds) as PNGs, and every row as ``results.json``.
+out). Every row is printed as it comes out, as Markdown; ``--out`` also writes the first seed's
+fronts and, on the Deep Sea Treasure maps, the discovery curves (true points found against env
+steps, averaged over the seeds) as PNGs, and every row as ``results.json``.
 
 Columns: HV (mofql's exact hypervolume), HV ratio and true points found (within 1e-3; known
 fronts only), IGD (mofql.metrics.igd, the mean distance from each true point to the nearest
@@ -366,8 +366,8 @@ def warm_up(setup: Setup) -> None:
 
 
 def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | None,
-              out: Path | None,
-              methods: tuple[str, ...] = METHODS) -> list[dict[str, Any]]:  # fmt: skip
+              out: Path | None, methods: tuple[str, ...] = METHODS,
+              first_seed: int = 0) -> list[dict[str, Any]]:  # fmt: skip
     setup = Setup(env_id, gamma, scale)
     warm_up(setup)
     title = f"gamma = {gamma:g}, reference ({', '.join(f'{v:g}' for v in setup.ref)})"
@@ -390,7 +390,7 @@ def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | N
     weights = (
         directions / directions.sum(axis=1, keepdims=True) if len(setup.ref) > 2 else directions
     )
-    for seed in range(seeds):
+    for seed in range(first_seed, first_seed + seeds):
         plotted: dict[str, np.ndarray] = {} if not known else {"true front": setup.truth}  # type: ignore[dict-item]
         mofql_steps = []
         for preset in ("paper", "front"):
@@ -422,12 +422,12 @@ def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | N
             rows.append(row)
             print_row(row)
             plotted["PQL"] = np.array(row["front"])
-        if seed == 0 and out is not None:
+        if seed == first_seed and out is not None:
             from mofql.plots import plot_fronts
 
             sets = {k: v for k, v in plotted.items() if len(v)}
             plot_fronts(sets, out / f"{file_name(env_id)}-gamma{gamma:g}.png",
-                        title=f"{env_id}, gamma {gamma:g}, seed 0")  # fmt: skip
+                        title=f"{env_id}, gamma {gamma:g}, seed {seed}")  # fmt: skip
     add_eum(rows, peer, len(setup.ref))
     if peer is not None:
         print("\nWith EUM (computed by MORL-Baselines once the seeds were done):\n")
@@ -447,7 +447,9 @@ def env_table(env_id: str, gamma: float, seeds: int, scale: float, peer: str | N
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="how many seeds")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first seed: --first-seed 5 --seeds 5 runs 5 to 9")  # fmt: skip
     parser.add_argument("--envs", default=",".join(ENVS),
                         help="comma-separated subset of: " + ", ".join(ENVS))  # fmt: skip
     parser.add_argument("--gammas", default=None, help="only these discounts, e.g. 0.99")
@@ -463,8 +465,8 @@ def main() -> None:
     unknown = [e for e in chosen if e not in ENVS]
     if unknown:
         parser.error(f"unknown env(s) {', '.join(unknown)}; choose from {', '.join(ENVS)}")
-    if args.seeds < 1 or not 0 < args.scale <= 1:
-        parser.error("--seeds must be >= 1 and --scale in (0, 1]")
+    if args.seeds < 1 or args.first_seed < 0 or not 0 < args.scale <= 1:
+        parser.error("--seeds must be >= 1, --first-seed >= 0 and --scale in (0, 1]")
     gammas = None if args.gammas is None else {float(g) for g in args.gammas.split(",")}
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     if not methods or any(m not in METHODS for m in methods):
@@ -477,7 +479,7 @@ def main() -> None:
         for gamma in ENVS[env_id]["gammas"]:
             if gammas is None or gamma in gammas:
                 rows += env_table(env_id, gamma, args.seeds, args.scale, args.peer, args.out,
-                                  methods)  # fmt: skip
+                                  methods, args.first_seed)  # fmt: skip
     if args.out is not None:
         (args.out / "results.json").write_text(json.dumps(rows, indent=1) + "\n")
     print(f"\n{len(rows)} runs; python {sys.version.split()[0]}", flush=True)
