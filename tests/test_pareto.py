@@ -505,6 +505,23 @@ def test_sorted_direction_choice_equals_the_full_scan(points: np.ndarray, H: int
     assert ws.angles(work).chosen[:H].tolist() == pareto.choose_by_angle(front, angles).tolist()
 
 
+@given(mixed_point_sets(min_rows=1, max_rows=40, min_obj=2, max_obj=2), st.integers(1, 12))
+def test_the_readouts_direction_choice_is_the_full_scans(points: np.ndarray, H: int) -> None:
+    # choose_directions (the readout's) sends a sorted front to the learning step's sorted
+    # choice and anything else to the full scan: the same rows either way, also for policy
+    # angles that are not the H direction lines.
+    from mofql.pareto.directions import choose_directions
+
+    front, _ = _sorted_front_from_runs([points])
+    for angles in (pareto.direction_angles(H), np.linspace(0.1, 1.3, H)):
+        expected = pareto.choose_by_angle(front, angles).tolist()
+        assert front2d.choose_sorted_by_angle(front, angles).tolist() == expected
+        assert choose_directions(front, angles, None).tolist() == expected
+        shuffled = front[::-1]  # not sorted by objective 1: the full scan
+        expected = pareto.choose_by_angle(shuffled, angles).tolist()
+        assert choose_directions(shuffled, angles, None).tolist() == expected
+
+
 def test_sorted_direction_choice_on_a_quarter_circle_with_near_ties() -> None:
     # Points on a quarter circle whose angles sit a hair either side of the directions, some
     # within the tie tolerance and some just beyond it: the bisection must find what the full

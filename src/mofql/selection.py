@@ -21,7 +21,13 @@ __all__ = ["normalize_hypervolumes", "softmax"]
 @njit(cache=True, error_model="numpy")
 def normalize_hypervolumes_kernel(hvs: FloatArray, out: FloatArray) -> None:
     """(19): c_i = (HV_i + 2|min HV| + 0.01) / sum_k (HV_k + 2|min HV| + 0.01)."""
-    shift = 2.0 * abs(hvs.min()) + 0.01
+    # Loops, not hvs.min() and (tau * scores).max(): the same values, and numba's array
+    # reductions cost a first run a few tenths of a second of compiling.
+    low = hvs[0]
+    for i in range(1, hvs.shape[0]):
+        if hvs[i] < low:
+            low = hvs[i]
+    shift = 2.0 * abs(low) + 0.01
     total = 0.0
     for i in range(hvs.shape[0]):
         out[i] = hvs[i] + shift
@@ -33,7 +39,10 @@ def normalize_hypervolumes_kernel(hvs: FloatArray, out: FloatArray) -> None:
 @njit(cache=True, error_model="numpy")
 def softmax_kernel(scores: FloatArray, tau: float, out: FloatArray) -> None:
     """(18): Pr(a_i) = exp(tau c_i) / sum_k exp(tau c_k), computed without overflow."""
-    top = (tau * scores).max()
+    top = tau * scores[0]
+    for i in range(1, scores.shape[0]):
+        if tau * scores[i] > top:
+            top = tau * scores[i]
     total = 0.0
     for i in range(scores.shape[0]):
         out[i] = math.exp(tau * scores[i] - top)

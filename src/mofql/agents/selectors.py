@@ -1,13 +1,14 @@
 """Action selection for the fired rules: the selection rules and their table (numba, cached).
 
 A selection rule chooses rule l's action from its Q-sets. :data:`SELECTION_RULES` names every
-MOFQL rule (the names ``MOFQLConfig.selector`` takes) and gives its code, the branch of
-:func:`select_actions` that runs it (the code is fixed when the step is compiled:
+MOFQL rule (the names ``MOFQLConfig.selector`` takes) and gives its code, which picks the
+kernel of :func:`select_actions` that runs it (the code is fixed when the step is compiled:
 :mod:`mofql.agents.rules`); :data:`FQL_SELECTION_RULES` does the same for FQL's scalar
 q-values. Random draws come from the agent's :class:`~mofql.agents.state.Draws`.
 
-To add a selection rule: write its scores or its choice as a function here, give it a code and
-a name in the table, and a branch in :func:`select_actions` (docs/extending.md shows one).
+To add a selection rule: write its kernel here (the loop over the fired rules, as the others),
+give it a code and a name in the table and its kernel in :data:`SELECTION_KERNELS`
+(docs/extending.md shows one).
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from numba import njit
 
 from mofql.agents.qtable import rule_global_set, rule_union
 from mofql.agents.rules import by_rules
-from mofql.pareto.directions import choose_by_angle, choose_by_weights
-from mofql.pareto.front2d import hypervolume_sorted_2d
+from mofql.pareto import workspace as ws
+from mofql.pareto.directions import choose_by_weights
+from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, hypervolume_sorted_2d
 from mofql.pareto.nd import hypervolume, nondominated_mask
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
 
@@ -160,7 +162,8 @@ def cardinalities(union, owner, c, n_actions, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _rule_cardinalities(rules, q, rule, union, owner, n_actions, out):
+def rule_cardinalities(q, rule, union, owner, n_actions, out):
+    """:func:`cardinalities` of the rule's union."""
     c = rule_union(q, rule, union, owner)
     cardinalities(union, owner, c, n_actions, out)
 
@@ -171,16 +174,8 @@ def _not_run(rules, *args):
     return 0
 
 
-#: rule_cardinalities(rules, q, rule, union, owner, n_actions, out): :func:`cardinalities` of
-#: the rule's union (compiled for the cardinality and pareto rules only).
-rule_cardinalities = by_rules(
-    "rule_cardinalities",
-    lambda r: _rule_cardinalities if r.selector in (CARDINALITY, PARETO) else _not_run,
-)
-
-
 @njit(cache=True, error_model="numpy")
-def draw_direction(params, draws, scratch):
+def _draw_direction(rules, params, draws, scratch):
     """The direction-greedy selector's direction for an episode: a uniform angle in [0, pi/2]
     with two objectives, a uniform point of the simplex (normalised exponentials) beyond."""
     weight = scratch.direction_weight
@@ -196,59 +191,101 @@ def draw_direction(params, draws, scratch):
         weight[0, d] /= total
 
 
-@njit(cache=True, error_model="numpy")
-def _direction_choice(rules, q, rule, scratch, draws):
-    """The action owning the vector of G*_l chosen for the episode's direction by (21); among
-    actions whose sets hold that very vector, a uniform one."""
-    front, _ = rule_global_set(rules, q, rule, scratch.union, scratch.owner)
-    if rules.two_objectives:
-        v = front[choose_by_angle(front, scratch.direction_angle)[0]]
-    else:
-        v = front[choose_by_weights(front, scratch.direction_weight)[0]]
+#: draw_direction(rules, params, draws, scratch): the episode's direction, for the
+#: direction-greedy rule (the other rules draw none, and do not compile it).
+draw_direction = by_rules(
+    "draw_direction",
+    lambda r: _draw_direction if r.selector == DIRECTION_GREEDY else _not_run,
+)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _holder_choice(q, rule, vx, vy, v, scratch, draws):
+    """A uniform one of the actions whose sets hold the vector (vx, vy) (two objectives) or
+    ``v`` (beyond)."""
     scores = scratch.scores
     n_act = q.counts.shape[1]
+    n_obj = q.sets.shape[3]
     for a in range(n_act):
         scores[a] = 0.0
         for i in range(q.counts[rule, a]):
-            same = True
-            for d in range(v.shape[0]):
-                if q.sets[rule, a, i, d] != v[d]:
-                    same = False
-                    break
+            if n_obj == 2:
+                same = q.sets[rule, a, i, 0] == vx and q.sets[rule, a, i, 1] == vy
+            else:
+                same = True
+                for d in range(n_obj):
+                    if q.sets[rule, a, i, d] != v[d]:
+                        same = False
+                        break
             if same:
                 scores[a] = 1.0
                 break
     return argmax_random_tie(scores, n_act, draws)
 
 
+@njit(cache=True, error_model="numpy")
+def _direction_choice_2d(rules, q, rule, scratch, draws):
+    # G*_l sorted in the scratch's workspace, and the sorted direction choice (the full scan's
+    # choice: tests/test_pareto.py), without allocating.
+    work = scratch.work
+    front = ws.front(work)
+    k = global_front_2d(q.sets, q.counts, rule, work)
+    choose_by_angle_xy(front.x, front.y, k, scratch.direction_angle, work)
+    row = ws.angles(work).chosen[0]
+    return _holder_choice(q, rule, front.x[row], front.y[row], front.x, scratch, draws)
+
+
+@njit(cache=True, error_model="numpy")
+def _direction_choice_nd(rules, q, rule, scratch, draws):
+    front, _ = rule_global_set(rules, q, rule, scratch.union, scratch.owner)
+    v = front[choose_by_weights(front, scratch.direction_weight)[0]]
+    return _holder_choice(q, rule, 0.0, 0.0, v, scratch, draws)
+
+
 #: direction_choice(rules, q, rule, scratch, draws): the action owning the vector of G*_l
 #: chosen for the episode's direction by (21); among actions whose sets hold that very vector,
-#: a uniform one (compiled for the direction-greedy rule only).
+#: a uniform one.
 direction_choice = by_rules(
     "direction_choice",
-    lambda r: _direction_choice if r.selector == DIRECTION_GREEDY else _not_run,
+    lambda r: _direction_choice_2d if r.two_objectives else _direction_choice_nd,
 )
 
 
 @njit(cache=True, error_model="numpy")
-def select_actions(rules, q, firing, count, params, draws, scratch):
-    """Choose an action for each of the first ``count`` rules of ``firing.index``, into
-    ``firing.choice``, by the selection rule ``rules.selector`` (a code of
-    :data:`SELECTION_RULES`, fixed when the step is compiled: the other rules' branches are
-    folded away, and their costly kernels are not compiled at all).
+def _softmax_choice(rules, scores, probs, n_act, params, draws):
+    """The hypervolume softmax: (19) into ``probs``, then (18) back into ``scores``, drawn."""
+    normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
+    softmax_kernel(probs[:n_act], params.tau, scores[:n_act])
+    return sample_index(scores, n_act, draws)
 
-    The bundles' arrays are taken out once, before the loop over the fired rules: in numba
-    every read of a bundle's field updates a reference count.
-    """
+
+@njit(cache=True, error_model="numpy")
+def _greedy_choice(rules, scores, probs, n_act, params, draws):
+    return epsilon_greedy(scores, n_act, params.epsilon, draws)
+
+
+#: hypervolume_choice(rules, scores, probs, n_act, params, draws): the action chosen from the
+#: actions' hypervolumes in ``scores``, by the softmax or epsilon-greedy (only one compiled).
+hypervolume_choice = by_rules(
+    "hypervolume_choice",
+    lambda r: _softmax_choice if r.selector == HV_SOFTMAX else _greedy_choice,
+)
+
+
+# One kernel per kind of selection rule, so that a step compiles only its own. The bundles'
+# arrays are taken out once, before the loop over the fired rules (in numba every read of a
+# bundle's field updates a reference count).
+
+
+@njit(cache=True, error_model="numpy")
+def _select_hypervolume(rules, q, firing, count, params, draws, scratch):
+    """The hypervolume softmax (18)-(19), or epsilon-greedy on the hypervolume."""
     sets = q.sets
     counts = q.counts
     index = firing.index
     choice = firing.choice
     scores = scratch.scores
     probs = scratch.probs
-    union = scratch.union
-    owner = scratch.owner
-    code = rules.selector
     n_act = counts.shape[1]
     n_obj = sets.shape[3]
     ref = np.empty(n_obj)
@@ -256,32 +293,63 @@ def select_actions(rules, q, firing, count, params, draws, scratch):
     hi = np.empty(n_obj)
     for e in range(count):
         rule = index[e]
-        if code in (HV_SOFTMAX, EPSILON_HV):
-            if params.use_fixed_ref:
-                # An element loop: a slice copy would compile numba's shape-error message.
-                for d in range(n_obj):
-                    ref[d] = params.fixed_ref[d]
-            else:
-                selection_ref(sets, counts, rule, ref, lo, hi)
-            hypervolume_scores(rules, sets, counts, rule, ref, scores)
-            if code == HV_SOFTMAX:
-                # (19) into probs, then (18) back into scores: no allocation.
-                normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
-                softmax_kernel(probs[:n_act], params.tau, scores[:n_act])
-                choice[e] = sample_index(scores, n_act, draws)
-                continue
-        elif code in (CARDINALITY, PARETO):
-            rule_cardinalities(rules, q, rule, union, owner, n_act, scores)
-            if code == PARETO:
-                for a in range(n_act):
-                    scores[a] = 1.0 if scores[a] > 0.0 else 0.0
-        elif code == DIRECTION_GREEDY:
-            if next_uniform(draws) < params.epsilon:
-                choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
-            else:
-                choice[e] = direction_choice(rules, q, rule, scratch, draws)
-            continue
+        if params.use_fixed_ref:
+            # An element loop: a slice copy would compile numba's shape-error message.
+            for d in range(n_obj):
+                ref[d] = params.fixed_ref[d]
+        else:
+            selection_ref(sets, counts, rule, ref, lo, hi)
+        hypervolume_scores(rules, sets, counts, rule, ref, scores)
+        choice[e] = hypervolume_choice(rules, scores, probs, n_act, params, draws)
+
+
+@njit(cache=True, error_model="numpy")
+def _select_cardinality(rules, q, firing, count, params, draws, scratch):
+    """Epsilon-greedy on the cardinality, or (the pareto rule) on whether an action has a
+    vector in ND of the rule's union at all."""
+    counts = q.counts
+    index = firing.index
+    choice = firing.choice
+    scores = scratch.scores
+    union = scratch.union
+    owner = scratch.owner
+    n_act = counts.shape[1]
+    for e in range(count):
+        rule = index[e]
+        rule_cardinalities(q, rule, union, owner, n_act, scores)
+        if rules.selector == PARETO:
+            for a in range(n_act):
+                scores[a] = 1.0 if scores[a] > 0.0 else 0.0
         choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
+
+
+@njit(cache=True, error_model="numpy")
+def _select_direction_greedy(rules, q, firing, count, params, draws, scratch):
+    """A uniform action with probability epsilon, else :func:`direction_choice`."""
+    index = firing.index
+    choice = firing.choice
+    n_act = q.counts.shape[1]
+    for e in range(count):
+        if next_uniform(draws) < params.epsilon:
+            choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
+        else:
+            choice[e] = direction_choice(rules, q, index[e], scratch, draws)
+
+
+#: Each selection rule's kernel, by its code.
+SELECTION_KERNELS = {
+    HV_SOFTMAX: _select_hypervolume,
+    EPSILON_HV: _select_hypervolume,
+    CARDINALITY: _select_cardinality,
+    PARETO: _select_cardinality,
+    DIRECTION_GREEDY: _select_direction_greedy,
+}
+
+#: select_actions(rules, q, firing, count, params, draws, scratch): choose an action for each
+#: of the first ``count`` rules of ``firing.index``, into ``firing.choice``, by the selection
+#: rule ``rules.selector`` (a code of :data:`SELECTION_RULES`, fixed when the step is compiled:
+#: only that rule's kernel of :data:`SELECTION_KERNELS` is compiled).
+select_actions = by_rules("select_actions", lambda r: SELECTION_KERNELS[r.selector])
 
 
 @njit(cache=True, error_model="numpy")

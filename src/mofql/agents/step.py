@@ -16,7 +16,7 @@ from numba import njit
 
 from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
 from mofql.agents.rules import by_rules
-from mofql.agents.selectors import DIRECTION_GREEDY, draw_direction, fql_select, select_actions
+from mofql.agents.selectors import draw_direction, fql_select, select_actions
 from mofql.agents.update import update_blended, update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
 
@@ -104,8 +104,7 @@ def mofql_begin(x, state):
     params = state.params
     rules = state.rules
     n = fire_start(state.grid, firing, x)
-    if rules.selector == DIRECTION_GREEDY:
-        draw_direction(params, state.draws, state.scratch)
+    draw_direction(rules.for_selection, params, state.draws, state.scratch)
     select_actions(rules.for_selection, state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip

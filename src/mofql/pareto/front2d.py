@@ -190,7 +190,7 @@ def nondominated_xy(x, y, o, m, fx, fy, fo):
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def reverse_xyo(fx, fy, fo, count):
     """Reverse rows [0, count) of a set held as (fx, fy, fo)."""
     for k in range(count // 2):
@@ -357,3 +357,17 @@ def choose_by_angle_xy(fx, fy, k, angles, work):
                         best = i
                         best_norm = norm
         chosen[j] = best
+
+
+def choose_sorted_by_angle(front: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """:func:`~mofql.pareto.directions.choose_by_angle` for a non-dominated 2-D set sorted by
+    ascending objective 1 (the same rows), from Python: through :func:`choose_by_angle_xy`, the
+    learning step's kernel, so that a run that compiled its step compiles nothing more here."""
+    m = front.shape[0]
+    angles = np.ascontiguousarray(angles, dtype=np.float64)
+    work = ws.new_workspace(max(m, angles.shape[0]))
+    x, y = ws.front_rows(work)
+    x[:m] = front[:, 0]
+    y[:m] = front[:, 1]
+    choose_by_angle_xy(x, y, m, angles, work)
+    return ws.chosen_rows(work, angles.shape[0])

@@ -127,3 +127,17 @@ def prune_next(w):
 def angles(w):
     """The direction choice's views (:class:`AngleWork`)."""
     return AngleWork(w.floats[_ANGLE], w.ints[_KNOWN], w.ints[_CHOSEN])
+
+
+# From Python (plain functions: a Python call of a compiled view would compile it again).
+
+
+def front_rows(w: Workspace) -> tuple[np.ndarray, np.ndarray]:
+    """The ``front`` view's ``x`` and ``y``."""
+    return w.floats[_FRONT_X], w.floats[_FRONT_Y]
+
+
+def chosen_rows(w: Workspace, h: int) -> np.ndarray:
+    """A copy of the first ``h`` rows the direction choice chose (``angles(w).chosen``)."""
+    chosen: np.ndarray = w.ints[_CHOSEN, :h].copy()
+    return chosen
