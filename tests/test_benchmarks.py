@@ -13,43 +13,57 @@ pytest.importorskip("mo_gymnasium")
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
+def _bench_envs() -> list[str]:
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import bench_baselines
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return list(bench_baselines.ENVS)
+
+
+# One test per environment (each compiles its own kernels, so the suite's processes share them
+# out evenly).
+@pytest.mark.parametrize("env_id", _bench_envs())
 def test_baseline_benchmark_prints_a_table_per_environment(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
-) -> None:
+    env_id: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+) -> None:  # fmt: skip
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import bench_baselines
 
-    envs = list(bench_baselines.ENVS)
-    tables = sum(len(bench_baselines.ENVS[e]["gammas"]) for e in envs)
+    gammas = bench_baselines.ENVS[env_id]["gammas"]
+    tables = len(gammas)
     out_dir = tmp_path / "out"
-    argv = ["bench_baselines.py", "--scale", "0.001", "--seeds", "1", "--envs", ",".join(envs),
+    argv = ["bench_baselines.py", "--scale", "0.001", "--seeds", "1", "--envs", env_id,
             "--out", str(out_dir)]  # fmt: skip
     monkeypatch.setattr(sys, "argv", argv)
     bench_baselines.main()
     out = capsys.readouterr().out
-    for env_id in envs:
-        assert f"### {env_id} (" in out
+    assert out.count(f"### {env_id} (") == tables
+    dst = env_id.startswith("deep-sea")
     # Every table has both presets and the weighted sums; PQL needs --peer.
     methods = ("MOFQL paper", "MOFQL front", "weighted-sum FQL (10 weights)",
                "weighted-sum FQL, constant alpha (10 weights)")  # fmt: skip
     for method in methods:
         # A seed row and a summary row, and the presets a discovery row per DST table.
-        extra = 4 if method.startswith("MOFQL") else 0
+        extra = tables if dst and method.startswith("MOFQL") else 0
         assert out.count(f"| {method} | ") == 2 * tables + extra
     assert "PQL" not in out
-    assert out.count("True points found at each checkpoint") == 4  # the DST maps' discounts
-    assert "scored by the mean reward per step" in out
+    assert out.count("True points found at each checkpoint") == (tables if dst else 0)
+    assert ("scored by the mean reward per step" in out) == (env_id == "water-reservoir-v0")
     rows = json.loads((out_dir / "results.json").read_text())
     assert len(rows) == 4 * tables
     assert {r["method"] for r in rows} == set(methods)
-    dst = [r for r in rows if r["env"].startswith("deep-sea")]
-    assert all(r["HV ratio"] is not None and r["true points"] is not None for r in dst)
-    assert all(r["env steps"] == 200 for r in dst)  # 200,000 steps scaled
-    for env_id in envs:
-        for gamma in bench_baselines.ENVS[env_id]["gammas"]:
-            name = bench_baselines.file_name(env_id)
-            assert (out_dir / f"{name}-gamma{gamma:g}.png").stat().st_size > 0
-    assert (out_dir / "discovery-deep-sea-treasure-v0-gamma0.99.png").stat().st_size > 0
+    assert {r["env"] for r in rows} == {env_id}
+    if dst:
+        assert all(r["HV ratio"] is not None and r["true points"] is not None for r in rows)
+        assert all(r["env steps"] == 200 for r in rows)  # 200,000 steps scaled
+    name = bench_baselines.file_name(env_id)
+    for gamma in gammas:
+        assert (out_dir / f"{name}-gamma{gamma:g}.png").stat().st_size > 0
+        if dst:
+            assert (out_dir / f"discovery-{name}-gamma{gamma:g}.png").stat().st_size > 0
 
 
 def test_plot_fronts_overlays_sets_and_rejects_mixed_dimensions(tmp_path: Path) -> None:
