@@ -86,3 +86,48 @@ def test_direction_greedy_exploration_with_front_targets_learns_the_exact_front(
     for (cell, action), exact in truth.items():
         learned = agent.q_set(cell, action)
         assert near(learned, exact) and near(exact, learned), (cell, action, learned, exact)
+
+
+def _random_sorted_front(rng: np.random.Generator, size: int, grid: float) -> np.ndarray:
+    """A non-dominated 2-D set sorted by ascending objective 1, on a coarse grid (so that sums
+    coincide and crowding distances tie)."""
+    x = np.unique(np.round(rng.uniform(-3.0, 3.0, size) / grid) * grid)
+    y = np.unique(np.round(rng.uniform(-3.0, 3.0, len(x)) / grid) * grid)[::-1]
+    k = min(len(x), len(y))
+    return np.c_[x[:k], y[:k]]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_two_objective_front_targets_are_the_general_kernels(seed: int) -> None:
+    # The workspace version of the front targets (two objectives) against the general set
+    # kernels it replaced, on Q-tables drawn with ties and repeated vectors: the same rows, bit
+    # for bit, for one to four fired rules.
+    from mofql.agents.qtable import TARGETS_FRONT, front_targets_2d, front_targets_general
+    from mofql.agents.rules import StepRules
+    from toy_envs import LineEnv
+
+    k_max = 6
+    agent = MOFQL(LineEnv(), MOFQLConfig(targets="front", K_max=k_max), seed=0)
+    rules = StepRules(targets=TARGETS_FRONT, two_objectives=True)
+    rng = np.random.default_rng(seed)
+    n_rules, n_act = agent.counts.shape
+    for trial in range(40):
+        grid = (0.5, 0.25, 1e-3)[trial % 3]
+        for rule in range(n_rules):
+            for a in range(n_act):
+                s = _random_sorted_front(rng, int(rng.integers(1, k_max + 1)), grid)
+                if a > 0 and rng.random() < 0.3:  # a set repeated by another action
+                    s = agent.q_set(rule, 0)
+                agent.q_sets[rule, a, : len(s)] = s
+                agent.counts[rule, a] = len(s)
+        count = int(rng.integers(1, 5))
+        index = np.ascontiguousarray(rng.choice(n_rules, count, replace=False), dtype=np.int64)
+        strength = rng.dirichlet(np.ones(count)) if trial % 2 else np.full(count, 1.0 / count)
+        results = []
+        for kernel in (front_targets_general, front_targets_2d):
+            agent.scratch.q_star[:] = np.nan
+            m = kernel(rules, agent.q_table, index, strength, count, k_max, agent.scratch)
+            results.append(agent.scratch.q_star[:m].copy())
+        general, fast = results
+        assert 1 <= len(general) <= k_max
+        np.testing.assert_array_equal(fast, general)

@@ -324,6 +324,20 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "the compiled game no longer clamps y to the top edge of the field",
         False,
     ),
+    (
+        "agents/qtable.py",
+        "                    cx[n] = out[i, 0] + s * fx[j]",
+        "                    cx[n] = out[i, 0] + fx[j]",
+        "the two-objective front targets add a later rule's front unweighted",
+        False,
+    ),
+    (
+        "agents/qtable.py",
+        "                cx[n] = s * fx[j]\n",
+        "                cx[n] = fx[j]\n",
+        "the two-objective front targets take the first rule's front unweighted",
+        False,
+    ),
 ]
 
 

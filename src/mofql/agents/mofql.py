@@ -102,7 +102,8 @@ class MOFQL(FuzzyAgent):
                 )
             self._fixed_ref[:] = cfg.selection_ref
         # The targets of an update: the H lines, or (front targets) up to K_max vectors.
-        h = cfg.K_max if cfg.targets == "front" else self.weights.shape[0]
+        front = cfg.targets == "front"
+        h = cfg.K_max if front else self.weights.shape[0]
         per_row = cfg.K_max if cfg.pairing == "literal" else 1
         self.scratch = MOFQLScratch(
             union=np.zeros((n_act * cfg.K_max, n_obj)),
@@ -111,8 +112,9 @@ class MOFQL(FuzzyAgent):
             probs=np.zeros(n_act),
             q_star=np.zeros((h, n_obj)),
             candidates=np.zeros((cfg.K_max * per_row * h, n_obj)),
-            # Room for the H x K_max candidates or a rule's union.
-            work=new_workspace(cfg.K_max * max(h, n_act)),
+            # Room for the H x K_max candidates or a rule's union (front targets: the sums of
+            # K_max vectors and a union's front, which holds up to |A| K_max).
+            work=new_workspace(cfg.K_max * max(h * (n_act if front else 1), n_act)),
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )

@@ -18,8 +18,9 @@ from mofql.agents.rules import by_rules
 from mofql.agents.update import nd_pruned
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
-from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d
+from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, sorted_front_xy
 from mofql.pareto.nd import nondominated_mask, set_add
+from mofql.pareto.prune2d import prune_xy
 from mofql.pareto.workspace import new_workspace
 
 
@@ -138,16 +139,8 @@ TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
 
 
 @njit(cache=True, error_model="numpy")
-def front_targets(rules, q, index, strength, count, k_max, scratch):
-    """The successor's whole front as the targets' Q-parts, into ``scratch.q_star``; returns
-    how many rows it wrote.
-
-    One fired rule (a crisp state): its G*_l of (20), cut to ``k_max`` by crowding. Several:
-    the firing-weighted sum of their fronts, sum_l Phi_l G*_l as a set (every choice of one
-    vector per rule), taken rule by rule and cut back to ND and ``k_max`` after each, so that
-    it stays at most ``k_max`` vectors. With one rule of strength 1 the targets are G*_l
-    exactly (Pareto Q-learning's backup).
-    """
+def front_targets_general(rules, q, index, strength, count, k_max, scratch):
+    """:func:`front_targets` by the general set kernels (any number of objectives)."""
     out = scratch.q_star
     total = np.zeros((1, out.shape[1]))
     for e in range(count):
@@ -161,3 +154,73 @@ def front_targets(rules, q, index, strength, count, k_max, scratch):
         for d in range(out.shape[1]):
             out[i, d] = total[i, d]
     return m
+
+
+@njit(cache=True, error_model="numpy")
+def front_targets_2d(rules, q, index, strength, count, k_max, scratch):
+    """:func:`front_targets` for two objectives in the scratch workspace, without allocating:
+    the same sums (row i of the total plus the weighted row j of G*_l, as V ⊕ W forms them),
+    the same non-dominated set, ascending in objective 1, and the same crowding pruning, so
+    the same rows as :func:`front_targets_general` (tests/test_front_targets.py). Each row of
+    the total gives one run of sums, sorted already, which the merge sort takes as such.
+
+    The workspace must hold k_max x |A| k_max rows (the total's rows times the largest G*_l).
+    """
+    out = scratch.q_star
+    work = scratch.work
+    sets = q.sets
+    counts = q.counts
+    front = ws.front(work)
+    fx = front.x
+    fy = front.y
+    cand = ws.cand(work)
+    cx = cand.x
+    cy = cand.y
+    ct = cand.tag
+    starts = ws.runs(work)
+    nxt = ws.prune_next(work)
+    m = 0
+    for e in range(count):
+        k = global_front_2d(sets, counts, index[e], work)
+        s = strength[e]
+        n = 0
+        if e == 0:
+            starts[0] = 0
+            for j in range(k):
+                cx[n] = s * fx[j]
+                cy[n] = s * fy[j]
+                ct[n] = 0
+                n += 1
+            runs = 1
+        else:
+            for i in range(m):
+                starts[i] = n
+                for j in range(k):
+                    cx[n] = out[i, 0] + s * fx[j]
+                    cy[n] = out[i, 1] + s * fy[j]
+                    ct[n] = 0
+                    n += 1
+            runs = m
+        f = sorted_front_xy(work, n, runs)
+        kept = prune_xy(fx, fy, f, k_max, work)
+        i = 0
+        for t in range(kept):
+            out[t, 0] = fx[i]
+            out[t, 1] = fy[i]
+            i = nxt[i]
+        m = kept
+    return m
+
+
+#: front_targets(rules, q, index, strength, count, k_max, scratch): the successor's whole front
+#: as the targets' Q-parts, into ``scratch.q_star``; returns how many rows it wrote.
+#:
+#: One fired rule (a crisp state): its G*_l of (20), cut to ``k_max`` by crowding. Several: the
+#: firing-weighted sum of their fronts, sum_l Phi_l G*_l as a set (every choice of one vector
+#: per rule), taken rule by rule and cut back to ND and ``k_max`` after each, so that it stays
+#: at most ``k_max`` vectors. With one rule of strength 1 the targets are G*_l exactly (Pareto
+#: Q-learning's backup).
+front_targets = by_rules(
+    "front_targets",
+    lambda r: front_targets_2d if r.two_objectives else front_targets_general,
+)
