@@ -131,3 +131,29 @@ def test_the_two_objective_front_targets_are_the_general_kernels(seed: int) -> N
         general, fast = results
         assert 1 <= len(general) <= k_max
         np.testing.assert_array_equal(fast, general)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_two_objective_pruned_store_is_the_general_one(seed: int) -> None:
+    # One candidate per target (matched and rank pairing, the blended error): ND and pruning in
+    # the workspace against the general kernels, on drawn candidates with repeats and ties.
+    from mofql.agents.rules import StepRules
+    from mofql.agents.update import PAIR_MATCHED, _store_pruned_2d, _store_pruned_general
+    from mofql.pareto.workspace import new_workspace
+
+    rules = StepRules(pairing=PAIR_MATCHED, two_objectives=True)
+    rng = np.random.default_rng(seed)
+    for trial in range(200):
+        m = int(rng.integers(1, 40))
+        grid = (0.5, 0.1, 1e-6)[trial % 3]
+        candidates = np.round(rng.normal(size=(m, 2)) / grid) * grid
+        if m > 2:
+            candidates[rng.integers(0, m)] = candidates[0]  # a repeated candidate
+        k_max = int(rng.integers(1, 12))
+        stored = []
+        for kernel in (_store_pruned_general, _store_pruned_2d):
+            s = np.full((40, 2), np.nan)
+            kept = kernel(rules, candidates, m, k_max, s, new_workspace(40))
+            stored.append(s[:kept].copy())
+        np.testing.assert_array_equal(stored[1], stored[0])
+        assert 1 <= len(stored[0]) <= k_max

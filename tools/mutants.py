@@ -338,6 +338,13 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "the two-objective front targets take the first rule's front unweighted",
         False,
     ),
+    (
+        "agents/update.py",
+        "    kept = prune_xy(front.x, front.y, k, k_max, work)\n    store_kept_2d(",
+        "    kept = prune_xy(front.x, front.y, k, k_max + 1, work)\n    store_kept_2d(",
+        "matched and rank pairing keep one vector more than K_max",
+        False,
+    ),
 ]
 
 

@@ -133,7 +133,7 @@ def mofql_step(x_next, reward, terminated, done, state):
     n_targets = next_targets(rules.for_targets, q, firing, n_next, terminated, params, scratch)
     targets = scratch.q_star[:n_targets]
     if rules.blended:
-        update_blended(rules.for_update, q, firing, reward, targets, params, candidates)
+        update_blended(rules.for_update, q, firing, reward, targets, params, candidates, work)
     else:
         for e in range(firing.count[0]):
             update_rule(rules.for_update, q, index[e], choice[e], strength[e], reward, targets,

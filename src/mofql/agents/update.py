@@ -392,6 +392,49 @@ def nd_pruned(rules, points, m, k_max):
 
 
 @njit(cache=True, error_model="numpy")
+def _store_pruned_2d(rules, candidates, m, k_max, s, work):
+    # The candidates as one run of the workspace's merge sort (an insertion sort: they come
+    # nearly in order), swept for ND and pruned there: the rows nd_pruned gives.
+    cand = ws.cand(work)
+    cx = cand.x
+    cy = cand.y
+    ct = cand.tag
+    for i in range(m):
+        cx[i] = candidates[i, 0]
+        cy[i] = candidates[i, 1]
+        ct[i] = 0
+    ws.runs(work)[0] = 0
+    k = sorted_front_xy(work, m, 1)
+    front = ws.front(work)
+    kept = prune_xy(front.x, front.y, k, k_max, work)
+    store_kept_2d(s, kept, front, ws.prune_next(work))
+    return kept
+
+
+@njit(cache=True, error_model="numpy")
+def _store_pruned_general(rules, candidates, m, k_max, s, work):
+    kept = nd_pruned(rules, candidates, m, k_max)
+    for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
+        for d in range(kept.shape[1]):
+            s[i, d] = kept[i, d]
+    return kept.shape[0]
+
+
+def _store_path(rules: StepRules) -> object:
+    # The workspace holds one candidate per target (not literal pairing's c^2 H).
+    in_work = (
+        rules.two_objectives and rules.pruning == PRUNE_CROWDING and rules.pairing in ONE_PER_TARGET
+    )
+    return _store_pruned_2d if in_work else _store_pruned_general
+
+
+#: store_pruned(rules, candidates, m, k_max, s, work): :func:`nd_pruned` of the first ``m``
+#: candidates written into the set ``s`` (rows [0, kept)); returns ``kept``. With two objectives
+#: and one candidate per target, in the workspace ``work`` without allocating.
+store_pruned = by_rules("store_pruned", _store_path)
+
+
+@njit(cache=True, error_model="numpy")
 def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work):
     """The fast path (two objectives, row pairing, crowding pruning); returns the kept count.
     The views are taken once per update (each take costs reference-count updates)."""
@@ -407,11 +450,7 @@ def _update_general(rules, s, c, reward, step, q_star, params, candidates, work)
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
     m = pair_candidates(s, c, reward, params.gamma, step, q_star, rules.pairing, candidates)
-    kept = nd_pruned(rules, candidates, m, params.k_max)
-    for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
-        for d in range(kept.shape[1]):
-            s[i, d] = kept[i, d]
-    return kept.shape[0]
+    return store_pruned(rules, candidates, m, params.k_max, s, work)
 
 
 def _update_path(rules: StepRules) -> object:
@@ -449,7 +488,7 @@ def update_rule(rules, q, rule, action, phi, reward, q_star, params, candidates,
 
 
 @njit(cache=True, error_model="numpy")
-def _update_blended(rules, q, firing, reward, q_star, params, candidates):
+def _update_blended(rules, q, firing, reward, q_star, params, candidates, work):
     """The fired rules' updates by the blended TD error (beyond the paper).
 
     Each target y_j = r + gamma Q*_j is paired with one vector of every fired rule's set
@@ -487,19 +526,15 @@ def _update_blended(rules, q, firing, reward, q_star, params, candidates):
             i = rows[e, j]
             for d in range(n):
                 candidates[j, d] = s[i, d] + steps[e] * error[j, d]
-        kept = nd_pruned(rules, candidates, h, params.k_max)
-        for i in range(kept.shape[0]):
-            for d in range(n):
-                s[i, d] = kept[i, d]
-        q.counts[index[e], choice[e]] = kept.shape[0]
+        q.counts[index[e], choice[e]] = store_pruned(rules, candidates, h, params.k_max, s, work)
 
 
 @njit(cache=True, error_model="numpy")
-def _not_blended(rules, q, firing, reward, q_star, params, candidates):
+def _not_blended(rules, q, firing, reward, q_star, params, candidates, work):
     """Never called: the step's branch for the rules' own errors runs instead."""
 
 
-#: update_blended(rules, q, firing, reward, q_star, params, candidates): the fired rules'
+#: update_blended(rules, q, firing, reward, q_star, params, candidates, work): the fired rules'
 #: updates by the blended TD error (:data:`TD_ERRORS`) where the rules ask for it; the step
 #: branches on ``rules.blended``, and this keeps the other branch's code out of the paper's.
 update_blended = by_rules(
