@@ -12,6 +12,7 @@ everything the step reads and writes.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
@@ -41,7 +42,9 @@ def controller_output(strength, count, choice, action_values, discrete, out):
 def policy_output(x, grid, rule_actions, action_values, discrete, index, strength, out):
     """A deterministic fuzzy policy: fire at ``x`` and apply each rule's fixed action."""
     count = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, index, strength)
-    choice = rule_actions[index[:count]]
+    choice = np.empty(count, dtype=np.int64)
+    for e in range(count):  # not rule_actions[index[:count]], which compiles numba's take
+        choice[e] = rule_actions[index[e]]
     controller_output(strength, count, choice, action_values, discrete, out)
 
 

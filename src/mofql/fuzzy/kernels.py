@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections import namedtuple
 
-import numpy as np
 from numba import njit
 
 TRIANGULAR = 0
@@ -108,11 +107,16 @@ def blend(strength, count, rows, table, out):
 def vote(strength, count, actions, n_actions):
     """Discrete output: the action of largest total firing strength over the ``count`` fired
     rules (``actions[e]`` the action of fired rule e), lowest index on ties."""
-    totals = np.zeros(n_actions)
-    for e in range(count):
-        totals[actions[e]] += strength[e]
+    # Each action's total summed in the rules' order, without an array of totals (the same
+    # sums; no allocation per step, and numba's np.zeros is not compiled for it).
     best = 0
-    for a in range(1, n_actions):
-        if totals[a] > totals[best]:
+    best_total = 0.0
+    for a in range(n_actions):
+        total = 0.0
+        for e in range(count):
+            if actions[e] == a:
+                total += strength[e]
+        if a == 0 or total > best_total:
             best = a
+            best_total = total
     return best
