@@ -321,11 +321,12 @@ class FuzzyAgent:
                     else:
                         obs, _ = env.reset(seed=self.env_seed)
                         self._env_seeded = True
-                    self._begin(observation_vector(obs, n_inputs), out)
+                    x = observation_vector(obs, n_inputs)
                     limit = budget - used if by_steps else -1
                     if compiled is not None:
-                        steps_run, ret, disc = compiled(out, limit)
+                        steps_run, ret, disc = compiled(x, out, limit)
                     else:
+                        self._begin(x, out)
                         steps_run, ret, disc = self._python_episode(out, limit)
                     seconds = time.perf_counter() - t0
                     # An epoch is recorded whole or not at all: a signal landing here waits
@@ -398,9 +399,10 @@ class FuzzyAgent:
 
     def _compiled_episode(
         self,
-    ) -> Callable[[FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
-        """A function ``(out, limit)`` that runs an episode as :meth:`_python_episode` does, in
-        compiled code, where the agent has one for its environment (None: the Python loop)."""
+    ) -> Callable[[FloatArray, FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
+        """A function ``(x, out, limit)`` that begins an episode at ``x`` as :meth:`_begin`
+        does and runs it as :meth:`_python_episode` does, in compiled code, where the agent has
+        one for its environment (None: the Python loop)."""
         return None
 
     # ---- persistence --------------------------------------------------------------------

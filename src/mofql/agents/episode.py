@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
 from numba import njit
 
-from mofql.agents.step import mofql_step
+from mofql.agents.step import mofql_begin, mofql_step
 from mofql.envs.reach_avoid import ReachAvoidEnv, game_ends, game_move
 
 #: What the loop reports: the episode ended (or reached its step budget), the uniform buffer
@@ -33,14 +33,15 @@ from mofql.envs.reach_avoid import ReachAvoidEnv, game_ends, game_move
 ENDED, NEEDS_DRAWS, BAD_ACTION = 0, 1, 2
 
 #: One episode's running record, shared by the loop's entries: ``counters`` holds the steps
-#: run in the episode, the game's steps since its reset, the step budget (-1: none) and the
-#: draws one step may read; ``ret`` and ``disc`` the undiscounted and discounted return,
-#: ``discount`` (1,) gamma^t; ``path`` the positions visited since the loop was entered, with
-#: ``obs`` and ``reward`` the step's buffers.
+#: run in the episode, the game's steps since its reset, the step budget (-1: none), the
+#: draws one step may read and whether the episode is still to begin (at ``obs``); ``ret`` and
+#: ``disc`` the undiscounted and discounted return, ``discount`` (1,) gamma^t; ``path`` the
+#: positions visited since the loop was entered, with ``obs`` and ``reward`` the step's
+#: buffers.
 EpisodeTally = namedtuple(
     "EpisodeTally", ["counters", "ret", "disc", "discount", "path", "obs", "reward"]
 )
-STEPS, GAME_STEPS, LIMIT, DRAWS_PER_STEP = 0, 1, 2, 3
+STEPS, GAME_STEPS, LIMIT, DRAWS_PER_STEP, TO_BEGIN = 0, 1, 2, 3, 4
 
 # Wrappers of gymnasium.make that change nothing a training episode sees.
 _TRANSPARENT_WRAPPERS = (OrderEnforcing, PassiveEnvChecker)
@@ -58,25 +59,26 @@ def compiled_game(env: gym.Env[Any, Any]) -> ReachAvoidEnv | None:
     return inner if type(inner) is ReachAvoidEnv else None
 
 
-def new_tally(game: ReachAvoidEnv, limit: int, draws_per_step: int) -> Any:
-    """A fresh :data:`EpisodeTally` for one episode of ``game`` (reset just before)."""
+def new_tally(game: ReachAvoidEnv, limit: int, draws_per_step: int, x: Any) -> Any:
+    """A fresh :data:`EpisodeTally` for one episode of ``game`` (reset just before), to begin
+    at observation ``x``."""
     return EpisodeTally(
-        counters=np.array([0, game.steps_taken, limit, draws_per_step], dtype=np.int64),
+        counters=np.array([0, game.steps_taken, limit, draws_per_step, 1], dtype=np.int64),
         ret=np.zeros(2),
         disc=np.zeros(2),
         discount=np.ones(1),
         path=np.zeros((game.max_steps, 2)),
-        obs=np.zeros(3),
+        obs=np.array(x, dtype=np.float64).reshape(3),
         reward=np.zeros(2),
     )
 
 
 @njit(cache=True, error_model="numpy")
 def mofql_game_episode(game: Any, pose: Any, state: Any, tally: Any) -> tuple[int, int]:
-    """Run MOFQL on the game from the current ``pose`` (the episode begun by
-    :func:`~mofql.agents.step.mofql_begin`) until the episode ends, its step budget is spent,
-    or the loop must return to Python (see the module). Returns the status and how many rows
-    of ``tally.path`` it wrote."""
+    """Run MOFQL on the game from the current ``pose`` until the episode ends, its step budget
+    is spent, or the loop must return to Python (see the module); the first entry begins the
+    episode at ``tally.obs`` (:func:`~mofql.agents.step.mofql_begin`). Returns the status and
+    how many rows of ``tally.path`` it wrote."""
     counters = tally.counters
     ret = tally.ret
     disc = tally.disc
@@ -94,6 +96,10 @@ def mofql_game_episode(game: Any, pose: Any, state: Any, tally: Any) -> tuple[in
     discount = tally.discount[0]
     status = ENDED
     rows = 0
+    if counters[TO_BEGIN]:
+        # The draws are there: Python topped them up before the first entry, as before _begin.
+        counters[TO_BEGIN] = 0
+        mofql_begin(obs, state)
     while True:
         if uniforms.shape[0] - position[0] < per_step:
             status = NEEDS_DRAWS

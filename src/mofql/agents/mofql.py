@@ -168,13 +168,16 @@ class MOFQL(FuzzyAgent):
             blended=TD_ERRORS[self.td_error()] == ERROR_BLENDED,
         )
 
-    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+    def _new_episode_state(self, out: FloatArray) -> None:
         self._ensure_uniforms()
         # Made once per episode: the step reads the epoch's alpha from it.
         self._state = new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
             self.scratch, out, self._rules,
         )  # fmt: skip
+
+    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+        self._new_episode_state(out)
         kernels.mofql_begin(x, self._state)
 
     def _episode_game(self) -> ReachAvoidEnv | None:
@@ -194,13 +197,16 @@ class MOFQL(FuzzyAgent):
 
     def _compiled_episode(
         self,
-    ) -> Callable[[FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
+    ) -> Callable[[FloatArray, FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
         game = self._episode_game()
         if game is None:
             return None
 
-        def run(out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
-            tally = episode.new_tally(game, limit, self._draws_per_step)
+        def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
+            # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
+            # its own for the game), with the draws _begin would have.
+            self._new_episode_state(out)
+            tally = episode.new_tally(game, limit, self._draws_per_step, x)
             while True:
                 status, rows = episode.mofql_game_episode(
                     game.game, game.pose_array, self._state, tally

@@ -100,7 +100,7 @@ def fire_start(grid, firing, x):
     return n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mofql_begin(x, state):
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     firing = state.firing
