@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from mofql.agents.rules import by_rules
-from mofql.agents.update import nd_pruned
+from mofql.agents.update import nd_pruned, store_kept_2d
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, sorted_front_xy
@@ -202,13 +202,8 @@ def front_targets_2d(rules, q, index, strength, count, k_max, scratch):
                     n += 1
             runs = m
         f = sorted_front_xy(work, n, runs)
-        kept = prune_xy(fx, fy, f, k_max, work)
-        i = 0
-        for t in range(kept):
-            out[t, 0] = fx[i]
-            out[t, 1] = fy[i]
-            i = nxt[i]
-        m = kept
+        m = prune_xy(fx, fy, f, k_max, work)
+        store_kept_2d(out, m, front, nxt)
     return m
 
 
