@@ -13,13 +13,22 @@ pytest.importorskip("mo_gymnasium")
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-def _bench_envs() -> list[str]:
+#: Environments whose table is checked in the slow suite only: mo-mountaincar-v0's three
+#: objectives compile the n-objective front preset's kernels, about 30 s on a cold cache
+#: (docs/performance.md, "The suite on a cold cache"); the checks are the same for every env.
+SLOW_TABLES = ("mo-mountaincar-v0",)
+
+
+def _bench_envs() -> list[object]:
     sys.path.insert(0, str(BENCHMARKS))
     try:
         import bench_baselines
     finally:
         sys.path.remove(str(BENCHMARKS))
-    return list(bench_baselines.ENVS)
+    return [
+        pytest.param(env_id, marks=pytest.mark.slow) if env_id in SLOW_TABLES else env_id
+        for env_id in bench_baselines.ENVS
+    ]
 
 
 # One test per environment (each compiles its own kernels, so the suite's processes share them
