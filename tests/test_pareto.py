@@ -255,6 +255,44 @@ def test_prune_keeps_ends_and_size(points: np.ndarray, k: int) -> None:
     assert positions == sorted(positions)
 
 
+@given(mixed_point_sets(min_rows=0, max_rows=80, min_obj=1, max_obj=5))
+def test_lex_order_is_the_stable_sorts_from_the_last_objective(points: np.ndarray) -> None:
+    # The kernel's one merge sort against its definition: stable sorts by each objective,
+    # descending, from the least significant (the last) to the most.
+    from mofql.pareto.nd import lex_descending_order
+
+    expected = np.arange(points.shape[0])
+    for k in range(points.shape[1] - 1, -1, -1):
+        expected = expected[np.argsort(-points[expected, k], kind="stable")]
+    np.testing.assert_array_equal(lex_descending_order(points), expected)
+
+
+@pytest.mark.parametrize("m", [3, 511, 512, 3000])
+def test_column_order_is_the_stable_argsort_on_both_sides_of_the_radix_threshold(m: int) -> None:
+    from mofql.pareto.crowding import RADIX_MIN, column_order
+
+    assert RADIX_MIN == 512  # the sizes above straddle it
+    rng = np.random.default_rng(m)
+    points = rng.normal(scale=100.0, size=(m, 3))
+    points[:, 1] = np.round(points[:, 1] / 50.0)  # many ties, kept in input order
+    special = [0.0, -0.0, np.inf, -np.inf, 5e-324, -5e-324, 1e308, -1e308]
+    rows = rng.integers(0, m, size=min(m, 40))
+    points[rows, 2] = rng.choice(special, size=rows.size)  # -0.0 ties with 0.0
+    for k in range(3):
+        np.testing.assert_array_equal(
+            column_order(points, k), np.argsort(points[:, k], kind="stable"), err_msg=f"k={k}"
+        )
+
+
+def test_prune_of_a_set_sorted_by_radix_equals_full_recomputation() -> None:
+    # 600 rows: the pruning's objective orders come from the radix sort.
+    rng = np.random.default_rng(5)
+    raw = np.round(np.abs(rng.normal(size=(4000, 3))), 2)
+    front = pareto.nondominated(raw / np.linalg.norm(raw, axis=1, keepdims=True))[:600]
+    assert len(front) == 600
+    np.testing.assert_array_equal(pareto.prune(front, 560), reference_prune(front, 560))
+
+
 def test_prune_tie_removes_the_last() -> None:
     # Evenly spaced points: the three interior ones tie; the last of them goes first.
     pts = np.array([[0, 4], [1, 3], [2, 2], [3, 1], [4, 0]], float)

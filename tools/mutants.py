@@ -345,6 +345,20 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "matched and rank pairing keep one vector more than K_max",
         False,
     ),
+    (
+        "pareto/nd.py",
+        "            return a > b\n    return i < j",
+        "            return a > b\n    return i > j",
+        "the lexicographic sort puts the later of two equal rows first (ties not in input order)",
+        False,
+    ),
+    (
+        "pareto/crowding.py",
+        "values[i] = 0.0 if v == 0.0 else v",
+        "values[i] = v",
+        "the radix sort keys -0.0 below 0.0 instead of tying them",
+        False,
+    ),
 ]
 
 

@@ -12,6 +12,68 @@ from numba import njit
 PRUNE_BLOCK = 16  # rows per block of the pruning's two-level minimum
 
 
+#: From this many rows on, :func:`column_order` sorts by radix (below it numba's merge sort
+#: is faster).
+RADIX_MIN = 512
+RADIX_BITS = 11  # bits of the key per radix pass
+
+
+@njit(cache=True, error_model="numpy")
+def _radix_order(points, k):
+    # An LSD radix sort of objective k's IEEE bits, made monotone (sign bit flipped for
+    # positives, every bit for negatives); -0.0 is keyed as 0.0, so that it ties with it as in
+    # a comparison sort. Each pass is stable, so equal values keep their input order.
+    m = points.shape[0]
+    values = np.empty(m)
+    for i in range(m):
+        v = points[i, k]
+        values[i] = 0.0 if v == 0.0 else v
+    bits = values.view(np.uint64)
+    top = np.uint64(1) << np.uint64(63)
+    keys = np.empty(m, dtype=np.uint64)
+    for i in range(m):
+        b = bits[i]
+        keys[i] = ~b if b & top else b | top
+    order = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        order[i] = i
+    other = np.empty(m, dtype=np.int64)
+    n_bins = 1 << RADIX_BITS
+    digit_mask = np.uint64(n_bins - 1)
+    count = np.empty(n_bins, dtype=np.int64)
+    for shift in range(0, 64, RADIX_BITS):
+        sh = np.uint64(shift)
+        for d in range(n_bins):
+            count[d] = 0
+        for i in range(m):
+            count[(keys[i] >> sh) & digit_mask] += 1
+        if count[(keys[0] >> sh) & digit_mask] == m:
+            continue  # every key has this digit: the pass would move nothing
+        total = 0
+        for d in range(n_bins):
+            c = count[d]
+            count[d] = total
+            total += c
+        for t in range(m):
+            i = order[t]
+            d = (keys[i] >> sh) & digit_mask
+            other[count[d]] = i
+            count[d] += 1
+        order, other = other, order
+    return order
+
+
+@njit(cache=True, error_model="numpy")
+def column_order(points, k):
+    """Indices sorting the rows by objective ``k``, ascending, equal values in input order:
+    numba's stable ``np.argsort``, or from RADIX_MIN rows a radix sort giving the same order
+    for finite values (2 to 3.5 times faster on the 1,000 to 3,000 rows an n-objective
+    front target's sum has)."""
+    if points.shape[0] >= RADIX_MIN:
+        return _radix_order(points, k)
+    return np.argsort(points[:, k], kind="mergesort")
+
+
 @njit(cache=True, error_model="numpy")
 def _crowding_terms(points, k, order, contrib):
     """Objective k's crowding terms into ``contrib[:, k]``, ``order`` sorting that objective."""
@@ -35,7 +97,7 @@ def _crowding_contributions(points):
     if m == 0:
         return contrib
     for k in range(n):
-        _crowding_terms(points, k, np.argsort(points[:, k], kind="mergesort"), contrib)
+        _crowding_terms(points, k, column_order(points, k), contrib)
     return contrib
 
 
@@ -81,7 +143,7 @@ def prune_mask(points, k_max):
     tail = np.empty(n, dtype=np.int64)
     contrib = np.empty((m, n))
     for k in range(n):
-        order = np.argsort(points[:, k], kind="mergesort")
+        order = column_order(points, k)
         head[k] = order[0]
         tail[k] = order[m - 1]
         for t in range(m):

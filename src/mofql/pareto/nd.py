@@ -15,17 +15,61 @@ from numba import njit
 # --------------------------------------------------------------------------------------------
 
 
+#: Rows sorted by insertion before lex_descending_order merges them.
+LEX_RUN = 16
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lex_before(points, i, j):
+    """Whether row i comes before row j: lexicographically larger, or equal and earlier."""
+    for d in range(points.shape[1]):
+        a = points[i, d]
+        b = points[j, d]
+        if a != b:
+            return a > b
+    return i < j
+
+
 @njit(cache=True, error_model="numpy")
 def lex_descending_order(points):
-    """Indices that sort the rows lexicographically, largest first; ties keep input order."""
-    m, n = points.shape
-    order = np.arange(m)
-    # Stable sorts from the least to the most significant key give the lexicographic order.
-    for k in range(n - 1, -1, -1):
-        keys = np.empty(m)
-        for i in range(m):
-            keys[i] = -points[order[i], k]
-        order = order[np.argsort(keys, kind="mergesort")]
+    """Indices that sort the rows lexicographically, largest first; ties keep input order.
+
+    One merge sort (runs of LEX_RUN rows sorted by insertion, then merged pairwise) whose
+    comparison reads the objectives in turn, where a stable sort per objective would sort the
+    whole set once for each objective (2 to 4 times slower on a few hundred rows of three).
+    Ties are broken by the row index, so the order is the same. For finite values (the
+    callers' inputs are validated).
+    """
+    m = points.shape[0]
+    order = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        order[i] = i
+    for lo in range(0, m, LEX_RUN):
+        hi = min(lo + LEX_RUN, m)
+        for t in range(lo + 1, hi):
+            i = order[t]
+            u = t
+            while u > lo and _lex_before(points, i, order[u - 1]):
+                order[u] = order[u - 1]
+                u -= 1
+            order[u] = i
+    other = np.empty(m, dtype=np.int64)
+    width = LEX_RUN
+    while width < m:
+        for lo in range(0, m, 2 * width):
+            mid = min(lo + width, m)
+            hi = min(lo + 2 * width, m)
+            a = lo
+            b = mid
+            for t in range(lo, hi):
+                if a < mid and (b >= hi or not _lex_before(points, order[b], order[a])):
+                    other[t] = order[a]
+                    a += 1
+                else:
+                    other[t] = order[b]
+                    b += 1
+        order, other = other, order
+        width *= 2
     return order
 
 
