@@ -13,9 +13,10 @@ pytest.importorskip("mo_gymnasium")
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-#: Environments whose table is checked in the slow suite only: mo-mountaincar-v0's three
-#: objectives compile the n-objective front preset's kernels, about 30 s on a cold cache
-#: (docs/performance.md, "The suite on a cold cache"); the checks are the same for every env.
+#: Environments whose table is checked in the slow suite only: on a cold cache
+#: mo-mountaincar-v0's table took about 30 s, half of it compiling kernels no other default
+#: test needs (docs/performance.md, "Against the targets of issue #20"); the checks are the
+#: same for every env.
 SLOW_TABLES = ("mo-mountaincar-v0",)
 
 

@@ -67,8 +67,8 @@ def _radix_order(points, k):
 def column_order(points, k):
     """Indices sorting the rows by objective ``k``, ascending, equal values in input order:
     numba's stable ``np.argsort``, or from RADIX_MIN rows a radix sort giving the same order
-    for finite values (2 to 3.5 times faster on the 1,000 to 3,000 rows an n-objective
-    front target's sum has)."""
+    for values without NaN, infinities included (2 to 3.5 times faster on the 1,000 to 3,000
+    rows of an n-objective front target's sum)."""
     if points.shape[0] >= RADIX_MIN:
         return _radix_order(points, k)
     return np.argsort(points[:, k], kind="mergesort")

@@ -37,7 +37,7 @@ def lex_descending_order(points):
     One merge sort (runs of LEX_RUN rows sorted by insertion, then merged pairwise) whose
     comparison reads the objectives in turn, where a stable sort per objective would sort the
     whole set once for each objective (2 to 4 times slower on a few hundred rows of three).
-    Ties are broken by the row index, so the order is the same. For finite values (the
+    Ties are broken by the row index, so the order is the same. For values without NaN (the
     callers' inputs are validated).
     """
     m = points.shape[0]
