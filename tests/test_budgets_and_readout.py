@@ -189,6 +189,43 @@ def test_small_integer_spaces_get_crisp_partitions() -> None:
     assert multi.partitions == (CrispPartition(3), CrispPartition(4))
 
 
+def test_only_zero_based_one_dimensional_integer_spaces_count_as_crisp() -> None:
+    from mofql.agents.spaces import crisp_sizes
+
+    assert crisp_sizes(spaces.MultiDiscrete([3, 4])) == [3, 4]
+    assert crisp_sizes(spaces.Box(0, 11, (2,), dtype=np.int32)) == [12, 12]
+    assert crisp_sizes(spaces.Box(np.array([0, 0]), np.array([2, 5]), dtype=np.int64)) == [3, 6]
+    refused = [
+        spaces.MultiDiscrete([3, 4], start=[1, 0]),  # values 1 to 3 are not cells 0 to n - 1
+        spaces.MultiDiscrete([[2, 3], [4, 5]]),  # a grid of grids
+        spaces.Box(0, 3, (2, 2), dtype=np.int32),  # not one-dimensional
+        spaces.Box(np.array([0, 1]), np.array([3, 3]), dtype=np.int32),  # one low is not 0
+        spaces.Box(0.0, 3.0, (2,)),  # real-valued
+        spaces.Discrete(4),  # crisp, but by its own path (build_rule_base)
+    ]
+    assert [crisp_sizes(space) for space in refused] == [None] * len(refused)
+
+
+def test_environments_and_inputs_of_the_wrong_shape_are_refused() -> None:
+    from mofql.agents.spaces import observation_vector
+
+    # Without a one-dimensional reward_space there are no objectives to count.
+    for reward in (None, spaces.Box(0.0, 1.0, shape=(2, 2))):
+        env = ChoiceEnv()
+        if reward is None:
+            del env.reward_space
+        else:
+            env.reward_space = reward
+        with pytest.raises(ValueError, match="no one-dimensional reward_space: a multi-objective"):
+            MOFQL(env, MOFQLConfig())
+    with pytest.raises(ValueError, match="got 1 partitions for an observation of 2 dimensions"):
+        build_rule_base(spaces.Box(0.0, 1.0, (2,)), 5, [TriangularPartition([0.0, 1.0])])
+    with pytest.raises(ValueError, match="expected an observation of 2 values, got 3"):
+        observation_vector([0.1, 0.2, 0.3], 2)
+    np.testing.assert_array_equal(observation_vector(np.array([[1], [2]]), 2), [1.0, 2.0])
+    assert observation_vector(np.array([1, 2]), 2).dtype == np.float64
+
+
 def test_other_spaces_keep_triangles_or_ask_for_partitions() -> None:
     real = build_rule_base(spaces.Box(0.0, 11.0, (2,)), 5)
     assert all(isinstance(p, TriangularPartition) for p in real.partitions)
@@ -239,6 +276,11 @@ def test_presets_are_partial_configs_over_the_paper_defaults() -> None:
     assert preset_config("front", epsilon_end=None).epsilon_end is None  # overrides win
     many = preset_config("paper", n_objectives=6)
     assert objective_defaults("paper", 6) == objective_defaults("paper", 9) != {}
+    for bad in (1, 3.0, "3", True):  # 3.0 would index the table as 3
+        with pytest.raises(ValueError, match="n_objectives must be an integer >= 2"):
+            objective_defaults("paper", bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown preset 'fast'; the presets are paper, front"):
+        preset_config("fast")
     assert {k: getattr(many, k) for k in objective_defaults("paper", 6)} == objective_defaults(
         "paper", 6
     )

@@ -76,9 +76,9 @@ def default_preset(env: gym.Env[Any, Any] | None) -> str:
     """``paper`` for the reach-avoid game (the default environment), ``front`` elsewhere."""
     if env is None:
         return "paper"
+    # The game declares its id (mofql.envs.remake_record), however it was made or wrapped.
     record = remake_record(env)
-    env_id = record["id"] if record is not None else getattr(env.spec, "id", None)
-    return "paper" if env_id == REACH_AVOID_ID else "front"
+    return "paper" if record is not None and record["id"] == REACH_AVOID_ID else "front"
 
 
 def objective_defaults(name: str, n_objectives: int) -> dict[str, Any]:

@@ -28,11 +28,10 @@ def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
         return None
     if not np.issubdtype(space.dtype, np.integer):
         return None
-    low = np.asarray(space.low, dtype=np.float64)
-    high = np.asarray(space.high, dtype=np.float64)
-    if np.any(low != 0) or not np.all(np.isfinite(high)) or np.any(high < 0):
+    # An integer Box's bounds are finite, and Gymnasium keeps high >= low.
+    if np.any(space.low != 0):
         return None
-    return [int(h) + 1 for h in high]
+    return [int(h) + 1 for h in space.high]
 
 
 def build_rule_base(
