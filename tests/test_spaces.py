@@ -1,0 +1,114 @@
+"""From Gymnasium spaces to a rule base and an action set: what each space gets, the limits, and
+every refusal with its message (found unchecked by mutmut on mofql/agents/spaces.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from mofql.agents.spaces import CRISP_MAX_RULES, build_actions, build_rule_base
+from mofql.fuzzy import CrispPartition, TriangularPartition
+
+# ---- observations -----------------------------------------------------------------------------
+
+
+def test_discrete_observations_are_crisp_and_take_nothing_else() -> None:
+    assert build_rule_base(spaces.Discrete(4), 5).partitions == (CrispPartition(4),)
+    with pytest.raises(ValueError, match="a Discrete observation space takes no partitions"):
+        build_rule_base(spaces.Discrete(4), 5, [CrispPartition(4)])
+    with pytest.raises(ValueError, match="a Discrete observation space must start at 0"):
+        build_rule_base(spaces.Discrete(4, start=1), 5)
+
+
+def test_crisp_by_default_up_to_the_limit_and_not_beyond() -> None:
+    assert CRISP_MAX_RULES == 100_000
+    at = build_rule_base(spaces.Box(0, CRISP_MAX_RULES - 1, (1,), dtype=np.int64), 3)
+    assert at.partitions == (CrispPartition(CRISP_MAX_RULES),)
+    over = build_rule_base(spaces.Box(0, CRISP_MAX_RULES, (1,), dtype=np.int64), 3)
+    assert isinstance(over.partitions[0], TriangularPartition)
+    assert build_rule_base(spaces.MultiDiscrete([CRISP_MAX_RULES]), 3).n_rules == CRISP_MAX_RULES
+    with pytest.raises(ValueError, match="has 100,001 states, more than the 100,000 crisp rules"):
+        build_rule_base(spaces.MultiDiscrete([CRISP_MAX_RULES + 1]), 3)
+
+
+def test_given_partitions_are_used_as_they_are_and_counted() -> None:
+    two = [TriangularPartition([0.0, 1.0, 2.0]), TriangularPartition([0.0, 3.0])]
+    assert build_rule_base(spaces.MultiDiscrete([3, 4]), 5, two).partitions == tuple(two)
+    assert build_rule_base(spaces.Box(0.0, 1.0, (2,)), 5, two).partitions == tuple(two)
+    for space in (spaces.MultiDiscrete([3, 4]), spaces.Box(0.0, 1.0, (2,))):
+        with pytest.raises(ValueError, match="got 1 partitions for an observation of 2 dim"):
+            build_rule_base(space, 5, two[:1])
+
+
+def test_unusable_observation_spaces_are_refused() -> None:
+    cases = [
+        (spaces.Tuple([spaces.Discrete(2)]), "must be a Box, Discrete or MultiDiscrete, got Tuple"),
+        (spaces.Box(0.0, 1.0, (2, 2)), r"must be one-dimensional, got shape \(2, 2\)"),
+        (spaces.Box(np.array([0.0, 0.0]), np.array([1.0, np.inf])),
+         r"observation dimension 1 has an infinite bound \(0.0, inf\): give its membership "
+         r"centres explicitly \(partitions=...\)"),
+    ]  # fmt: skip
+    for space, says in cases:
+        with pytest.raises(ValueError, match=says):
+            build_rule_base(space, 3)
+
+
+def test_an_empty_range_needs_a_single_membership() -> None:
+    flat = spaces.Box(np.array([0.0, 2.0]), np.array([1.0, 2.0]))
+    for n in (2, 3):
+        with pytest.raises(ValueError, match=r"observation dimension 1 has an empty range \[2.0"):
+            build_rule_base(flat, n)
+    assert build_rule_base(flat, 1).n_rules == 1
+
+
+# ---- actions ----------------------------------------------------------------------------------
+
+
+def test_discrete_actions_are_their_indices_combined_by_vote() -> None:
+    values, discrete = build_actions(spaces.Discrete(3), 5)
+    assert discrete and values.dtype == np.float64
+    np.testing.assert_array_equal(values, [[0.0], [1.0], [2.0]])
+    with pytest.raises(ValueError, match="a Discrete action space takes no action values"):
+        build_actions(spaces.Discrete(3), 5, [0, 1])
+
+
+def test_a_one_value_box_gets_evenly_spaced_or_given_actions() -> None:
+    box = spaces.Box(-1.0, 1.0, (1,))
+    values, discrete = build_actions(box, 5)
+    assert not discrete
+    np.testing.assert_array_equal(values, [[-1.0], [-0.5], [0.0], [0.5], [1.0]])
+    given, discrete = build_actions(box, 5, [0.25, -1.0])
+    assert not discrete and given.shape == (2, 1)
+    np.testing.assert_array_equal(given, [[0.25], [-1.0]])
+    one, _ = build_actions(box, 5, [0.5])  # one action is a valid set here (the CLI asks 2)
+    assert one.shape == (1, 1)
+    np.testing.assert_array_equal(build_actions(box, 5, [[0.1], [0.2]])[0], [[0.1], [0.2]])
+
+
+def test_a_box_of_several_values_needs_its_actions_given() -> None:
+    box = spaces.Box(np.array([-1.0, 0.0]), np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="evenly spaced values are made only for one-value"):
+        build_actions(box, 5)
+    values, _ = build_actions(box, 5, [[0.0, 1.0], [1.0, 2.0]])
+    assert values.shape == (2, 2) and values.flags.c_contiguous
+
+
+def test_bad_action_sets_are_refused() -> None:
+    box = spaces.Box(-1.0, 1.0, (1,))
+    cases = [
+        (box, [[0.1, 0.2]], r"actions must have shape \(n, 1\)"),
+        (box, np.zeros((0, 1)), r"actions must have shape \(n, 1\)"),
+        (box, np.zeros((2, 1, 1)), r"actions must have shape \(n, 1\)"),
+        (spaces.Box(np.zeros(2), np.ones(2)), [0.1, 0.2], r"actions must have shape \(n, 2\)"),
+        (box, [0.0, np.nan], "actions must be finite"),
+        (box, [-1.5, 0.0], "actions must lie within the action space bounds"),
+        (box, [0.0, 1.5], "actions must lie within the action space bounds"),
+    ]
+    for space, actions, says in cases:
+        with pytest.raises(ValueError, match=says):
+            build_actions(space, 5, actions)
+    with pytest.raises(ValueError, match="must be a Box or Discrete, got MultiBinary"):
+        build_actions(spaces.MultiBinary(2), 5)
+    with pytest.raises(ValueError, match="the action Box has an infinite bound"):
+        build_actions(spaces.Box(-np.inf, 1.0, (1,)), 5)
