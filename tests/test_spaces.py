@@ -43,6 +43,9 @@ def test_given_partitions_are_used_as_they_are_and_counted() -> None:
 
 def test_unusable_observation_spaces_are_refused() -> None:
     cases = [
+        (spaces.MultiDiscrete([3, 4], start=[1, 0]),
+         r"not one row of dimensions counting from 0 \(nvec \[3, 4\], start \[1, 0\]\): give"),
+        (spaces.MultiDiscrete([[2, 3], [4, 5]]), r"\(nvec \[\[2, 3\], \[4, 5\]\], start"),
         (spaces.Tuple([spaces.Discrete(2)]), "must be a Box, Discrete or MultiDiscrete, got Tuple"),
         (spaces.Box(0.0, 1.0, (2, 2)), r"must be one-dimensional, got shape \(2, 2\)"),
         (spaces.Box(np.array([0.0, 0.0]), np.array([1.0, np.inf])),

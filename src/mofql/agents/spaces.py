@@ -61,8 +61,14 @@ def build_rule_base(
     if isinstance(observation_space, spaces.MultiDiscrete):
         if partitions is not None:
             return RuleBase(_checked(partitions, len(observation_space.nvec)))
+        if sizes is None:
+            raise ValueError(
+                "the MultiDiscrete observation space is not one row of dimensions counting from "
+                f"0 (nvec {observation_space.nvec.tolist()}, start "
+                f"{observation_space.start.tolist()}): give partitions=..."
+            )
         raise ValueError(
-            f"the MultiDiscrete observation space has {math.prod(sizes or [0]):,} states, more "
+            f"the MultiDiscrete observation space has {math.prod(sizes):,} states, more "
             f"than the {CRISP_MAX_RULES:,} crisp rules made by default: give partitions=..."
         )
     if not isinstance(observation_space, spaces.Box):
