@@ -1,12 +1,17 @@
 """From Gymnasium spaces to a rule base and an action set: what each space gets, the limits, and
-every refusal with its message (found unchecked by mutmut on mofql/agents/spaces.py)."""
+every refusal with its message (found unchecked by mutmut on mofql/agents/spaces.py); and what
+an environment returns, refused when it is not finite."""
 
 from __future__ import annotations
 
+from typing import Any
+
+import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
 
+from mofql import MOFQL, MOFQLConfig
 from mofql.agents.spaces import CRISP_MAX_RULES, build_actions, build_rule_base
 from mofql.fuzzy import CrispPartition, TriangularPartition
 
@@ -115,3 +120,40 @@ def test_bad_action_sets_are_refused() -> None:
         build_actions(spaces.MultiBinary(2), 5)
     with pytest.raises(ValueError, match="the action Box has an infinite bound"):
         build_actions(spaces.Box(-np.inf, 1.0, (1,)), 5)
+
+
+# ---- what the environment returns ------------------------------------------------------------
+
+
+class _Glitch(gym.Env[np.ndarray, np.ndarray]):
+    """A line whose third step returns a NaN in the observation or in the reward."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+        self.observation_space = spaces.Box(0.0, 1.0, (1,), dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,))
+        self.reward_space = spaces.Box(-1.0, 1.0, (2,))
+        self.t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([0.5]), {}
+
+    def step(self, action: np.ndarray) -> Any:
+        self.t += 1
+        glitch = self.t == 3
+        obs = np.array([np.nan if glitch and self.where == "observation" else 0.4])
+        reward = np.array([np.nan if glitch and self.where == "reward" else 0.1, -0.1])
+        return obs, reward, self.t >= 10, False, {}
+
+
+@pytest.mark.parametrize("where", ["observation", "reward"])
+def test_a_non_finite_observation_or_reward_stops_learning_and_evaluation(where: str) -> None:
+    # Learning on would spread the NaN through every Q-set the update touches, silently.
+    agent = MOFQL(_Glitch(where), MOFQLConfig(epochs=2), seed=0)
+    with pytest.raises(ValueError, match=f"the environment returned a non-finite {where}"):
+        agent.learn()
+    assert not np.isnan(agent.q_sets).any()
+    with pytest.raises(ValueError, match=f"the environment returned a non-finite {where}"):
+        agent.evaluate(ref=[-10.0, -10.0])

@@ -19,7 +19,13 @@ from mofql._interrupt import holding_signals
 from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray, check_format
 from mofql._version import __version__
-from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
+from mofql.agents.spaces import (
+    build_actions,
+    build_rule_base,
+    env_action,
+    observation_vector,
+    reward_vector,
+)
 from mofql.agents.state import Draws, Firing
 from mofql.envs import make_env, remake_record
 from mofql.fuzzy import Partition, RuleBase
@@ -377,7 +383,7 @@ class FuzzyAgent:
             obs, reward, terminated, truncated, _ = env.step(
                 env_action(out, env.action_space, self.discrete)
             )
-            r = np.asarray(reward, dtype=np.float64).reshape(-1)
+            r = reward_vector(reward)
             if ret is None or disc is None:
                 ret = r.copy()
                 disc = r.copy()  # discount 1 at the first step

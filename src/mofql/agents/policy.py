@@ -13,7 +13,7 @@ import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents import step as kernels
-from mofql.agents.spaces import env_action, observation_vector, reward_space
+from mofql.agents.spaces import env_action, observation_vector, reward_space, reward_vector
 from mofql.envs import has_fixed_start
 from mofql.fuzzy import RuleBase
 from mofql.pareto import hypervolume, nondominated_mask
@@ -146,7 +146,7 @@ def rollout(
     steps = 0
     while steps < max_steps:
         obs, reward, terminated, truncated, _ = env.step(policy.predict(obs, env.action_space))
-        r = np.asarray(reward, dtype=np.float64).reshape(-1)
+        r = reward_vector(reward)
         total = discount * r if total is None else total + discount * r
         discount *= gamma
         steps += 1

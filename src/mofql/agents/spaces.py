@@ -174,11 +174,28 @@ def reward_dimension(env: gym.Env[Any, Any]) -> int:
 
 
 def observation_vector(obs: Any, size: int) -> FloatArray:
-    """An observation as a float64 vector of ``size`` entries."""
+    """An observation as a float64 vector of ``size`` finite entries."""
     arr = np.asarray(obs, dtype=np.float64).reshape(-1)
     if arr.shape[0] != size:
         raise ValueError(f"expected an observation of {size} values, got {arr.shape[0]}")
+    if not all_finite(arr):
+        raise ValueError(f"the environment returned a non-finite observation {arr.tolist()}")
     return arr
+
+
+def reward_vector(reward: Any) -> FloatArray:
+    """A reward as a float64 vector of finite entries (a NaN would spread through the Q-sets
+    the update touches, silently)."""
+    arr = np.asarray(reward, dtype=np.float64).reshape(-1)
+    if not all_finite(arr):
+        raise ValueError(f"the environment returned a non-finite reward {arr.tolist()}")
+    return arr
+
+
+def all_finite(arr: FloatArray) -> bool:
+    """Whether every entry of a short vector is finite (a fifth of np.isfinite's time on the
+    few values of an observation or a reward: this runs twice per step)."""
+    return all(map(math.isfinite, arr.tolist()))
 
 
 def env_action(values: FloatArray, action_space: gym.Space[Any], discrete: bool) -> Any:

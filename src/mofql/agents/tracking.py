@@ -19,7 +19,7 @@ import numpy as np
 from mofql._validation import FloatArray, as_points
 from mofql.agents.mofql import MOFQL
 from mofql.agents.policy import Evaluation, scored
-from mofql.agents.spaces import env_action, observation_vector
+from mofql.agents.spaces import env_action, observation_vector, reward_vector
 from mofql.pareto.directions import choose_directions
 
 
@@ -78,7 +78,7 @@ def track(
         output = np.array([best_action]) if agent.discrete else agent.action_values[best_action]
         action = env_action(output.astype(np.float64), probe.action_space, agent.discrete)
         obs, reward, terminated, truncated, _ = probe.step(action)
-        r = np.asarray(reward, dtype=np.float64).reshape(-1)
+        r = reward_vector(reward)
         total += discount * r
         discount *= gamma
         steps += 1
