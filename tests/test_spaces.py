@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
@@ -14,6 +13,7 @@ from gymnasium import spaces
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.spaces import CRISP_MAX_RULES, build_actions, build_rule_base
 from mofql.fuzzy import CrispPartition, TriangularPartition
+from toy_envs import LineEnv
 
 # ---- observations -----------------------------------------------------------------------------
 
@@ -125,27 +125,18 @@ def test_bad_action_sets_are_refused() -> None:
 # ---- what the environment returns ------------------------------------------------------------
 
 
-class _Glitch(gym.Env[np.ndarray, np.ndarray]):
-    """A line whose third step returns a NaN in the observation or in the reward."""
+class _Glitch(LineEnv):
+    """The toy line, whose third step returns a NaN in the observation or in the reward."""
 
     def __init__(self, where: str) -> None:
+        super().__init__()
         self.where = where
-        self.observation_space = spaces.Box(0.0, 1.0, (1,), dtype=np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, (1,))
-        self.reward_space = spaces.Box(-1.0, 1.0, (2,))
-        self.t = 0
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        super().reset(seed=seed)
-        self.t = 0
-        return np.array([0.5]), {}
-
-    def step(self, action: np.ndarray) -> Any:
-        self.t += 1
-        glitch = self.t == 3
-        obs = np.array([np.nan if glitch and self.where == "observation" else 0.4])
-        reward = np.array([np.nan if glitch and self.where == "reward" else 0.1, -0.1])
-        return obs, reward, self.t >= 10, False, {}
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.t == 3:
+            (obs if self.where == "observation" else reward)[0] = np.nan
+        return obs, reward, terminated, truncated, info
 
 
 @pytest.mark.parametrize("where", ["observation", "reward"])
