@@ -416,6 +416,25 @@ def test_fql_epsilon_greedy_learns_the_chain() -> None:
     np.testing.assert_allclose(agent.q, [[0.0, 0.9], [1.0, 0.5]], atol=1e-6)
 
 
+def test_fql_weighted_sum_is_the_same_on_every_cpu() -> None:
+    # 0.3 r0 + 0.7 r1 rounded after each product and each sum, as IEEE arithmetic gives it on
+    # any machine. The fused sum, fma(0.7, r1, 0.3 r0), which numpy's BLAS dot computes on
+    # some CPUs, is one ulp away for this reward, and a run built on it differs.
+    agent = FQL(ChainEnv(), weights=[0.3, 0.7])
+    reward = np.array([-0.159, -0.482])
+    assert agent._learning_reward(reward)[0] == -0.3851
+    assert 0.3 * -0.159 + 0.7 * -0.482 == -0.3851  # the plain sum, in Python floats
+
+
+def test_unit_vectors_are_the_c_librarys_cos_and_sin() -> None:
+    angles = pareto.direction_angles(9)
+    got = pareto.unit_vectors(angles)
+    assert got.shape == (9, 2)
+    assert got.tolist() == [[math.cos(a), math.sin(a)] for a in angles.tolist()]
+    with pytest.raises(ValueError, match="angles must be finite"):
+        pareto.unit_vectors([0.0, math.nan])
+
+
 @pytest.mark.slow
 def test_reach_avoid_learning_improves_the_front() -> None:
     # A few hundred epochs of the paper's game: the front gets better and the most

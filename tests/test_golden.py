@@ -85,9 +85,11 @@ def test_three_objectives(H: int, expected: tuple[str, float, int]) -> None:
 
 @pytest.mark.parametrize(
     ("selector", "weights", "seed", "expected"),
-    # (Before the game's dynamics were compiled: 30362d151effe31c and 579ecb0e4a1b58a2.)
+    # (Before the game's dynamics were compiled: 30362d151effe31c and 579ecb0e4a1b58a2. The
+    # second was c889cdd00b871835 while the weighted sum was numpy's BLAS dot, which on some
+    # CPUs fuses 0.7 r1 into the sum: c889... is exactly that fused sum's run.)
     [("softmax", [0.5, 0.5], 0, ("7f292cd390328e51", 9554)),
-     ("epsilon-greedy", [0.3, 0.7], 2, ("c889cdd00b871835", 10000))],
+     ("epsilon-greedy", [0.3, 0.7], 2, ("1bca4646e1250648", 10000))],
 )  # fmt: skip
 def test_weighted_sum_fql(
     selector: str, weights: list[float], seed: int, expected: tuple[str, int]

@@ -68,6 +68,7 @@ class FQL(FuzzyAgent):
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
                 )
             self.weights = w
+            self._weight_list: list[float] = w.tolist()
         self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
         self._probs = np.zeros(self.action_values.shape[0])
         self._reward = np.zeros(1)
@@ -84,7 +85,15 @@ class FQL(FuzzyAgent):
             raise ValueError(
                 f"reward of {reward.shape[0]} values for {self.weights.shape[0]} weights"
             )
-        self._reward[0] = float(self.weights @ reward)
+        # Summed left to right in Python floats, one rounding per product and per sum:
+        # numpy's ``weights @ reward`` is the BLAS dot, whose kernel fuses the products into
+        # the sum or not by the CPU, so one seed gave different runs on different machines.
+        values = reward.tolist()
+        weights = self._weight_list
+        total = weights[0] * values[0]
+        for i in range(1, len(weights)):
+            total += weights[i] * values[i]
+        self._reward[0] = total
         return self._reward
 
     def params(self) -> FQLParams:

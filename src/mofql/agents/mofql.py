@@ -31,7 +31,7 @@ from mofql.agents.update import ERROR_BLENDED, PAIRING_RULES, PRUNING_RULES, TD_
 from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
 from mofql.envs.reach_avoid import steer_not_finite
 from mofql.fuzzy import Partition, RuleBase
-from mofql.pareto import direction_angles, simplex_lattice
+from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
 from mofql.pareto.workspace import new_workspace
 
 
@@ -129,7 +129,7 @@ class MOFQL(FuzzyAgent):
         n = self.n_objectives
         if n == 2:
             angles = direction_angles(H)
-            return angles, np.c_[np.cos(angles), np.sin(angles)]
+            return angles, unit_vectors(angles)
         if n < 2:
             raise ValueError(f"MOFQL needs at least two objectives, the environment has {n}")
         weights = np.full((1, n), 1.0 / n) if H == 1 else simplex_lattice(n, H - 1)
@@ -265,7 +265,7 @@ class MOFQL(FuzzyAgent):
             )
             angles = policy_angles(cfg.n_policies, angle_max)
             labels = [f"{math.degrees(a):.2f} deg" for a in angles]
-            return angles, np.c_[np.cos(angles), np.sin(angles)], labels
+            return angles, unit_vectors(angles), labels
         weights = simplex_lattice(self.n_objectives, cfg.policy_partitions)
         labels = ["w=(" + ", ".join(f"{v:.2f}" for v in w) + ")" for w in weights]
         return np.zeros(len(weights)), weights, labels
@@ -289,7 +289,7 @@ class MOFQL(FuzzyAgent):
             a = default_angles if angles is None else as_vector(angles, "angles")
             if np.any(a < 0) or np.any(a > math.pi / 2):
                 raise ValueError("angles must lie in [0, pi/2] radians")
-            w = np.c_[np.cos(a), np.sin(a)]
+            w = unit_vectors(a)
             if angles is not None:
                 labels = [f"{math.degrees(v):.2f} deg" for v in a]
         else:

@@ -40,6 +40,7 @@ __all__ = [
     "set_add",
     "set_sub",
     "simplex_lattice",
+    "unit_vectors",
 ]
 
 
@@ -255,6 +256,15 @@ def direction_angles(H: Any) -> FloatArray:
     if h == 1:
         return np.array([math.pi / 4])
     return np.array([j * (math.pi / 2) / (h - 1) for j in range(h)])
+
+
+def unit_vectors(angles: Any) -> FloatArray:
+    """(cos a, sin a) for each angle, shape (len(angles), 2), by the C library's cos and sin
+    (as the compiled kernels use): numpy's may take a vectorised route on some CPUs, and the
+    lines of (21), with the choices they make, would then differ in the last bits from one
+    machine to another."""
+    values = as_vector(angles, "angles").tolist()
+    return np.array([[math.cos(a), math.sin(a)] for a in values], dtype=np.float64).reshape(-1, 2)
 
 
 def simplex_lattice(n_objectives: Any, n_partitions: Any) -> FloatArray:
