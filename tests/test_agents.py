@@ -258,7 +258,8 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert npz.name == "model.npz" and js.name == "model.json"
     meta = json.loads(js.read_text())
     assert meta["config"]["selector"] == "epsilon-greedy" and meta["seed"] == 4
-    assert set(meta["versions"]) >= {"mofql", "numpy", "numba"}
+    assert set(meta["versions"]) >= {"mofql", "numpy", "numba", "python", "machine"}
+    assert meta["versions"]["numpy"] == np.__version__
     loaded = MOFQL.load(tmp_path / "model")  # the env is made again from the record
     np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
     for p, q in zip(agent.global_policies(), loaded.global_policies(), strict=True):

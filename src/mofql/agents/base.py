@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import platform
 import time
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
@@ -449,6 +450,12 @@ class FuzzyAgent:
                 "numpy": np.__version__,
                 "numba": numba.__version__,
                 "gymnasium": gym.__version__,
+                # A seed gives the same run on every CPU (docs/paper-notes.md, Conventions);
+                # where two runs still differ, the interpreter and machine are the next thing
+                # to compare.
+                "python": platform.python_version(),
+                "platform": platform.platform(),
+                "machine": platform.machine(),
             },
             **self._extra_json(),
         }
