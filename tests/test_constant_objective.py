@@ -124,7 +124,8 @@ def test_per_rule_reference_gives_no_extent_to_a_constant_objective() -> None:
 def test_extraction_agrees_at_weights_on_the_first_two_objectives() -> None:
     two, three = trained_pair(selection_ref=(-1.0, -1.0, -1.0))
     angles = pareto.direction_angles(7)
-    weights = np.c_[np.cos(angles), np.sin(angles), np.zeros(len(angles))]
+    # The agent's own unit vectors (the C library's cos and sin), so both runs use the same lines.
+    weights = np.c_[pareto.unit_vectors(angles), np.zeros(len(angles))]
     p2 = two.global_policies(angles=angles)
     p3 = three.global_policies(weights=weights)
     assert len(p2) == len(p3) == 7

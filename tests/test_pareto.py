@@ -382,7 +382,7 @@ def test_weights_at_line_angles_choose_as_the_lines(points: np.ndarray, H: int) 
     front = pareto.nondominated(points)
     assume(len(front) >= 2)
     angles = pareto.direction_angles(H)
-    weights = np.c_[np.cos(angles), np.sin(angles)]
+    weights = pareto.unit_vectors(angles)  # the kernel's cos and sin (the C library's)
     np.testing.assert_array_equal(
         pareto.choose_by_weights(front, weights), pareto.choose_by_angle(front, angles)
     )
@@ -394,7 +394,7 @@ def test_cosine_rule_in_three_objectives_agrees_with_angle_rule(points: np.ndarr
     front = pareto.nondominated(points)
     assume(len(front) >= 2)
     angles = pareto.direction_angles(H)
-    weights = np.c_[np.cos(angles), np.sin(angles), np.zeros(H)]
+    weights = np.c_[pareto.unit_vectors(angles), np.zeros(H)]
     lifted = np.c_[front, np.full(len(front), 7.0)]
     np.testing.assert_array_equal(
         pareto.choose_by_weights(lifted, weights), pareto.choose_by_angle(front, angles)
