@@ -10,6 +10,8 @@ the learning rules changes them, and then the new values are recorded here with 
 from __future__ import annotations
 
 import hashlib
+import os
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -98,6 +100,37 @@ def test_weighted_sum_fql(
                 seed=seed)  # fmt: skip
     steps = sum(agent.learn().steps)
     assert (digest(agent.q), steps) == expected
+
+
+# The second case above, in a fresh interpreter whose OpenBLAS is made to use another CPU's
+# kernels, and whether numpy's dot then fuses 0.3 * r0 into the sum for one reward.
+BLAS_PROBE = """
+import sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_golden import digest
+from mofql import FQL, FQLConfig, ReachAvoidEnv
+w, r = np.array([0.3, 0.7]), np.array([-0.159, -0.482])
+fused = float(w @ r) != 0.3 * -0.159 + 0.7 * -0.482
+agent = FQL(ReachAvoidEnv(), FQLConfig(epochs=20, selector="epsilon-greedy"), weights=[0.3, 0.7],
+            seed=2)
+agent.learn()
+print(digest(agent.q), fused)
+"""
+
+
+@pytest.mark.parametrize("core", ["SkylakeX", "Sandybridge"])
+def test_weighted_sum_fql_does_not_depend_on_the_blas_kernel(core: str) -> None:
+    # OpenBLAS's SkylakeX dot fuses a product into the sum (the golden run was once recorded on
+    # such a CPU, with another hash); the Sandybridge one does not. The run must not care.
+    env = {**os.environ, "OPENBLAS_CORETYPE": core}
+    done = subprocess.run([sys.executable, "-c", BLAS_PROBE, str(Path(__file__).parent)],
+                          env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+    if done.returncode < 0:
+        pytest.skip(f"OpenBLAS's {core} kernels do not run on this CPU ({done.returncode})")
+    assert done.returncode == 0, done.stderr[-2000:]
+    hash_, fused = done.stdout.split()
+    assert hash_ == "1bca4646e1250648", f"numpy's dot fused the sum under {core}: {fused}"
 
 
 @pytest.mark.slow

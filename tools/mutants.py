@@ -359,6 +359,13 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "the radix sort keys -0.0 below 0.0 instead of tying them",
         False,
     ),
+    (
+        "agents/fql.py",
+        "        self._reward[0] = total\n",
+        "        self._reward[0] = float(self.weights @ reward)\n",
+        "weighted-sum FQL scalarises by numpy's BLAS dot again (fused or not by the CPU)",
+        False,
+    ),
 ]
 
 
