@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -102,35 +103,26 @@ def test_weighted_sum_fql(
     assert (digest(agent.q), steps) == expected
 
 
-# The second case above, in a fresh interpreter whose OpenBLAS is made to use another CPU's
-# kernels, and whether numpy's dot then fuses 0.3 * r0 into the sum for one reward.
-BLAS_PROBE = """
-import sys
-import numpy as np
-sys.path.insert(0, sys.argv[1])
-from test_golden import digest
-from mofql import FQL, FQLConfig, ReachAvoidEnv
-w, r = np.array([0.3, 0.7]), np.array([-0.159, -0.482])
-fused = float(w @ r) != 0.3 * -0.159 + 0.7 * -0.482
-agent = FQL(ReachAvoidEnv(), FQLConfig(epochs=20, selector="epsilon-greedy"), weights=[0.3, 0.7],
-            seed=2)
-agent.learn()
-print(digest(agent.q), fused)
-"""
-
-
-@pytest.mark.parametrize("core", ["SkylakeX", "Sandybridge"])
-def test_weighted_sum_fql_does_not_depend_on_the_blas_kernel(core: str) -> None:
-    # OpenBLAS's SkylakeX dot fuses a product into the sum (the golden run was once recorded on
-    # such a CPU, with another hash); the Sandybridge one does not. The run must not care.
-    env = {**os.environ, "OPENBLAS_CORETYPE": core}
-    done = subprocess.run([sys.executable, "-c", BLAS_PROBE, str(Path(__file__).parent)],
-                          env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
-    if done.returncode < 0:
-        pytest.skip(f"OpenBLAS's {core} kernels do not run on this CPU ({done.returncode})")
-    assert done.returncode == 0, done.stderr[-2000:]
-    hash_, fused = done.stdout.split()
-    assert hash_ == "1bca4646e1250648", f"numpy's dot fused the sum under {core}: {fused}"
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 kernels")
+def test_the_golden_runs_do_not_depend_on_the_cpus_numpy() -> None:
+    # The game's and the weighted sums' golden runs again, in a fresh interpreter whose numpy
+    # acts as on another CPU: OpenBLAS told to use its SkylakeX kernels (whose dot fuses a
+    # product into the sum) and numpy's AVX2 and FMA code paths turned off. The golden
+    # weighted-sum run was once recorded on a CPU whose dot fused the sum, and other CPUs gave
+    # another run (docs/paper-notes.md, Conventions).
+    blas = "SkylakeX"
+    env = {**os.environ, "OPENBLAS_CORETYPE": blas, "NPY_DISABLE_CPU_FEATURES": "X86_V3"}
+    here = Path(__file__)
+    cases = [f"{here}::test_weighted_sum_fql", f"{here}::test_twenty_epochs_of_the_game"]
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:xdist", "-p", "no:cacheprovider",
+         "-o", "addopts=", *cases],
+        env=env, cwd=here.parents[1], capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    if done.returncode < 0:  # e.g. SIGILL: those kernels do not run on this CPU
+        pytest.skip(f"OpenBLAS's {blas} kernels do not run here (signal {-done.returncode})")
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "7 passed" in done.stdout
 
 
 @pytest.mark.slow
