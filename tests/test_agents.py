@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -423,8 +424,10 @@ def test_fql_weighted_sum_is_the_same_on_every_cpu() -> None:
     # some CPUs, is one ulp away for this reward, and a run built on it differs.
     agent = FQL(ChainEnv(), weights=[0.3, 0.7])
     reward = np.array([-0.159, -0.482])
-    assert agent._learning_reward(reward)[0] == -0.3851
-    assert 0.3 * -0.159 + 0.7 * -0.482 == -0.3851  # the plain sum, in Python floats
+    assert agent._learning_reward(reward)[0] == 0.3 * -0.159 + 0.7 * -0.482 == -0.3851
+    # The fused sum, rounded once from the exact 0.7 r1 plus the rounded 0.3 r0: another float.
+    fused = float(Fraction(0.7) * Fraction(-0.482) + Fraction(0.3 * -0.159))
+    assert fused == -0.38509999999999994
 
 
 def test_unit_vectors_are_the_c_librarys_cos_and_sin() -> None:
