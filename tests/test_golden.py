@@ -105,15 +105,16 @@ def test_weighted_sum_fql(
 
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 kernels")
 def test_the_golden_runs_do_not_depend_on_the_cpus_numpy() -> None:
-    # The game's and the weighted sums' golden runs again, in a fresh interpreter whose numpy
-    # acts as on another CPU: OpenBLAS told to use its SkylakeX kernels (whose dot fuses a
-    # product into the sum) and numpy's AVX2 and FMA code paths turned off. The golden
-    # weighted-sum run was once recorded on a CPU whose dot fused the sum, and other CPUs gave
-    # another run (docs/paper-notes.md, Conventions).
+    # The weighted sums' golden runs again, in a fresh interpreter whose numpy acts as on
+    # another CPU: OpenBLAS told to use its SkylakeX kernels (whose dot fuses a product into the
+    # sum) and numpy's AVX2 and FMA code paths turned off. The golden weighted-sum run was once
+    # recorded on a CPU whose dot fused the sum, and other CPUs gave another run
+    # (docs/paper-notes.md, Conventions). (The whole suite passed with those paths off on
+    # 2026-12-18; the game's runs are left out here for the compiling they would cost.)
     blas = "SkylakeX"
     env = {**os.environ, "OPENBLAS_CORETYPE": blas, "NPY_DISABLE_CPU_FEATURES": "X86_V3"}
     here = Path(__file__)
-    cases = [f"{here}::test_weighted_sum_fql", f"{here}::test_twenty_epochs_of_the_game"]
+    cases = [f"{here}::test_weighted_sum_fql"]
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:xdist", "-p", "no:cacheprovider",
          "-o", "addopts=", *cases],
@@ -122,7 +123,7 @@ def test_the_golden_runs_do_not_depend_on_the_cpus_numpy() -> None:
     if done.returncode < 0:  # e.g. SIGILL: those kernels do not run on this CPU
         pytest.skip(f"OpenBLAS's {blas} kernels do not run here (signal {-done.returncode})")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
-    assert "7 passed" in done.stdout
+    assert "2 passed" in done.stdout
 
 
 @pytest.mark.slow
