@@ -98,8 +98,15 @@ def test_action_specs() -> None:
 def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for args, message in (
         (["--env", "no-such-env-v0"], "unknown environment"),
-        (["--env", "water-reservoir-v0"], "infinite bound"),
-        (["--env", "water-reservoir-v0", "--partition", "0:200:5"], "give --actions"),
+        (
+            ["--env", "water-reservoir-v0"],
+            "infinite bound (0.0, inf): give its membership centres explicitly (--partition "
+            "LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])",
+        ),
+        (
+            ["--env", "water-reservoir-v0", "--partition", "0:200:5"],
+            "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100",
+        ),
         (["--ref", "a,b"], "--ref must be numbers"),
     ):
         with pytest.raises(SystemExit) as exit_info:

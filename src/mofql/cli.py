@@ -366,7 +366,13 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except ValueError as exc:
         message = str(exc).replace("K_max", "K_max (--kmax)")
         message = message.replace("alpha_0", "alpha_0 (--alpha0)")
-        message = message.replace("(partitions=...)", "(--partition)")
+        message = message.replace(
+            "(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"
+        )
+        message = message.replace(
+            "infinite bound: give the action set explicitly",
+            "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100",
+        )
         message = message.replace("give the action set explicitly", "give --actions")
         parser.error(message)
     ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
