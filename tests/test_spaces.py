@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.spaces import CRISP_MAX_RULES, build_actions, build_rule_base
+from mofql.cli import train_message
 from mofql.fuzzy import CrispPartition, TriangularPartition
 from toy_envs import LineEnv
 
@@ -60,6 +61,29 @@ def test_unusable_observation_spaces_are_refused() -> None:
     for space, says in cases:
         with pytest.raises(ValueError, match=says):
             build_rule_base(space, 3)
+
+
+def test_mofql_train_names_the_flags_that_answer_each_refusal() -> None:
+    # The library's refusals as the command line says them: every "give ..." names a flag.
+    cases = [
+        (spaces.MultiDiscrete([3, 4], start=[1, 0]), "give --partition"),
+        (spaces.MultiDiscrete([1000, 1000]), "crisp rules made by default: give --partition"),
+        (spaces.Box(np.array([0.0]), np.array([np.inf])),
+         "explicitly (--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
+    ]  # fmt: skip
+    for space, says in cases:
+        with pytest.raises(ValueError) as refused:
+            build_rule_base(space, 3)
+        assert says in train_message(str(refused.value))
+        assert "partitions=" not in train_message(str(refused.value))
+    for space, says in [
+        (spaces.Box(0.0, np.inf, (1,)), "give --actions as values, e.g. --actions 0,25,50,75,100"),
+        (spaces.Box(0.0, 1.0, (2,)), "has 2 values: give --actions; evenly spaced"),
+    ]:
+        with pytest.raises(ValueError) as refused:
+            build_actions(space, 5)
+        assert says in train_message(str(refused.value))
+        assert "actions=" not in train_message(str(refused.value))
 
 
 def test_an_empty_range_needs_a_single_membership() -> None:

@@ -349,6 +349,26 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     return run, preset
 
 
+#: The library's words for what to give, and the flags that give it (in this order).
+_FLAG_WORDS = (
+    ("K_max", "K_max (--kmax)"),
+    ("alpha_0", "alpha_0 (--alpha0)"),
+    ("(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
+    ("infinite bound: give the action set explicitly",
+     "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100"),
+    ("give the action set explicitly (actions=...)", "give --actions"),
+    ("give the action set explicitly", "give --actions"),
+    ("give partitions=...", "give --partition"),
+)  # fmt: skip
+
+
+def train_message(message: str) -> str:
+    """A library error as ``mofql train`` says it: naming the flags instead of the arguments."""
+    for words, flag in _FLAG_WORDS:
+        message = message.replace(words, flag)
+    return message
+
+
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import train_run
 
@@ -364,17 +384,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             **run,
         )
     except ValueError as exc:
-        message = str(exc).replace("K_max", "K_max (--kmax)")
-        message = message.replace("alpha_0", "alpha_0 (--alpha0)")
-        message = message.replace(
-            "(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"
-        )
-        message = message.replace(
-            "infinite bound: give the action set explicitly",
-            "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100",
-        )
-        message = message.replace("give the action set explicitly", "give --actions")
-        parser.error(message)
+        parser.error(train_message(str(exc)))
     ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
     print(f"wrote {out} (preset {preset}, readout {summary['readout']})")
     print(
