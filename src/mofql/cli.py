@@ -357,7 +357,6 @@ _FLAG_WORDS = (
     ("infinite bound: give the action set explicitly",
      "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100"),
     ("give the action set explicitly (actions=...)", "give --actions"),
-    ("give the action set explicitly", "give --actions"),
     ("give partitions=...", "give --partition"),
 )  # fmt: skip
 
