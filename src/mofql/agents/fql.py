@@ -68,7 +68,6 @@ class FQL(FuzzyAgent):
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
                 )
             self.weights = w
-            self._weight_list: list[float] = w.tolist()
         self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
         self._probs = np.zeros(self.action_values.shape[0])
         self._reward = np.zeros(1)
@@ -89,7 +88,7 @@ class FQL(FuzzyAgent):
         # numpy's ``weights @ reward`` is the BLAS dot, whose kernel fuses the products into
         # the sum or not by the CPU, so one seed gave different runs on different machines.
         values = reward.tolist()
-        weights = self._weight_list
+        weights = self.weights.tolist()
         total = weights[0] * values[0]
         for i in range(1, len(weights)):
             total += weights[i] * values[i]
