@@ -126,6 +126,18 @@ def test_other_environments_default_to_the_front_preset() -> None:
     assert default_preset(make_env("deep-sea-treasure-v0")) == "front"
 
 
+def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["train", "--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    # The front preset's budget is its step count: its episode count is never used.
+    assert "budget in episodes (paper: 2000; front: by --steps)" in text
+    assert "instead of --epochs (paper: none; front: 200000)" in text
+    assert "geometric, constant, visits (paper: geometric; front: visits)" in text
+    assert "or on any Gymnasium / MO-Gymnasium environment given by --env" in text
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

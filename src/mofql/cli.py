@@ -123,6 +123,8 @@ def _preset_values(field: str) -> str:
     values = []
     for name, preset in PRESETS.items():
         value = preset.get(field, getattr(MOFQLConfig(), field))
+        if field == "epochs" and preset.get("steps") is not None:
+            value = "by --steps"  # a step budget replaces the episode count
         values.append(f"{name}: {'none' if value is None else value}")
     return "; ".join(values)
 
@@ -150,9 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = sub.add_parser(
         "train",
-        help="train MOFQL on the reach-avoid game and write a result folder",
-        description="Train MOFQL on the paper's reach-avoid game (defaults: the paper's "
-        "hyper-parameters) and write config, history, front, model, summary and plots.",
+        help="train MOFQL (the reach-avoid game, or any --env) and write a result folder",
+        description="Train MOFQL on the paper's reach-avoid game (the paper's "
+        "hyper-parameters) or on any Gymnasium / MO-Gymnasium environment given by --env "
+        "(the front preset), and write config, history, front, model, summary and plots.",
     )
     # Every hyper-parameter flag defaults to the preset's value, so each is stated once.
     train.add_argument(
