@@ -40,6 +40,7 @@ TESTS = [
     "tests/test_budgets_and_readout.py",
     "tests/test_episode.py",
     "tests/test_reach_avoid.py",
+    "tests/test_rank_blended.py",
 ]
 
 # (file, original text, mutated text, what the mistake is, known equivalent?)
@@ -364,6 +365,48 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "        self._reward[0] = total\n",
         "        self._reward[0] = float(self.weights @ reward)\n",
         "weighted-sum FQL scalarises by numpy's BLAS dot again (fused or not by the CPU)",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "            rows[order[r]] = (2 * r * (c - 1) + (h - 1)) // (2 * (h - 1))",
+        "            rows[order[r]] = (2 * r * (c - 1) + (h - 2)) // (2 * (h - 1))",
+        "rank pairing rounds a half rank down instead of up",
+        False,
+    ),
+    (
+        "agents/update.py",
+        '        order = np.argsort(y[:, 0], kind="mergesort")',
+        '        order = np.argsort(y[:, 1], kind="mergesort")',
+        "rank pairing ranks the targets by objective 2 (the reverse order along the front)",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "                error[j, d] -= strength[e] * s[rows[e, j], d]",
+        "                error[j, d] -= s[rows[e, j], d]",
+        "the blended TD error blends the paired vectors without their firing strengths",
+        False,
+    ),
+    (
+        "agents/update.py",
+        "        steps[e] = rule_step(q, rule, action, strength[e], params)",
+        "        steps[e] = rule_step(q, rule, action, 1.0, params)",
+        "the blended TD error's step ignores the rule's firing strength",
+        False,
+    ),
+    (
+        "agents/mofql.py",
+        'return "matched" if is_deterministic(self.env) or self.n_objectives != 2 else "rank"',
+        'return "rank" if is_deterministic(self.env) or self.n_objectives != 2 else "matched"',
+        "pairing auto takes rank pairing on deterministic transitions and matched on random ones",
+        False,
+    ),
+    (
+        "agents/mofql.py",
+        'return "blended" if self.pairing() == "rank" else "own"',
+        'return "own"',
+        "td_error auto never blends",
         False,
     ),
 ]
