@@ -6,14 +6,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig
 from mofql.agents.base import FIRST_USE_NOTE
 from mofql.agents.plain import PlainMOFQL
-from toy_envs import LineEnv
+from toy_envs import ChoiceEnv, LineEnv
 
 FRESH_PROCESS = """
 from mofql import MOFQL, MOFQLConfig
-from toy_envs import LineEnv
+from toy_envs import ChoiceEnv, LineEnv
 agent = MOFQL(LineEnv(), MOFQLConfig(epochs=2, H=2, K_max=4), seed=0)
 print("pending before:", agent._kernels_pending())
 agent.learn(progress=True)
@@ -45,3 +47,13 @@ def test_compiled_agents_have_nothing_pending() -> None:
         assert not agent._kernels_pending()
     # The plain-numpy agent compiles nothing, so it never shows the note.
     assert not PlainMOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=4), seed=0)._kernels_pending()
+
+
+def test_the_bar_is_not_redrawn_at_every_epoch(capsys: pytest.CaptureFixture[str]) -> None:
+    # 3,000 one-step episodes: a bar redrawn at every epoch draws it 3,000 times; tqdm redraws
+    # at most every 0.1 s, so even a slow machine (30 s for the run) stays under 300.
+    agent = MOFQL(ChoiceEnv(), MOFQLConfig(epochs=3000, H=2, K_max=4), seed=0)
+    agent.learn(progress=True)
+    drawn = capsys.readouterr().err.count("MOFQL epochs")
+    assert 1 <= drawn < 300, drawn
+    assert len(agent.last_history) == 3000
