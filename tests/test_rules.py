@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
-from numba import njit
+from numba import njit, typeof
 from numba.core import event
 
 from mofql import MOFQL, MOFQLConfig
@@ -80,6 +80,15 @@ def test_an_agents_rules_are_its_configs_codes() -> None:
     assert three.step_rules().two_objectives is False
     # The rules survive a round trip through compiled code (numba boxes them from the type).
     assert njit(lambda r: r)(agent.step_rules()) == agent.step_rules()
+
+
+def test_each_combination_of_rules_is_one_numba_type() -> None:
+    # Typed at every call from Python (once per episode): equal rules give the very same type
+    # (made once), different rules different types.
+    a = StepRules(selector=4, targets=1)
+    assert typeof(a) is typeof(StepRules(selector=4, targets=1))
+    assert typeof(a) != typeof(StepRules(selector=4, targets=1, pairing=2))
+    assert typeof(a).rules == a
 
 
 @njit

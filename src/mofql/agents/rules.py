@@ -21,6 +21,7 @@ runs which differ elsewhere share its compiled code.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -73,9 +74,17 @@ class StepRulesType(types.Type):
         super().__init__(name=f"StepRules({fields})")
 
 
+@functools.cache
+def _rules_type(rules: StepRules) -> StepRulesType:
+    return StepRulesType(rules)
+
+
 @typeof_impl.register(StepRules)
 def _typeof_rules(value: StepRules, context: Any) -> StepRulesType:
-    return StepRulesType(value)
+    # numba types every argument of every call from Python, and a StepRules is passed to
+    # new_step_state once per episode: one type per combination of rules, made once (making
+    # it copies the fields, about 30 us, a sixth of an episode of Deep Sea Treasure).
+    return _rules_type(value)
 
 
 # The value carries nothing at run time: everything is in its type.
