@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from numba import njit
 
 from mofql import MOFQL, ReachAvoidEnv
 from mofql.agents import episode
@@ -118,3 +119,52 @@ def test_wrapped_games_keep_the_python_loop_and_its_results() -> None:
     # A wrapper may change what an episode sees (here: a shorter time limit), so it is obeyed.
     agent = MOFQL(gym.wrappers.TimeLimit(ReachAvoidEnv(), 40), preset_config("paper", epochs=3))
     assert agent.learn().steps == [40, 40, 40]
+
+
+@njit
+def _state_rates(state: Any) -> tuple[float, float]:
+    return state.params.alpha, state.params.epsilon
+
+
+def _chain_run(renew: bool) -> tuple[MOFQL, list[tuple[float, ...]]]:
+    from mofql import MOFQLConfig
+    from toy_envs import TreasureChain
+
+    cfg = MOFQLConfig(gamma=0.9, H=3, K_max=6, epochs=200, selector="direction-greedy",
+                      targets="front", pairing="matched", alpha_0=0.5, alpha_end=0.01,
+                      epsilon=1.0, epsilon_end=0.05)  # fmt: skip
+    agent = MOFQL(TreasureChain(), cfg, seed=3)
+    if not renew:
+        make = agent._new_episode_state
+        agent._new_episode_state = lambda out, renew=False: make(out)  # type: ignore[method-assign]
+    rates: list[tuple[float, ...]] = []
+
+    def seen(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
+        rates.append((*_state_rates(a._state), a.alpha, a.epsilon))
+
+    agent.learn(callback=seen)
+    return agent, rates
+
+
+def test_a_renewed_episode_state_runs_as_a_new_one_would() -> None:
+    # The Python loop renews the last episode's StepState with the episode's alpha and epsilon
+    # where nothing else changed, instead of making one from Python: the same run bit for bit,
+    # with the rates of each episode in its state.
+    (one, rates), (two, made_rates) = _chain_run(True), _chain_run(False)
+    assert rates == made_rates
+    assert all((alpha, eps) == (a, e) for alpha, eps, a, e in rates)
+    assert len({r[0] for r in rates}) == 200 and len({r[1] for r in rates}) == 200
+    for name in ("q_sets", "counts", "visits", "_uniforms", "_upos"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    assert one.rng.bit_generator.state == two.rng.bit_generator.state
+    pairs = zip(one.last_history.returns, two.last_history.returns, strict=True)
+    assert all(np.array_equal(u, v) for u, v in pairs)
+    # A state is renewed only from the same parts: a new output array makes a new one.
+    made = one._state_made_of
+    assert made is not None
+    one.alpha, one.epsilon = 0.25, 0.75
+    one._new_episode_state(made[6], renew=True)
+    assert one._state_made_of is made and _state_rates(one._state) == (0.25, 0.75)
+    other = np.zeros_like(made[6])
+    one._new_episode_state(other, renew=True)
+    assert one._state_made_of is not made and one._state_made_of[6] is other

@@ -409,6 +409,13 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "td_error auto never blends",
         False,
     ),
+    (
+        "agents/state.py",
+        "        p.gamma, p.tau, epsilon, alpha, p.k_max",
+        "        p.gamma, p.tau, alpha, epsilon, p.k_max",
+        "a renewed episode state swaps the epoch's alpha and epsilon",
+        False,
+    ),
 ]
 
 

@@ -26,7 +26,13 @@ from mofql.agents.qtable import TARGET_RULES, global_set
 from mofql.agents.rules import StepRules
 from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
-from mofql.agents.state import MOFQLParams, MOFQLScratch, QTable, new_step_state
+from mofql.agents.state import (
+    MOFQLParams,
+    MOFQLScratch,
+    QTable,
+    new_step_state,
+    renewed_step_state,
+)
 from mofql.agents.update import ERROR_BLENDED, PAIRING_RULES, PRUNING_RULES, TD_ERRORS
 from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
 from mofql.envs.reach_avoid import steer_not_finite
@@ -123,6 +129,7 @@ class MOFQL(FuzzyAgent):
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
         self._rules = self.step_rules()
+        self._state_made_of: tuple[Any, ...] | None = None  # see _new_episode_state
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -168,16 +175,40 @@ class MOFQL(FuzzyAgent):
             blended=TD_ERRORS[self.td_error()] == ERROR_BLENDED,
         )
 
-    def _new_episode_state(self, out: FloatArray) -> None:
+    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
+        """What the step's state is made of, besides the epoch's alpha and epsilon."""
+        return (
+            self.config, self.rule_base.grid, self.q_table, self.firing, self.draws,
+            self.scratch, out, self._rules, self._fixed_ref, self.angles, self.weights,
+            self.action_values, self.discrete,
+        )  # fmt: skip
+
+    def _new_episode_state(self, out: FloatArray, *, renew: bool = False) -> None:
+        """The episode's StepState (the step reads the epoch's alpha and epsilon from it).
+
+        With ``renew``, where everything else is what the last state was made of (the same
+        objects), that state is renewed with the new rates in compiled code (see
+        :func:`~mofql.agents.state.renewed_step_state`), else a new one is made.
+        """
         self._ensure_uniforms()
-        # Made once per episode: the step reads the epoch's alpha from it.
+        parts = self._state_parts(out)
+        made_of = self._state_made_of
+        if (
+            renew
+            and made_of is not None
+            and all(a is b for a, b in zip(parts, made_of, strict=True))
+        ):
+            self._state = renewed_step_state(self._state, float(self.alpha), float(self.epsilon))
+            return
         self._state = new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
             self.scratch, out, self._rules,
         )  # fmt: skip
+        self._state_made_of = parts
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
-        self._new_episode_state(out)
+        # The Python loop begins an episode here; its episodes can be a few steps long.
+        self._new_episode_state(out, renew=True)
         kernels.mofql_begin(x, self._state)
 
     def _episode_game(self) -> ReachAvoidEnv | None:

@@ -122,3 +122,23 @@ structref.define_proxy(
 def new_step_state(grid, q, params, firing, draws, scratch, out, rules):
     """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
     return StepState(grid, q, params, firing, draws, scratch, out, rules)
+
+
+@njit(cache=True, error_model="numpy")
+def renewed_step_state(state, alpha, epsilon):
+    """``state`` with MOFQL's params at another ``alpha`` and ``epsilon`` (a new StepState
+    sharing every other bundle).
+
+    An episode's state differs from the one before only there; made in compiled code, it saves
+    the call from Python that types every bundle again (tens of microseconds, a large share of
+    an episode a few steps long: docs/performance.md).
+    """
+    p = state.params
+    params = MOFQLParams(
+        p.gamma, p.tau, epsilon, alpha, p.k_max, p.use_fixed_ref, p.fixed_ref, p.angles,
+        p.weights, p.action_values, p.discrete, p.visit_power, p.alpha_floor,
+    )  # fmt: skip
+    return StepState(
+        state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
+        state.rules,
+    )  # fmt: skip
