@@ -198,6 +198,7 @@ def test_same_seed_same_everything() -> None:
     np.testing.assert_array_equal(a1.q_sets, a2.q_sets)
     np.testing.assert_array_equal(a1.counts, a2.counts)
     assert h1.steps == h2.steps and h1.mean_q_size == h2.mean_q_size
+    assert h1.mean_q_size[-1] == float(a1.counts.mean())  # the mean set size, to the bit
     np.testing.assert_array_equal(np.array(h1.returns), np.array(h2.returns))
     np.testing.assert_array_equal(e1.returns, e2.returns)
     other = MOFQL(ReachAvoidEnv(max_steps=120), small_game_config(), seed=8)
