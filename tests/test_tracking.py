@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from mofql import MOFQL, MOFQLConfig
-from mofql.agents.tracking import default_targets, evaluate_tracking, track
+from mofql.agents.tracking import default_targets, evaluate_tracking, start_front, track
 from toy_envs import ChainEnv
 
 
@@ -39,3 +40,22 @@ def test_tracking_front_holds_the_concave_point_angle_extraction_misses() -> Non
     assert np.any(np.all(np.isclose(tracked.returns, [0.45, 0.45]), axis=1))
     assert tracked.hypervolume > agent.evaluate(ref=[0, 0], episodes=1).hypervolume
     assert len(default_targets(agent)) >= 3
+
+
+def test_the_readout_tracks_every_target_as_one_track_would() -> None:
+    # evaluate_tracking runs its episodes on one copy of the environment (reset for each
+    # target); each is the episode track() runs on a copy of its own, and the agent's
+    # environment is not touched.
+    agent = trained_chain()
+    agent.env.reset()
+    agent.env.step(1)
+    where = agent.env.unwrapped.state
+    goals = start_front(agent)
+    tracked = evaluate_tracking(agent, ref=[0, 0])
+    one_by_one = np.array([track(agent, g)[0] for g in goals])
+    np.testing.assert_array_equal(tracked.returns, one_by_one)
+    assert len(goals) >= 3 and agent.env.unwrapped.state == where
+    given = evaluate_tracking(agent, targets=goals[::-1], ref=[0, 0])
+    np.testing.assert_array_equal(given.returns, one_by_one[::-1])
+    with pytest.raises(ValueError, match="targets must be rows of 2 values"):
+        evaluate_tracking(agent, targets=[[1.0, 2.0, 3.0]])

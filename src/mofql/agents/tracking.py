@@ -28,12 +28,20 @@ def _dominant_rule(agent: MOFQL, obs: Any) -> int:
     return int(index[int(np.argmax(strength))])
 
 
-def start_front(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
-    """G* of the start state's rule: every trade-off the agent believes it can reach."""
-    probe = copy.deepcopy(agent.env if env is None else env)
+def _copy(agent: MOFQL, env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:
+    # Tracking runs on a copy, so that the caller's environment is left as it was.
+    return copy.deepcopy(agent.env if env is None else env)
+
+
+def _start_front_in(agent: MOFQL, probe: gym.Env[Any, Any]) -> FloatArray:
     obs, _ = probe.reset()
     front, _ = agent.global_set(_dominant_rule(agent, obs))
     return front
+
+
+def start_front(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+    """G* of the start state's rule: every trade-off the agent believes it can reach."""
+    return _start_front_in(agent, _copy(agent, env))
 
 
 def default_targets(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
@@ -58,10 +66,17 @@ def track(
     max_steps: int = 10_000,
 ) -> tuple[FloatArray, int]:
     """Run one episode following ``target``; return its discounted return and its length."""
-    probe = copy.deepcopy(agent.env if env is None else env)
     goal = np.asarray(target, dtype=np.float64).reshape(-1)
     if goal.shape != (agent.n_objectives,) or not np.all(np.isfinite(goal)):
         raise ValueError(f"target must be {agent.n_objectives} finite values")
+    return _track_in(agent, goal, _copy(agent, env), max_steps)
+
+
+def _track_in(
+    agent: MOFQL, goal: FloatArray, probe: gym.Env[Any, Any], max_steps: int
+) -> tuple[FloatArray, int]:
+    # One episode from probe.reset(); tracking applies to fixed-start deterministic
+    # environments, where every reset of the same copy starts the same episode.
     gamma = float(agent.config.gamma)
     obs, _ = probe.reset()
     total = np.zeros(agent.n_objectives)
@@ -102,7 +117,16 @@ def evaluate_tracking(
         ref: the hypervolume reference point; default
             :func:`~mofql.agents.policy.default_reference`.
     """
-    goals = start_front(agent, env) if targets is None else as_points(targets, "targets")
-    returns = np.array([track(agent, g, env)[0] for g in goals])
+    # One copy for the whole readout (a copy per target took about a sixth of a readout of 28
+    # targets on Deep Sea Treasure): each episode begins with a reset of the fixed-start,
+    # deterministic env.
+    probe = _copy(agent, env)
+    if targets is None:
+        goals = _start_front_in(agent, probe)
+    else:
+        goals = as_points(targets, "targets")  # finite
+        if goals.shape[1] != agent.n_objectives:
+            raise ValueError(f"targets must be rows of {agent.n_objectives} values")
+    returns = np.array([_track_in(agent, g, probe, 10_000)[0] for g in goals])
     return scored(returns, agent.env if env is None else env, agent.config.gamma, ref, 1,
                   [target_label(g) for g in goals])  # fmt: skip
