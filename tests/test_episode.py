@@ -126,35 +126,43 @@ def _state_rates(state: Any) -> tuple[float, float]:
     return state.params.alpha, state.params.epsilon
 
 
-def _chain_run(renew: bool) -> tuple[MOFQL, list[tuple[float, ...]]]:
-    from mofql import MOFQLConfig
+def _chain_run(renew: bool, kind: str = "MOFQL") -> tuple[Any, list[tuple[float, ...]]]:
+    from mofql import FQL, FQLConfig, MOFQLConfig
     from toy_envs import TreasureChain
 
-    cfg = MOFQLConfig(gamma=0.9, H=3, K_max=6, epochs=200, selector="direction-greedy",
-                      targets="front", pairing="matched", alpha_0=0.5, alpha_end=0.01,
-                      epsilon=1.0, epsilon_end=0.05)  # fmt: skip
-    agent = MOFQL(TreasureChain(), cfg, seed=3)
+    agent: Any
+    if kind == "MOFQL":
+        cfg = MOFQLConfig(gamma=0.9, H=3, K_max=6, epochs=200, selector="direction-greedy",
+                          targets="front", pairing="matched", alpha_0=0.5, alpha_end=0.01,
+                          epsilon=1.0, epsilon_end=0.05)  # fmt: skip
+        agent = MOFQL(TreasureChain(), cfg, seed=3)
+    else:
+        fql = FQLConfig(gamma=0.9, epochs=200, selector="epsilon-greedy", alpha_0=0.5,
+                        alpha_end=0.01, epsilon=1.0, epsilon_end=0.05)  # fmt: skip
+        agent = FQL(TreasureChain(), fql, weights=[0.3, 0.7], seed=3)
     if not renew:
         make = agent._new_episode_state
-        agent._new_episode_state = lambda out, renew=False: make(out)  # type: ignore[method-assign]
+        agent._new_episode_state = lambda out, renew=False: make(out)
     rates: list[tuple[float, ...]] = []
 
-    def seen(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
+    def seen(a: Any, epoch: int, row: dict[str, Any]) -> None:
         rates.append((*_state_rates(a._state), a.alpha, a.epsilon))
 
     agent.learn(callback=seen)
     return agent, rates
 
 
-def test_a_renewed_episode_state_runs_as_a_new_one_would() -> None:
+@pytest.mark.parametrize("kind", ["MOFQL", "FQL"])
+def test_a_renewed_episode_state_runs_as_a_new_one_would(kind: str) -> None:
     # The Python loop renews the last episode's StepState with the episode's alpha and epsilon
     # where nothing else changed, instead of making one from Python: the same run bit for bit,
     # with the rates of each episode in its state.
-    (one, rates), (two, made_rates) = _chain_run(True), _chain_run(False)
+    (one, rates), (two, made_rates) = _chain_run(True, kind), _chain_run(False, kind)
     assert rates == made_rates
     assert all((alpha, eps) == (a, e) for alpha, eps, a, e in rates)
     assert len({r[0] for r in rates}) == 200 and len({r[1] for r in rates}) == 200
-    for name in ("q_sets", "counts", "visits", "_uniforms", "_upos"):
+    names = ("q_sets", "counts", "visits") if kind == "MOFQL" else ("q",)
+    for name in (*names, "_uniforms", "_upos"):
         assert np.array_equal(getattr(one, name), getattr(two, name)), name
     assert one.rng.bit_generator.state == two.rng.bit_generator.state
     pairs = zip(one.last_history.returns, two.last_history.returns, strict=True)
@@ -162,9 +170,11 @@ def test_a_renewed_episode_state_runs_as_a_new_one_would() -> None:
     # A state is renewed only from the same parts: a new output array makes a new one.
     made = one._state_made_of
     assert made is not None
+    at = 6  # both agents' parts: config, grid, Q, firing, draws, scratch, then the output
+    assert made[at].shape == (1,)
     one.alpha, one.epsilon = 0.25, 0.75
-    one._new_episode_state(made[6], renew=True)
+    one._new_episode_state(made[at], renew=True)
     assert one._state_made_of is made and _state_rates(one._state) == (0.25, 0.75)
-    other = np.zeros_like(made[6])
+    other = np.zeros_like(made[at])
     one._new_episode_state(other, renew=True)
-    assert one._state_made_of is not made and one._state_made_of[6] is other
+    assert one._state_made_of is not made and one._state_made_of[at] is other

@@ -416,6 +416,13 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         "a renewed episode state swaps the epoch's alpha and epsilon",
         False,
     ),
+    (
+        "agents/state.py",
+        "FQLParams(p.gamma, p.tau, epsilon, alpha, p.selector",
+        "FQLParams(p.gamma, p.tau, alpha, epsilon, p.selector",
+        "a renewed FQL episode state swaps the epoch's alpha and epsilon",
+        False,
+    ),
 ]
 
 

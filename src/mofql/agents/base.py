@@ -196,6 +196,7 @@ class FuzzyAgent:
         self.epsilon = float(config.epsilon_at(0, 0))  # the exploration rate, likewise
         self.last_history = History()  # of the latest learn() call, as far as it got
         self._state: Any = None  # the compiled step's StepState, made by _begin
+        self._state_made_of: tuple[Any, ...] | None = None  # see _new_episode_state
 
     def _ensure_uniforms(self) -> None:
         """Top up the uniform buffer so that one step's draws are there (kernels read it).
@@ -212,7 +213,40 @@ class FuzzyAgent:
         self._uniforms[left:] = self.rng.random(size - left)
         self._upos[0] = 0
 
+    def _new_episode_state(self, out: FloatArray, *, renew: bool = False) -> None:
+        """The episode's StepState (the step reads the epoch's alpha and epsilon from it).
+
+        With ``renew``, where everything else is what the last state was made of (the same
+        objects: :meth:`_state_parts`), that state is renewed with the new rates in compiled
+        code (:meth:`_renewed_state`), which saves typing every bundle again in the call from
+        Python (docs/performance.md, short episodes); else a new one is made.
+        """
+        self._ensure_uniforms()
+        parts = self._state_parts(out)
+        made_of = self._state_made_of
+        if (
+            renew
+            and made_of is not None
+            and all(a is b for a, b in zip(parts, made_of, strict=True))
+        ):
+            self._state = self._renewed_state()
+            return
+        self._state = self._made_state(out)
+        self._state_made_of = parts
+
     # ---- hooks of the concrete agents ---------------------------------------------------
+
+    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
+        """What the step's state is made of, besides the epoch's alpha and epsilon."""
+        raise NotImplementedError
+
+    def _made_state(self, out: FloatArray) -> Any:
+        """A new StepState at the current alpha and epsilon."""
+        raise NotImplementedError
+
+    def _renewed_state(self) -> Any:
+        """The last StepState at the current alpha and epsilon."""
+        raise NotImplementedError
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         raise NotImplementedError

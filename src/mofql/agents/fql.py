@@ -19,7 +19,7 @@ from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
 from mofql.agents.rules import StepRules
 from mofql.agents.selectors import FQL_SELECTION_RULES
 from mofql.agents.spaces import reward_space
-from mofql.agents.state import FQLParams, new_step_state
+from mofql.agents.state import FQLParams, new_step_state, renewed_fql_state
 from mofql.fuzzy import Partition, RuleBase
 
 #: FQL's step reads no MOFQL rules; its StepState carries the default ones.
@@ -108,18 +108,23 @@ class FQL(FuzzyAgent):
             discrete=bool(self.discrete),
         )
 
+    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
+        return (
+            self.config, self.rule_base.grid, self.q, self.firing, self.draws, self._probs,
+            out, self.action_values, self.discrete,
+        )  # fmt: skip
+
+    def _made_state(self, out: FloatArray) -> Any:
+        return new_step_state(
+            self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs,
+            out, NO_RULES,
+        )  # fmt: skip
+
+    def _renewed_state(self) -> Any:
+        return renewed_fql_state(self._state, float(self.alpha), float(self.epsilon))
+
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
-        self._ensure_uniforms()
-        self._state = new_step_state(
-            self.rule_base.grid,
-            self.q,
-            self.params(),
-            self.firing,
-            self.draws,
-            self._probs,
-            out,
-            NO_RULES,
-        )
+        self._new_episode_state(out, renew=True)
         kernels.fql_begin(x, self._state)
 
     def _kernels_pending(self) -> bool:

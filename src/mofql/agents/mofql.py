@@ -129,7 +129,6 @@ class MOFQL(FuzzyAgent):
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
         self._rules = self.step_rules()
-        self._state_made_of: tuple[Any, ...] | None = None  # see _new_episode_state
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -176,35 +175,20 @@ class MOFQL(FuzzyAgent):
         )
 
     def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
-        """What the step's state is made of, besides the epoch's alpha and epsilon."""
         return (
             self.config, self.rule_base.grid, self.q_table, self.firing, self.draws,
             self.scratch, out, self._rules, self._fixed_ref, self.angles, self.weights,
             self.action_values, self.discrete,
         )  # fmt: skip
 
-    def _new_episode_state(self, out: FloatArray, *, renew: bool = False) -> None:
-        """The episode's StepState (the step reads the epoch's alpha and epsilon from it).
-
-        With ``renew``, where everything else is what the last state was made of (the same
-        objects), that state is renewed with the new rates in compiled code (see
-        :func:`~mofql.agents.state.renewed_step_state`), else a new one is made.
-        """
-        self._ensure_uniforms()
-        parts = self._state_parts(out)
-        made_of = self._state_made_of
-        if (
-            renew
-            and made_of is not None
-            and all(a is b for a, b in zip(parts, made_of, strict=True))
-        ):
-            self._state = renewed_step_state(self._state, float(self.alpha), float(self.epsilon))
-            return
-        self._state = new_step_state(
+    def _made_state(self, out: FloatArray) -> Any:
+        return new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
             self.scratch, out, self._rules,
         )  # fmt: skip
-        self._state_made_of = parts
+
+    def _renewed_state(self) -> Any:
+        return renewed_step_state(self._state, float(self.alpha), float(self.epsilon))
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
         # The Python loop begins an episode here; its episodes can be a few steps long.

@@ -44,6 +44,8 @@ __all__ = [
     "RuleGrid",
     "StepState",
     "new_step_state",
+    "renewed_fql_state",
+    "renewed_step_state",
 ]
 
 
@@ -127,7 +129,7 @@ def new_step_state(grid, q, params, firing, draws, scratch, out, rules):
 @njit(cache=True, error_model="numpy")
 def renewed_step_state(state, alpha, epsilon):
     """``state`` with MOFQL's params at another ``alpha`` and ``epsilon`` (a new StepState
-    sharing every other bundle).
+    sharing every other bundle; :func:`renewed_fql_state` for FQL's).
 
     An episode's state differs from the one before only there; made in compiled code, it saves
     the call from Python that types every bundle again (tens of microseconds, a large share of
@@ -138,6 +140,17 @@ def renewed_step_state(state, alpha, epsilon):
         p.gamma, p.tau, epsilon, alpha, p.k_max, p.use_fixed_ref, p.fixed_ref, p.angles,
         p.weights, p.action_values, p.discrete, p.visit_power, p.alpha_floor,
     )  # fmt: skip
+    return StepState(
+        state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
+        state.rules,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def renewed_fql_state(state, alpha, epsilon):
+    """:func:`renewed_step_state` for FQL's params."""
+    p = state.params
+    params = FQLParams(p.gamma, p.tau, epsilon, alpha, p.selector, p.action_values, p.discrete)
     return StepState(
         state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
         state.rules,
