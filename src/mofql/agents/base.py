@@ -388,7 +388,7 @@ class FuzzyAgent:
                             # The last epoch's rate: the first one includes compiling. Drawn
                             # by update() at most every tenth of a second (tqdm's mininterval):
                             # redrawn at every epoch, the bar made runs of short episodes (Deep
-                            # Sea Treasure) 1.7 times slower and wrote megabytes to stderr.
+                            # Sea Treasure) up to 1.4 times slower and wrote megabytes to stderr.
                             rate = f"{steps_run / max(seconds, 1e-9):,.0f}"
                             bar.set_postfix(steps=steps_run, steps_per_s=rate, refresh=False)
                             bar.update(steps_run if by_steps else 1)

@@ -83,7 +83,7 @@ def _rules_type(rules: StepRules) -> StepRulesType:
 def _typeof_rules(value: StepRules, context: Any) -> StepRulesType:
     # numba types every argument of every call from Python, and a StepRules is passed to
     # new_step_state once per episode: one type per combination of rules, made once (making
-    # it copies the fields, about 30 us, a sixth of an episode of Deep Sea Treasure).
+    # it copies the fields: 25 us, against 1.3 us for the cached type).
     return _rules_type(value)
 
 

@@ -22,6 +22,9 @@ from mofql.agents.policy import Evaluation, scored
 from mofql.agents.spaces import env_action, observation_vector, reward_vector
 from mofql.pareto.directions import choose_directions
 
+#: The longest episode a tracked policy is followed for.
+MAX_STEPS = 10_000
+
 
 def _dominant_rule(agent: MOFQL, obs: Any) -> int:
     index, strength = agent.rule_base.fire(observation_vector(obs, agent.rule_base.n_inputs))
@@ -63,7 +66,7 @@ def track(
     target: Any,
     env: gym.Env[Any, Any] | None = None,
     *,
-    max_steps: int = 10_000,
+    max_steps: int = MAX_STEPS,
 ) -> tuple[FloatArray, int]:
     """Run one episode following ``target``; return its discounted return and its length."""
     goal = np.asarray(target, dtype=np.float64).reshape(-1)
@@ -127,6 +130,6 @@ def evaluate_tracking(
         goals = as_points(targets, "targets")  # finite
         if goals.shape[1] != agent.n_objectives:
             raise ValueError(f"targets must be rows of {agent.n_objectives} values")
-    returns = np.array([_track_in(agent, g, probe, 10_000)[0] for g in goals])
+    returns = np.array([_track_in(agent, g, probe, MAX_STEPS)[0] for g in goals])
     return scored(returns, agent.env if env is None else env, agent.config.gamma, ref, 1,
                   [target_label(g) for g in goals])  # fmt: skip
