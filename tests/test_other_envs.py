@@ -31,7 +31,9 @@ ENV_ARGS = {
 
 
 @pytest.mark.parametrize("env_id", list(ENV_ARGS))
-def test_each_listed_env_trains_through_the_cli(env_id: str, tmp_path: Path) -> None:
+def test_each_listed_env_trains_through_the_cli(
+    env_id: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "run"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -46,7 +48,18 @@ def test_each_listed_env_trains_through_the_cli(env_id: str, tmp_path: Path) -> 
     assert config["env"]["id"] == env_id
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        capsys.readouterr()
         assert main(["evaluate", str(out)]) == 0  # the env is made again from its id
+    # Each row's returns stand under their headers, however long the labels (a tracked
+    # policy's names its target return).
+    lines = capsys.readouterr().out.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.startswith("policy  direction"))
+    start = lines[head].index("return_0")
+    rows = [line for line in lines[head + 1 :] if line[:6].strip().isdigit()]
+    assert rows
+    for row in rows:
+        assert row[8:start].strip() and row[start - 2 : start] == "  ", row
+        float(row[start : start + 12])  # the first return, whole
 
 
 def test_partition_specs() -> None:

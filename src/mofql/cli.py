@@ -467,12 +467,14 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
         parser.error(str(exc))
     returns = result["returns"]
     header = "  ".join(f"return_{k:<6}" for k in range(returns.shape[1]))
-    print(f"policy  direction     {header}  on front")
+    # As wide as the longest label (a tracked policy's names its target return).
+    width = max([12, *(len(label) for label in result["labels"])])
+    print(f"policy  {'direction':{width}s}  {header}  on front")
     for i, (label, ret, on) in enumerate(
         zip(result["labels"], returns, result["on_front"], strict=True)
     ):
         values = "  ".join(f"{v:12.6f}" for v in ret)
-        print(f"{i:6d}  {label:12s}  {values}  {'yes' if on else 'no'}")
+        print(f"{i:6d}  {label:{width}s}  {values}  {'yes' if on else 'no'}")
     ref = ", ".join(f"{v:g}" for v in result["reference_point"])
     print(f"hypervolume {result['hypervolume']:.6g} (reference ({ref}))")
     if result["interrupted"]:
