@@ -25,9 +25,15 @@ def trained(compiled: bool, env: gym.Env[Any, Any], preset: str = "paper", *,
     return agent, histories
 
 
-def assert_same_run(a: tuple[MOFQL, list[Any]], b: tuple[MOFQL, list[Any]]) -> None:
+def assert_same_run(
+    a: tuple[Any, list[Any]],
+    b: tuple[Any, list[Any]],
+    tables: tuple[str, ...] = ("q_sets", "counts", "visits"),
+) -> None:
+    """The same learning (the agents' ``tables``, draws and histories) and, on the game, the
+    same pose and path."""
     (one, h1), (two, h2) = a, b
-    for name in ("q_sets", "counts", "visits", "_uniforms", "_upos"):
+    for name in (*tables, "_uniforms", "_upos"):
         assert np.array_equal(getattr(one, name), getattr(two, name)), name
     assert one.rng.bit_generator.state == two.rng.bit_generator.state
     assert (one.epochs_trained, one.steps_trained) == (two.epochs_trained, two.steps_trained)
@@ -38,6 +44,8 @@ def assert_same_run(a: tuple[MOFQL, list[Any]], b: tuple[MOFQL, list[Any]]) -> N
             assert all(np.array_equal(u, v) for u, v in pairs), name
         assert x.mean_q_size == y.mean_q_size
     game_one, game_two = one.env.unwrapped, two.env.unwrapped
+    if not isinstance(game_one, ReachAvoidEnv):
+        return
     assert game_one.pose == game_two.pose
     assert game_one.steps_taken == game_two.steps_taken
     assert np.array_equal(game_one.path, game_two.path)
@@ -161,12 +169,8 @@ def test_a_renewed_episode_state_runs_as_a_new_one_would(kind: str) -> None:
     assert rates == made_rates
     assert all((alpha, eps) == (a, e) for alpha, eps, a, e in rates)
     assert len({r[0] for r in rates}) == 200 and len({r[1] for r in rates}) == 200
-    names = ("q_sets", "counts", "visits") if kind == "MOFQL" else ("q",)
-    for name in (*names, "_uniforms", "_upos"):
-        assert np.array_equal(getattr(one, name), getattr(two, name)), name
-    assert one.rng.bit_generator.state == two.rng.bit_generator.state
-    pairs = zip(one.last_history.returns, two.last_history.returns, strict=True)
-    assert all(np.array_equal(u, v) for u, v in pairs)
+    tables = ("q_sets", "counts", "visits") if kind == "MOFQL" else ("q",)
+    assert_same_run((one, [one.last_history]), (two, [two.last_history]), tables)
     # A state is renewed only from the same parts: a new output array makes a new one.
     made = one._state_made_of
     assert made is not None

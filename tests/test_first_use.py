@@ -15,7 +15,7 @@ from toy_envs import ChoiceEnv, LineEnv
 
 FRESH_PROCESS = """
 from mofql import MOFQL, MOFQLConfig
-from toy_envs import ChoiceEnv, LineEnv
+from toy_envs import LineEnv
 agent = MOFQL(LineEnv(), MOFQLConfig(epochs=2, H=2, K_max=4), seed=0)
 print("pending before:", agent._kernels_pending())
 agent.learn(progress=True)
