@@ -6,7 +6,7 @@ Run from a checkout with the package installed:
     python benchmarks/bench_step.py --quick    # fewer repeats and a smaller table
 
 Every figure is the median over repeats. The speed-up is against the plain-numpy step of
-``mofql.agents.plain`` (the same results bit for bit), measured in the same run on the same
+``plain_step`` (the same results bit for bit), measured in the same run on the same
 machine. Nothing here asserts a time: it prints.
 """
 
@@ -26,17 +26,17 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numba import njit
+from plain_step import PlainMOFQL
 
 import mofql
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
-from mofql.agents import update
-from mofql.agents.plain import PlainMOFQL
-from mofql.agents.qtable import global_q_star
-from mofql.agents.selectors import select_actions
-from mofql.agents.state import Draws, new_step_state
-from mofql.agents.step import advance
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
+from mofql.kernels import update
+from mofql.kernels.bundles import Draws, new_step_state
+from mofql.kernels.qtable import global_q_star
+from mofql.kernels.selectors import select_actions
+from mofql.kernels.step import advance
 from mofql.pareto import workspace as ws
 
 PAPER_EPOCHS = 2000
@@ -170,7 +170,7 @@ def phase_split(
     draws = Draws(agent.rng.random(len(x_arr) * 2 * agent.rule_base.max_fired + 16),
                   np.zeros(1, dtype=np.int64))  # fmt: skip
     state = new_step_state(agent.rule_base.grid, agent.q_table, agent.params(), agent.firing,
-                           draws, agent.scratch, np.zeros(1), agent.step_rules())  # fmt: skip
+                           draws, agent.scratch, np.zeros(1), agent.step_variants())  # fmt: skip
     results: dict[int, float] = {}
     paths = np.zeros(3, dtype=np.int64)  # updates by path: cluster edges, grouped, merged
     for stage in range(5):
@@ -210,7 +210,7 @@ def _drive(stage, xs, rs, state, paths):
         state.firing,
         state.params,
         state.scratch,
-        state.rules,
+        state.variants,
     )
     work = scratch.work
     front = ws.front(work)

@@ -1,13 +1,19 @@
-"""Shared test settings: hypothesis profiles.
+"""Shared test settings: hypothesis profiles, and ``benchmarks/`` on the import path (the
+plain-numpy step there, ``plain_step``, is the tests' oracle and the benchmarks' baseline).
 
-Chosen by ``HYPOTHESIS_PROFILE`` (``default``, ``ci`` or ``thorough``); ``ci`` under CI.
+Hypothesis profiles are chosen by ``HYPOTHESIS_PROFILE`` (``default``, ``ci`` or ``thorough``);
+``ci`` under CI.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 from hypothesis import HealthCheck, settings
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 settings.register_profile(
     "default", max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow]

@@ -11,10 +11,10 @@ import pytest
 from numba import njit
 
 from mofql import MOFQL, ReachAvoidEnv
-from mofql.agents import episode
-from mofql.agents.episode import compiled_game
+from mofql.agents.environment import compiled_dynamics
 from mofql.agents.presets import preset_config
 from mofql.envs import REACH_AVOID_ID
+from mofql.kernels import episode
 
 
 def trained(compiled: bool, env: gym.Env[Any, Any], preset: str = "paper", *,
@@ -55,14 +55,14 @@ def test_the_paper_preset_learns_the_same_in_both_loops(monkeypatch: pytest.Monk
     # 12 epochs of about 500 steps read several times the uniform buffer: the loop returns to
     # Python to top it up many times (counted below).
     statuses: list[int] = []
-    kernel = episode.mofql_game_episode
+    kernel = episode.mofql_env_episode
 
     def counting(*args: Any) -> Any:
         status, rows = kernel(*args)
         statuses.append(status)
         return status, rows
 
-    monkeypatch.setattr(episode, "mofql_game_episode", counting)
+    monkeypatch.setattr(episode, "mofql_env_episode", counting)
     fast = trained(True, ReachAvoidEnv(), epochs=12, H=3)
     monkeypatch.undo()
     assert statuses.count(episode.NEEDS_DRAWS) >= 5
@@ -85,7 +85,7 @@ def test_the_front_preset_and_random_starts_through_gymnasium_make() -> None:
 
     both = [trained(c, env(), "front", steps=(1200,), K_max=8) for c in (False, True)]
     assert_same_run(*both)
-    assert compiled_game(both[1][0].env) is not None
+    assert compiled_dynamics(both[1][0].env) is not None
 
 
 def test_a_non_finite_action_is_refused_as_the_env_refuses_it() -> None:
@@ -113,11 +113,11 @@ class Subclass(ReachAvoidEnv):
      (Subclass, False)],
 )  # fmt: skip
 def test_only_the_unaltered_game_takes_the_compiled_loop(make: Any, compiled: bool) -> None:
-    assert (compiled_game(make()) is not None) == compiled
+    assert (compiled_dynamics(make()) is not None) == compiled
 
 
 def test_an_agent_with_a_step_of_its_own_keeps_the_python_loop() -> None:
-    from mofql.agents.plain import PlainMOFQL
+    from plain_step import PlainMOFQL
 
     assert PlainMOFQL(ReachAvoidEnv(), preset_config("paper"))._compiled_episode() is None
     assert MOFQL(ReachAvoidEnv(), preset_config("paper"))._compiled_episode() is not None

@@ -7,10 +7,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from plain_step import PlainMOFQL
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig
 from mofql.agents.base import FIRST_USE_NOTE
-from mofql.agents.plain import PlainMOFQL
 from toy_envs import ChoiceEnv, LineEnv
 
 FRESH_PROCESS = """

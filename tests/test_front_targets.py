@@ -102,13 +102,13 @@ def test_the_two_objective_front_targets_are_the_general_kernels(seed: int) -> N
     # The workspace version of the front targets (two objectives) against the general set
     # kernels it replaced, on Q-tables drawn with ties and repeated vectors: the same rows, bit
     # for bit, for one to four fired rules.
-    from mofql.agents.qtable import TARGETS_FRONT, front_targets_2d, front_targets_general
-    from mofql.agents.rules import StepRules
+    from mofql.kernels.qtable import TARGETS_FRONT, front_targets_2d, front_targets_general
+    from mofql.kernels.variants import StepVariants
     from toy_envs import LineEnv
 
     k_max = 6
     agent = MOFQL(LineEnv(), MOFQLConfig(targets="front", K_max=k_max), seed=0)
-    rules = StepRules(targets=TARGETS_FRONT, two_objectives=True)
+    rules = StepVariants(targets=TARGETS_FRONT, two_objectives=True)
     rng = np.random.default_rng(seed)
     n_rules, n_act = agent.counts.shape
     for trial in range(40):
@@ -137,11 +137,11 @@ def test_the_two_objective_front_targets_are_the_general_kernels(seed: int) -> N
 def test_the_two_objective_pruned_store_is_the_general_one(seed: int) -> None:
     # One candidate per target (matched and rank pairing, the blended error): ND and pruning in
     # the workspace against the general kernels, on drawn candidates with repeats and ties.
-    from mofql.agents.rules import StepRules
-    from mofql.agents.update import PAIR_MATCHED, _store_pruned_2d, _store_pruned_general
+    from mofql.kernels.update import PAIR_MATCHED, _store_pruned_2d, _store_pruned_general
+    from mofql.kernels.variants import StepVariants
     from mofql.pareto.workspace import new_workspace
 
-    rules = StepRules(pairing=PAIR_MATCHED, two_objectives=True)
+    rules = StepVariants(pairing=PAIR_MATCHED, two_objectives=True)
     rng = np.random.default_rng(seed)
     for trial in range(200):
         m = int(rng.integers(1, 40))

@@ -548,7 +548,7 @@ def test_the_readouts_direction_choice_is_the_full_scans(points: np.ndarray, H: 
     # choose_directions (the readout's) sends a sorted front to the learning step's sorted
     # choice and anything else to the full scan: the same rows either way, also for policy
     # angles that are not the H direction lines.
-    from mofql.pareto.directions import choose_directions
+    from mofql.pareto import choose_directions
 
     front, _ = _sorted_front_from_runs([points])
     for angles in (pareto.direction_angles(H), np.linspace(0.1, 1.3, H)):

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from plain_step import PlainMOFQL
 
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
-from mofql.agents.plain import PlainMOFQL
 
 
 @pytest.mark.parametrize(

@@ -20,8 +20,8 @@ from gymnasium import spaces
 
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.presets import preset_config
-from mofql.agents.update import PAIR_MATCHED, PAIR_RANK, paired_rows
 from mofql.fuzzy import TriangularPartition
+from mofql.kernels.update import PAIR_MATCHED, PAIR_RANK, paired_rows
 from toy_envs import FixedPoint, TreasureChain
 
 GAMMA = 0.9
@@ -227,7 +227,7 @@ def test_the_front_preset_pairs_by_the_environment() -> None:
 
 
 def test_the_mountain_cars_are_known_to_move_deterministically_from_a_random_start() -> None:
-    from mofql.envs import KNOWN_PROPERTIES
+    from mofql.agents.environment import KNOWN_PROPERTIES
 
     for env_id in ("mo-mountaincar-v0", "mo-mountaincar-timemove-v0"):
         assert KNOWN_PROPERTIES[env_id] == {"fixed_start": False, "deterministic": True}

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, normalize_hypervolumes, softmax
-from mofql.agents.qtable import TARGET_RULES
-from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
-from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
+from mofql.kernels.qtable import TARGET_CODES
+from mofql.kernels.selectors import FQL_SELECTOR_CODES, SELECTOR_CODES
+from mofql.kernels.update import PAIRING_CODES, PRUNING_CODES
 from toy_envs import ChoiceEnv
 
 SETS = [[(0.0, 9.0), (1.0, 8.0), (2.0, 7.0)], [(7.0, 5.5), (9.0, 5.0)], [(3.0, 3.0)], [(5.0, 6.0)]]
@@ -112,15 +112,15 @@ def test_hypervolume_softmax_draws_with_the_probabilities_of_18_and_19(tau: floa
 
 
 def test_the_tables_name_distinct_codes() -> None:
-    for table in (SELECTION_RULES, FQL_SELECTION_RULES, PAIRING_RULES, PRUNING_RULES,
-                  TARGET_RULES):  # fmt: skip
+    for table in (SELECTOR_CODES, FQL_SELECTOR_CODES, PAIRING_CODES, PRUNING_CODES,
+                  TARGET_CODES):  # fmt: skip
         assert len(set(table.values())) == len(table)
     # The config accepts exactly the names of the tables, and the step's rules get their codes.
-    for field, table in (("selector", SELECTION_RULES), ("pairing", PAIRING_RULES),
-                         ("pruning", PRUNING_RULES), ("targets", TARGET_RULES)):  # fmt: skip
+    for field, table in (("selector", SELECTOR_CODES), ("pairing", PAIRING_CODES),
+                         ("pruning", PRUNING_CODES), ("targets", TARGET_CODES)):  # fmt: skip
         for name, code in table.items():
             agent = agent_with_sets(**{"selector": "pareto", field: name})  # type: ignore[arg-type]
-            assert getattr(agent.step_rules(), field) == code
+            assert getattr(agent.step_variants(), field) == code
         with pytest.raises(ValueError, match=f"{field} must be one of"):
             MOFQLConfig(**{field: "no-such-rule"})  # type: ignore[arg-type]
 

@@ -14,14 +14,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mofql import pareto
-from mofql.agents import update
-from mofql.agents.rules import StepRules
-from mofql.agents.state import MOFQLParams, QTable
+from mofql.kernels import update
+from mofql.kernels.bundles import MOFQLParams, QTable
+from mofql.kernels.variants import StepVariants
 from mofql.pareto import workspace as ws
 from reference import brute_nondominated_mask, reference_prune
 
 # The rules of the update the learning step runs by default: row pairing, crowding pruning.
-ROW_PAIRING = StepRules(pairing=update.PAIR_ROW, pruning=update.PRUNE_CROWDING)
+ROW_PAIRING = StepVariants(pairing=update.PAIR_ROW, pruning=update.PRUNE_CROWDING)
 
 
 def _sorted_front(points: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from mofql._interrupt import holding_signals
 from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray, check_format
 from mofql._version import __version__
+from mofql.agents.environment import make_env, remake_record
 from mofql.agents.spaces import (
     build_actions,
     build_rule_base,
@@ -27,9 +28,8 @@ from mofql.agents.spaces import (
     observation_vector,
     reward_vector,
 )
-from mofql.agents.state import Draws, Firing
-from mofql.envs import make_env, remake_record
 from mofql.fuzzy import Partition, RuleBase
+from mofql.kernels.bundles import Draws, Firing
 
 MODEL_FORMAT = "mofql-model"
 UNIFORM_BUFFER = 4096
@@ -127,15 +127,17 @@ class FuzzyAgent:
 
     Sets up the rule base from the observation space and the action set from the action space,
     seeds everything from one seed, and runs episodes: Python steps the environment, and one
-    compiled call per step does the learning (see :mod:`mofql.agents.step`); on the built-in
-    game MOFQL runs the whole episode compiled instead (:mod:`mofql.agents.episode`).
+    compiled call per step does the learning (see :mod:`mofql.kernels.step`); where the
+    environment offers compiled dynamics (the built-in game does), MOFQL runs the whole episode
+    compiled instead (:mod:`mofql.kernels.episode`).
     """
 
     kind: ClassVar[str] = ""
     config: Any
-    #: Run training episodes in one compiled loop where the agent has one for the environment
-    #: (MOFQL on the built-in game, :mod:`mofql.agents.episode`); the same results as the
-    #: Python loop, bit for bit. Set False to time or test the Python loop.
+    #: Run training episodes in one compiled loop where the environment offers compiled
+    #: dynamics and the agent has a loop for them (MOFQL, :mod:`mofql.kernels.episode`); the
+    #: same results as the Python loop, bit for bit. Set False to time or test the Python
+    #: loop, and in a subclass whose step differs from its base's.
     compiled_episodes: bool = True
 
     def __init__(
@@ -345,7 +347,7 @@ class FuzzyAgent:
         env = self.env
         n_inputs = self.rule_base.n_inputs
         out = np.zeros(self.action_values.shape[1])
-        compiled = self._compiled_episode() if self.compiled_episodes else None
+        compiled = self._compiled_episode()
         used = 0  # episodes or steps of this call's budget
         k = 0
         self.last_history = history  # as far as this call gets (see Returns)
@@ -446,7 +448,8 @@ class FuzzyAgent:
     ) -> Callable[[FloatArray, FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
         """A function ``(x, out, limit)`` that begins an episode at ``x`` as :meth:`_begin`
         does and runs it as :meth:`_python_episode` does, in compiled code, where the agent has
-        one for its environment (None: the Python loop)."""
+        one for its environment and :attr:`compiled_episodes` allows it (None: the Python
+        loop)."""
         return None
 
     # ---- persistence --------------------------------------------------------------------

@@ -8,21 +8,21 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from mofql.agents.policy import EXTRACTIONS
-from mofql.agents.qtable import TARGET_RULES
-from mofql.agents.selectors import FQL_SELECTION_RULES, SELECTION_RULES
-from mofql.agents.update import ONE_PER_TARGET, PAIRING_RULES, PRUNING_RULES, TD_ERRORS
+from mofql.kernels.qtable import TARGET_CODES
+from mofql.kernels.selectors import FQL_SELECTOR_CODES, SELECTOR_CODES
+from mofql.kernels.update import ONE_PER_TARGET, PAIRING_CODES, PRUNING_CODES, TD_ERROR_CODES
 
 # The rule names come from the tables beside the kernels that run them.
-SELECTORS = tuple(SELECTION_RULES)
+SELECTORS = tuple(SELECTOR_CODES)
 #: "auto" resolves per environment (:meth:`mofql.MOFQL.pairing`): matched pairing where the
 #: transitions are deterministic or there are more than two objectives, rank pairing elsewhere.
-PAIRINGS = (*PAIRING_RULES, "auto")
+PAIRINGS = (*PAIRING_CODES, "auto")
 #: "auto" resolves per environment (:meth:`mofql.MOFQL.td_error`): the blended error with
 #: rank pairing (two objectives, transitions not declared deterministic), the own elsewhere.
-ERRORS = (*TD_ERRORS, "auto")
-PRUNINGS = tuple(PRUNING_RULES)
-TARGETS = tuple(TARGET_RULES)
-FQL_SELECTORS = tuple(FQL_SELECTION_RULES)
+ERRORS = (*TD_ERROR_CODES, "auto")
+PRUNINGS = tuple(PRUNING_CODES)
+TARGETS = tuple(TARGET_CODES)
+FQL_SELECTORS = tuple(FQL_SELECTOR_CODES)
 #: How :meth:`mofql.MOFQL.evaluate` reads the learned front out: "angle", one fuzzy controller
 #: per extraction direction (Section 4.5, with the config's ``extraction``); "tracking", follow
 #: every vector of the start state's G* (:mod:`mofql.agents.tracking`; fixed-start,
@@ -172,7 +172,7 @@ class MOFQLConfig(_ConfigIO):
         visit_power: the exponent p of the "visits" step size, in (0, 1] (0.5 < p <= 1 are the
             usual conditions for stochastic approximation to converge).
         pruning: how a Q-set is cut to K_max vectors, a name of
-            :data:`mofql.agents.update.PRUNING_RULES`: "crowding" (the most crowded vector
+            :data:`mofql.kernels.update.PRUNING_CODES`: "crowding" (the most crowded vector
             goes first, NSGA-II's crowding distance), the only rule so far.
         extraction: how the global policies are read out of the rules, a name of
             :data:`mofql.agents.policy.EXTRACTIONS`: "angle" (the paper's direction choice) or
@@ -266,7 +266,7 @@ class MOFQLConfig(_ConfigIO):
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_choice("pairing", self.pairing, PAIRINGS)
         _check_choice("td_error", self.td_error, ERRORS)
-        one_per_target = [n for n, code in PAIRING_RULES.items() if code in ONE_PER_TARGET]
+        one_per_target = [n for n, code in PAIRING_CODES.items() if code in ONE_PER_TARGET]
         one_per_target.append("auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise ValueError(

@@ -12,18 +12,18 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import FQLConfig
 from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
-from mofql.agents.rules import StepRules
-from mofql.agents.selectors import FQL_SELECTION_RULES
 from mofql.agents.spaces import reward_space
-from mofql.agents.state import FQLParams, new_step_state, renewed_fql_state
 from mofql.fuzzy import Partition, RuleBase
+from mofql.kernels import step as kernels
+from mofql.kernels.bundles import FQLParams, new_step_state, renewed_fql_state
+from mofql.kernels.selectors import FQL_SELECTOR_CODES
+from mofql.kernels.variants import StepVariants
 
-#: FQL's step reads no MOFQL rules; its StepState carries the default ones.
-NO_RULES = StepRules()
+#: FQL's step reads no MOFQL variants; its StepState carries the default ones.
+NO_VARIANTS = StepVariants()
 
 
 class FQL(FuzzyAgent):
@@ -103,7 +103,7 @@ class FQL(FuzzyAgent):
             tau=float(cfg.tau),
             epsilon=float(self.epsilon),
             alpha=float(self.alpha),
-            selector=FQL_SELECTION_RULES[cfg.selector],
+            selector=FQL_SELECTOR_CODES[cfg.selector],
             action_values=self.action_values,
             discrete=bool(self.discrete),
         )
@@ -117,7 +117,7 @@ class FQL(FuzzyAgent):
     def _made_state(self, out: FloatArray) -> Any:
         return new_step_state(
             self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs,
-            out, NO_RULES,
+            out, NO_VARIANTS,
         )  # fmt: skip
 
     def _renewed_state(self) -> Any:

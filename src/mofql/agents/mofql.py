@@ -11,10 +11,14 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points, as_vector
-from mofql.agents import episode
-from mofql.agents import step as kernels
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
+from mofql.agents.environment import (
+    compiled_dynamics,
+    extraction_angle_max,
+    has_fixed_start,
+    is_deterministic,
+)
 from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
@@ -22,21 +26,21 @@ from mofql.agents.policy import (
     evaluate_policies,
     policy_angles,
 )
-from mofql.agents.qtable import TARGET_RULES, global_set
-from mofql.agents.rules import StepRules
-from mofql.agents.selectors import SELECTION_RULES
 from mofql.agents.spaces import reward_dimension
-from mofql.agents.state import (
+from mofql.fuzzy import Partition, RuleBase
+from mofql.kernels import episode
+from mofql.kernels import step as kernels
+from mofql.kernels.bundles import (
     MOFQLParams,
     MOFQLScratch,
     QTable,
     new_step_state,
     renewed_step_state,
 )
-from mofql.agents.update import ERROR_BLENDED, PAIRING_RULES, PRUNING_RULES, TD_ERRORS
-from mofql.envs import ReachAvoidEnv, extraction_angle_max, has_fixed_start, is_deterministic
-from mofql.envs.reach_avoid import steer_not_finite
-from mofql.fuzzy import Partition, RuleBase
+from mofql.kernels.qtable import TARGET_CODES, global_set
+from mofql.kernels.selectors import SELECTOR_CODES
+from mofql.kernels.update import ERROR_BLENDED, PAIRING_CODES, PRUNING_CODES, TD_ERROR_CODES
+from mofql.kernels.variants import StepVariants
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
 from mofql.pareto.workspace import new_workspace
 
@@ -128,7 +132,7 @@ class MOFQL(FuzzyAgent):
         if cfg.selector == "direction-greedy":
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
-        self._rules = self.step_rules()
+        self._variants = self.step_variants()
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -162,29 +166,29 @@ class MOFQL(FuzzyAgent):
             alpha_floor=float(cfg.alpha_end),
         )
 
-    def step_rules(self) -> StepRules:
+    def step_variants(self) -> StepVariants:
         """The rule codes the compiled step runs (and is compiled for)."""
         cfg = self.config
-        return StepRules(
-            selector=SELECTION_RULES[cfg.selector],
-            targets=TARGET_RULES[cfg.targets],
-            pairing=PAIRING_RULES[self.pairing()],
-            pruning=PRUNING_RULES[cfg.pruning],
+        return StepVariants(
+            selector=SELECTOR_CODES[cfg.selector],
+            targets=TARGET_CODES[cfg.targets],
+            pairing=PAIRING_CODES[self.pairing()],
+            pruning=PRUNING_CODES[cfg.pruning],
             two_objectives=self.n_objectives == 2,
-            blended=TD_ERRORS[self.td_error()] == ERROR_BLENDED,
+            blended=TD_ERROR_CODES[self.td_error()] == ERROR_BLENDED,
         )
 
     def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
         return (
             self.config, self.rule_base.grid, self.q_table, self.firing, self.draws,
-            self.scratch, out, self._rules, self._fixed_ref, self.angles, self.weights,
+            self.scratch, out, self._variants, self._fixed_ref, self.angles, self.weights,
             self.action_values, self.discrete,
         )  # fmt: skip
 
     def _made_state(self, out: FloatArray) -> Any:
         return new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
-            self.scratch, out, self._rules,
+            self.scratch, out, self._variants,
         )  # fmt: skip
 
     def _renewed_state(self) -> Any:
@@ -195,44 +199,34 @@ class MOFQL(FuzzyAgent):
         self._new_episode_state(out, renew=True)
         kernels.mofql_begin(x, self._state)
 
-    def _episode_game(self) -> ReachAvoidEnv | None:
-        """The game the compiled episode runs for this agent, if it applies (else None)."""
-        cls = type(self)
-        if any(
-            getattr(cls, hook) is not getattr(MOFQL, hook)
-            for hook in ("_begin", "_step", "_learning_reward")
-        ):
-            return None  # a subclass with a step of its own keeps the Python loop
-        return episode.compiled_game(self.env)
-
     def _kernels_pending(self) -> bool:
-        if self.compiled_episodes and self._episode_game() is not None:
-            return kernels.not_yet_compiled(episode.mofql_game_episode)
+        if self._compiled_episode() is not None:
+            return kernels.not_yet_compiled(episode.mofql_env_episode)
         return kernels.not_yet_compiled(kernels.mofql_step)
 
     def _compiled_episode(
         self,
     ) -> Callable[[FloatArray, FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
-        game = self._episode_game()
-        if game is None:
+        dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
+        if dynamics is None:
             return None
+        spec, env_state, record = dynamics
 
         def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
             # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
-            # its own for the game), with the draws _begin would have.
+            # its own for the loop), with the draws _begin would have.
             self._new_episode_state(out)
-            tally = episode.new_tally(game, limit, self._draws_per_step, x)
+            tally = episode.new_tally(env_state, self.n_objectives, limit, self._draws_per_step, x)
             while True:
-                status, rows = episode.mofql_game_episode(
-                    game.game, game.pose_array, self._state, tally
-                )
-                game.append_path(tally.path[:rows])
-                game.steps_taken = int(tally.counters[episode.GAME_STEPS])
+                status, rows = episode.mofql_env_episode(spec, env_state, self._state, tally)
+                if record is not None and rows:
+                    record(tally.trace[:rows])
                 if status == episode.NEEDS_DRAWS:
                     self._ensure_uniforms()
                 elif status == episode.BAD_ACTION:
-                    raise steer_not_finite(float(out[0]))
-                else:
+                    shown = out[0] if out.shape[0] == 1 else out
+                    raise ValueError(f"action must be finite, got {shown}")
+                elif status == episode.ENDED:
                     return int(tally.counters[episode.STEPS]), tally.ret, tally.disc
 
         return run

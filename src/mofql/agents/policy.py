@@ -12,12 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
-from mofql.agents import step as kernels
+from mofql.agents.environment import has_fixed_start
 from mofql.agents.spaces import env_action, observation_vector, reward_space, reward_vector
-from mofql.envs import has_fixed_start
 from mofql.fuzzy import RuleBase
-from mofql.pareto import hypervolume, nondominated_mask
-from mofql.pareto.directions import choose_by_weighted_sum, choose_directions
+from mofql.kernels import step as kernels
+from mofql.pareto import choose_directions, hypervolume, nondominated_mask
+from mofql.pareto.directions import choose_by_weighted_sum
 
 #: Extraction methods (``MOFQLConfig.extraction``): name -> the rule that picks, for each
 #: direction, the vector of a rule's G*_l whose action the rule takes in that policy, as a

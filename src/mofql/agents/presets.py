@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 
 from mofql.agents.config import MOFQLConfig
-from mofql.envs import REACH_AVOID_ID, remake_record
+from mofql.agents.environment import preferred_preset
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -73,12 +73,20 @@ OBJECTIVE_DEFAULTS: dict[str, dict[int, dict[str, Any]]] = {
 
 
 def default_preset(env: gym.Env[Any, Any] | None) -> str:
-    """``paper`` for the reach-avoid game (the default environment), ``front`` elsewhere."""
+    """The preset an environment declares (its ``preferred_preset``, see
+    :mod:`mofql.agents.environment`: ``paper`` for the reach-avoid game, the default
+    environment when ``env`` is None), else ``front``."""
     if env is None:
         return "paper"
-    # The game declares its id (mofql.envs.remake_record), however it was made or wrapped.
-    record = remake_record(env)
-    return "paper" if record is not None and record["id"] == REACH_AVOID_ID else "front"
+    declared = preferred_preset(env)
+    if declared is None:
+        return "front"
+    if declared not in PRESETS:
+        raise ValueError(
+            f"{type(env.unwrapped).__name__}.preferred_preset is {declared!r}, not a preset "
+            f"({', '.join(PRESETS)})"
+        )
+    return declared
 
 
 def objective_defaults(name: str, n_objectives: int) -> dict[str, Any]:

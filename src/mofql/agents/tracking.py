@@ -11,16 +11,18 @@ rule; with fuzzy inputs the rule of largest firing strength stands for the state
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents.mofql import MOFQL
 from mofql.agents.policy import Evaluation, scored
 from mofql.agents.spaces import env_action, observation_vector, reward_vector
-from mofql.pareto.directions import choose_directions
+from mofql.pareto import choose_directions
+
+if TYPE_CHECKING:  # the agent calls this module to read itself out
+    from mofql.agents.mofql import MOFQL
 
 #: The longest episode a tracked policy is followed for.
 MAX_STEPS = 10_000

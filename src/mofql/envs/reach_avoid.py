@@ -12,6 +12,7 @@ from gymnasium import spaces
 from numba import njit
 
 from mofql._validation import FloatArray, as_real
+from mofql.kernels.dynamics import RUNNING, TERMINATED, TRUNCATED, CompiledDynamics, compiled_move
 
 REACH_AVOID_ID = "mofql/reach-avoid-v0"
 # Names for readable controllers (mofql.controllers): the inputs, and their terms by count. An
@@ -40,7 +41,8 @@ def wrap_angle(angle: float) -> float:
 
 # ---------------------------------------------------------------------------------------------
 # The dynamics, compiled: the Gymnasium env and the compiled training episode
-# (mofql.agents.episode) both step through these functions, so the two are bit-identical.
+# (mofql.kernels.episode, through the protocol of mofql.kernels.dynamics) both step through
+# game_step, so the two are bit-identical.
 # ---------------------------------------------------------------------------------------------
 
 #: The game's constants as the compiled dynamics read them; ``has_pit`` says whether
@@ -144,10 +146,27 @@ def game_ends(game: Any, d_target: float, d_pit: float) -> bool:
     return reached or fallen
 
 
-def steer_not_finite(steer: float) -> ValueError:
-    """The error a steering angle that is not finite is refused with (by :meth:`ReachAvoidEnv.step`
-    and by the compiled training episode alike)."""
-    return ValueError(f"action must be finite, got {steer}")
+#: The game's state as the compiled dynamics move it: the pose, the steps since the reset, and
+#: the distances to the target and the pit at the pose.
+X, Y, THETA, STEPS_TAKEN, D_TARGET, D_PIT = range(6)
+
+
+@compiled_move(GameSpec)
+@njit(cache=True, error_model="numpy")
+def game_step(game: Any, state: Any, action: Any, obs: Any, reward: Any) -> int:
+    """One step of the game from ``state`` (:data:`X` ... :data:`D_PIT`, moved in place) with
+    the steering angle ``action[0]`` (finite): the observation to ``obs``, the reward to
+    ``reward``. Returns whether the episode goes on, terminated or was truncated (the status
+    codes of :mod:`mofql.kernels.dynamics`)."""
+    d_target, d_pit = game_move(game, state, action[0], obs, reward)
+    state[STEPS_TAKEN] += 1.0
+    state[D_TARGET] = d_target
+    state[D_PIT] = d_pit
+    if game_ends(game, d_target, d_pit):
+        return TERMINATED
+    if state[STEPS_TAKEN] >= game.max_steps:
+        return TRUNCATED
+    return RUNNING
 
 
 class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
@@ -315,9 +334,9 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             pit_radius=0.0 if self.pit_radius is None else self.pit_radius,
             max_steps=self.max_steps, steering_limit=self.steering_limit,
         )  # fmt: skip
-        # The robot's (x, y, theta), moved in place by the compiled dynamics.
-        self.pose_array = np.array(self.start, dtype=np.float64)
-        self.steps_taken = 0  # steps since the last reset
+        # Everything the compiled dynamics move in place (game_step).
+        self.state_array = np.zeros(6)
+        self._set_pose(self.start)
         self._path: list[tuple[float, float]] = [self.start[:2]]
 
     # The arguments the compiled dynamics hold in ``game``: fixed once it is made.
@@ -340,6 +359,26 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
     extraction_angle_max = math.pi / 4
     #: The motion (11) and the rewards have no noise: a pose and an action fix the next pose.
     deterministic = True
+    #: The paper's test bed is trained with the paper's hyper-parameters by default.
+    preferred_preset = "paper"
+
+    def compiled_dynamics(self) -> CompiledDynamics:
+        """The game's step as compiled code (:mod:`mofql.kernels.dynamics`): an agent may run
+        whole training episodes with it, bit for bit as through :meth:`step`."""
+        return CompiledDynamics(self.game, self.state_array, self._record)
+
+    def _record(self, states: FloatArray) -> None:
+        self._path.extend((x, y) for x, y in states[:, X : Y + 1].tolist())
+
+    @property
+    def pose_array(self) -> FloatArray:
+        """The robot's (x, y, theta), a view of :attr:`state_array`."""
+        return self.state_array[X : THETA + 1]
+
+    @property
+    def steps_taken(self) -> int:
+        """Steps since the last reset."""
+        return int(self.state_array[STEPS_TAKEN])
 
     @property
     def fixed_start(self) -> bool:
@@ -400,22 +439,20 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
 
     def distances(self) -> tuple[float, float]:
         """(d_AT, d_AP): the distances from the robot to the target and to the pit."""
-        d_target, d_pit = game_distances(self.game, self.pose_array)
-        return d_target, d_pit
+        return float(self.state_array[D_TARGET]), float(self.state_array[D_PIT])
 
-    def append_path(self, positions: FloatArray) -> None:
-        """Add positions (rows of x, y) visited by steps run outside :meth:`step` (the compiled
-        training episode) to :attr:`path`."""
-        self._path.extend((x, y) for x, y in positions.tolist())
+    def _set_pose(self, pose: tuple[float, float, float]) -> None:
+        self.state_array[X : THETA + 1] = pose
+        self.state_array[STEPS_TAKEN] = 0.0
+        self.state_array[D_TARGET : D_PIT + 1] = game_distances(self.game, self.pose_array)
 
     def _observation(self) -> FloatArray:
         obs = np.empty(3, dtype=np.float64)
-        d_target, _ = self.distances()
-        game_observe(self.game, self.pose_array, d_target, obs)
+        game_observe(self.game, self.pose_array, self.state_array[D_TARGET], obs)
         return obs
 
-    def _info(self, distances: tuple[float, float] | None = None) -> dict[str, Any]:
-        d_target, d_pit = self.distances() if distances is None else distances
+    def _info(self) -> dict[str, Any]:
+        d_target, d_pit = self.distances()
         # The same definition as the compiled episode's, run as Python: a compiled call from
         # Python costs several times these two comparisons.
         reached, fallen = game_outcome.py_func(self.game, d_target, d_pit)
@@ -455,8 +492,7 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             pose = self._random_pose()
         else:
             pose = self.start
-        self.pose_array[:] = pose
-        self.steps_taken = 0
+        self._set_pose(pose)
         self._path = [pose[:2]]
         return self._observation(), self._info()
 
@@ -466,16 +502,13 @@ class ReachAvoidEnv(gym.Env[FloatArray, FloatArray]):
             raise ValueError(f"action must hold one steering angle, got shape {steer_arr.shape}")
         steer = float(steer_arr.reshape(-1)[0])
         if not math.isfinite(steer):
-            raise steer_not_finite(steer)
+            raise ValueError(f"action must be finite, got {steer}")
         obs = np.empty(3, dtype=np.float64)
         reward = np.empty(2, dtype=np.float64)
-        distances = game_move(self.game, self.pose_array, steer, obs, reward)
-        self.steps_taken += 1
-        x, y, _ = self.pose_array.tolist()
+        status = game_step(self.game, self.state_array, np.array([steer]), obs, reward)
+        x, y = self.state_array[X : Y + 1].tolist()
         self._path.append((x, y))
-        terminated = bool(game_ends(self.game, *distances))
-        truncated = not terminated and self.steps_taken >= self.max_steps
-        return obs, reward, terminated, truncated, self._info(distances)
+        return obs, reward, status == TERMINATED, status == TRUNCATED, self._info()
 
     def render(self) -> Any:
         if self.render_mode != "rgb_array":

@@ -26,7 +26,7 @@ from mofql._validation import (
     as_points,
     as_vector,
 )
-from mofql.pareto import crowding, directions, nd
+from mofql.pareto import crowding, directions, front2d, nd
 
 __all__ = [
     "choose_by_angle",
@@ -292,3 +292,19 @@ def simplex_lattice(n_objectives: Any, n_partitions: Any) -> FloatArray:
     lattice = np.array(rows, dtype=np.float64)
     order = np.lexsort(lattice.T[::-1])[::-1]  # descending lexicographic
     return np.ascontiguousarray(lattice[order] / p)
+
+
+def choose_directions(front: Any, angles: Any, weights: Any) -> Any:
+    """Indices into ``front`` of the vector chosen for each direction (21): by angle with two
+    objectives, by weights beyond. A Python function: compiled code calls
+    :func:`~mofql.pareto.directions.choose_by_angle` or
+    :func:`~mofql.pareto.directions.choose_by_weights`, whichever its variants need, so that
+    only that one is compiled. A sorted two-objective front (as G*_l is) goes to the learning
+    step's sorted direction choice, the same rows (a readout then compiles nothing for it)."""
+    if front.shape[1] == 2:
+        x = front[:, 0]
+        y = front[:, 1]
+        if len(front) > 0 and bool(np.all(x[1:] > x[:-1]) and np.all(y[1:] < y[:-1])):
+            return front2d.choose_sorted_by_angle(np.asarray(front, dtype=np.float64), angles)
+        return directions.choose_by_angle(front, angles)
+    return directions.choose_by_weights(front, weights)

@@ -7,7 +7,6 @@ Ties and normalisation as docs/paper-notes.md (Direction choice) says.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numba import njit
@@ -183,20 +182,3 @@ def choose_by_weighted_sum(points, angles, weights):
                 chosen[j] = i
                 break
     return chosen
-
-
-def choose_directions(front: Any, angles: Any, weights: Any) -> Any:
-    """Indices into ``front`` of the vector chosen for each direction (21): by angle with two
-    objectives, by weights beyond. A Python function: compiled code calls
-    :func:`choose_by_angle` or :func:`choose_by_weights`, whichever its rules need, so that
-    only that one is compiled. A sorted two-objective front (as G*_l is) goes to the learning
-    step's sorted direction choice, the same rows (a readout then compiles nothing for it)."""
-    if front.shape[1] == 2:
-        x = front[:, 0]
-        y = front[:, 1]
-        if len(front) > 0 and bool(np.all(x[1:] > x[:-1]) and np.all(y[1:] < y[:-1])):
-            from mofql.pareto.front2d import choose_sorted_by_angle  # front2d imports this module
-
-            return choose_sorted_by_angle(np.asarray(front, dtype=np.float64), angles)
-        return choose_by_angle(front, angles)
-    return choose_by_weights(front, weights)

@@ -220,8 +220,8 @@ def global_front_2d(sets, counts, rule, work):
     larger objective 2, then the lower action), keeping a vector when it beats every
     objective 2 kept so far. A set's head is moved past everything the kept front dominates at
     once. The owners (``ws.front(work).tag``) are the lowest actions holding each vector, as in
-    :func:`mofql.agents.qtable.rule_global_set`. ``sets`` and ``counts`` are the Q-table's
-    (:class:`~mofql.agents.state.QTable`).
+    :func:`mofql.kernels.qtable.rule_global_set`. ``sets`` and ``counts`` are the Q-table's
+    (:class:`~mofql.kernels.bundles.QTable`).
     """
     q_sets = sets
     n_act = counts.shape[1]

@@ -1,4 +1,4 @@
-"""The step's rules fix what numba compiles: a kernel made by ``by_rules`` compiles only the
+"""The step's rules fix what numba compiles: a kernel made by ``by_variants`` compiles only the
 implementation the rules choose, the rules read as constants in compiled code, and an agent's
 rules are its config's codes."""
 
@@ -11,10 +11,10 @@ from numba import njit, typeof
 from numba.core import event
 
 from mofql import MOFQL, MOFQLConfig
-from mofql.agents.qtable import TARGET_RULES
-from mofql.agents.rules import StepRules, by_rules
-from mofql.agents.selectors import SELECTION_RULES
-from mofql.agents.update import PAIRING_RULES, PRUNING_RULES
+from mofql.kernels.qtable import TARGET_CODES
+from mofql.kernels.selectors import SELECTOR_CODES
+from mofql.kernels.update import PAIRING_CODES, PRUNING_CODES
+from mofql.kernels.variants import StepVariants, by_variants
 from toy_envs import ChoiceEnv
 
 
@@ -28,7 +28,7 @@ def _times(rules, x, y):
     return x * y
 
 
-_combine = by_rules("combine", lambda r: _times if r.targets == 1 else _plus)
+_combine = by_variants("combine", lambda r: _times if r.targets == 1 else _plus)
 
 
 @njit
@@ -44,19 +44,19 @@ def _compiled_during(call: Callable[[], object]) -> set[str]:
 
 
 def test_a_kernel_chosen_by_the_rules_compiles_only_the_chosen_implementation() -> None:
-    first = _compiled_during(lambda: _run(StepRules(targets=1, selector=3), 3.0, 4.0))
+    first = _compiled_during(lambda: _run(StepVariants(targets=1, selector=3), 3.0, 4.0))
     assert "_times" in first and "_plus" not in first
-    assert _run(StepRules(targets=1, selector=3), 3.0, 4.0) == (12.0, 3, True)
-    second = _compiled_during(lambda: _run(StepRules(two_objectives=False), 3.0, 4.0))
+    assert _run(StepVariants(targets=1, selector=3), 3.0, 4.0) == (12.0, 3, True)
+    second = _compiled_during(lambda: _run(StepVariants(two_objectives=False), 3.0, 4.0))
     assert "_plus" in second and "_times" not in second
-    assert _run(StepRules(two_objectives=False), 3.0, 4.0) == (7.0, 0, False)
+    assert _run(StepVariants(two_objectives=False), 3.0, 4.0) == (7.0, 0, False)
     # One compiled caller per combination of rules.
     assert len(_run.signatures) == 2
 
 
 def test_the_kernel_refuses_a_call_from_python() -> None:
     with pytest.raises(TypeError, match="combine runs inside compiled code only"):
-        _combine(StepRules(), 1.0, 2.0)
+        _combine(StepVariants(), 1.0, 2.0)
 
 
 @pytest.mark.parametrize(
@@ -64,31 +64,31 @@ def test_the_kernel_refuses_a_call_from_python() -> None:
     [{"selector": -1}, {"targets": 1.0}, {"pairing": True}, {"two_objectives": 1}],
 )
 def test_rules_take_codes_only(given: dict[str, object]) -> None:
-    with pytest.raises(ValueError, match="StepRules"):
-        StepRules(**given)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="StepVariants"):
+        StepVariants(**given)  # type: ignore[arg-type]
 
 
 def test_an_agents_rules_are_its_configs_codes() -> None:
     config = MOFQLConfig(selector="direction-greedy", targets="front", pairing="matched")
     agent = MOFQL(ChoiceEnv(rewards=[(1.0, 0.0), (0.0, 1.0)]), config, seed=0)
-    assert agent.step_rules() == StepRules(
-        selector=SELECTION_RULES["direction-greedy"], targets=TARGET_RULES["front"],
-        pairing=PAIRING_RULES["matched"], pruning=PRUNING_RULES["crowding"],
+    assert agent.step_variants() == StepVariants(
+        selector=SELECTOR_CODES["direction-greedy"], targets=TARGET_CODES["front"],
+        pairing=PAIRING_CODES["matched"], pruning=PRUNING_CODES["crowding"],
         two_objectives=True,
     )  # fmt: skip
     three = MOFQL(ChoiceEnv(rewards=[(1.0, 0.0, 0.0), (0.0, 1.0, 0.0)]), seed=0)
-    assert three.step_rules().two_objectives is False
+    assert three.step_variants().two_objectives is False
     # The rules survive a round trip through compiled code (numba boxes them from the type).
-    assert njit(lambda r: r)(agent.step_rules()) == agent.step_rules()
+    assert njit(lambda r: r)(agent.step_variants()) == agent.step_variants()
 
 
 def test_each_combination_of_rules_is_one_numba_type() -> None:
     # Typed at every call from Python (once per episode): equal rules give the very same type
     # (made once), different rules different types.
-    a = StepRules(selector=4, targets=1)
-    assert typeof(a) is typeof(StepRules(selector=4, targets=1))
-    assert typeof(a) != typeof(StepRules(selector=4, targets=1, pairing=2))
-    assert typeof(a).rules == a
+    a = StepVariants(selector=4, targets=1)
+    assert typeof(a) is typeof(StepVariants(selector=4, targets=1))
+    assert typeof(a) != typeof(StepVariants(selector=4, targets=1, pairing=2))
+    assert typeof(a).variants == a
 
 
 @njit
@@ -97,10 +97,10 @@ def _parts(rules):
 
 
 def test_each_part_of_the_step_gets_only_the_rules_it_depends_on() -> None:
-    rules = StepRules(selector=4, targets=1, pairing=2, pruning=0, two_objectives=False)
+    rules = StepVariants(selector=4, targets=1, pairing=2, pruning=0, two_objectives=False)
     selection, targets, update = _parts(rules)
-    assert selection == StepRules(selector=4, two_objectives=False)
-    assert targets == StepRules(targets=1, two_objectives=False)
-    assert update == StepRules(pairing=2, pruning=0, two_objectives=False)
+    assert selection == StepVariants(selector=4, two_objectives=False)
+    assert targets == StepVariants(targets=1, two_objectives=False)
+    assert update == StepVariants(pairing=2, pruning=0, two_objectives=False)
     # Two runs that differ only in their selector hand the update the same rules (one compile).
-    assert _parts(StepRules(selector=1, targets=1, pairing=2, two_objectives=False))[2] == update
+    assert _parts(StepVariants(selector=1, targets=1, pairing=2, two_objectives=False))[2] == update

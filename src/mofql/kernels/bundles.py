@@ -12,10 +12,11 @@ numba compiles as structs):
   from its numpy Generator (the same stream as drawing one value at a time);
 - :class:`MOFQLParams` / :class:`FQLParams`, the hyper-parameters by name (FQL's selector
   code included);
-- :class:`~mofql.agents.rules.StepRules`, MOFQL's rule codes, which fix what numba compiles
-  (the tables that name them are :data:`mofql.agents.selectors.SELECTION_RULES`,
-  :data:`mofql.agents.qtable.TARGET_RULES`, :data:`mofql.agents.update.PAIRING_RULES` and
-  :data:`mofql.agents.update.PRUNING_RULES`);
+- :class:`~mofql.kernels.variants.StepVariants`, MOFQL's variant codes, which fix what numba
+  compiles
+  (the tables that name them are :data:`mofql.kernels.selectors.SELECTOR_CODES`,
+  :data:`mofql.kernels.qtable.TARGET_CODES`, :data:`mofql.kernels.update.PAIRING_CODES` and
+  :data:`mofql.kernels.update.PRUNING_CODES`);
 - :class:`MOFQLScratch`, the buffers of one step, with the two-objective
   :class:`~mofql.pareto.workspace.Workspace`.
 
@@ -65,12 +66,12 @@ Firing = namedtuple(
 #: Uniform draws in [0, 1): the step reads ``uniforms[position[0]]`` and advances ``position``.
 Draws = namedtuple("Draws", ["uniforms", "position"])
 
-#: MOFQL's hyper-parameters as the step uses them (its rules, which fix what is compiled, are
-#: the StepState's ``rules``). ``alpha`` is the current epoch's learning rate; ``fixed_ref`` is
-#: the selection reference point, used when ``use_fixed_ref``; ``angles`` (two objectives) or
-#: ``weights`` (more) are the H lines of (21); ``action_values`` the action set, combined by
-#: vote when ``discrete``. With ``visit_power`` p > 0 (the visit-count step size) an update of
-#: q(l, a) steps by phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
+#: MOFQL's hyper-parameters as the step uses them (its variants, which fix what is compiled,
+#: are the StepState's ``variants``). ``alpha`` is the current epoch's learning rate;
+#: ``fixed_ref`` is the selection reference point, used when ``use_fixed_ref``; ``angles`` (two
+#: objectives) or ``weights`` (more) are the H lines of (21); ``action_values`` the action set,
+#: combined by vote when ``discrete``. With ``visit_power`` p > 0 (the visit-count step size) an
+#: update of q(l, a) steps by phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
 MOFQLParams = namedtuple(
     "MOFQLParams",
     ["gamma", "tau", "epsilon", "alpha", "k_max", "use_fixed_ref", "fixed_ref", "angles",
@@ -109,21 +110,21 @@ class StepState(structref.StructRefProxy):
     MOFQL, the (rules, actions) array of q-values for FQL), ``params``, ``firing``
     (:class:`Firing`), ``draws`` (:class:`Draws`), ``scratch`` (:class:`MOFQLScratch`, or the
     probabilities buffer for FQL) and ``out``, the controller's output. The arrays are shared
-    with the agent, not copied. ``rules`` (:class:`~mofql.agents.rules.StepRules`) are the
+    with the agent, not copied. ``variants`` (:class:`~mofql.kernels.variants.StepVariants`) are the
     rule codes the step is compiled for (FQL's step does not read them).
     """
 
 
 structref.define_proxy(
     StepState, StepStateType,
-    ["grid", "q", "params", "firing", "draws", "scratch", "out", "rules"],
+    ["grid", "q", "params", "firing", "draws", "scratch", "out", "variants"],
 )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
-def new_step_state(grid, q, params, firing, draws, scratch, out, rules):
+def new_step_state(grid, q, params, firing, draws, scratch, out, variants):
     """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
-    return StepState(grid, q, params, firing, draws, scratch, out, rules)
+    return StepState(grid, q, params, firing, draws, scratch, out, variants)
 
 
 @njit(cache=True, error_model="numpy")
@@ -142,7 +143,7 @@ def renewed_step_state(state, alpha, epsilon):
     )  # fmt: skip
     return StepState(
         state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
-        state.rules,
+        state.variants,
     )  # fmt: skip
 
 
@@ -153,5 +154,5 @@ def renewed_fql_state(state, alpha, epsilon):
     params = FQLParams(p.gamma, p.tau, epsilon, alpha, p.selector, p.action_values, p.discrete)
     return StepState(
         state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
-        state.rules,
+        state.variants,
     )  # fmt: skip

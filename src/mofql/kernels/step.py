@@ -5,8 +5,8 @@ One call per environment step: the kernel fires the rules at the new state, comp
 Q-functions there, updates the rules that fired at the previous state, and (unless the episode
 is over) chooses the rules' actions at the new state and writes the controller's output (2).
 Python only steps the environment in between (on the built-in game, the compiled episode of
-:mod:`mofql.agents.episode` calls the step in a loop instead). Each step takes the transition
-and one :class:`~mofql.agents.state.StepState`, whose bundles (:mod:`mofql.agents.state`) name
+:mod:`mofql.kernels.episode` calls the step in a loop instead). Each step takes the transition
+and one :class:`~mofql.kernels.bundles.StepState`, whose bundles (:mod:`mofql.kernels.bundles`) name
 everything the step reads and writes.
 """
 
@@ -15,11 +15,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mofql.agents.qtable import TARGETS_FRONT, front_targets, global_q_star
-from mofql.agents.rules import by_rules
-from mofql.agents.selectors import draw_direction, fql_select, select_actions
-from mofql.agents.update import update_blended, update_rule
 from mofql.fuzzy.kernels import blend, fire, vote
+from mofql.kernels.qtable import TARGETS_FRONT, front_targets, global_q_star
+from mofql.kernels.selectors import draw_direction, fql_select, select_actions
+from mofql.kernels.update import update_blended, update_rule
+from mofql.kernels.variants import by_variants
 
 
 def not_yet_compiled(kernel: object) -> bool:
@@ -63,30 +63,30 @@ def advance(firing, n_next):
 
 
 @njit(cache=True, error_model="numpy")
-def _angle_targets(rules, q, firing, n_next, terminated, params, scratch):
+def _angle_targets(variants, q, firing, n_next, terminated, params, scratch):
     """The H global Q-functions (22) at the next state (all 0 past a terminal one)."""
     if terminated:
         scratch.q_star[:, :] = 0.0
     else:
-        global_q_star(rules, q, firing.next_index, firing.next_strength, n_next, params, scratch)
+        global_q_star(variants, q, firing.next_index, firing.next_strength, n_next, params, scratch)
     return scratch.q_star.shape[0]
 
 
 @njit(cache=True, error_model="numpy")
-def _front_targets(rules, q, firing, n_next, terminated, params, scratch):
+def _front_targets(variants, q, firing, n_next, terminated, params, scratch):
     """The next state's whole front, cut to K_max (past a terminal one: the one target
     r + gamma 0)."""
     if terminated:
         scratch.q_star[:, :] = 0.0
         return 1
-    return front_targets(rules, q, firing.next_index, firing.next_strength, n_next,
+    return front_targets(variants, q, firing.next_index, firing.next_strength, n_next,
                          params.k_max, scratch)  # fmt: skip
 
 
-#: next_targets(rules, q, firing, n_next, terminated, params, scratch): the TD targets'
-#: Q-parts at the next state by the rules' targets (:data:`~mofql.agents.qtable.TARGET_RULES`),
+#: next_targets(variants, q, firing, n_next, terminated, params, scratch): the TD targets'
+#: Q-parts at the next state by the rules' targets (:data:`~mofql.kernels.qtable.TARGET_CODES`),
 #: into ``scratch.q_star``; returns how many rows they take.
-next_targets = by_rules(
+next_targets = by_variants(
     "next_targets", lambda r: _front_targets if r.targets == TARGETS_FRONT else _angle_targets
 )
 
@@ -105,10 +105,10 @@ def mofql_begin(x, state):
     """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
     firing = state.firing
     params = state.params
-    rules = state.rules
+    variants = state.variants
     n = fire_start(state.grid, firing, x)
-    draw_direction(rules.for_selection, params, state.draws, state.scratch)
-    select_actions(rules.for_selection, state.q, firing, n, params, state.draws, state.scratch)
+    draw_direction(variants.for_selection, params, state.draws, state.scratch)
+    select_actions(variants.for_selection, state.q, firing, n, params, state.draws, state.scratch)
     controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
                       state.out)  # fmt: skip
 
@@ -124,7 +124,7 @@ def mofql_step(x_next, reward, terminated, done, state):
     q = state.q
     firing = state.firing
     params = state.params
-    rules = state.rules
+    variants = state.variants
     scratch = state.scratch
     index = firing.index
     strength = firing.strength
@@ -133,17 +133,17 @@ def mofql_step(x_next, reward, terminated, done, state):
     work = scratch.work
     n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
                   firing.next_index, firing.next_strength)  # fmt: skip
-    n_targets = next_targets(rules.for_targets, q, firing, n_next, terminated, params, scratch)
+    n_targets = next_targets(variants.for_targets, q, firing, n_next, terminated, params, scratch)
     targets = scratch.q_star[:n_targets]
-    if rules.blended:
-        update_blended(rules.for_update, q, firing, reward, targets, params, candidates, work)
+    if variants.blended:
+        update_blended(variants.for_update, q, firing, reward, targets, params, candidates, work)
     else:
         for e in range(firing.count[0]):
-            update_rule(rules.for_update, q, index[e], choice[e], strength[e], reward, targets,
+            update_rule(variants.for_update, q, index[e], choice[e], strength[e], reward, targets,
                         params, candidates, work)  # fmt: skip
     advance(firing, n_next)
     if not done:
-        select_actions(rules.for_selection, q, firing, n_next, params, state.draws, scratch)
+        select_actions(variants.for_selection, q, firing, n_next, params, state.draws, scratch)
         controller_output(strength, n_next, choice, params.action_values, params.discrete,
                           state.out)  # fmt: skip
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from mofql import MOFQL
 from mofql._validation import FloatArray
-from mofql.agents.mofql import MOFQL
 from mofql.pareto.directions import ANGLE_TIE
 
 QUARTER_PI = math.pi / 4.0
@@ -117,6 +117,7 @@ class PlainMOFQL(MOFQL):
     hypervolume softmax, row pairing): slow on purpose, the same results."""
 
     kind = "MOFQL"
+    compiled_episodes = False  # its step is its own: always the Python loop
 
     def __init__(self, env: Any, config: Any = None, **kwargs: Any) -> None:
         super().__init__(env, config, **kwargs)

@@ -1,10 +1,10 @@
-"""Action selection for the fired rules: the selection rules and their table (numba, cached).
+"""Action selection for the fired rules: the selectors and their table (numba, cached).
 
-A selection rule chooses rule l's action from its Q-sets. :data:`SELECTION_RULES` names every
+A selection rule chooses rule l's action from its Q-sets. :data:`SELECTOR_CODES` names every
 MOFQL rule (the names ``MOFQLConfig.selector`` takes) and gives its code, which picks the
 kernel of :func:`select_actions` that runs it (the code is fixed when the step is compiled:
-:mod:`mofql.agents.rules`); :data:`FQL_SELECTION_RULES` does the same for FQL's scalar
-q-values. Random draws come from the agent's :class:`~mofql.agents.state.Draws`.
+:mod:`mofql.kernels.variants`); :data:`FQL_SELECTOR_CODES` does the same for FQL's scalar
+q-values. Random draws come from the agent's :class:`~mofql.kernels.bundles.Draws`.
 
 To add a selection rule: write its kernel here (the loop over the fired rules, as the others),
 give it a code and a name in the table and its kernel in :data:`SELECTION_KERNELS`
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mofql.agents.qtable import rule_global_set, rule_union
-from mofql.agents.rules import by_rules
+from mofql.kernels.qtable import rule_global_set, rule_union
+from mofql.kernels.variants import by_variants
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, hypervolume_sorted_2d
@@ -30,7 +30,7 @@ EPSILON_HV = 1  # epsilon-greedy on the hypervolume
 CARDINALITY = 2  # epsilon-greedy on how many of an action's vectors are in ND of the union
 PARETO = 3  # epsilon-greedy, greedy uniform among the actions with a vector in that ND
 DIRECTION_GREEDY = 4  # beyond the paper: greedy toward the episode's direction in G*_l
-SELECTION_RULES = {
+SELECTOR_CODES = {
     "hypervolume-softmax": HV_SOFTMAX,
     "epsilon-greedy": EPSILON_HV,
     "cardinality": CARDINALITY,
@@ -41,7 +41,7 @@ SELECTION_RULES = {
 # FQL's selection rules (eq. 4 and 5).
 FQL_SOFTMAX = 0
 FQL_EPSILON = 1
-FQL_SELECTION_RULES = {"softmax": FQL_SOFTMAX, "epsilon-greedy": FQL_EPSILON}
+FQL_SELECTOR_CODES = {"softmax": FQL_SOFTMAX, "epsilon-greedy": FQL_EPSILON}
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -116,20 +116,20 @@ def selection_ref(sets, counts, rule, ref, lo, hi):
 
 
 @njit(cache=True, error_model="numpy")
-def _hypervolume_scores_2d(rules, sets, counts, rule, ref, scores):
+def _hypervolume_scores_2d(variants, sets, counts, rule, ref, scores):
     for a in range(counts.shape[1]):
         scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
 
 
 @njit(cache=True, error_model="numpy")
-def _hypervolume_scores_nd(rules, sets, counts, rule, ref, scores):
+def _hypervolume_scores_nd(variants, sets, counts, rule, ref, scores):
     for a in range(counts.shape[1]):
         scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
 
 
-#: hypervolume_scores(rules, sets, counts, rule, ref, scores): HV(q(rule, a), ref) of every
+#: hypervolume_scores(variants, sets, counts, rule, ref, scores): HV(q(rule, a), ref) of every
 #: action a, into ``scores`` (the Q-table's arrays; sorted sets with two objectives).
-hypervolume_scores = by_rules(
+hypervolume_scores = by_variants(
     "hypervolume_scores",
     lambda r: _hypervolume_scores_2d if r.two_objectives else _hypervolume_scores_nd,
 )
@@ -169,13 +169,13 @@ def rule_cardinalities(q, rule, union, owner, n_actions, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _not_run(rules, *args):
+def _not_run(variants, *args):
     """The stand-in for a rule's kernel in a step whose rules never call it."""
     return 0
 
 
 @njit(cache=True, error_model="numpy")
-def _draw_direction(rules, params, draws, scratch):
+def _draw_direction(variants, params, draws, scratch):
     """The direction-greedy selector's direction for an episode: a uniform angle in [0, pi/2]
     with two objectives, a uniform point of the simplex (normalised exponentials) beyond."""
     weight = scratch.direction_weight
@@ -191,9 +191,9 @@ def _draw_direction(rules, params, draws, scratch):
         weight[0, d] /= total
 
 
-#: draw_direction(rules, params, draws, scratch): the episode's direction, for the
+#: draw_direction(variants, params, draws, scratch): the episode's direction, for the
 #: direction-greedy rule (the other rules draw none, and do not compile it).
-draw_direction = by_rules(
+draw_direction = by_variants(
     "draw_direction",
     lambda r: _draw_direction if r.selector == DIRECTION_GREEDY else _not_run,
 )
@@ -224,7 +224,7 @@ def _holder_choice(q, rule, vx, vy, v, scratch, draws):
 
 
 @njit(cache=True, error_model="numpy")
-def _direction_choice_2d(rules, q, rule, scratch, draws):
+def _direction_choice_2d(variants, q, rule, scratch, draws):
     # G*_l sorted in the scratch's workspace, and the sorted direction choice (the full scan's
     # choice: tests/test_pareto.py), without allocating.
     work = scratch.work
@@ -236,23 +236,23 @@ def _direction_choice_2d(rules, q, rule, scratch, draws):
 
 
 @njit(cache=True, error_model="numpy")
-def _direction_choice_nd(rules, q, rule, scratch, draws):
-    front, _ = rule_global_set(rules, q, rule, scratch.union, scratch.owner)
+def _direction_choice_nd(variants, q, rule, scratch, draws):
+    front, _ = rule_global_set(variants, q, rule, scratch.union, scratch.owner)
     v = front[choose_by_weights(front, scratch.direction_weight)[0]]
     return _holder_choice(q, rule, 0.0, 0.0, v, scratch, draws)
 
 
-#: direction_choice(rules, q, rule, scratch, draws): the action owning the vector of G*_l
+#: direction_choice(variants, q, rule, scratch, draws): the action owning the vector of G*_l
 #: chosen for the episode's direction by (21); among actions whose sets hold that very vector,
 #: a uniform one.
-direction_choice = by_rules(
+direction_choice = by_variants(
     "direction_choice",
     lambda r: _direction_choice_2d if r.two_objectives else _direction_choice_nd,
 )
 
 
 @njit(cache=True, error_model="numpy")
-def _softmax_choice(rules, scores, probs, n_act, params, draws):
+def _softmax_choice(variants, scores, probs, n_act, params, draws):
     """The hypervolume softmax: (19) into ``probs``, then (18) back into ``scores``, drawn."""
     normalize_hypervolumes_kernel(scores[:n_act], probs[:n_act])
     softmax_kernel(probs[:n_act], params.tau, scores[:n_act])
@@ -260,13 +260,13 @@ def _softmax_choice(rules, scores, probs, n_act, params, draws):
 
 
 @njit(cache=True, error_model="numpy")
-def _greedy_choice(rules, scores, probs, n_act, params, draws):
+def _greedy_choice(variants, scores, probs, n_act, params, draws):
     return epsilon_greedy(scores, n_act, params.epsilon, draws)
 
 
-#: hypervolume_choice(rules, scores, probs, n_act, params, draws): the action chosen from the
+#: hypervolume_choice(variants, scores, probs, n_act, params, draws): the action chosen from the
 #: actions' hypervolumes in ``scores``, by the softmax or epsilon-greedy (only one compiled).
-hypervolume_choice = by_rules(
+hypervolume_choice = by_variants(
     "hypervolume_choice",
     lambda r: _softmax_choice if r.selector == HV_SOFTMAX else _greedy_choice,
 )
@@ -278,7 +278,7 @@ hypervolume_choice = by_rules(
 
 
 @njit(cache=True, error_model="numpy")
-def _select_hypervolume(rules, q, firing, count, params, draws, scratch):
+def _select_hypervolume(variants, q, firing, count, params, draws, scratch):
     """The hypervolume softmax (18)-(19), or epsilon-greedy on the hypervolume."""
     sets = q.sets
     counts = q.counts
@@ -299,12 +299,12 @@ def _select_hypervolume(rules, q, firing, count, params, draws, scratch):
                 ref[d] = params.fixed_ref[d]
         else:
             selection_ref(sets, counts, rule, ref, lo, hi)
-        hypervolume_scores(rules, sets, counts, rule, ref, scores)
-        choice[e] = hypervolume_choice(rules, scores, probs, n_act, params, draws)
+        hypervolume_scores(variants, sets, counts, rule, ref, scores)
+        choice[e] = hypervolume_choice(variants, scores, probs, n_act, params, draws)
 
 
 @njit(cache=True, error_model="numpy")
-def _select_cardinality(rules, q, firing, count, params, draws, scratch):
+def _select_cardinality(variants, q, firing, count, params, draws, scratch):
     """Epsilon-greedy on the cardinality, or (the pareto rule) on whether an action has a
     vector in ND of the rule's union at all."""
     counts = q.counts
@@ -317,14 +317,14 @@ def _select_cardinality(rules, q, firing, count, params, draws, scratch):
     for e in range(count):
         rule = index[e]
         rule_cardinalities(q, rule, union, owner, n_act, scores)
-        if rules.selector == PARETO:
+        if variants.selector == PARETO:
             for a in range(n_act):
                 scores[a] = 1.0 if scores[a] > 0.0 else 0.0
         choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
 
 
 @njit(cache=True, error_model="numpy")
-def _select_direction_greedy(rules, q, firing, count, params, draws, scratch):
+def _select_direction_greedy(variants, q, firing, count, params, draws, scratch):
     """A uniform action with probability epsilon, else :func:`direction_choice`."""
     index = firing.index
     choice = firing.choice
@@ -333,7 +333,7 @@ def _select_direction_greedy(rules, q, firing, count, params, draws, scratch):
         if next_uniform(draws) < params.epsilon:
             choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
         else:
-            choice[e] = direction_choice(rules, q, index[e], scratch, draws)
+            choice[e] = direction_choice(variants, q, index[e], scratch, draws)
 
 
 #: Each selection rule's kernel, by its code.
@@ -345,11 +345,11 @@ SELECTION_KERNELS = {
     DIRECTION_GREEDY: _select_direction_greedy,
 }
 
-#: select_actions(rules, q, firing, count, params, draws, scratch): choose an action for each
+#: select_actions(variants, q, firing, count, params, draws, scratch): choose an action for each
 #: of the first ``count`` rules of ``firing.index``, into ``firing.choice``, by the selection
-#: rule ``rules.selector`` (a code of :data:`SELECTION_RULES`, fixed when the step is compiled:
+#: rule ``variants.selector`` (a code of :data:`SELECTOR_CODES`, fixed when the step is compiled:
 #: only that rule's kernel of :data:`SELECTION_KERNELS` is compiled).
-select_actions = by_rules("select_actions", lambda r: SELECTION_KERNELS[r.selector])
+select_actions = by_variants("select_actions", lambda r: SELECTION_KERNELS[r.selector])
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,10 +1,10 @@
 """The TD update of one Q-set, (25)-(26), then ND and pruning to K_max: the update rules and
 their tables (numba, cached).
 
-:data:`PAIRING_RULES` names how a Q-vector is paired with the TD targets (the names
-``MOFQLConfig.pairing`` takes) and :data:`PRUNING_RULES` how a front is cut to K_max; each maps
+:data:`PAIRING_CODES` names how a Q-vector is paired with the TD targets (the names
+``MOFQLConfig.pairing`` takes) and :data:`PRUNING_CODES` how a front is cut to K_max; each maps
 a name to the code the update dispatches on (carried by the step's
-:class:`~mofql.agents.rules.StepRules`, so that only the path a run takes is compiled). Any
+:class:`~mofql.kernels.variants.StepVariants`, so that only the path a run takes is compiled). Any
 pairing and pruning rule runs on the general path (every candidate, the non-dominated filter,
 the pruning rule's keep mask). With two objectives, row pairing and crowding pruning, the fast
 path below gives the same sets bit for bit with far less work (:data:`update_set` chooses).
@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mofql.agents.rules import StepRules, by_rules
+from mofql.kernels.variants import StepVariants, by_variants
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
 from mofql.pareto.front2d import nondominated_sorted_2d, nondominated_xy, sorted_front_xy
@@ -39,7 +39,7 @@ PAIR_ROW = 0  # q_i + alpha Phi (y_j - q_i): each vector with its own error (the
 PAIR_LITERAL = 1  # q_i + alpha Phi (y_j - q_k) for every k: the literal reading of (26)
 PAIR_MATCHED = 2  # q_i(j) + alpha Phi (y_j - q_i(j)), q_i(j) the vector nearest y_j: no mixing
 PAIR_RANK = 3  # as matched, q_i(j) the vector of y_j's relative rank along the front
-PAIRING_RULES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED,
+PAIRING_CODES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED,
                  "rank": PAIR_RANK}  # fmt: skip
 #: The pairings that pair each target with one vector of the set (the blended TD error needs
 #: one): :func:`paired_rows`.
@@ -48,11 +48,11 @@ ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK)
 # TD errors: what a target is compared with.
 ERROR_OWN = 0  # the rule's own paired vector, (25): each rule learns as if it fired alone
 ERROR_BLENDED = 1  # the fired rules' paired vectors blended by firing strength, as FQL's (9)
-TD_ERRORS = {"own": ERROR_OWN, "blended": ERROR_BLENDED}
+TD_ERROR_CODES = {"own": ERROR_OWN, "blended": ERROR_BLENDED}
 
 # Pruning rules: how a front is cut to K_max vectors.
 PRUNE_CROWDING = 0  # remove the most crowded vector until K_max remain (docs/paper-notes.md)
-PRUNING_RULES = {"crowding": PRUNE_CROWDING}
+PRUNING_CODES = {"crowding": PRUNE_CROWDING}
 
 # The paths of the fast two-objective update (:func:`row_front_2d`).
 PATH_EDGES = 0  # the clusters' edges decide the update
@@ -310,7 +310,7 @@ def paired_rows(q, c, y, pairing, rows):
 @njit(cache=True, error_model="numpy")
 def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
     """The TD candidates of the set ``q[:c]`` by the pairing rule ``pairing`` (a code of
-    :data:`PAIRING_RULES`), target by target, into ``candidates``; returns their count."""
+    :data:`PAIRING_CODES`), target by target, into ``candidates``; returns their count."""
     h, n = q_star.shape
     m = 0
     if pairing in ONE_PER_TARGET:
@@ -343,56 +343,56 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
 
 
 @njit(cache=True, error_model="numpy")
-def _keep_crowding_2d(rules, front, k_max):
+def _keep_crowding_2d(variants, front, k_max):
     keep = np.empty(front.shape[0], dtype=np.bool_)
     prune_sorted_2d(front, front.shape[0], k_max, keep)
     return keep
 
 
 @njit(cache=True, error_model="numpy")
-def _keep_crowding_nd(rules, front, k_max):
+def _keep_crowding_nd(variants, front, k_max):
     return prune_mask(front, k_max)
 
 
-#: keep_mask(rules, front, k_max): which rows of a non-dominated ``front`` the pruning rule
+#: keep_mask(variants, front, k_max): which rows of a non-dominated ``front`` the pruning rule
 #: keeps, at most ``k_max`` (a two-objective front is sorted by objective 1). PRUNE_CROWDING
 #: is the only rule so far: the sorted two-objective pruning, or the n-objective one.
-keep_mask = by_rules(
+keep_mask = by_variants(
     "keep_mask", lambda r: _keep_crowding_2d if r.two_objectives else _keep_crowding_nd
 )
 
 
 @njit(cache=True, error_model="numpy")
-def _candidates_front_2d(rules, candidates, m):
+def _candidates_front_2d(variants, candidates, m):
     index = np.empty(m, dtype=np.int64)
     k = nondominated_sorted_2d(candidates, m, np.zeros(m, dtype=np.int64), index)
     return candidates[index[:k]]
 
 
 @njit(cache=True, error_model="numpy")
-def _candidates_front_nd(rules, candidates, m):
+def _candidates_front_nd(variants, candidates, m):
     pts = candidates[:m]
     return pts[nondominated_mask(pts)]
 
 
-#: candidates_front(rules, candidates, m): ND of the first ``m`` candidates (sorted by
+#: candidates_front(variants, candidates, m): ND of the first ``m`` candidates (sorted by
 #: objective 1 with two objectives, in their order beyond).
-candidates_front = by_rules(
+candidates_front = by_variants(
     "candidates_front",
     lambda r: _candidates_front_2d if r.two_objectives else _candidates_front_nd,
 )
 
 
 @njit(cache=True, error_model="numpy")
-def nd_pruned(rules, points, m, k_max):
+def nd_pruned(variants, points, m, k_max):
     """ND of the first ``m`` rows of ``points`` cut to ``k_max`` by the rules' pruning (sorted
     by objective 1 with two objectives, in the input's order beyond): new arrays."""
-    front = candidates_front(rules, points, m)
-    return front[keep_mask(rules, front, k_max)]
+    front = candidates_front(variants, points, m)
+    return front[keep_mask(variants, front, k_max)]
 
 
 @njit(cache=True, error_model="numpy")
-def _store_pruned_2d(rules, candidates, m, k_max, s, work):
+def _store_pruned_2d(variants, candidates, m, k_max, s, work):
     # The candidates as one run of the workspace's merge sort (an insertion sort: they come
     # nearly in order), swept for ND and pruned there: the rows nd_pruned gives.
     cand = ws.cand(work)
@@ -412,30 +412,32 @@ def _store_pruned_2d(rules, candidates, m, k_max, s, work):
 
 
 @njit(cache=True, error_model="numpy")
-def _store_pruned_general(rules, candidates, m, k_max, s, work):
-    kept = nd_pruned(rules, candidates, m, k_max)
+def _store_pruned_general(variants, candidates, m, k_max, s, work):
+    kept = nd_pruned(variants, candidates, m, k_max)
     for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
         for d in range(kept.shape[1]):
             s[i, d] = kept[i, d]
     return kept.shape[0]
 
 
-def _store_path(rules: StepRules) -> object:
+def _store_path(variants: StepVariants) -> object:
     # The workspace holds one candidate per target (not literal pairing's c^2 H).
     in_work = (
-        rules.two_objectives and rules.pruning == PRUNE_CROWDING and rules.pairing in ONE_PER_TARGET
+        variants.two_objectives
+        and variants.pruning == PRUNE_CROWDING
+        and variants.pairing in ONE_PER_TARGET
     )
     return _store_pruned_2d if in_work else _store_pruned_general
 
 
-#: store_pruned(rules, candidates, m, k_max, s, work): :func:`nd_pruned` of the first ``m``
+#: store_pruned(variants, candidates, m, k_max, s, work): :func:`nd_pruned` of the first ``m``
 #: candidates written into the set ``s`` (rows [0, kept)); returns ``kept``. With two objectives
 #: and one candidate per target, in the workspace ``work`` without allocating.
-store_pruned = by_rules("store_pruned", _store_path)
+store_pruned = by_variants("store_pruned", _store_path)
 
 
 @njit(cache=True, error_model="numpy")
-def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work):
+def _update_fast_2d(variants, s, c, reward, step, q_star, params, candidates, work):
     """The fast path (two objectives, row pairing, crowding pruning); returns the kept count.
     The views are taken once per update (each take costs reference-count updates)."""
     front = ws.front(work)
@@ -446,20 +448,24 @@ def _update_fast_2d(rules, s, c, reward, step, q_star, params, candidates, work)
 
 
 @njit(cache=True, error_model="numpy")
-def _update_general(rules, s, c, reward, step, q_star, params, candidates, work):
+def _update_general(variants, s, c, reward, step, q_star, params, candidates, work):
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
-    m = pair_candidates(s, c, reward, params.gamma, step, q_star, rules.pairing, candidates)
-    return store_pruned(rules, candidates, m, params.k_max, s, work)
+    m = pair_candidates(s, c, reward, params.gamma, step, q_star, variants.pairing, candidates)
+    return store_pruned(variants, candidates, m, params.k_max, s, work)
 
 
-def _update_path(rules: StepRules) -> object:
+def _update_path(variants: StepVariants) -> object:
     """The fast path where it gives the general path's sets bit for bit, else the general."""
-    fast = rules.two_objectives and rules.pairing == PAIR_ROW and rules.pruning == PRUNE_CROWDING
+    fast = (
+        variants.two_objectives
+        and variants.pairing == PAIR_ROW
+        and variants.pruning == PRUNE_CROWDING
+    )
     return _update_fast_2d if fast else _update_general
 
 
-update_set = by_rules("update_set", _update_path)
+update_set = by_variants("update_set", _update_path)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -476,19 +482,19 @@ def rule_step(q, rule, action, phi, params):
 
 
 @njit(cache=True, error_model="numpy")
-def update_rule(rules, q, rule, action, phi, reward, q_star, params, candidates, work):
+def update_rule(variants, q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
-    to K_max (``q`` a :class:`~mofql.agents.state.QTable`), by the ``rules``'s pairing and
-    pruning (:class:`~mofql.agents.rules.StepRules`)."""
+    to K_max (``q`` a :class:`~mofql.kernels.bundles.QTable`), by the ``variants``' pairing and
+    pruning (:class:`~mofql.kernels.variants.StepVariants`)."""
     step = rule_step(q, rule, action, phi, params)
     c = q.counts[rule, action]
     q.counts[rule, action] = update_set(
-        rules, q.sets[rule, action], c, reward, step, q_star, params, candidates, work
+        variants, q.sets[rule, action], c, reward, step, q_star, params, candidates, work
     )
 
 
 @njit(cache=True, error_model="numpy")
-def _update_blended(rules, q, firing, reward, q_star, params, candidates, work):
+def _update_blended(variants, q, firing, reward, q_star, params, candidates, work):
     """The fired rules' updates by the blended TD error (beyond the paper).
 
     Each target y_j = r + gamma Q*_j is paired with one vector of every fired rule's set
@@ -514,7 +520,7 @@ def _update_blended(rules, q, firing, reward, q_star, params, candidates, work):
         rule = index[e]
         action = choice[e]
         steps[e] = rule_step(q, rule, action, strength[e], params)
-        paired_rows(q.sets[rule, action], q.counts[rule, action], error, rules.pairing, rows[e])
+        paired_rows(q.sets[rule, action], q.counts[rule, action], error, variants.pairing, rows[e])
     for e in range(count):
         s = q.sets[index[e], choice[e]]
         for j in range(h):
@@ -526,17 +532,17 @@ def _update_blended(rules, q, firing, reward, q_star, params, candidates, work):
             i = rows[e, j]
             for d in range(n):
                 candidates[j, d] = s[i, d] + steps[e] * error[j, d]
-        q.counts[index[e], choice[e]] = store_pruned(rules, candidates, h, params.k_max, s, work)
+        q.counts[index[e], choice[e]] = store_pruned(variants, candidates, h, params.k_max, s, work)
 
 
 @njit(cache=True, error_model="numpy")
-def _not_blended(rules, q, firing, reward, q_star, params, candidates, work):
+def _not_blended(variants, q, firing, reward, q_star, params, candidates, work):
     """Never called: the step's branch for the rules' own errors runs instead."""
 
 
-#: update_blended(rules, q, firing, reward, q_star, params, candidates, work): the fired rules'
-#: updates by the blended TD error (:data:`TD_ERRORS`) where the rules ask for it; the step
+#: update_blended(variants, q, firing, reward, q_star, params, candidates, work): the fired rules'
+#: updates by the blended TD error (:data:`TD_ERROR_CODES`) where the rules ask for it; the step
 #: branches on ``rules.blended``, and this keeps the other branch's code out of the paper's.
-update_blended = by_rules(
+update_blended = by_variants(
     "update_blended", lambda r: _update_blended if r.blended else _not_blended
 )

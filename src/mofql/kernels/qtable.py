@@ -1,7 +1,7 @@
 """Reading MOFQL's Q-table: a rule's union of Q-sets, its front G*_l (20) and the global
 Q-functions (22) at a state (numba, cached).
 
-The Q-table is a :class:`~mofql.agents.state.QTable`. With two objectives every Q-set and every
+The Q-table is a :class:`~mofql.kernels.bundles.QTable`. With two objectives every Q-set and every
 G*_l is kept sorted by objective 1 (docs/paper-notes.md, Order inside a set), and G*_l is swept
 from the sorted sets without copying them (:func:`mofql.pareto.front2d.global_front_2d`);
 beyond two objectives the sets keep the order in which they were formed.
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from mofql.agents.rules import by_rules
-from mofql.agents.update import nd_pruned, store_kept_2d
+from mofql.kernels.update import nd_pruned, store_kept_2d
+from mofql.kernels.variants import by_variants
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, sorted_front_xy
@@ -63,18 +63,18 @@ def rule_global_set_nd(q, rule, union, owner):
 
 
 @njit(cache=True, error_model="numpy")
-def _rule_global_set_2d(rules, q, rule, union, owner):
+def _rule_global_set_2d(variants, q, rule, union, owner):
     return rule_global_set_2d(q, rule)
 
 
 @njit(cache=True, error_model="numpy")
-def _rule_global_set_nd(rules, q, rule, union, owner):
+def _rule_global_set_nd(variants, q, rule, union, owner):
     return rule_global_set_nd(q, rule, union, owner)
 
 
-#: rule_global_set(rules, q, rule, union, owner): G*_l of (20) and the action owning each
+#: rule_global_set(variants, q, rule, union, owner): G*_l of (20) and the action owning each
 #: vector, for compiled code (:func:`global_set` from Python).
-rule_global_set = by_rules(
+rule_global_set = by_variants(
     "rule_global_set", lambda r: _rule_global_set_2d if r.two_objectives else _rule_global_set_nd
 )
 
@@ -89,7 +89,7 @@ def global_set(q: Any, rule: int, union: Any, owner: Any) -> Any:
 
 
 @njit(cache=True, error_model="numpy")
-def _global_q_star_2d(rules, q, index, strength, count, params, scratch):
+def _global_q_star_2d(variants, q, index, strength, count, params, scratch):
     q_star = scratch.q_star
     q_star[:, :] = 0.0
     # The views and arrays are taken once: in numba every read of a bundle's field updates a
@@ -111,7 +111,7 @@ def _global_q_star_2d(rules, q, index, strength, count, params, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def _global_q_star_nd(rules, q, index, strength, count, params, scratch):
+def _global_q_star_nd(variants, q, index, strength, count, params, scratch):
     q_star = scratch.q_star
     q_star[:, :] = 0.0
     for e in range(count):
@@ -122,33 +122,33 @@ def _global_q_star_nd(rules, q, index, strength, count, params, scratch):
                 q_star[j, d] += strength[e] * front[chosen[j], d]
 
 
-#: global_q_star(rules, q, index, strength, count, params, scratch): the H global Q-functions
+#: global_q_star(variants, q, index, strength, count, params, scratch): the H global Q-functions
 #: (22) at a state, into ``scratch.q_star``: the sum over the fired rules (``index``,
 #: ``strength``, ``count``) of Phi_l G*_l,theta_j, the vector of G*_l chosen for line j by
 #: (21) (the sorted two-objective sweep, or the n-objective choice).
-global_q_star = by_rules(
+global_q_star = by_variants(
     "global_q_star", lambda r: _global_q_star_2d if r.two_objectives else _global_q_star_nd
 )
 
 
-# The TD targets at the next state (StepRules.targets): the H global Q-functions of (22), or
+# The TD targets at the next state (StepVariants.targets): the H global Q-functions of (22), or
 # the whole front (docs/paper-notes.md, TD targets from the whole successor front).
 TARGETS_ANGLE = 0
 TARGETS_FRONT = 1
-TARGET_RULES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
+TARGET_CODES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
 
 
 @njit(cache=True, error_model="numpy")
-def front_targets_general(rules, q, index, strength, count, k_max, scratch):
+def front_targets_general(variants, q, index, strength, count, k_max, scratch):
     """:func:`front_targets` by the general set kernels (any number of objectives)."""
     out = scratch.q_star
     total = np.zeros((1, out.shape[1]))
     for e in range(count):
-        front, _ = rule_global_set(rules, q, index[e], scratch.union, scratch.owner)
+        front, _ = rule_global_set(variants, q, index[e], scratch.union, scratch.owner)
         weighted = strength[e] * front
         points = set_add(total, weighted) if e > 0 else weighted
-        # rules.for_targets carries the default pruning, crowding (docs/paper-notes.md).
-        total = nd_pruned(rules, points, points.shape[0], k_max)
+        # variants.for_targets carries the default pruning, crowding (docs/paper-notes.md).
+        total = nd_pruned(variants, points, points.shape[0], k_max)
     m = total.shape[0]
     for i in range(m):  # not a slice copy (numba's shape-error message)
         for d in range(out.shape[1]):
@@ -157,7 +157,7 @@ def front_targets_general(rules, q, index, strength, count, k_max, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def front_targets_2d(rules, q, index, strength, count, k_max, scratch):
+def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
     """:func:`front_targets` for two objectives in the scratch workspace, without allocating:
     the same sums (row i of the total plus the weighted row j of G*_l, as V ⊕ W forms them),
     the same non-dominated set, ascending in objective 1, and the same crowding pruning, so
@@ -207,7 +207,7 @@ def front_targets_2d(rules, q, index, strength, count, k_max, scratch):
     return m
 
 
-#: front_targets(rules, q, index, strength, count, k_max, scratch): the successor's whole front
+#: front_targets(variants, q, index, strength, count, k_max, scratch): the successor's whole front
 #: as the targets' Q-parts, into ``scratch.q_star``; returns how many rows it wrote.
 #:
 #: One fired rule (a crisp state): its G*_l of (20), cut to ``k_max`` by crowding. Several: the
@@ -215,7 +215,7 @@ def front_targets_2d(rules, q, index, strength, count, k_max, scratch):
 #: per rule), taken rule by rule and cut back to ND and ``k_max`` after each, so that it stays
 #: at most ``k_max`` vectors. With one rule of strength 1 the targets are G*_l exactly (Pareto
 #: Q-learning's backup).
-front_targets = by_rules(
+front_targets = by_variants(
     "front_targets",
     lambda r: front_targets_2d if r.two_objectives else front_targets_general,
 )
