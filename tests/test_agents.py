@@ -452,7 +452,7 @@ def test_reach_avoid_learning_improves_the_front() -> None:
     late = agent.evaluate()
     assert late.hypervolume > early
     probe = ReachAvoidEnv()
-    from mofql.agents.policy import rollout
+    from mofql.agents.policy import run_policy
 
-    _, steps = rollout(probe, agent.global_policies()[0], 0.8)
+    steps = run_policy(probe, agent.global_policies()[0], 0.8).steps
     assert steps < probe.max_steps and probe.distances()[0] < probe.capture_radius

@@ -275,10 +275,10 @@ def plot_policy(
                                        probe.axle_length, probe.dt)  # fmt: skip
                 field.quiver(x, y, np.cos(theta), np.sin(theta), angles="xy", scale=30,
                              color="tab:gray", width=0.003)  # fmt: skip
-        from mofql.agents.policy import rollout
+        from mofql.agents.policy import run_policy
 
         walker = ReachAvoidEnv(**game_env.constructor_kwargs)
-        rollout(walker, policy, 1.0)
+        run_policy(walker, policy, 1.0)
         path = np.asarray(walker.path)
         field.plot(path[:, 0], path[:, 1], color="tab:blue", lw=2, label="trajectory")
         field.add_patch(plt.Circle(game_env.target, game_env.capture_radius, color="tab:green",

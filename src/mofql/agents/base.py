@@ -21,13 +21,8 @@ from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import FloatArray, check_format
 from mofql._version import __version__
 from mofql.agents.environment import make_env, remake_record
-from mofql.agents.spaces import (
-    build_actions,
-    build_rule_base,
-    env_action,
-    observation_vector,
-    reward_vector,
-)
+from mofql.agents.rollout import rollout
+from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
 from mofql.fuzzy import Partition, RuleBase
 from mofql.kernels.bundles import Draws, Firing
 
@@ -370,7 +365,7 @@ class FuzzyAgent:
                         steps_run, ret, disc = compiled(x, out, limit)
                     else:
                         self._begin(x, out)
-                        steps_run, ret, disc = self._python_episode(out, limit)
+                        steps_run, ret, disc = self._python_episode(obs, out, limit)
                     seconds = time.perf_counter() - t0
                     # An epoch is recorded whole or not at all: a signal landing here waits
                     # for the end of the block.
@@ -409,39 +404,26 @@ class FuzzyAgent:
                 bar.close()
         return history
 
-    def _python_episode(self, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
-        """Run the episode begun by ``_begin`` (its first action in ``out``) through the env's
-        Python ``step``, learning at every step, until it ends or ``limit`` steps are run (-1:
-        no limit). Returns the steps run and the undiscounted and discounted returns."""
+    def _python_episode(
+        self, obs: Any, out: FloatArray, limit: int
+    ) -> tuple[int, FloatArray, FloatArray]:
+        """Run the episode begun by ``_begin`` at ``obs`` (its first action in ``out``) through
+        the env's Python ``step``, learning at every step, until it ends or ``limit`` steps are
+        run (-1: no limit). Returns the steps run and the undiscounted and discounted
+        returns."""
         env = self.env
         n_inputs = self.rule_base.n_inputs
-        gamma = float(self.config.gamma)
-        steps_run = 0
-        ret = disc = None
-        discount = 1.0
-        while True:
-            obs, reward, terminated, truncated, _ = env.step(
-                env_action(out, env.action_space, self.discrete)
-            )
-            r = reward_vector(reward)
-            if ret is None or disc is None:
-                ret = r.copy()
-                disc = r.copy()  # discount 1 at the first step
-            else:
-                ret += r
-                disc += discount * r
-            discount *= gamma
-            steps_run += 1
-            done = bool(terminated or truncated) or steps_run == limit
-            self._step(
-                observation_vector(obs, n_inputs),
-                self._learning_reward(r),
-                bool(terminated),
-                done,
-                out,
-            )
-            if done:
-                return steps_run, ret, disc
+
+        def act(_: Any) -> Any:
+            return env_action(out, env.action_space, self.discrete)
+
+        def learn(obs: Any, reward: FloatArray, terminated: bool, done: bool) -> None:
+            x = observation_vector(obs, n_inputs)
+            self._step(x, self._learning_reward(reward), terminated, done, out)
+
+        episode = rollout(env, act, float(self.config.gamma), obs=obs,
+                          max_steps=None if limit < 0 else limit, observe=learn)  # fmt: skip
+        return episode.steps, episode.returns, episode.discounted
 
     def _compiled_episode(
         self,

@@ -13,7 +13,8 @@ import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents.environment import has_fixed_start
-from mofql.agents.spaces import env_action, observation_vector, reward_space, reward_vector
+from mofql.agents.rollout import Episode, rollout
+from mofql.agents.spaces import env_action, observation_vector, reward_space
 from mofql.fuzzy import RuleBase
 from mofql.kernels import step as kernels
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
@@ -131,30 +132,21 @@ def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
     return low / (1.0 - gamma)
 
 
-def rollout(
+def run_policy(
     env: gym.Env[Any, Any],
     policy: FuzzyPolicy,
     gamma: float,
     *,
     seed: int | None = None,
     max_steps: int = 100_000,
-) -> tuple[FloatArray, int]:
-    """Run one episode with ``policy``; return its discounted return vector and its length."""
-    obs, _ = env.reset(seed=seed)
-    total: FloatArray | None = None
-    discount = 1.0
-    steps = 0
-    while steps < max_steps:
-        obs, reward, terminated, truncated, _ = env.step(policy.predict(obs, env.action_space))
-        r = reward_vector(reward)
-        total = discount * r if total is None else total + discount * r
-        discount *= gamma
-        steps += 1
-        if terminated or truncated:
-            break
-    if total is None:
-        raise ValueError("max_steps must be >= 1")
-    return total, steps
+) -> Episode:
+    """Run one episode of ``env`` (reset with ``seed``) with ``policy``, at most ``max_steps``
+    steps: its returns and length (:class:`~mofql.agents.rollout.Episode`)."""
+
+    def act(obs: Any) -> Any:
+        return policy.predict(obs, env.action_space)
+
+    return rollout(env, act, gamma, seed=seed, max_steps=max_steps)
 
 
 def evaluate_policies(
@@ -191,7 +183,7 @@ def evaluate_policies(
     seeds = [EVALUATION_SEED_BASE + k if random_start else None for k in range(n_episodes)]
     rows = []
     for policy in policies:
-        episode_returns = [rollout(probe, policy, gamma, seed=seed)[0] for seed in seeds]
+        episode_returns = [run_policy(probe, policy, gamma, seed=seed).discounted for seed in seeds]
         rows.append(np.mean(episode_returns, axis=0))
     return scored(np.array(rows), env, gamma, ref, n_episodes, [p.label for p in policies])
 

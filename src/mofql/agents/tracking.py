@@ -18,7 +18,8 @@ import numpy as np
 
 from mofql._validation import FloatArray, as_points
 from mofql.agents.policy import Evaluation, scored
-from mofql.agents.spaces import env_action, observation_vector, reward_vector
+from mofql.agents.rollout import rollout
+from mofql.agents.spaces import env_action, observation_vector
 from mofql.pareto import choose_directions
 
 if TYPE_CHECKING:  # the agent calls this module to read itself out
@@ -83,30 +84,25 @@ def _track_in(
     # One episode from probe.reset(); tracking applies to fixed-start deterministic
     # environments, where every reset of the same copy starts the same episode.
     gamma = float(agent.config.gamma)
-    obs, _ = probe.reset()
-    total = np.zeros(agent.n_objectives)
-    discount = 1.0
-    steps = 0
-    while steps < max_steps:
+    target = [goal]
+
+    def act(obs: Any) -> Any:
         rule = _dominant_rule(agent, obs)
         best_action, best_gap = 0, np.inf
         for a in range(agent.counts.shape[1]):
             q = agent.q_set(rule, a)
-            gap = float(np.min(np.sum((q - goal) ** 2, axis=1)))
+            gap = float(np.min(np.sum((q - target[0]) ** 2, axis=1)))
             if gap < best_gap:  # ties: the lower action
                 best_action, best_gap = a, gap
         output = np.array([best_action]) if agent.discrete else agent.action_values[best_action]
-        action = env_action(output.astype(np.float64), probe.action_space, agent.discrete)
-        obs, reward, terminated, truncated, _ = probe.step(action)
-        r = reward_vector(reward)
-        total += discount * r
-        discount *= gamma
-        steps += 1
-        if terminated or truncated:
-            break
-        if gamma > 0:
-            goal = (goal - r) / gamma
-    return total, steps
+        return env_action(output.astype(np.float64), probe.action_space, agent.discrete)
+
+    def what_is_left(obs: Any, reward: FloatArray, terminated: bool, done: bool) -> None:
+        if not done and gamma > 0:
+            target[0] = (target[0] - reward) / gamma
+
+    episode = rollout(probe, act, gamma, max_steps=max_steps, observe=what_is_left)
+    return episode.discounted, episode.steps
 
 
 def evaluate_tracking(

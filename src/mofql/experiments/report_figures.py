@@ -263,7 +263,7 @@ def figure_13(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
 
 def figure_14(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
     plt = _plt()
-    from mofql.agents.policy import rollout
+    from mofql.agents.policy import run_policy
     from mofql.envs.reach_avoid import ReachAvoidEnv
 
     fig, axes = plt.subplots(1, len(GAMMAS), figsize=(4 * len(GAMMAS), 4))
@@ -286,7 +286,7 @@ def figure_14(runs: list[RunResult], ref: np.ndarray, path: Path) -> str:
         ax.add_patch(plt.Circle(env.target, env.capture_radius, color="seagreen", alpha=0.5))
         ax.add_patch(plt.Circle(env.pit, 1.5, color="firebrick", alpha=0.5))
         for policy in agent.global_policies(angles=angles):
-            rollout(env, policy, agent.config.gamma)
+            run_policy(env, policy, agent.config.gamma)
             p = env.path
             ax.plot(p[:, 0], p[:, 1], lw=1.2, label=policy.label)
         ax.set_xlim(-1, env.field_size + 1)

@@ -24,7 +24,7 @@ from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig, default_reference
 from mofql.agents.base import env_record
-from mofql.agents.policy import rollout
+from mofql.agents.policy import run_policy
 from mofql.envs import ReachAvoidEnv
 
 RUN_FILES = ("config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json")
@@ -76,7 +76,7 @@ def policy_paths(env: gym.Env[Any, Any], agent: MOFQL) -> list[np.ndarray]:
         raise ValueError("trajectories are drawn for the reach-avoid game only")
     paths = []
     for policy in agent.global_policies():
-        rollout(probe, policy, agent.config.gamma)
+        run_policy(probe, policy, agent.config.gamma)
         paths.append(game.path)
     return paths
 
