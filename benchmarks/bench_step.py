@@ -33,7 +33,7 @@ from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
 from mofql.kernels import update
-from mofql.kernels.bundles import Draws, new_step_state
+from mofql.kernels.bundles import ALPHA, Draws, new_step_state
 from mofql.kernels.qtable import global_q_star
 from mofql.kernels.selectors import select_actions
 from mofql.kernels.step import advance
@@ -225,7 +225,7 @@ def _drive(stage, xs, rs, state, paths):
                 rule = firing.index[e]
                 action = firing.choice[e]
                 s = q.sets[rule, action]
-                step = params.alpha * firing.strength[e]
+                step = params.rates[ALPHA] * firing.strength[e]
                 c = q.counts[rule, action]
                 k, path = update.row_front_2d(s, c, rs[t], params.gamma, step, scratch.q_star,
                                               params.k_max, work, front)  # fmt: skip

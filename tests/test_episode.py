@@ -131,54 +131,42 @@ def test_wrapped_games_keep_the_python_loop_and_its_results() -> None:
 
 @njit
 def _state_rates(state: Any) -> tuple[float, float]:
-    return state.params.alpha, state.params.epsilon
+    return state.params.rates[0], state.params.rates[1]
 
 
-def _chain_run(renew: bool, kind: str = "MOFQL") -> tuple[Any, list[tuple[float, ...]]]:
+def _chain_agent(kind: str) -> Any:
     from mofql import FQL, FQLConfig, MOFQLConfig
     from toy_envs import TreasureChain
 
-    agent: Any
     if kind == "MOFQL":
         cfg = MOFQLConfig(gamma=0.9, H=3, K_max=6, epochs=200, selector="direction-greedy",
                           targets="front", pairing="matched", alpha_0=0.5, alpha_end=0.01,
                           epsilon=1.0, epsilon_end=0.05)  # fmt: skip
-        agent = MOFQL(TreasureChain(), cfg, seed=3)
-    else:
-        fql = FQLConfig(gamma=0.9, epochs=200, selector="epsilon-greedy", alpha_0=0.5,
-                        alpha_end=0.01, epsilon=1.0, epsilon_end=0.05)  # fmt: skip
-        agent = FQL(TreasureChain(), fql, weights=[0.3, 0.7], seed=3)
-    if not renew:
-        make = agent._new_episode_state
-        agent._new_episode_state = lambda out, renew=False: make(out)
-    rates: list[tuple[float, ...]] = []
-
-    def seen(a: Any, epoch: int, row: dict[str, Any]) -> None:
-        rates.append((*_state_rates(a._state), a.alpha, a.epsilon))
-
-    agent.learn(callback=seen)
-    return agent, rates
+        return MOFQL(TreasureChain(), cfg, seed=3)
+    fql = FQLConfig(gamma=0.9, epochs=200, selector="epsilon-greedy", alpha_0=0.5,
+                    alpha_end=0.01, epsilon=1.0, epsilon_end=0.05)  # fmt: skip
+    return FQL(TreasureChain(), fql, weights=[0.3, 0.7], seed=3)
 
 
 @pytest.mark.parametrize("kind", ["MOFQL", "FQL"])
-def test_a_renewed_episode_state_runs_as_a_new_one_would(kind: str) -> None:
-    # The Python loop renews the last episode's StepState with the episode's alpha and epsilon
-    # where nothing else changed, instead of making one from Python: the same run bit for bit,
-    # with the rates of each episode in its state.
-    (one, rates), (two, made_rates) = _chain_run(True, kind), _chain_run(False, kind)
-    assert rates == made_rates
+def test_the_step_state_is_made_once_and_reads_each_episodes_rates(kind: str) -> None:
+    # The compiled step reads the episode's alpha and epsilon from the agent's array: one
+    # state for the whole run, and every episode's rates (200 different pairs) are the ones
+    # the compiled step sees.
+    agent = _chain_agent(kind)
+    states: list[Any] = []
+    rates: list[tuple[float, ...]] = []
+
+    def seen(a: Any, epoch: int, row: dict[str, Any]) -> None:
+        states.append(a.step_state())
+        rates.append((*_state_rates(a.step_state()), a.alpha, a.epsilon))
+
+    agent.learn(callback=seen)
+    assert all(state is states[0] for state in states)
     assert all((alpha, eps) == (a, e) for alpha, eps, a, e in rates)
+    schedule = [(agent.config.alpha_at(k, 0), agent.config.epsilon_at(k, 0)) for k in range(200)]
+    assert [(a, e) for _, _, a, e in rates] == schedule
     assert len({r[0] for r in rates}) == 200 and len({r[1] for r in rates}) == 200
-    tables = ("q_sets", "counts", "visits") if kind == "MOFQL" else ("q",)
-    assert_same_run((one, [one.last_history]), (two, [two.last_history]), tables)
-    # A state is renewed only from the same parts: a new output array makes a new one.
-    made = one._state_made_of
-    assert made is not None
-    at = 6  # both agents' parts: config, grid, Q, firing, draws, scratch, then the output
-    assert made[at].shape == (1,)
-    one.alpha, one.epsilon = 0.25, 0.75
-    one._new_episode_state(made[at], renew=True)
-    assert one._state_made_of is made and _state_rates(one._state) == (0.25, 0.75)
-    other = np.zeros_like(made[at])
-    one._new_episode_state(other, renew=True)
-    assert one._state_made_of is not made and one._state_made_of[at] is other
+    # What the agent is told between episodes, the compiled step reads at once.
+    agent.alpha, agent.epsilon = 0.25, 0.75
+    assert _state_rates(agent.step_state()) == (0.25, 0.75)

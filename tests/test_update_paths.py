@@ -66,7 +66,7 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     q_sets = np.zeros((1, 1, max(k_max, c), 2))
     q_sets[0, 0, :c] = q
     counts = np.array([[c]], dtype=np.int64)
-    params = update_params(gamma=gamma, alpha=step, k_max=k_max)
+    params = update_params(gamma=gamma, rates=np.array([step, 0.0]), k_max=k_max)
     work = ws.new_workspace(max(k_max, c) * len(q_star))
     candidates = np.zeros((max(k_max, c) * len(q_star), 2))
     table = QTable(q_sets, counts, np.zeros((1, 1)))
@@ -77,7 +77,7 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
 def update_params(**given: object) -> MOFQLParams:
     """MOFQLParams for an update alone: what it reads is given, the rest is neutral."""
     fields: dict[str, object] = {
-        "gamma": 0.0, "tau": 0.0, "epsilon": 0.0, "alpha": 1.0, "k_max": 1,
+        "gamma": 0.0, "tau": 0.0, "rates": np.array([1.0, 0.0]), "k_max": 1,
         "use_fixed_ref": False, "fixed_ref": np.zeros(2), "angles": np.zeros(1),
         "weights": np.zeros((1, 2)), "action_values": np.zeros((1, 1)), "discrete": False,
         "visit_power": 0.0, "alpha_floor": 0.0,

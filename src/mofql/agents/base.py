@@ -24,7 +24,7 @@ from mofql.agents.environment import make_env, remake_record
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
 from mofql.fuzzy import Partition, RuleBase
-from mofql.kernels.bundles import Draws, Firing
+from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 
 MODEL_FORMAT = "mofql-model"
 UNIFORM_BUFFER = 4096
@@ -188,12 +188,40 @@ class FuzzyAgent:
             next_strength=np.zeros(rb.max_fired),
         )
         self.draws = Draws(self._uniforms, self._upos)
-        # The learning rate of the episode being trained (set by learn, read by _begin).
+        # The episode's learning and exploration rates (set by learn), read by the compiled
+        # step from this array; the controller's output, written by the step.
+        self._rates = np.zeros(2)
+        self._out = np.zeros(self.action_values.shape[1])
         self.alpha = float(config.alpha_at(0, 0))
-        self.epsilon = float(config.epsilon_at(0, 0))  # the exploration rate, likewise
+        self.epsilon = float(config.epsilon_at(0, 0))
         self.last_history = History()  # of the latest learn() call, as far as it got
-        self._state: Any = None  # the compiled step's StepState, made by _begin
-        self._state_made_of: tuple[Any, ...] | None = None  # see _new_episode_state
+        self._state: Any = None  # the compiled step's StepState: step_state()
+
+    @property
+    def alpha(self) -> float:
+        """The learning rate of the episode being trained (set by :meth:`learn`)."""
+        return float(self._rates[ALPHA])
+
+    @alpha.setter
+    def alpha(self, value: float) -> None:
+        self._rates[ALPHA] = value
+
+    @property
+    def epsilon(self) -> float:
+        """The exploration rate of the episode being trained (set by :meth:`learn`)."""
+        return float(self._rates[EPSILON])
+
+    @epsilon.setter
+    def epsilon(self, value: float) -> None:
+        self._rates[EPSILON] = value
+
+    def step_state(self) -> Any:
+        """The compiled step's :class:`~mofql.kernels.bundles.StepState`, made on first use and
+        kept: it holds the agent's own arrays (Q-values, firing, draws, rates, output), so
+        that learning changes what they hold and never the state itself."""
+        if self._state is None:
+            self._state = self._make_state()
+        return self._state
 
     def _ensure_uniforms(self) -> None:
         """Top up the uniform buffer so that one step's draws are there (kernels read it).
@@ -210,39 +238,10 @@ class FuzzyAgent:
         self._uniforms[left:] = self.rng.random(size - left)
         self._upos[0] = 0
 
-    def _new_episode_state(self, out: FloatArray, *, renew: bool = False) -> None:
-        """The episode's StepState (the step reads the epoch's alpha and epsilon from it).
-
-        With ``renew``, where everything else is what the last state was made of (the same
-        objects: :meth:`_state_parts`), that state is renewed with the new rates in compiled
-        code (:meth:`_renewed_state`), which saves typing every bundle again in the call from
-        Python (docs/performance.md, short episodes); else a new one is made.
-        """
-        self._ensure_uniforms()
-        parts = self._state_parts(out)
-        made_of = self._state_made_of
-        if (
-            renew
-            and made_of is not None
-            and all(a is b for a, b in zip(parts, made_of, strict=True))
-        ):
-            self._state = self._renewed_state()
-            return
-        self._state = self._made_state(out)
-        self._state_made_of = parts
-
     # ---- hooks of the concrete agents ---------------------------------------------------
 
-    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
-        """What the step's state is made of, besides the epoch's alpha and epsilon."""
-        raise NotImplementedError
-
-    def _made_state(self, out: FloatArray) -> Any:
-        """A new StepState at the current alpha and epsilon."""
-        raise NotImplementedError
-
-    def _renewed_state(self) -> Any:
-        """The last StepState at the current alpha and epsilon."""
+    def _make_state(self) -> Any:
+        """The compiled step's StepState over the agent's arrays (see :meth:`step_state`)."""
         raise NotImplementedError
 
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
@@ -341,7 +340,7 @@ class FuzzyAgent:
                 bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env
         n_inputs = self.rule_base.n_inputs
-        out = np.zeros(self.action_values.shape[1])
+        out = self._out
         compiled = self._compiled_episode()
         used = 0  # episodes or steps of this call's budget
         k = 0

@@ -18,7 +18,7 @@ from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
 from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
 from mofql.kernels import step as kernels
-from mofql.kernels.bundles import FQLParams, new_step_state, renewed_fql_state
+from mofql.kernels.bundles import FQLParams, new_step_state
 from mofql.kernels.selectors import FQL_SELECTOR_CODES
 from mofql.kernels.variants import StepVariants
 
@@ -96,36 +96,27 @@ class FQL(FuzzyAgent):
         return self._reward
 
     def params(self) -> FQLParams:
-        """The hyper-parameters as the compiled step takes them, at the current ``alpha``."""
+        """The hyper-parameters as the compiled step takes them (``rates`` is the agent's own
+        array of the episode's alpha and epsilon)."""
         cfg = self.config
         return FQLParams(
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
-            epsilon=float(self.epsilon),
-            alpha=float(self.alpha),
+            rates=self._rates,
             selector=FQL_SELECTOR_CODES[cfg.selector],
             action_values=self.action_values,
             discrete=bool(self.discrete),
         )
 
-    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
-        return (
-            self.config, self.rule_base.grid, self.q, self.firing, self.draws, self._probs,
-            out, self.action_values, self.discrete,
-        )  # fmt: skip
-
-    def _made_state(self, out: FloatArray) -> Any:
+    def _make_state(self) -> Any:
         return new_step_state(
             self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs,
-            out, NO_VARIANTS,
+            self._out, NO_VARIANTS,
         )  # fmt: skip
 
-    def _renewed_state(self) -> Any:
-        return renewed_fql_state(self._state, float(self.alpha), float(self.epsilon))
-
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
-        self._new_episode_state(out, renew=True)
-        kernels.fql_begin(x, self._state)
+        self._ensure_uniforms()
+        kernels.fql_begin(x, self.step_state())
 
     def _kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(kernels.fql_step)

@@ -35,7 +35,6 @@ from mofql.kernels.bundles import (
     MOFQLScratch,
     QTable,
     new_step_state,
-    renewed_step_state,
 )
 from mofql.kernels.qtable import TARGET_CODES, global_set
 from mofql.kernels.selectors import SELECTOR_CODES
@@ -148,13 +147,13 @@ class MOFQL(FuzzyAgent):
     # ---- the learning step ----------------------------------------------------------------
 
     def params(self) -> MOFQLParams:
-        """The hyper-parameters as the compiled step takes them, at the current ``alpha``."""
+        """The hyper-parameters as the compiled step takes them (``rates`` is the agent's own
+        array of the episode's alpha and epsilon)."""
         cfg = self.config
         return MOFQLParams(
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
-            epsilon=float(self.epsilon),
-            alpha=float(self.alpha),
+            rates=self._rates,
             k_max=int(cfg.K_max),
             use_fixed_ref=cfg.selection_ref is not None,
             fixed_ref=self._fixed_ref,
@@ -178,26 +177,15 @@ class MOFQL(FuzzyAgent):
             blended=TD_ERROR_CODES[self.td_error()] == ERROR_BLENDED,
         )
 
-    def _state_parts(self, out: FloatArray) -> tuple[Any, ...]:
-        return (
-            self.config, self.rule_base.grid, self.q_table, self.firing, self.draws,
-            self.scratch, out, self._variants, self._fixed_ref, self.angles, self.weights,
-            self.action_values, self.discrete,
-        )  # fmt: skip
-
-    def _made_state(self, out: FloatArray) -> Any:
+    def _make_state(self) -> Any:
         return new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
-            self.scratch, out, self._variants,
+            self.scratch, self._out, self._variants,
         )  # fmt: skip
 
-    def _renewed_state(self) -> Any:
-        return renewed_step_state(self._state, float(self.alpha), float(self.epsilon))
-
     def _begin(self, x: FloatArray, out: FloatArray) -> None:
-        # The Python loop begins an episode here; its episodes can be a few steps long.
-        self._new_episode_state(out, renew=True)
-        kernels.mofql_begin(x, self._state)
+        self._ensure_uniforms()
+        kernels.mofql_begin(x, self.step_state())
 
     def _kernels_pending(self) -> bool:
         if self._compiled_episode() is not None:
@@ -215,10 +203,11 @@ class MOFQL(FuzzyAgent):
         def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
             # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
             # its own for the loop), with the draws _begin would have.
-            self._new_episode_state(out)
+            self._ensure_uniforms()
+            state = self.step_state()
             tally = episode.new_tally(env_state, self.n_objectives, limit, self._draws_per_step, x)
             while True:
-                status, rows = episode.mofql_env_episode(spec, env_state, self._state, tally)
+                status, rows = episode.mofql_env_episode(spec, env_state, state, tally)
                 if record is not None and rows:
                     record(tally.trace[:rows])
                 if status == episode.NEEDS_DRAWS:

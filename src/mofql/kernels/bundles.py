@@ -13,8 +13,7 @@ numba compiles as structs):
 - :class:`MOFQLParams` / :class:`FQLParams`, the hyper-parameters by name (FQL's selector
   code included);
 - :class:`~mofql.kernels.variants.StepVariants`, MOFQL's variant codes, which fix what numba
-  compiles
-  (the tables that name them are :data:`mofql.kernels.selectors.SELECTOR_CODES`,
+  compiles (the tables that name them are :data:`mofql.kernels.selectors.SELECTOR_CODES`,
   :data:`mofql.kernels.qtable.TARGET_CODES`, :data:`mofql.kernels.update.PAIRING_CODES` and
   :data:`mofql.kernels.update.PRUNING_CODES`);
 - :class:`MOFQLScratch`, the buffers of one step, with the two-objective
@@ -22,7 +21,7 @@ numba compiles as structs):
 
 From Python the step is entered through one :class:`StepState` (a numba structref holding the
 bundles), because numba unboxes one structref much faster than the same arrays one by one or as
-a tuple: the call into the compiled step costs about a microsecond (docs/performance.md).
+a tuple (docs/performance.md has the figures).
 """
 
 from __future__ import annotations
@@ -36,6 +35,8 @@ from numba.experimental import structref
 from mofql.fuzzy.kernels import RuleGrid
 
 __all__ = [
+    "ALPHA",
+    "EPSILON",
     "Draws",
     "FQLParams",
     "Firing",
@@ -45,8 +46,6 @@ __all__ = [
     "RuleGrid",
     "StepState",
     "new_step_state",
-    "renewed_fql_state",
-    "renewed_step_state",
 ]
 
 
@@ -66,21 +65,27 @@ Firing = namedtuple(
 #: Uniform draws in [0, 1): the step reads ``uniforms[position[0]]`` and advances ``position``.
 Draws = namedtuple("Draws", ["uniforms", "position"])
 
+#: Where the episode's rates are in ``params.rates``: the learning rate and the exploration
+#: rate. They change at every episode (the schedules of :mod:`mofql.agents.config`), so they
+#: live in an array the agent writes, and everything else in the state stays as it was made.
+ALPHA, EPSILON = 0, 1
+
 #: MOFQL's hyper-parameters as the step uses them (its variants, which fix what is compiled,
-#: are the StepState's ``variants``). ``alpha`` is the current epoch's learning rate;
-#: ``fixed_ref`` is the selection reference point, used when ``use_fixed_ref``; ``angles`` (two
-#: objectives) or ``weights`` (more) are the H lines of (21); ``action_values`` the action set,
-#: combined by vote when ``discrete``. With ``visit_power`` p > 0 (the visit-count step size) an
-#: update of q(l, a) steps by phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
+#: are the StepState's ``variants``). ``rates`` holds the episode's learning and exploration
+#: rates (:data:`ALPHA`, :data:`EPSILON`); ``fixed_ref`` is the selection reference point,
+#: used when ``use_fixed_ref``; ``angles`` (two objectives) or ``weights`` (more) are the H
+#: lines of (21); ``action_values`` the action set, combined by vote when ``discrete``. With
+#: ``visit_power`` p > 0 (the visit-count step size) an update of q(l, a) steps by
+#: phi max(alpha_floor, alpha / max(1, n)^p), n = ``visits[l, a]``.
 MOFQLParams = namedtuple(
     "MOFQLParams",
-    ["gamma", "tau", "epsilon", "alpha", "k_max", "use_fixed_ref", "fixed_ref", "angles",
-     "weights", "action_values", "discrete", "visit_power", "alpha_floor"],
+    ["gamma", "tau", "rates", "k_max", "use_fixed_ref", "fixed_ref", "angles", "weights",
+     "action_values", "discrete", "visit_power", "alpha_floor"],
 )  # fmt: skip
 
 #: FQL's hyper-parameters: as :class:`MOFQLParams`, with the FQL selector codes.
 FQLParams = namedtuple(
-    "FQLParams", ["gamma", "tau", "epsilon", "alpha", "selector", "action_values", "discrete"]
+    "FQLParams", ["gamma", "tau", "rates", "selector", "action_values", "discrete"]
 )
 
 #: One MOFQL step's buffers: a rule's ``union`` of Q-sets and the action ``owner`` of each row,
@@ -110,8 +115,10 @@ class StepState(structref.StructRefProxy):
     MOFQL, the (rules, actions) array of q-values for FQL), ``params``, ``firing``
     (:class:`Firing`), ``draws`` (:class:`Draws`), ``scratch`` (:class:`MOFQLScratch`, or the
     probabilities buffer for FQL) and ``out``, the controller's output. The arrays are shared
-    with the agent, not copied. ``variants`` (:class:`~mofql.kernels.variants.StepVariants`) are the
-    rule codes the step is compiled for (FQL's step does not read them).
+    with the agent, not copied: an agent makes its state once and changes only what the arrays
+    hold (the rates of each episode among them). ``variants``
+    (:class:`~mofql.kernels.variants.StepVariants`) are the variant codes the step is compiled
+    for (FQL's step does not read them).
     """
 
 
@@ -125,34 +132,3 @@ structref.define_proxy(
 def new_step_state(grid, q, params, firing, draws, scratch, out, variants):
     """A :class:`StepState` of these bundles (compiled, so that making one is cached too)."""
     return StepState(grid, q, params, firing, draws, scratch, out, variants)
-
-
-@njit(cache=True, error_model="numpy")
-def renewed_step_state(state, alpha, epsilon):
-    """``state`` with MOFQL's params at another ``alpha`` and ``epsilon`` (a new StepState
-    sharing every other bundle; :func:`renewed_fql_state` for FQL's).
-
-    An episode's state differs from the one before only there; made in compiled code, it saves
-    the call from Python that types every bundle again (tens of microseconds, a large share of
-    an episode a few steps long: docs/performance.md).
-    """
-    p = state.params
-    params = MOFQLParams(
-        p.gamma, p.tau, epsilon, alpha, p.k_max, p.use_fixed_ref, p.fixed_ref, p.angles,
-        p.weights, p.action_values, p.discrete, p.visit_power, p.alpha_floor,
-    )  # fmt: skip
-    return StepState(
-        state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
-        state.variants,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
-def renewed_fql_state(state, alpha, epsilon):
-    """:func:`renewed_step_state` for FQL's params."""
-    p = state.params
-    params = FQLParams(p.gamma, p.tau, epsilon, alpha, p.selector, p.action_values, p.discrete)
-    return StepState(
-        state.grid, state.q, params, state.firing, state.draws, state.scratch, state.out,
-        state.variants,
-    )  # fmt: skip

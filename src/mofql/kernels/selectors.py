@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mofql.kernels.bundles import EPSILON
 from mofql.kernels.qtable import rule_global_set, rule_union
 from mofql.kernels.variants import by_variants
 from mofql.pareto import workspace as ws
@@ -261,7 +262,7 @@ def _softmax_choice(variants, scores, probs, n_act, params, draws):
 
 @njit(cache=True, error_model="numpy")
 def _greedy_choice(variants, scores, probs, n_act, params, draws):
-    return epsilon_greedy(scores, n_act, params.epsilon, draws)
+    return epsilon_greedy(scores, n_act, params.rates[EPSILON], draws)
 
 
 #: hypervolume_choice(variants, scores, probs, n_act, params, draws): the action chosen from the
@@ -320,7 +321,7 @@ def _select_cardinality(variants, q, firing, count, params, draws, scratch):
         if variants.selector == PARETO:
             for a in range(n_act):
                 scores[a] = 1.0 if scores[a] > 0.0 else 0.0
-        choice[e] = epsilon_greedy(scores, n_act, params.epsilon, draws)
+        choice[e] = epsilon_greedy(scores, n_act, params.rates[EPSILON], draws)
 
 
 @njit(cache=True, error_model="numpy")
@@ -330,7 +331,7 @@ def _select_direction_greedy(variants, q, firing, count, params, draws, scratch)
     choice = firing.choice
     n_act = q.counts.shape[1]
     for e in range(count):
-        if next_uniform(draws) < params.epsilon:
+        if next_uniform(draws) < params.rates[EPSILON]:
             choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
         else:
             choice[e] = direction_choice(variants, q, index[e], scratch, draws)
@@ -362,4 +363,4 @@ def fql_select(q, firing, count, params, draws, probs):
             softmax_kernel(q[rule], params.tau, probs[:n_act])
             firing.choice[e] = sample_index(probs, n_act, draws)
         else:
-            firing.choice[e] = epsilon_greedy(q[rule], n_act, params.epsilon, draws)
+            firing.choice[e] = epsilon_greedy(q[rule], n_act, params.rates[EPSILON], draws)

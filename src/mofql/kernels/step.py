@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from mofql.fuzzy.kernels import blend, fire, vote
+from mofql.kernels.bundles import ALPHA
 from mofql.kernels.qtable import TARGETS_FRONT, front_targets, global_q_star
 from mofql.kernels.selectors import draw_direction, fql_select, select_actions
 from mofql.kernels.update import update_blended, update_rule
@@ -187,7 +188,7 @@ def fql_step(x_next, reward, terminated, done, state):
             q_star += next_strength[e] * q[next_index[e]].max()
     td_error = reward + params.gamma * q_star - q_t
     for e in range(firing.count[0]):
-        q[index[e], choice[e]] += params.alpha * td_error * strength[e]
+        q[index[e], choice[e]] += params.rates[ALPHA] * td_error * strength[e]
     advance(firing, n_next)
     if not done:
         fql_select(q, firing, n_next, params, state.draws, state.scratch)

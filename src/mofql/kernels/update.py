@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mofql.kernels.bundles import ALPHA
 from mofql.kernels.variants import StepVariants, by_variants
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
@@ -473,11 +474,12 @@ def rule_step(q, rule, action, phi, params):
     """The step alpha Phi of an update of q(rule, action) with firing strength ``phi`` (with
     visit-count step sizes, alpha / n^p, n the firing strength summed over its updates, this
     one counted)."""
-    step = params.alpha * phi
+    alpha = params.rates[ALPHA]
+    step = alpha * phi
     if params.visit_power > 0.0:
         visits = q.visits[rule, action] + phi
         q.visits[rule, action] = visits
-        step = phi * max(params.alpha_floor, params.alpha / max(visits, 1.0) ** params.visit_power)
+        step = phi * max(params.alpha_floor, alpha / max(visits, 1.0) ** params.visit_power)
     return step
 
 
