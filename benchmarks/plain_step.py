@@ -130,7 +130,7 @@ class PlainMOFQL(MOFQL):
         if np.any(rb.kinds != 0):
             raise ValueError("the plain step covers triangular partitions only")
         self._centres = [rb.centres[rb.offsets[i] : rb.offsets[i + 1]] for i in range(rb.n_inputs)]
-        self._state: tuple[list[int], list[float], list[int]] = ([], [], [])
+        self._plain_state: tuple[list[int], list[float], list[int]] = ([], [], [])
 
     def _set(self, rule: int, action: int) -> np.ndarray:
         return self.q_sets[rule, action, : self.counts[rule, action]]
@@ -188,18 +188,16 @@ class PlainMOFQL(MOFQL):
     def _kernels_pending(self) -> bool:
         return False  # this step is not compiled
 
-    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+    def _begin(self, x: FloatArray) -> None:
         index, strength = plain_fire(x, self._centres)
         choice = self._select(index)
-        self._state = (index, strength, choice)
-        self._output(index, strength, choice, out)
+        self._plain_state = (index, strength, choice)
+        self._output(index, strength, choice, self._out)
 
-    def _step(
-        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
-    ) -> None:
+    def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
         cfg = self.config
         n_act = self.counts.shape[1]
-        index, strength, choice = self._state
+        index, strength, choice = self._plain_state
         next_index, next_strength = plain_fire(x, self._centres)
         q_star = np.zeros((len(self.angles), 2))
         if not terminated:
@@ -225,6 +223,6 @@ class PlainMOFQL(MOFQL):
             self.counts[rule, a] = len(kept)
             self.q_sets[rule, a, : len(kept)] = kept
         choice = self._select(next_index) if not done else []
-        self._state = (next_index, next_strength, choice)
+        self._plain_state = (next_index, next_strength, choice)
         if not done:
-            self._output(next_index, next_strength, choice, out)
+            self._output(next_index, next_strength, choice, self._out)

@@ -71,19 +71,18 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
         agent.q_sets[rule, a, : len(rows)] = rows
         agent.counts[rule, a] = len(rows)
     x0, x1 = 0.25, 0.6
-    out = np.zeros(1)
     agent.alpha = config.alpha_0
-    agent._begin(np.array([x0]), out)
+    agent._begin(np.array([x0]))
     choice = {
         int(agent.firing.index[e]): int(agent.firing.choice[e])
         for e in range(agent.firing.count[0])
     }
     # The output is (2) with the chosen actions.
     expected_u = 0.75 * [-0.1, 0.1][choice[0]] + 0.25 * [-0.1, 0.1][choice[1]]
-    assert out[0] == pytest.approx(expected_u)
+    assert agent.output[0] == pytest.approx(expected_u)
     reward = np.array([0.05, -0.02])
     expected = hand_update(agent, x0, x1, reward, choice, pairing)
-    agent._step(np.array([x1]), reward, False, False, out)
+    agent._step(np.array([x1]), reward, False, False)
     for (rule, a), q in expected.items():
         np.testing.assert_allclose(agent.q_set(rule, a), q, rtol=0, atol=1e-15)
     # Untouched sets stay as they were.
@@ -94,11 +93,10 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
 
 def test_terminal_step_bootstraps_nothing() -> None:
     agent = MOFQL(ChoiceEnv(), MOFQLConfig(alpha_0=0.5, alpha_end=0.5, H=2))
-    out = np.zeros(1)
     agent.alpha = 0.5
-    agent._begin(np.array([0.0]), out)
+    agent._begin(np.array([0.0]))
     a = int(agent.firing.choice[0])
-    agent._step(np.array([0.0]), np.array([1.0, 2.0]), True, True, out)
+    agent._step(np.array([0.0]), np.array([1.0, 2.0]), True, True)
     # From {0}: 0 + 0.5 (r + 0 - 0) for both lines, the same vector.
     np.testing.assert_array_equal(agent.q_set(0, a), [[0.5, 1.0]])
 

@@ -260,7 +260,8 @@ def test_the_step_explores_at_the_episode_rate() -> None:
     agent = MOFQL(TreasureChain(), cfg, seed=0)
     for epoch in range(5):
         agent.learn(1)
-        assert agent.params().epsilon == pytest.approx(0.8 * (1 - epoch / 4))
+        assert agent.epsilon == pytest.approx(0.8 * (1 - epoch / 4))
+        assert agent.params().rates[1] == agent.epsilon  # what the compiled step reads
 
 
 # ---- presets -----------------------------------------------------------------------------

@@ -83,15 +83,14 @@ def test_hypervolume_of_a_lifted_front_is_the_2d_one(points: np.ndarray, level: 
 def test_selection_agrees_given_a_reference_with_extent_in_the_constant_objective() -> None:
     two, three = trained_pair(selection_ref=(-1.0, -1.0, -1.0))
     xs = np.linspace(0.0, 1.0, 41)
-    out2, out3 = np.zeros(1), np.zeros(1)
     for _ in range(5):
         for x in xs:
-            two._begin(np.array([x]), out2)
-            three._begin(np.array([x]), out3)
+            two._begin(np.array([x]))
+            three._begin(np.array([x]))
             n = int(two.firing.count[0])
             assert n == int(three.firing.count[0])
             np.testing.assert_array_equal(two.firing.choice[:n], three.firing.choice[:n])
-            assert out2[0] == out3[0]
+            assert two.output[0] == three.output[0]
     # The probabilities themselves, rule by rule.
     for rule in range(two.rule_base.n_rules):
         hv2 = [pareto.hypervolume(two.q_set(rule, a), [-1.0, -1.0]) for a in range(3)]

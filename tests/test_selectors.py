@@ -44,10 +44,9 @@ def agent_with_sets(selector: str, **config: object) -> MOFQL:
 
 def choices(agent: MOFQL | FQL, n: int) -> list[int]:
     """The action the rule takes at the start of ``n`` episodes (each draws afresh)."""
-    out = np.zeros(1)
     picks = []
     for _ in range(n):
-        agent._begin(np.array([0.0]), out)
+        agent._begin(np.array([0.0]))
         picks.append(int(agent.firing.choice[0]))
     return picks
 
@@ -101,12 +100,11 @@ def test_hypervolume_softmax_draws_with_the_probabilities_of_18_and_19(tau: floa
     lows = np.r_[0.0, cdf[:-1]]
     uniforms = np.r_[lows + 1e-9, cdf - 1e-9]
     expected = np.r_[np.arange(4), np.arange(4)]
-    out = np.zeros(1)
     got = []
     for u in uniforms:
         agent._uniforms[:] = u
         agent._upos[0] = 0
-        agent._begin(np.array([0.0]), out)
+        agent._begin(np.array([0.0]))
         got.append(int(agent.firing.choice[0]))
     assert got == expected.tolist()
 
@@ -143,12 +141,11 @@ def test_fql_softmax_draws_with_the_probabilities_of_4() -> None:
     values = [0.1, 0.7, 0.3, -1.0]
     agent = fql_with_values("softmax", values, tau=3.0)
     cdf = np.cumsum(softmax(np.array(values), 3.0))
-    out = np.zeros(1)
     got = []
     for u in np.r_[0.0, cdf[:-1]] + 1e-9:
         agent._uniforms[:] = u
         agent._upos[0] = 0
-        agent._begin(np.array([0.0]), out)
+        agent._begin(np.array([0.0]))
         got.append(int(agent.firing.choice[0]))
     assert got == [0, 1, 2, 3]
 

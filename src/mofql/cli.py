@@ -17,18 +17,10 @@ import numpy as np
 from mofql import pareto, selection
 from mofql._interrupt import exit_status, interrupted_message, terminate_as_interrupt
 from mofql._version import __version__
-from mofql.agents.config import (
-    ERRORS,
-    PAIRINGS,
-    READOUTS,
-    SELECTORS,
-    STEP_SIZES,
-    TARGETS,
-    MOFQLConfig,
-)
-from mofql.agents.policy import EXTRACTIONS
+from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
 from mofql.agents.spaces import reward_dimension
+from mofql.options import MOFQL_OPTIONS, OptionError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -95,6 +87,16 @@ def _real(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
+def _option_flags(*fields: str) -> tuple[tuple[str, str, Any, str], ...]:
+    """The flags of these options of the registry (mofql.options), with their choices."""
+    rows = []
+    for field in fields:
+        option = MOFQL_OPTIONS[field]
+        if option.flag is not None:
+            rows.append((option.flag, field, str, f"{option.summary}: {', '.join(option.choices)}"))
+    return tuple(rows)
+
+
 # The flags of ``mofql train`` that set a config field: (flag, field, type, what it is).
 CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--gamma", "gamma", _real, "discount factor"),
@@ -107,15 +109,12 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--alpha-end", "alpha_end", _real, "last (or least) learning rate"),
     ("--epsilon", "epsilon", _real, "exploration rate of the epsilon selectors"),
     ("--epsilon-end", "epsilon_end", _real, "the rate epsilon falls to over the budget"),
-    ("--selector", "selector", str, "exploration: " + ", ".join(SELECTORS)),
-    ("--pairing", "pairing", str, "TD pairing: " + ", ".join(PAIRINGS)),
-    ("--td-error", "td_error", str, "what a TD target is compared with: " + ", ".join(ERRORS)),
-    ("--step-size", "step_size", str, "learning-rate schedule: " + ", ".join(STEP_SIZES)),
+    *_option_flags("selector", "pairing", "td_error", "step_size"),
     ("--visit-power", "visit_power", _real, "exponent p of the visits schedule, alpha0/n^p"),
-    ("--targets", "targets", str, "TD targets at the next state: " + ", ".join(TARGETS)),
-    ("--extraction", "extraction", str, "policy extraction: " + ", ".join(EXTRACTIONS)),
-    ("--readout", "readout", str, "how the front is read out: " + ", ".join(READOUTS)),
+    *_option_flags("targets", "extraction", "readout"),
 )
+#: The flag of each config field that has one.
+FLAG_OF = {field: flag for flag, field, _, _ in CONFIG_FLAGS}
 
 
 def _preset_values(field: str) -> str:
@@ -353,9 +352,8 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
 
 #: The library's words for what to give, and the flags that give it (in this order).
+# The arguments of the spaces' refusals, as mofql train takes them.
 _FLAG_WORDS = (
-    ("K_max", "K_max (--kmax)"),
-    ("alpha_0", "alpha_0 (--alpha0)"),
     ("(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
     ("infinite bound: give the action set explicitly",
      "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100"),
@@ -364,8 +362,20 @@ _FLAG_WORDS = (
 )  # fmt: skip
 
 
-def train_message(message: str) -> str:
-    """A library error as ``mofql train`` says it: naming the flags instead of the arguments."""
+def train_message(error: Exception | str) -> str:
+    """A library error as ``mofql train`` says it: naming the flags instead of the arguments.
+
+    A refused config value (:class:`~mofql.options.OptionError`) names its field first: the
+    field's flag follows it where it is not the field's own name (``K_max (--kmax)``)."""
+    message = str(error)
+    field = getattr(error, "field", None)
+    if isinstance(error, OptionError) and field in FLAG_OF:
+        if FLAG_OF[error.field] == "--" + error.field.replace("_", "-"):
+            return message
+        if message.startswith(error.field):
+            head, tail = error.field, message[len(error.field) :]
+            return f"{head} ({FLAG_OF[error.field]}){tail}"
+        return f"{message} ({FLAG_OF[error.field]})"
     for words, flag in _FLAG_WORDS:
         message = message.replace(words, flag)
     return message
@@ -386,7 +396,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             **run,
         )
     except ValueError as exc:
-        parser.error(train_message(str(exc)))
+        parser.error(train_message(exc))
     ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
     print(f"wrote {out} (preset {preset}, readout {summary['readout']})")
     print(

@@ -215,6 +215,14 @@ class FuzzyAgent:
     def epsilon(self, value: float) -> None:
         self._rates[EPSILON] = value
 
+    @property
+    def output(self) -> FloatArray:
+        """The controller's output at the current state, written by the learning step (the
+        action index for a Discrete action space). Read-only."""
+        view = self._out.view()
+        view.flags.writeable = False
+        return view
+
     def step_state(self) -> Any:
         """The compiled step's :class:`~mofql.kernels.bundles.StepState`, made on first use and
         kept: it holds the agent's own arrays (Q-values, firing, draws, rates, output), so
@@ -244,12 +252,13 @@ class FuzzyAgent:
         """The compiled step's StepState over the agent's arrays (see :meth:`step_state`)."""
         raise NotImplementedError
 
-    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+    def _begin(self, x: FloatArray) -> None:
+        """Begin an episode at state ``x``: the first action into :attr:`output`."""
         raise NotImplementedError
 
-    def _step(
-        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
-    ) -> None:
+    def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
+        """Learn from the transition to ``x`` and, unless ``done``, write the next action
+        into :attr:`output`."""
         raise NotImplementedError
 
     def _learning_reward(self, reward: FloatArray) -> FloatArray:
@@ -363,8 +372,8 @@ class FuzzyAgent:
                     if compiled is not None:
                         steps_run, ret, disc = compiled(x, out, limit)
                     else:
-                        self._begin(x, out)
-                        steps_run, ret, disc = self._python_episode(obs, out, limit)
+                        self._begin(x)
+                        steps_run, ret, disc = self._python_episode(obs, limit)
                     seconds = time.perf_counter() - t0
                     # An epoch is recorded whole or not at all: a signal landing here waits
                     # for the end of the block.
@@ -403,22 +412,21 @@ class FuzzyAgent:
                 bar.close()
         return history
 
-    def _python_episode(
-        self, obs: Any, out: FloatArray, limit: int
-    ) -> tuple[int, FloatArray, FloatArray]:
-        """Run the episode begun by ``_begin`` at ``obs`` (its first action in ``out``) through
+    def _python_episode(self, obs: Any, limit: int) -> tuple[int, FloatArray, FloatArray]:
+        """Run the episode begun by ``_begin`` at ``obs`` (its first action in ``output``) through
         the env's Python ``step``, learning at every step, until it ends or ``limit`` steps are
         run (-1: no limit). Returns the steps run and the undiscounted and discounted
         returns."""
         env = self.env
         n_inputs = self.rule_base.n_inputs
+        out = self._out
 
         def act(_: Any) -> Any:
             return env_action(out, env.action_space, self.discrete)
 
         def learn(obs: Any, reward: FloatArray, terminated: bool, done: bool) -> None:
             x = observation_vector(obs, n_inputs)
-            self._step(x, self._learning_reward(reward), terminated, done, out)
+            self._step(x, self._learning_reward(reward), terminated, done)
 
         episode = rollout(env, act, float(self.config.gamma), obs=obs,
                           max_steps=None if limit < 0 else limit, observe=learn)  # fmt: skip

@@ -7,59 +7,44 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from mofql.agents.policy import EXTRACTIONS
-from mofql.kernels.qtable import TARGET_CODES
-from mofql.kernels.selectors import FQL_SELECTOR_CODES, SELECTOR_CODES
-from mofql.kernels.update import ONE_PER_TARGET, PAIRING_CODES, PRUNING_CODES, TD_ERROR_CODES
+from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS, OptionError
 
-# The rule names come from the tables beside the kernels that run them.
-SELECTORS = tuple(SELECTOR_CODES)
-#: "auto" resolves per environment (:meth:`mofql.MOFQL.pairing`): matched pairing where the
-#: transitions are deterministic or there are more than two objectives, rank pairing elsewhere.
-PAIRINGS = (*PAIRING_CODES, "auto")
-#: "auto" resolves per environment (:meth:`mofql.MOFQL.td_error`): the blended error with
-#: rank pairing (two objectives, transitions not declared deterministic), the own elsewhere.
-ERRORS = (*TD_ERROR_CODES, "auto")
-PRUNINGS = tuple(PRUNING_CODES)
-TARGETS = tuple(TARGET_CODES)
-FQL_SELECTORS = tuple(FQL_SELECTOR_CODES)
-#: How :meth:`mofql.MOFQL.evaluate` reads the learned front out: "angle", one fuzzy controller
-#: per extraction direction (Section 4.5, with the config's ``extraction``); "tracking", follow
-#: every vector of the start state's G* (:mod:`mofql.agents.tracking`; fixed-start,
-#: deterministic environments); "auto", tracking where the environment allows it, else angle.
-READOUTS = ("angle", "tracking", "auto")
+# The names each option takes come from the options registry (mofql.options).
+SELECTORS = MOFQL_OPTIONS["selector"].choices
+PAIRINGS = MOFQL_OPTIONS["pairing"].choices
+ERRORS = MOFQL_OPTIONS["td_error"].choices
+PRUNINGS = MOFQL_OPTIONS["pruning"].choices
+TARGETS = MOFQL_OPTIONS["targets"].choices
+READOUTS = MOFQL_OPTIONS["readout"].choices
+FQL_SELECTORS = FQL_OPTIONS["selector"].choices
 
 
 def _check_real(name: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise OptionError(name, f"{name} must be a number, got {value!r}")
     v = float(value)
     ok = math.isfinite(v) and (v > low if open_low else v >= low) and v <= high
     if not ok:
         bracket = "(" if open_low else "["
         upper = "inf)" if high == math.inf else f"{high:g}]"
-        raise ValueError(f"{name} must lie in {bracket}{low:g}, {upper}, got {value!r}")
+        raise OptionError(name, f"{name} must lie in {bracket}{low:g}, {upper}, got {value!r}")
 
 
 def _check_int(name: str, value: Any, low: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+        raise OptionError(name, f"{name} must be an integer, got {value!r}")
     if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-
-
-def _check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+        raise OptionError(name, f"{name} must be >= {low}, got {value}")
 
 
 def _check_learning_rates(alpha_0: Any, alpha_end: Any) -> None:
     _check_real("alpha_0", alpha_0, 0.0, 1.0, open_low=True)
     _check_real("alpha_end", alpha_end, 0.0, 1.0, open_low=True)
     if alpha_end > alpha_0:
-        raise ValueError(
+        raise OptionError(
+            "alpha_end",
             f"alpha_end must be <= alpha_0 (0 < alpha_end <= alpha_0), got "
-            f"alpha_end={alpha_end}, alpha_0={alpha_0}"
+            f"alpha_end={alpha_end}, alpha_0={alpha_0}",
         )
 
 
@@ -76,9 +61,9 @@ def constant_rate(alpha_0: float, alpha_end: float, epochs: int, epoch: int) -> 
     return float(alpha_0)
 
 
-#: Step-size schedules: name (``step_size`` of the configs) -> the learning rate of an epoch,
-#: as a function of (alpha_0, alpha_end, epochs, epoch). To add one, write the function and
-#: name it here.
+#: Step-size schedules: name (``step_size`` of the configs, :data:`mofql.options.MOFQL_OPTIONS`)
+#: -> the learning rate of an epoch, as a function of (alpha_0, alpha_end, epochs, epoch). To
+#: add one, name it in the registry, write the function and name it here.
 STEP_SIZES: dict[str, Callable[[float, float, int, int], float]] = {
     "geometric": learning_rate,
     "constant": constant_rate,
@@ -86,7 +71,7 @@ STEP_SIZES: dict[str, Callable[[float, float, int, int], float]] = {
     "visits": constant_rate,
 }
 #: The schedules FQL runs (the visit-count one lives in MOFQL's update).
-FQL_STEP_SIZES = ("geometric", "constant")
+FQL_STEP_SIZES = FQL_OPTIONS["step_size"].values
 
 
 def _check_steps(steps: Any) -> None:
@@ -172,10 +157,10 @@ class MOFQLConfig(_ConfigIO):
         visit_power: the exponent p of the "visits" step size, in (0, 1] (0.5 < p <= 1 are the
             usual conditions for stochastic approximation to converge).
         pruning: how a Q-set is cut to K_max vectors, a name of
-            :data:`mofql.kernels.update.PRUNING_CODES`: "crowding" (the most crowded vector
+            :data:`mofql.options.MOFQL_OPTIONS`: "crowding" (the most crowded vector
             goes first, NSGA-II's crowding distance), the only rule so far.
         extraction: how the global policies are read out of the rules, a name of
-            :data:`mofql.agents.policy.EXTRACTIONS`: "angle" (the paper's direction choice) or
+            :data:`mofql.options.MOFQL_OPTIONS`: "angle" (the paper's direction choice) or
             "weighted-sum" (linear scalarisation of each rule's normalised G*_l).
         epochs: number of episodes, >= 1 (the budget when ``steps`` is None).
         steps: a budget of environment steps instead of episodes, >= 1, or None. When set,
@@ -211,7 +196,7 @@ class MOFQLConfig(_ConfigIO):
             of (22) (the paper's); "front" (beyond the paper), the next state's whole front
             G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.
         readout: how :meth:`mofql.MOFQL.evaluate` reads the front out, a name of
-            :data:`READOUTS`: "angle" (the paper's global policies), "tracking" (beyond the
+            :data:`mofql.options.MOFQL_OPTIONS`: "angle" (the paper's global policies), "tracking" (beyond the
             paper: follow every vector of the start state's G*; needs a fixed-start,
             deterministic environment) or "auto" (tracking where it applies, else angle).
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
@@ -262,21 +247,21 @@ class MOFQLConfig(_ConfigIO):
         _check_learning_rates(self.alpha_0, self.alpha_end)
         _check_int("epochs", self.epochs, 1)
         _check_steps(self.steps)
-        _check_choice("selector", self.selector, SELECTORS)
+        for option in MOFQL_OPTIONS.values():
+            option.check(getattr(self, option.field))
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
-        _check_choice("pairing", self.pairing, PAIRINGS)
-        _check_choice("td_error", self.td_error, ERRORS)
-        one_per_target = [n for n, code in PAIRING_CODES.items() if code in ONE_PER_TARGET]
-        one_per_target.append("auto")
+        one_per_target = ("matched", "rank", "auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
-            raise ValueError(
+            raise OptionError(
+                "td_error",
                 f"td_error 'blended' pairs each target with one vector per rule: use pairing "
-                f"{' or '.join(repr(n) for n in one_per_target)}, not {self.pairing!r}"
+                f"{' or '.join(repr(n) for n in one_per_target)}, not {self.pairing!r}",
             )
         if self.selection_ref is not None:
             if not isinstance(self.selection_ref, tuple) or not self.selection_ref:
-                raise ValueError(
-                    f"selection_ref must be a tuple of numbers, got {self.selection_ref!r}"
+                raise OptionError(
+                    "selection_ref",
+                    f"selection_ref must be a tuple of numbers, got {self.selection_ref!r}",
                 )
             for i, v in enumerate(self.selection_ref):
                 _check_real(f"selection_ref[{i}]", v, -math.inf, math.inf)
@@ -286,11 +271,6 @@ class MOFQLConfig(_ConfigIO):
         if self.policy_angle_max is not None:
             _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
         _check_int("policy_partitions", self.policy_partitions, 1)
-        _check_choice("step_size", self.step_size, tuple(STEP_SIZES))
-        _check_choice("extraction", self.extraction, tuple(EXTRACTIONS))
-        _check_choice("pruning", self.pruning, PRUNINGS)
-        _check_choice("targets", self.targets, TARGETS)
-        _check_choice("readout", self.readout, READOUTS)
         _check_real("visit_power", self.visit_power, 0.0, 1.0, open_low=True)
         _check_epsilon_end(self.epsilon_end)
 
@@ -341,10 +321,10 @@ class FQLConfig(_ConfigIO):
         _check_real("tau", self.tau, 0.0, math.inf)
         _check_learning_rates(self.alpha_0, self.alpha_end)
         _check_epsilon_end(self.epsilon_end)
-        _check_choice("step_size", self.step_size, FQL_STEP_SIZES)
+        for option in FQL_OPTIONS.values():
+            option.check(getattr(self, option.field))
         _check_int("epochs", self.epochs, 1)
         _check_steps(self.steps)
-        _check_choice("selector", self.selector, FQL_SELECTORS)
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_int("n_memberships", self.n_memberships, 1)
         _check_int("n_actions", self.n_actions, 1)

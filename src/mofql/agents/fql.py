@@ -19,8 +19,8 @@ from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
 from mofql.kernels import step as kernels
 from mofql.kernels.bundles import FQLParams, new_step_state
-from mofql.kernels.selectors import FQL_SELECTOR_CODES
 from mofql.kernels.variants import StepVariants
+from mofql.options import FQL_OPTIONS
 
 #: FQL's step reads no MOFQL variants; its StepState carries the default ones.
 NO_VARIANTS = StepVariants()
@@ -103,7 +103,7 @@ class FQL(FuzzyAgent):
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
             rates=self._rates,
-            selector=FQL_SELECTOR_CODES[cfg.selector],
+            selector=FQL_OPTIONS["selector"].code(cfg.selector),
             action_values=self.action_values,
             discrete=bool(self.discrete),
         )
@@ -114,16 +114,14 @@ class FQL(FuzzyAgent):
             self._out, NO_VARIANTS,
         )  # fmt: skip
 
-    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+    def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
         kernels.fql_begin(x, self.step_state())
 
     def _kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(kernels.fql_step)
 
-    def _step(
-        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
-    ) -> None:
+    def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
         self._ensure_uniforms()
         kernels.fql_step(x, float(reward[0]), terminated, done, self._state)
 

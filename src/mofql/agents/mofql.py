@@ -13,12 +13,7 @@ import numpy as np
 from mofql._validation import FloatArray, as_points, as_vector
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
-from mofql.agents.environment import (
-    compiled_dynamics,
-    extraction_angle_max,
-    has_fixed_start,
-    is_deterministic,
-)
+from mofql.agents.environment import compiled_dynamics, extraction_angle_max
 from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
@@ -26,6 +21,7 @@ from mofql.agents.policy import (
     evaluate_policies,
     policy_angles,
 )
+from mofql.agents.resolve import resolve
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
 from mofql.kernels import episode
@@ -36,10 +32,9 @@ from mofql.kernels.bundles import (
     QTable,
     new_step_state,
 )
-from mofql.kernels.qtable import TARGET_CODES, global_set
-from mofql.kernels.selectors import SELECTOR_CODES
-from mofql.kernels.update import ERROR_BLENDED, PAIRING_CODES, PRUNING_CODES, TD_ERROR_CODES
+from mofql.kernels.qtable import global_set
 from mofql.kernels.variants import StepVariants
+from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
 from mofql.pareto.workspace import new_workspace
 
@@ -88,11 +83,9 @@ class MOFQL(FuzzyAgent):
         if not isinstance(cfg, MOFQLConfig):
             raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
         n_obj = reward_dimension(env)
-        if cfg.pairing == "rank" and n_obj != 2:  # "auto" resolves to "matched" there
-            raise ValueError(
-                f"pairing 'rank' orders the vectors along a two-objective front; the environment "
-                f"has {n_obj} objectives: use pairing 'matched'"
-            )
+        #: The config with every "auto" option resolved for the environment (the config
+        #: itself is kept as given, and is what save() records).
+        self.resolved = resolve(cfg, env)
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
         self.n_objectives = n_obj
         rb = self.rule_base
@@ -127,7 +120,6 @@ class MOFQL(FuzzyAgent):
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )
-        self.readout()  # refuses readout "tracking" where it does not apply
         if cfg.selector == "direction-greedy":
             self._draws_per_step += n_obj  # the episode's direction, drawn at its start
         self._policies: list[FuzzyPolicy] | None = None
@@ -166,15 +158,20 @@ class MOFQL(FuzzyAgent):
         )
 
     def step_variants(self) -> StepVariants:
-        """The rule codes the compiled step runs (and is compiled for)."""
-        cfg = self.config
+        """The variant codes the compiled step runs (and is compiled for), those of the
+        :attr:`resolved` config."""
+        cfg = self.resolved
+
+        def code(field: str) -> int:
+            return MOFQL_OPTIONS[field].code(getattr(cfg, field))
+
         return StepVariants(
-            selector=SELECTOR_CODES[cfg.selector],
-            targets=TARGET_CODES[cfg.targets],
-            pairing=PAIRING_CODES[self.pairing()],
-            pruning=PRUNING_CODES[cfg.pruning],
+            selector=code("selector"),
+            targets=code("targets"),
+            pairing=code("pairing"),
+            pruning=code("pruning"),
             two_objectives=self.n_objectives == 2,
-            blended=TD_ERROR_CODES[self.td_error()] == ERROR_BLENDED,
+            blended=cfg.td_error == "blended",
         )
 
     def _make_state(self) -> Any:
@@ -183,7 +180,7 @@ class MOFQL(FuzzyAgent):
             self.scratch, self._out, self._variants,
         )  # fmt: skip
 
-    def _begin(self, x: FloatArray, out: FloatArray) -> None:
+    def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
         kernels.mofql_begin(x, self.step_state())
 
@@ -220,9 +217,7 @@ class MOFQL(FuzzyAgent):
 
         return run
 
-    def _step(
-        self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool, out: FloatArray
-    ) -> None:
+    def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
         self._ensure_uniforms()
         if reward.shape[0] != self.n_objectives:
             raise ValueError(
@@ -359,38 +354,19 @@ class MOFQL(FuzzyAgent):
         return self.global_policies(weights=w)[0]
 
     def pairing(self) -> str:
-        """The pairing the step runs: the config's, with "auto" resolved (matched pairing on
-        deterministic transitions, where the targets do not jump and the nearest vector is the
-        one that follows the same continuation, and beyond two objectives; rank pairing
-        elsewhere)."""
-        if self.config.pairing != "auto":
-            return str(self.config.pairing)
-        return "matched" if is_deterministic(self.env) or self.n_objectives != 2 else "rank"
+        """The pairing the step runs: the config's, "auto" resolved (:mod:`mofql.options`)."""
+        return self.resolved.pairing
 
     def td_error(self) -> str:
-        """The TD error the step runs: the config's, with "auto" resolved (blended where the
-        pairing is rank pairing, the noisy transitions of :meth:`pairing`; each rule's own
-        elsewhere, as the front preset was benchmarked on deterministic transitions)."""
-        if self.config.td_error != "auto":
-            return str(self.config.td_error)
-        return "blended" if self.pairing() == "rank" else "own"
-
-    @staticmethod
-    def _can_track(env: gym.Env[Any, Any]) -> bool:
-        return has_fixed_start(env) and is_deterministic(env)
+        """The TD error the step runs: the config's, "auto" resolved."""
+        return self.resolved.td_error
 
     def readout(self, env: gym.Env[Any, Any] | None = None) -> str:
         """The readout :meth:`evaluate` uses on ``env`` (default the agent's): the config's,
-        with "auto" resolved; "tracking" where it does not apply is refused."""
-        trackable = self._can_track(self.env if env is None else env)
-        if self.config.readout == "auto":
-            return "tracking" if trackable else "angle"
-        if self.config.readout == "tracking" and not trackable:
-            raise ValueError(
-                "readout 'tracking' needs an environment with a fixed start and deterministic "
-                "transitions (see mofql.envs); use readout 'angle' or 'auto'"
-            )
-        return str(self.config.readout)
+        "auto" resolved for that environment; "tracking" where it does not apply is refused."""
+        if env is None:
+            return self.resolved.readout
+        return resolve(self.config, env).readout
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""

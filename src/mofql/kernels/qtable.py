@@ -16,6 +16,7 @@ from numba import njit
 
 from mofql.kernels.update import nd_pruned, store_kept_2d
 from mofql.kernels.variants import by_variants
+from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, sorted_front_xy
@@ -133,9 +134,9 @@ global_q_star = by_variants(
 
 # The TD targets at the next state (StepVariants.targets): the H global Q-functions of (22), or
 # the whole front (docs/paper-notes.md, TD targets from the whole successor front).
-TARGETS_ANGLE = 0
-TARGETS_FRONT = 1
-TARGET_CODES = {"angle": TARGETS_ANGLE, "front": TARGETS_FRONT}
+TARGETS_ANGLE = MOFQL_OPTIONS["targets"].code("angle")
+TARGETS_FRONT = MOFQL_OPTIONS["targets"].code("front")
+TARGET_CODES = MOFQL_OPTIONS["targets"].codes
 
 
 @njit(cache=True, error_model="numpy")

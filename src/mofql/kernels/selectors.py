@@ -19,30 +19,27 @@ from numba import njit
 from mofql.kernels.bundles import EPSILON
 from mofql.kernels.qtable import rule_global_set, rule_union
 from mofql.kernels.variants import by_variants
+from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
 from mofql.pareto.front2d import choose_by_angle_xy, global_front_2d, hypervolume_sorted_2d
 from mofql.pareto.nd import hypervolume, nondominated_mask
 from mofql.selection import normalize_hypervolumes_kernel, softmax_kernel
 
-# MOFQL's selection rules (docs/paper-notes.md, The other selectors).
-HV_SOFTMAX = 0  # the hypervolume softmax (18)-(19), the paper's
-EPSILON_HV = 1  # epsilon-greedy on the hypervolume
-CARDINALITY = 2  # epsilon-greedy on how many of an action's vectors are in ND of the union
-PARETO = 3  # epsilon-greedy, greedy uniform among the actions with a vector in that ND
-DIRECTION_GREEDY = 4  # beyond the paper: greedy toward the episode's direction in G*_l
-SELECTOR_CODES = {
-    "hypervolume-softmax": HV_SOFTMAX,
-    "epsilon-greedy": EPSILON_HV,
-    "cardinality": CARDINALITY,
-    "pareto": PARETO,
-    "direction-greedy": DIRECTION_GREEDY,
-}
+# MOFQL's selectors, their codes from the options registry (docs/paper-notes.md, The other
+# selectors, says what each does).
+_SELECTOR = MOFQL_OPTIONS["selector"]
+HV_SOFTMAX = _SELECTOR.code("hypervolume-softmax")
+EPSILON_HV = _SELECTOR.code("epsilon-greedy")
+CARDINALITY = _SELECTOR.code("cardinality")
+PARETO = _SELECTOR.code("pareto")
+DIRECTION_GREEDY = _SELECTOR.code("direction-greedy")
+SELECTOR_CODES = _SELECTOR.codes
 
-# FQL's selection rules (eq. 4 and 5).
-FQL_SOFTMAX = 0
-FQL_EPSILON = 1
-FQL_SELECTOR_CODES = {"softmax": FQL_SOFTMAX, "epsilon-greedy": FQL_EPSILON}
+# FQL's selectors (eq. 4 and 5).
+FQL_SOFTMAX = FQL_OPTIONS["selector"].code("softmax")
+FQL_EPSILON = FQL_OPTIONS["selector"].code("epsilon-greedy")
+FQL_SELECTOR_CODES = FQL_OPTIONS["selector"].codes
 
 
 @njit(cache=True, error_model="numpy", inline="always")

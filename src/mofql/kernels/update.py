@@ -29,31 +29,34 @@ from numba import njit
 
 from mofql.kernels.bundles import ALPHA
 from mofql.kernels.variants import StepVariants, by_variants
+from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
 from mofql.pareto.front2d import nondominated_sorted_2d, nondominated_xy, sorted_front_xy
 from mofql.pareto.nd import nondominated_mask
 from mofql.pareto.prune2d import crowding_xy, prune_grouped_xy, prune_sorted_2d, prune_xy
 
-# Pairing rules: which Q-vector each TD error moves (docs/paper-notes.md, The TD pairing).
-PAIR_ROW = 0  # q_i + alpha Phi (y_j - q_i): each vector with its own error (the default)
-PAIR_LITERAL = 1  # q_i + alpha Phi (y_j - q_k) for every k: the literal reading of (26)
-PAIR_MATCHED = 2  # q_i(j) + alpha Phi (y_j - q_i(j)), q_i(j) the vector nearest y_j: no mixing
-PAIR_RANK = 3  # as matched, q_i(j) the vector of y_j's relative rank along the front
-PAIRING_CODES = {"row": PAIR_ROW, "literal": PAIR_LITERAL, "matched": PAIR_MATCHED,
-                 "rank": PAIR_RANK}  # fmt: skip
+# Pairings: which Q-vector each TD error moves (docs/paper-notes.md, The TD pairing); the
+# codes come from the options registry.
+_PAIRING = MOFQL_OPTIONS["pairing"]
+PAIR_ROW = _PAIRING.code("row")  # q_i + alpha Phi (y_j - q_i): each vector with its own error
+PAIR_LITERAL = _PAIRING.code("literal")  # q_i + alpha Phi (y_j - q_k) for every k, as (26)
+PAIR_MATCHED = _PAIRING.code("matched")  # q_i(j), the vector nearest y_j, moves: no mixing
+PAIR_RANK = _PAIRING.code("rank")  # as matched, q_i(j) of y_j's relative rank on the front
+PAIRING_CODES = _PAIRING.codes
 #: The pairings that pair each target with one vector of the set (the blended TD error needs
 #: one): :func:`paired_rows`.
 ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK)
 
 # TD errors: what a target is compared with.
-ERROR_OWN = 0  # the rule's own paired vector, (25): each rule learns as if it fired alone
-ERROR_BLENDED = 1  # the fired rules' paired vectors blended by firing strength, as FQL's (9)
-TD_ERROR_CODES = {"own": ERROR_OWN, "blended": ERROR_BLENDED}
+_TD_ERROR = MOFQL_OPTIONS["td_error"]
+ERROR_OWN = _TD_ERROR.code("own")  # the rule's own paired vector, (25): as if it fired alone
+ERROR_BLENDED = _TD_ERROR.code("blended")  # the fired rules' vectors blended, as FQL's (9)
+TD_ERROR_CODES = _TD_ERROR.codes
 
-# Pruning rules: how a front is cut to K_max vectors.
-PRUNE_CROWDING = 0  # remove the most crowded vector until K_max remain (docs/paper-notes.md)
-PRUNING_CODES = {"crowding": PRUNE_CROWDING}
+# Prunings: how a front is cut to K_max vectors.
+PRUNE_CROWDING = MOFQL_OPTIONS["pruning"].code("crowding")  # the most crowded goes first
+PRUNING_CODES = MOFQL_OPTIONS["pruning"].codes
 
 # The paths of the fast two-objective update (:func:`row_front_2d`).
 PATH_EDGES = 0  # the clusters' edges decide the update

@@ -1,0 +1,217 @@
+"""The options registry: every named choice of the agents, in one place.
+
+An *option* is a config field whose value is one of a few names: the selector, the TD targets,
+the pairing, the TD error, the pruning, the step size, the extraction and the readout. Each
+has one :class:`Option` here, with its values (in the order of the codes the compiled step
+branches on), a line of documentation per value, the ``mofql train`` flag that sets it, and,
+where it takes "auto", how "auto" resolves from what is known of the environment
+(:class:`EnvFacts`). Everything else reads this table: the configs validate against it, the
+command line builds its flags and help from it, the kernels take their codes from it, and
+:func:`mofql.agents.resolve.resolve` replaces every "auto" by its value for an environment.
+
+To add a value to an option: append it to the option's values here (a new code), and write
+what it does where the option is implemented (docs/extending.md). To add an option: a new
+entry, a config field of the same name, and its implementation.
+
+Validation errors of the configs are :class:`OptionError`, which carries the field, so that
+the command line can name the flag.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+__all__ = [
+    "AUTO",
+    "FQL_OPTIONS",
+    "MOFQL_OPTIONS",
+    "EnvFacts",
+    "Option",
+    "OptionError",
+]
+
+#: The value of an option that the agent resolves per environment.
+AUTO = "auto"
+
+
+class OptionError(ValueError):
+    """A config value refused, with the config ``field`` it is about."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+@dataclass(frozen=True)
+class EnvFacts:
+    """What "auto" resolves from: what is known of an environment (its declared properties,
+    :mod:`mofql.agents.environment`) and its number of objectives."""
+
+    deterministic: bool
+    fixed_start: bool
+    n_objectives: int
+
+
+@dataclass(frozen=True)
+class Option:
+    """One named choice of a config.
+
+    Attributes:
+        field: the config field.
+        flag: the ``mofql train`` flag that sets it (None: no flag).
+        summary: what the option decides, a few words (the flag's help).
+        docs: each value and what it does, in code order (a value's code is its position).
+        auto: how "auto" resolves, or None where the option takes no "auto".
+    """
+
+    field: str
+    flag: str | None
+    summary: str
+    docs: Mapping[str, str]
+    auto: Callable[[EnvFacts, Mapping[str, str]], str] | None = None
+
+    @property
+    def values(self) -> tuple[str, ...]:
+        """The values, in code order ("auto" not among them)."""
+        return tuple(self.docs)
+
+    @property
+    def choices(self) -> tuple[str, ...]:
+        """What the config field accepts: the values, and "auto" where it resolves."""
+        return (*self.values, AUTO) if self.auto is not None else self.values
+
+    @property
+    def codes(self) -> Mapping[str, int]:
+        """Value -> the code the compiled step branches on."""
+        return MappingProxyType({name: k for k, name in enumerate(self.docs)})
+
+    def code(self, value: str) -> int:
+        """The code of ``value`` (a resolved value, not "auto")."""
+        if value not in self.docs:
+            raise OptionError(self.field, f"{self.field} has no value {value!r}")
+        return self.values.index(value)
+
+    def check(self, value: object) -> None:
+        """Refuse a value the field does not accept, naming the field and the choices."""
+        if value not in self.choices:
+            raise OptionError(
+                self.field, f"{self.field} must be one of {', '.join(self.choices)}; got {value!r}"
+            )
+
+    def resolve(self, value: str, facts: EnvFacts, config: Mapping[str, str]) -> str:
+        """``value`` with "auto" resolved for an environment of these ``facts`` (``config``
+        holds the other options' values, resolved before this one where it depends on them)."""
+        if value != AUTO or self.auto is None:
+            return value
+        return self.auto(facts, config)
+
+
+def _pairing_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
+    # Matched pairing where the targets do not jump (deterministic transitions: the nearest
+    # vector follows the same continuation) and beyond two objectives (rank pairing needs a
+    # two-objective front's order); rank pairing on noisy transitions.
+    return "matched" if facts.deterministic or facts.n_objectives != 2 else "rank"
+
+
+def _td_error_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
+    # Blended where the pairing is rank pairing (the noisy transitions above); each rule's own
+    # error elsewhere, as the front preset was benchmarked on deterministic transitions.
+    return "blended" if config["pairing"] == "rank" else "own"
+
+
+def _readout_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
+    # Tracking needs every reset to start the same episode and every step to be reproducible.
+    return "tracking" if facts.fixed_start and facts.deterministic else "angle"
+
+
+_STEP_SIZES = {
+    "geometric": "the paper's decay from alpha_0 in the first epoch to alpha_end in the last",
+    "constant": "alpha_0 throughout",
+    "visits": "beyond the paper: each rule and action at its own rate, "
+    "max(alpha_end, alpha_0 / n^visit_power), n its summed firing strengths",
+}
+
+#: MOFQL's options, by config field, in the order they resolve.
+MOFQL_OPTIONS: Mapping[str, Option] = MappingProxyType(
+    {
+        "selector": Option(
+            "selector", "--selector", "exploration",
+            {
+                "hypervolume-softmax": "the softmax of the normalised hypervolumes (18)-(19)",
+                "epsilon-greedy": "epsilon-greedy on the hypervolume",
+                "cardinality": "epsilon-greedy on how many of an action's vectors are in "
+                "the rule's non-dominated union",
+                "pareto": "epsilon-greedy, greedy uniform among the actions with a vector in "
+                "that union",
+                "direction-greedy": "beyond the paper: a direction per episode, followed "
+                "greedily through each rule's G*_l",
+            },
+        ),
+        "targets": Option(
+            "targets", "--targets", "TD targets at the next state",
+            {
+                "angle": "the H global Q-functions of (22)",
+                "front": "beyond the paper: the next state's whole front, cut to K_max",
+            },
+        ),
+        "pairing": Option(
+            "pairing", "--pairing", "TD pairing",
+            {
+                "row": "each Q-vector with its own TD error",
+                "literal": "the ⊕ of (26) read literally: every vector with every row's error",
+                "matched": "beyond the paper: each target moves the vector nearest it",
+                "rank": "beyond the paper (two objectives): each target moves the vector of "
+                "its rank along the front",
+            },
+            auto=_pairing_auto,
+        ),
+        "td_error": Option(
+            "td_error", "--td-error", "what a TD target is compared with",
+            {
+                "own": "the rule's own paired vector (25)",
+                "blended": "beyond the paper: the fired rules' paired vectors blended by "
+                "firing strength",
+            },
+            auto=_td_error_auto,
+        ),
+        "pruning": Option(
+            "pruning", None, "how a Q-set is cut to K_max",
+            {"crowding": "the most crowded vector goes first (NSGA-II's crowding distance)"},
+        ),
+        "step_size": Option(
+            "step_size", "--step-size", "learning-rate schedule", _STEP_SIZES
+        ),
+        "extraction": Option(
+            "extraction", "--extraction", "policy extraction",
+            {
+                "angle": "the direction choice of (21) in each rule's G*_l",
+                "weighted-sum": "the largest weighted sum of each rule's normalised G*_l",
+            },
+        ),
+        "readout": Option(
+            "readout", "--readout", "how the front is read out",
+            {
+                "angle": "one fuzzy controller per extraction direction (Section 4.5)",
+                "tracking": "beyond the paper: follow every vector of the start state's G* "
+                "(fixed start, deterministic transitions)",
+            },
+            auto=_readout_auto,
+        ),
+    }
+)  # fmt: skip
+
+#: Single-objective FQL's options.
+FQL_OPTIONS: Mapping[str, Option] = MappingProxyType(
+    {
+        "selector": Option(
+            "selector", "--selector", "exploration",
+            {"softmax": "the softmax (4) of the rule's q-values", "epsilon-greedy": "(5)"},
+        ),
+        "step_size": Option(
+            "step_size", "--step-size", "learning-rate schedule",
+            {k: _STEP_SIZES[k] for k in ("geometric", "constant")},
+        ),
+    }
+)  # fmt: skip
