@@ -196,9 +196,10 @@ class MOFQLConfig(_ConfigIO):
             of (22) (the paper's); "front" (beyond the paper), the next state's whole front
             G* (the firing-weighted sum of the fired rules' fronts), cut to K_max.
         readout: how :meth:`mofql.MOFQL.evaluate` reads the front out, a name of
-            :data:`mofql.options.MOFQL_OPTIONS`: "angle" (the paper's global policies), "tracking" (beyond the
-            paper: follow every vector of the start state's G*; needs a fixed-start,
-            deterministic environment) or "auto" (tracking where it applies, else angle).
+            :data:`mofql.options.MOFQL_OPTIONS`: "angle" (the paper's global policies),
+            "tracking" (beyond the paper: follow every vector of the start state's G*; needs
+            a fixed-start, deterministic environment) or "auto" (tracking where it applies,
+            else angle).
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
             per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
         n_memberships: triangular membership functions per continuous input, >= 1 (used when no

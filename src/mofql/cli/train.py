@@ -1,0 +1,240 @@
+"""``mofql train``: its flags (the hyper-parameters' from the options registry), the run they
+describe, and how the library's refusals are said in flags."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from typing import Any
+
+from mofql.agents.config import MOFQLConfig
+from mofql.agents.presets import PRESETS, default_preset, preset_config
+from mofql.agents.spaces import reward_dimension
+from mofql.cli._args import positive_int, real
+from mofql.options import MOFQL_OPTIONS, OptionError
+
+
+def _option_flags(*fields: str) -> tuple[tuple[str, str, Any, str], ...]:
+    """The flags of these options of the registry (mofql.options), with their choices."""
+    rows = []
+    for field in fields:
+        option = MOFQL_OPTIONS[field]
+        if option.flag is not None:
+            rows.append((option.flag, field, str, f"{option.summary}: {', '.join(option.choices)}"))
+    return tuple(rows)
+
+
+# The flags of ``mofql train`` that set a config field: (flag, field, type, what it is).
+CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
+    ("--gamma", "gamma", real, "discount factor"),
+    ("--tau", "tau", real, "softmax inverse temperature"),
+    ("--H", "H", positive_int, "global Q-functions"),
+    ("--kmax", "K_max", positive_int, "Q-vectors kept"),
+    ("--epochs", "epochs", positive_int, "budget in episodes"),
+    ("--steps", "steps", positive_int, "budget in env steps, instead of --epochs"),
+    ("--alpha0", "alpha_0", real, "first learning rate"),
+    ("--alpha-end", "alpha_end", real, "last (or least) learning rate"),
+    ("--epsilon", "epsilon", real, "exploration rate of the epsilon selectors"),
+    ("--epsilon-end", "epsilon_end", real, "the rate epsilon falls to over the budget"),
+    *_option_flags("selector", "pairing", "td_error", "step_size"),
+    ("--visit-power", "visit_power", real, "exponent p of the visits schedule, alpha0/n^p"),
+    *_option_flags("targets", "extraction", "readout"),
+)
+#: The flag of each config field that has one.
+FLAG_OF = {field: flag for flag, field, _, _ in CONFIG_FLAGS}
+
+
+def _preset_values(field: str) -> str:
+    """A flag's value in each preset, for its help."""
+    values = []
+    for name, preset in PRESETS.items():
+        value = preset.get(field, getattr(MOFQLConfig(), field))
+        if field == "epochs" and preset.get("steps") is not None:
+            value = "by --steps"  # a step budget replaces the episode count
+        values.append(f"{name}: {'none' if value is None else value}")
+    return "; ".join(values)
+
+
+def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
+    """Add ``train`` to the subcommands; return its parser."""
+    train = sub.add_parser(
+        "train",
+        help="train MOFQL (the reach-avoid game, or any --env) and write a result folder",
+        description="Train MOFQL on the paper's reach-avoid game (the paper's "
+        "hyper-parameters) or on any Gymnasium / MO-Gymnasium environment given by --env "
+        "(the front preset), and write config, history, front, model, summary and plots.",
+    )
+    # Every hyper-parameter flag defaults to the preset's value, so each is stated once.
+    train.add_argument(
+        "--preset",
+        default=None,
+        help="hyper-parameters to start from: " + ", ".join(PRESETS)
+        + " (default: paper for the reach-avoid game, front for any other --env)",
+    )  # fmt: skip
+    for flag, field, kind, what in CONFIG_FLAGS:
+        train.add_argument(
+            flag, dest=field, type=kind, default=None, help=f"{what} ({_preset_values(field)})"
+        )
+    train.add_argument("--seed", type=positive_int, default=None, help="the run's seed (0)")
+    train.add_argument(
+        "--eval-every",
+        type=positive_int,
+        default=None,
+        help="epochs between HV measurements (50; 0: at the end only)",
+    )
+    train.add_argument(
+        "--env", default=None, help="a Gymnasium / MO-Gymnasium id (default: the reach-avoid game)"
+    )
+    train.add_argument(
+        "--partition",
+        default=None,
+        help="per observation dimension, ';'-separated: N, LOW:HIGH:N or crisp (one item: all)",
+    )
+    train.add_argument(
+        "--actions", default=None, help="K evenly spaced values, or a list V1,V2,... (Box actions)"
+    )
+    train.add_argument(
+        "--ref",
+        default=None,
+        help="hypervolume reference point, e.g. --ref=-200,-200 (default: the lowest return)",
+    )
+    train.add_argument(
+        "--from",
+        dest="from_record",
+        default=None,
+        metavar="CONFIG",
+        help="repeat the run a config.json (or its folder) records; other flags change it",
+    )
+    train.add_argument("--out", default=None, help="result folder (default runs/<date>-seed<S>)")
+    train.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    train.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    return [train]
+
+
+def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
+    """The arguments of ``train_run`` the flags give (with ``--from``: the recorded run's,
+    changed by the flags given), and the preset's name."""
+    from mofql.experiments.train import read_run_record
+
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"seed must be >= 0, got {args.seed}")
+    overrides = {field: getattr(args, field) for _, field, _, _ in CONFIG_FLAGS}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if "epochs" in overrides and "steps" in overrides:
+        raise ValueError("give --epochs or --steps, not both")
+    if "epochs" in overrides:
+        overrides["steps"] = None  # an episode budget replaces the preset's step budget
+    if args.from_record is not None:
+        for flag, value in (("--env", args.env), ("--preset", args.preset)):
+            if value is not None:
+                raise ValueError(f"--from repeats the recorded run: it takes no {flag}")
+        run = read_run_record(args.from_record)
+        run["config"] = dataclasses.replace(run["config"], **overrides)
+        preset = run.pop("preset") or "recorded"
+    else:
+        env = None
+        if args.env is not None:
+            from mofql.envs import make_env
+
+            env = make_env(args.env)
+        preset = args.preset or default_preset(env)
+        n_objectives = 2 if env is None else reward_dimension(env)
+        run = {
+            "config": preset_config(preset, n_objectives=n_objectives, **overrides),
+            "seed": 0,
+            "env": env,
+            "partitions": None,
+            "actions": None,
+            "ref": None,
+            "eval_every": 50,
+        }
+    if args.seed is not None:
+        run["seed"] = args.seed
+    if args.eval_every is not None:
+        run["eval_every"] = args.eval_every
+    if args.partition is not None or args.actions is not None:
+        from mofql.envs import ReachAvoidEnv
+        from mofql.experiments.specs import parse_actions, parse_partition
+
+        probe = run["env"] or ReachAvoidEnv()
+        if args.partition is not None:
+            run["partitions"] = parse_partition(args.partition, probe.observation_space)
+        if args.actions is not None:
+            run["actions"] = parse_actions(args.actions, probe.action_space)
+    if args.ref is not None:
+        try:
+            run["ref"] = [float(v) for v in args.ref.split(",")]
+        except ValueError:
+            raise ValueError(
+                f"--ref must be numbers separated by commas, got {args.ref!r}"
+            ) from None
+    return run, preset
+
+
+#: The library's words for what to give, and the flags that give it (in this order).
+# The arguments of the spaces' refusals, as mofql train takes them.
+_FLAG_WORDS = (
+    ("(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
+    ("infinite bound: give the action set explicitly",
+     "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100"),
+    ("give the action set explicitly (actions=...)", "give --actions"),
+    ("give partitions=...", "give --partition"),
+)  # fmt: skip
+
+
+def train_message(error: Exception | str) -> str:
+    """A library error as ``mofql train`` says it: naming the flags instead of the arguments.
+
+    A refused config value (:class:`~mofql.options.OptionError`) names its field first: the
+    field's flag follows it where it is not the field's own name (``K_max (--kmax)``)."""
+    message = str(error)
+    field = getattr(error, "field", None)
+    if isinstance(error, OptionError) and field in FLAG_OF:
+        if FLAG_OF[error.field] == "--" + error.field.replace("_", "-"):
+            return message
+        if message.startswith(error.field):
+            head, tail = error.field, message[len(error.field) :]
+            return f"{head} ({FLAG_OF[error.field]}){tail}"
+        return f"{message} ({FLAG_OF[error.field]})"
+    for words, flag in _FLAG_WORDS:
+        message = message.replace(words, flag)
+    return message
+
+
+def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from mofql.experiments.train import train_run
+
+    try:
+        run, preset = _train_arguments(args)
+        out = args.out or f"runs/{time.strftime('%Y%m%d-%H%M%S')}-seed{run['seed']}"
+        summary = train_run(
+            out,
+            progress=not args.quiet,
+            plots=not args.no_plots,
+            force=args.force,
+            preset=preset,
+            **run,
+        )
+    except ValueError as exc:
+        parser.error(train_message(exc))
+    ref_text = ", ".join(f"{v:g}" for v in summary["reference_point"])
+    print(f"wrote {out} (preset {preset}, readout {summary['readout']})")
+    print(
+        f"hypervolume {summary['hypervolume']:.6g} (reference ({ref_text})), "
+        f"{summary['policies_on_front']}/{summary['policies']} policies on the front"
+    )
+    print(
+        f"{summary['env_steps']:,} env steps in {summary['training_seconds']:.1f} s "
+        f"({summary['steps_per_second']:,.0f} steps/s; the first epoch, "
+        f"{summary['first_epoch_seconds']:.1f} s, includes loading or compiling the kernels)"
+    )
+    plots = summary.get("plots")
+    if isinstance(plots, str):
+        print(f"plots {plots}")
+    return 0
+
+
+COMMANDS = {"train": run_train}
