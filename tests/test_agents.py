@@ -262,6 +262,8 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert meta["versions"]["numpy"] == np.__version__
     loaded = MOFQL.load(tmp_path / "model")  # the env is made again from the record
     np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
+    # A run folder holding model.npz and model.json loads as its model.
+    np.testing.assert_array_equal(MOFQL.load(tmp_path).q_sets, agent.q_sets)
     for p, q in zip(agent.global_policies(), loaded.global_policies(), strict=True):
         np.testing.assert_array_equal(p.rule_actions, q.rule_actions)
     np.testing.assert_array_equal(agent.evaluate().returns, loaded.evaluate().returns)

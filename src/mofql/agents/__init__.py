@@ -1,8 +1,8 @@
 """The agents: MOFQL (Algorithm 1), single-objective FQL and its weighted-sum baseline."""
 
-from mofql.agents.base import History
 from mofql.agents.config import FQLConfig, MOFQLConfig
 from mofql.agents.fql import FQL, weighted_sum_fql
+from mofql.agents.history import History
 from mofql.agents.mofql import MOFQL
 from mofql.agents.policy import Evaluation, FuzzyPolicy, default_reference, evaluate_policies
 

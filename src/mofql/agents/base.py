@@ -2,119 +2,35 @@
 
 from __future__ import annotations
 
-import io
-import json
-import platform
 import time
-import zipfile
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import gymnasium as gym
 import numpy as np
 
 from mofql._interrupt import holding_signals
-from mofql._io import atomic_write_bytes, atomic_write_text
-from mofql._validation import FloatArray, check_format
-from mofql._version import __version__
-from mofql.agents.environment import make_env, remake_record
+from mofql._validation import FloatArray
+from mofql.agents.history import Callback, History
+from mofql.agents.persistence import (
+    MODEL_FORMAT,
+    MODEL_FORMAT_VERSION,
+    env_record,
+    read_model,
+    reading,
+    recorded_env,
+    versions,
+    write_model,
+)
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
 from mofql.fuzzy import Partition, RuleBase
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 
-MODEL_FORMAT = "mofql-model"
 UNIFORM_BUFFER = 4096
-MODEL_FORMAT_VERSION = 1
 # Shown on the progress bar when the learning step has not been compiled in this process yet.
 FIRST_USE_NOTE = "compiling the learning step: up to a few minutes on the first run after install"
-
-
-@dataclass
-class History:
-    """Per-epoch training record, one entry per episode, in order.
-
-    Attributes:
-        epoch: 0-based epoch numbers.
-        steps: environment steps of the episode.
-        returns: undiscounted return vector of the episode (the raw vector reward summed).
-        discounted_returns: its discounted return, sum_t gamma^t r_{t+1}.
-        mean_q_size: mean number of Q-vectors per rule and action at the episode's end (1.0
-            for the scalar FQL).
-        alpha: the learning rate of the epoch.
-        seconds: wall time of the episode, learning included.
-    """
-
-    epoch: list[int] = field(default_factory=list)
-    steps: list[int] = field(default_factory=list)
-    returns: list[FloatArray] = field(default_factory=list)
-    discounted_returns: list[FloatArray] = field(default_factory=list)
-    mean_q_size: list[float] = field(default_factory=list)
-    alpha: list[float] = field(default_factory=list)
-    seconds: list[float] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.epoch)
-
-    def row(self, i: int) -> dict[str, Any]:
-        """Entry ``i`` as a flat dict (return components as return_0, return_1, ...)."""
-        out: dict[str, Any] = {"epoch": self.epoch[i], "steps": self.steps[i]}
-        for k, v in enumerate(self.returns[i]):
-            out[f"return_{k}"] = float(v)
-        for k, v in enumerate(self.discounted_returns[i]):
-            out[f"discounted_return_{k}"] = float(v)
-        out["mean_q_size"] = self.mean_q_size[i]
-        out["alpha"] = self.alpha[i]
-        out["seconds"] = self.seconds[i]
-        return out
-
-    def rows(self) -> list[dict[str, Any]]:
-        return [self.row(i) for i in range(len(self))]
-
-
-Callback = Callable[[Any, int, dict[str, Any]], "bool | None"]
-
-
-_UNSET = object()
-
-
-def _same(a: Any, b: Any) -> bool:
-    if b is _UNSET:
-        return False
-    try:
-        return bool(np.array_equal(a, b)) if isinstance(a, np.ndarray) else bool(a == b)
-    except Exception:  # incomparable values are different
-        return False
-
-
-def env_record(env: gym.Env[Any, Any]) -> dict[str, Any] | None:
-    """How to make the environment again: its registered id and keyword arguments, if known."""
-    record: dict[str, Any] | None = None
-    if env.spec is not None:
-        # Keep only the arguments that differ from the registered ones: gym.make(id) supplies
-        # the rest (some registered arguments, such as maps, are not JSON).
-        try:
-            registered = dict(gym.spec(env.spec.id).kwargs)
-        except gym.error.Error:
-            registered = {}
-        record = {
-            "id": env.spec.id,
-            "kwargs": {
-                k: v for k, v in env.spec.kwargs.items() if not _same(v, registered.get(k, _UNSET))
-            },
-        }
-    else:
-        record = remake_record(env)
-    if record is None:
-        return None
-    try:
-        json.dumps(record)
-    except TypeError:
-        return None
-    return record
 
 
 class FuzzyAgent:
@@ -128,6 +44,8 @@ class FuzzyAgent:
     """
 
     kind: ClassVar[str] = ""
+    #: The config class of the agent (what :meth:`load` reads the recorded config as).
+    config_class: ClassVar[Any] = None
     config: Any
     #: Run training episodes in one compiled loop where the environment offers compiled
     #: dynamics and the agent has a loop for them (MOFQL, :mod:`mofql.kernels.episode`); the
@@ -277,7 +195,8 @@ class FuzzyAgent:
     def _arrays(self) -> dict[str, np.ndarray]:
         raise NotImplementedError
 
-    def _restore_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+    def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+        """Copy the agent's own arrays from a model's (checked against the agent's shapes)."""
         raise NotImplementedError
 
     def _extra_json(self) -> dict[str, Any]:
@@ -449,18 +368,12 @@ class FuzzyAgent:
         Returns:
             The two files written.
         """
-        stem = Path(path)
-        if stem.suffix in (".npz", ".json"):
-            stem = stem.with_suffix("")
-        npz_path, json_path = stem.with_suffix(".npz"), stem.with_suffix(".json")
         arrays = {
             "action_values": self.action_values,
             "uniforms": self._uniforms,
             "uniforms_position": self._upos,
             **self._arrays(),
         }
-        import numba
-
         meta = {
             "format": MODEL_FORMAT,
             "format_version": MODEL_FORMAT_VERSION,
@@ -474,83 +387,38 @@ class FuzzyAgent:
             "rule_base": self.rule_base.to_dict(),
             "discrete_actions": self.discrete,
             "env": env_record(self.env),
-            "versions": {
-                "mofql": __version__,
-                "numpy": np.__version__,
-                "numba": numba.__version__,
-                "gymnasium": gym.__version__,
-                # A seed gives the same run on every CPU (docs/paper-notes.md, Conventions);
-                # where two runs still differ, the interpreter and machine are the next thing
-                # to compare.
-                "python": platform.python_version(),
-                "platform": platform.platform(),
-                "machine": platform.machine(),
-            },
+            "versions": versions(),
             **self._extra_json(),
         }
-        buffer = io.BytesIO()
-        np.savez(buffer, allow_pickle=False, **arrays)
-        atomic_write_bytes(npz_path, buffer.getvalue())
-        atomic_write_text(json_path, json.dumps(meta, indent=2) + "\n")
-        return npz_path, json_path
+        return write_model(path, meta, arrays)
 
     @classmethod
-    def _read(cls, path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        stem = Path(path)
-        if stem.suffix in (".npz", ".json"):
-            stem = stem.with_suffix("")
-        npz_path, json_path = stem.with_suffix(".npz"), stem.with_suffix(".json")
-        for p in (json_path, npz_path):
-            if not p.is_file():
-                raise ValueError(f"model file {p} does not exist")
-        try:
-            meta = json.loads(json_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{json_path} is not a mofql model file (not JSON: {exc})") from None
-        check_format(meta, MODEL_FORMAT, MODEL_FORMAT_VERSION, "model file", where=str(json_path))
-        if meta.get("agent") != cls.kind:
-            raise ValueError(f"{json_path} holds a {meta.get('agent')} model, not {cls.kind}")
-        try:
-            with np.load(npz_path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
-            # (numpy's own message for a file that is not an archive advises allow_pickle=True,
-            # which is never the answer for a model file.)
-            detail = "not a .npz archive" if isinstance(exc, ValueError) else str(exc)
-            raise ValueError(
-                f"{npz_path} is truncated or not a mofql model file ({detail})"
-            ) from None
-        return meta, arrays
+    def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> Self:
+        """Load an agent written by :meth:`save`.
 
-    @staticmethod
-    @contextmanager
-    def _reading(path: str | Path) -> Iterator[None]:
-        """Turn what a damaged model.json makes loading raise (a missing entry, a value of the
-        wrong type, an environment argument the environment does not take) into one
-        ValueError that names the file."""
-        stem = Path(path)
-        if stem.suffix in (".npz", ".json"):
-            stem = stem.with_suffix("")
-        json_path = stem.with_suffix(".json")
-        try:
-            yield
-        except KeyError as exc:
-            raise ValueError(f"{json_path}: the entry {exc} is missing") from None
-        except (TypeError, ValueError, OverflowError, gym.error.Error) as exc:
-            # Gymnasium appends every argument of the failed call: the cause alone says enough.
-            message = str(exc).split(" was raised from the environment creator")[0]
-            if str(stem) in message:
-                raise
-            raise ValueError(f"{json_path}: {message}") from None
+        Args:
+            path: the stem (or either file, or a run folder holding ``model.npz`` and
+                ``model.json``).
+            env: the environment; by default made again from the recorded id and arguments.
+        """
+        meta, arrays = read_model(path, cls.kind)
+        with reading(path):
+            agent = cls(
+                recorded_env(meta, env),
+                cls.config_class.from_dict(meta["config"]),
+                seed=int(meta["seed"]),
+                partitions=RuleBase.from_dict(meta["rule_base"]),
+                actions=None if meta["discrete_actions"] else arrays["action_values"],
+                **cls._load_arguments(arrays),
+            )
+            agent._restore_arrays(arrays, path)
+            agent._restore_common(meta, arrays)
+        return agent
 
     @classmethod
-    def _env_from(cls, meta: dict[str, Any], env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:
-        if env is not None:
-            return env
-        record = meta.get("env")
-        if not record:
-            raise ValueError("the model does not record its environment: pass env=...")
-        return make_env(record["id"], **record.get("kwargs", {}))
+    def _load_arguments(cls, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+        """The constructor's arguments, besides the common ones, that a model's arrays hold."""
+        return {}
 
     def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
         self.epochs_trained = int(meta["epochs_trained"])

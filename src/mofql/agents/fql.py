@@ -41,6 +41,7 @@ class FQL(FuzzyAgent):
     """
 
     kind = "FQL"
+    config_class = FQLConfig
     config: FQLConfig
 
     def __init__(
@@ -155,24 +156,14 @@ class FQL(FuzzyAgent):
             out["weights"] = self.weights
         return out
 
+    def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+        if "q" not in arrays or arrays["q"].shape != self.q.shape:
+            raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
+        self.q[...] = arrays["q"]
+
     @classmethod
-    def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> FQL:
-        """Load an agent written by :meth:`save`."""
-        meta, arrays = cls._read(path)
-        with cls._reading(path):
-            agent = cls(
-                cls._env_from(meta, env),
-                FQLConfig.from_dict(meta["config"]),
-                seed=int(meta["seed"]),
-                weights=arrays.get("weights"),
-                partitions=RuleBase.from_dict(meta["rule_base"]),
-                actions=None if meta["discrete_actions"] else arrays["action_values"],
-            )
-            if "q" not in arrays or arrays["q"].shape != agent.q.shape:
-                raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
-            agent.q[...] = arrays["q"]
-            agent._restore_common(meta, arrays)
-        return agent
+    def _load_arguments(cls, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+        return {"weights": arrays.get("weights")}
 
 
 def weighted_sum_fql(

@@ -68,6 +68,7 @@ class MOFQL(FuzzyAgent):
     """
 
     kind = "MOFQL"
+    config_class = MOFQLConfig
     config: MOFQLConfig
 
     def __init__(
@@ -401,33 +402,14 @@ class MOFQL(FuzzyAgent):
     def _arrays(self) -> dict[str, np.ndarray]:
         return {"q_sets": self.q_sets, "counts": self.counts, "visits": self.visits}
 
-    @classmethod
-    def load(cls, path: str | Path, env: gym.Env[Any, Any] | None = None) -> MOFQL:
-        """Load an agent written by :meth:`save` (``<path>.npz`` and ``<path>.json``).
-
-        Args:
-            path: the stem (or either file).
-            env: the environment; by default made again from the recorded id and arguments.
-        """
-        meta, arrays = cls._read(path)
-        with cls._reading(path):
-            config = MOFQLConfig.from_dict(meta["config"])
-            agent = cls(
-                cls._env_from(meta, env),
-                config,
-                seed=int(meta["seed"]),
-                partitions=RuleBase.from_dict(meta["rule_base"]),
-                actions=None if meta["discrete_actions"] else arrays["action_values"],
-            )
-            for name in ("q_sets", "counts"):
-                if name not in arrays or arrays[name].shape != getattr(agent, name).shape:
-                    raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
-            agent.q_sets[...] = arrays["q_sets"]
-            agent.counts[...] = arrays["counts"]
-            visits = arrays.get("visits")  # older models have none: no visits counted
-            if visits is not None:
-                if visits.shape != agent.visits.shape:
-                    raise ValueError(f"{path}: array 'visits' has the wrong shape")
-                agent.visits[...] = visits
-            agent._restore_common(meta, arrays)
-        return agent
+    def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+        for name in ("q_sets", "counts"):
+            if name not in arrays or arrays[name].shape != getattr(self, name).shape:
+                raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
+        self.q_sets[...] = arrays["q_sets"]
+        self.counts[...] = arrays["counts"]
+        visits = arrays.get("visits")  # older models have none: no visits counted
+        if visits is not None:
+            if visits.shape != self.visits.shape:
+                raise ValueError(f"{path}: array 'visits' has the wrong shape")
+            self.visits[...] = visits

@@ -23,7 +23,7 @@ import numpy as np
 from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig, default_reference
-from mofql.agents.base import env_record
+from mofql.agents.persistence import env_record
 from mofql.agents.policy import run_policy
 from mofql.envs import ReachAvoidEnv
 
