@@ -32,7 +32,7 @@ import mofql
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
 from mofql.fuzzy import TriangularPartition
 from mofql.fuzzy.kernels import fire
-from mofql.kernels import update
+from mofql.kernels import update2d
 from mofql.kernels.bundles import ALPHA, Draws, new_step_state
 from mofql.kernels.qtable import global_q_star
 from mofql.kernels.selectors import select_actions
@@ -227,12 +227,12 @@ def _drive(stage, xs, rs, state, paths):
                 s = q.sets[rule, action]
                 step = params.rates[ALPHA] * firing.strength[e]
                 c = q.counts[rule, action]
-                k, path = update.row_front_2d(s, c, rs[t], params.gamma, step, scratch.q_star,
+                k, path = update2d.row_front_2d(s, c, rs[t], params.gamma, step, scratch.q_star,
                                               params.k_max, work, front)  # fmt: skip
                 if stage >= 4:
                     paths[path] += 1
-                    kept = update.prune_row_front_2d(k, path, params.k_max, work, front)
-                    update.store_kept_2d(s, kept, front, ws.prune_next(work))
+                    kept = update2d.prune_row_front_2d(k, path, params.k_max, work, front)
+                    update2d.store_kept_2d(s, kept, front, ws.prune_next(work))
                     q.counts[rule, action] = kept
         advance(firing, n_next)
         if stage >= 1:

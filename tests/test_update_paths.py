@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mofql import pareto
-from mofql.kernels import update
+from mofql.kernels import update, update2d
 from mofql.kernels.bundles import MOFQLParams, QTable
 from mofql.kernels.variants import StepVariants
 from mofql.pareto import workspace as ws
@@ -47,11 +47,11 @@ def edges_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     shortcut does not apply."""
     work = ws.new_workspace(len(q) * len(q_star))
     qq = np.ascontiguousarray(q)
-    m = update.cluster_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, work)
+    m = update2d.cluster_edges_xy(qq, len(q), reward, gamma, step, q_star, k_max, work)
     if m < 0:
         return None
     front = ws.front(work)
-    kept = update.prune_row_front_2d(m, update.PATH_EDGES, k_max, work, front)
+    kept = update2d.prune_row_front_2d(m, update2d.PATH_EDGES, k_max, work, front)
     rows, i = [], 0
     for _ in range(kept):
         rows.append(i)

@@ -165,7 +165,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         False,
     ),
     (
-        "kernels/update.py",
+        "kernels/update2d.py",
         "    if not widest < narrowest:\n        return -1\n    return m",
         "    return m",
         "the edge shortcut skips its check that groups are narrower than gaps",
@@ -179,7 +179,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         False,
     ),
     (
-        "kernels/update.py",
+        "kernels/update2d.py",
         "        if qx + step * (tx[order[0]] - qx) < previous:",
         "        if qx + step * (tx[order[0]] - qx) <= previous:",
         "the in-order check sends touching clusters to the merge (both exact)",

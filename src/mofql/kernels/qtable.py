@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from mofql.kernels.update import nd_pruned, store_kept_2d
+from mofql.kernels.update import nd_pruned
+from mofql.kernels.update2d import store_kept_2d
 from mofql.kernels.variants import by_variants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
