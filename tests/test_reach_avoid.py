@@ -14,7 +14,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv
-from mofql.envs.reach_avoid import arc_step, wrap, wrap_angle
+from mofql.envs.game import arc_step, wrap
+from mofql.envs.reach_avoid import wrap_angle
 
 mo_gym = pytest.importorskip("mo_gymnasium")
 

@@ -298,7 +298,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         False,
     ),
     (
-        "envs/reach_avoid.py",
+        "envs/game.py",
         "    if state[STEPS_TAKEN] >= game.max_steps:",
         "    if state[STEPS_TAKEN] > game.max_steps:",
         "the game runs one step past its time limit (its step, compiled and through Python)",
@@ -312,14 +312,14 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
         False,
     ),
     (
-        "envs/reach_avoid.py",
+        "envs/game.py",
         "    elif r <= -math.pi:",
         "    elif r < -math.pi:",
         "the compiled wrap leaves -pi at -pi instead of mapping it to pi",
         False,
     ),
     (
-        "envs/reach_avoid.py",
+        "envs/game.py",
         "    pose[1] = min(max(y, 0.0), game.field_size)",
         "    pose[1] = max(y, 0.0)",
         "the compiled game no longer clamps y to the top edge of the field",

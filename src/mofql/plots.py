@@ -236,7 +236,7 @@ def plot_policy(
     second panel draws the field: the heading the policy takes after one step from each point
     of a grid (the robot facing the target), and the policy's trajectory from the start."""
     from mofql.controllers import control_surface
-    from mofql.envs.reach_avoid import arc_step
+    from mofql.envs.game import arc_step
 
     xs, ys, z = control_surface(controller, x_input, y_input, fixed)
     game = env is not None and isinstance(getattr(env, "unwrapped", env), ReachAvoidEnv)

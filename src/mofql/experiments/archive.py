@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from mofql._io import atomic_write_bytes, atomic_write_text, read_json
-from mofql.experiments.sweep import SweepError, finished_rows, write_summary
+from mofql.experiments.executors import SweepError
+from mofql.experiments.sweep import finished_rows, write_summary
 
 MARKER = "result.json"  # written last: a run folder without it is not finished
 RUN_FILES = ("config.json", "summary.json", "front.csv")

@@ -33,12 +33,11 @@ import json
 import math
 import os
 import shutil
-import sys
 import time
 import tomllib
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager, suppress
+from collections.abc import Callable
+from contextlib import suppress
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -47,9 +46,15 @@ import numpy as np
 
 from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.agents import MOFQLConfig
+from mofql.experiments.executors import (
+    SCHEDULER_TIMEOUT,
+    check_scheduler,
+    executor,
+    stop_pool,
+)
+from mofql.experiments.executors import SweepError as SweepError
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
-SCHEDULER_TIMEOUT = 10.0  # seconds to try reaching a Dask scheduler, by default
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
 # The MOFQLConfig fields of the first plans. A field added since enters a run's digest only when
 # it differs from its default, so that a new option whose default keeps the old behaviour leaves
@@ -78,10 +83,6 @@ SUMMARY_COLUMNS = [
     "steps_per_second",
     "error",
 ]
-
-
-class SweepError(ValueError):
-    """A sweep file or folder that cannot be used, with the reason."""
 
 
 def _format_value(v: Any) -> str:
@@ -314,102 +315,6 @@ def write_summary(out: Path, plan: dict[str, Any], rows: dict[str, dict[str, Any
     return write_csv(out / "summary.csv", table, SUMMARY_COLUMNS)
 
 
-def _worker_setup() -> None:
-    """Worker initialiser. Ctrl-C at a terminal reaches every process of the group: workers
-    ignore SIGINT, and the sweep process stops them (see :func:`_stop_pool`). On Linux the
-    worker also ends when the sweep process dies (even by SIGKILL), so that no orphan keeps
-    writing into a folder a resumed sweep is redoing."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        with suppress(OSError):
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
-
-
-@contextmanager
-def _executor(
-    workers: int, scheduler: str | None, timeout: float = SCHEDULER_TIMEOUT
-) -> Iterator[cf.Executor]:
-    if scheduler is None:
-        import multiprocessing as mp
-
-        with cf.ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_setup
-        ) as ex:
-            yield ex
-        return
-    import logging
-
-    from distributed import Client
-
-    # The client logs its transient retries ("Couldn't gather ..., rescheduling") as warnings,
-    # which would break the command's one-line output: only errors are shown.
-    logging.getLogger("distributed.client").setLevel(logging.ERROR)
-    try:
-        client: Any = Client(scheduler, timeout=timeout)  # type: ignore[no-untyped-call]
-    except ValueError as exc:
-        raise SweepError(f"--scheduler {scheduler!r}: {exc}") from None
-    except OSError as exc:
-        # Unreachable: an environment fault (exit 1), said in one line.
-        raise OSError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
-    try:
-        yield client.get_executor()
-    finally:
-        client.close()
-
-
-def check_scheduler(scheduler: str) -> None:
-    """Refuse a scheduler address that cannot work (Dask missing, no port) before anything is
-    written."""
-    try:
-        from distributed.comm.addressing import parse_address, parse_host_port
-    except ModuleNotFoundError:
-        raise SweepError(
-            "--scheduler needs Dask: pip install '.[dask]' in a clone of mofql"
-        ) from None
-    try:
-        protocol, location = parse_address(scheduler)
-        if protocol in ("tcp", "tls"):
-            parse_host_port(location)
-    except ValueError as exc:
-        raise SweepError(
-            f"--scheduler {scheduler!r} is not a scheduler address like tcp://HOST:PORT ({exc})"
-        ) from None
-
-
-def _stop_pool(ex: cf.Executor, futures: dict[cf.Future[Any], Any]) -> None:
-    """Stop at once: cancel what is queued, start nothing new, end the running runs (their
-    folders are unfinished and a resumed sweep redoes them)."""
-    for fut in futures:
-        fut.cancel()
-    if isinstance(ex, cf.ProcessPoolExecutor):
-        processes = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            with suppress(Exception):
-                process.terminate()
-        for process in processes:
-            with suppress(Exception):
-                process.join(timeout=5)
-    else:
-        # Dask: cancel every task on the cluster, and let the cancellations reach the client's
-        # futures before the client closes (else its event loop logs the closed connection of a
-        # result still being fetched). A task already running on a worker cannot be stopped:
-        # it may finish, and then counts on the resume.
-        # Dask's client logs its own cancelled fetches as errors with tracebacks: they are the
-        # cancellation asked for, so its loggers are quietened first.
-        import logging
-
-        for name in ("distributed", "tornado.application"):
-            logging.getLogger(name).setLevel(logging.CRITICAL)
-        ex.shutdown(wait=False)
-        cf.wait(list(futures), timeout=5)
-
-
 def run_sweep(
     sweep_file: str | Path,
     out: str | Path,
@@ -461,7 +366,7 @@ def run_sweep(
     bar = None
     started = time.perf_counter()
     try:
-        with _executor(n_workers, scheduler, scheduler_timeout) as ex:
+        with executor(n_workers, scheduler, scheduler_timeout) as ex:
             if progress:  # once connected: a scheduler that cannot be reached shows no bar
                 from tqdm.auto import tqdm
 
@@ -484,7 +389,7 @@ def run_sweep(
                     if bar is not None:
                         bar.update(1)
             except BaseException:
-                _stop_pool(ex, futures)
+                stop_pool(ex, futures)
                 raise
     except KeyboardInterrupt as exc:
         if bar is not None:
