@@ -133,8 +133,9 @@ _STEP_SIZES = {
     "max(alpha_end, alpha_0 / n^visit_power), n its summed firing strengths",
 }
 
-#: MOFQL's options, by config field, in the order they resolve.
-MOFQL_OPTIONS: Mapping[str, Option] = MappingProxyType(
+#: MOFQL's options, by config field, in the order they resolve. A registry: Python-side kinds
+#: (a readout) may add values (:func:`mofql.agents.readouts.register`).
+MOFQL_OPTIONS: dict[str, Option] = dict(
     {
         "selector": Option(
             "selector", "--selector", "exploration",
@@ -203,7 +204,7 @@ MOFQL_OPTIONS: Mapping[str, Option] = MappingProxyType(
 )  # fmt: skip
 
 #: Single-objective FQL's options.
-FQL_OPTIONS: Mapping[str, Option] = MappingProxyType(
+FQL_OPTIONS: dict[str, Option] = dict(
     {
         "selector": Option(
             "selector", "--selector", "exploration",

@@ -26,6 +26,7 @@ from mofql.agents.persistence import (
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
 from mofql.fuzzy import Partition, RuleBase
+from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 
 UNIFORM_BUFFER = 4096
@@ -59,7 +60,7 @@ class FuzzyAgent:
         config: Any,
         *,
         seed: int = 0,
-        partitions: Sequence[Partition] | RuleBase | None = None,
+        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
         actions: Any = None,
     ) -> None:
         if not isinstance(env, gym.Env):
@@ -69,7 +70,7 @@ class FuzzyAgent:
         self.env = env
         self.config = config
         self.seed = int(seed)
-        if isinstance(partitions, RuleBase):
+        if isinstance(partitions, RuleBaseKind):
             self.rule_base = partitions
             n_obs = (
                 1
@@ -407,7 +408,7 @@ class FuzzyAgent:
                 recorded_env(meta, env),
                 cls.config_class.from_dict(meta["config"]),
                 seed=int(meta["seed"]),
-                partitions=RuleBase.from_dict(meta["rule_base"]),
+                partitions=rule_base_from_dict(meta["rule_base"]),
                 actions=None if meta["discrete_actions"] else arrays["action_values"],
                 **cls._load_arguments(arrays),
             )

@@ -18,12 +18,13 @@ from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
     FuzzyPolicy,
-    evaluate_policies,
     policy_angles,
 )
+from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolve
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
+from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import episode
 from mofql.kernels import step as kernels
 from mofql.kernels.bundles import (
@@ -77,7 +78,7 @@ class MOFQL(FuzzyAgent):
         config: MOFQLConfig | None = None,
         *,
         seed: int = 0,
-        partitions: Sequence[Partition] | RuleBase | None = None,
+        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
         actions: Any = None,
     ) -> None:
         cfg = MOFQLConfig() if config is None else config
@@ -381,21 +382,12 @@ class MOFQL(FuzzyAgent):
     ) -> Evaluation:
         """Discounted returns of the learned policies, their front and hypervolume (Section 5.1).
 
-        The policies are those of the config's ``readout``: the global policies (angle), or
-        one tracking run per vector of the start state's G* (tracking; ``episodes`` is 1, the
-        environment being deterministic).
+        The policies are those of the config's ``readout`` (:mod:`mofql.agents.readouts`):
+        the global policies (angle), or one tracking run per vector of the start state's G*
+        (tracking; ``episodes`` is 1, the environment being deterministic).
         """
-        if self.readout(env) == "tracking":
-            from mofql.agents.tracking import evaluate_tracking
-
-            return evaluate_tracking(self, env, ref=ref)
-        return evaluate_policies(
-            self.env if env is None else env,
-            self.global_policies(),
-            float(self.config.gamma),
-            ref=ref,
-            episodes=episodes,
-        )
+        readout = READOUTS[self.readout(env)]
+        return readout(self, self.env if env is None else env, ref=ref, episodes=episodes)
 
     # ---- persistence --------------------------------------------------------------------
 

@@ -16,6 +16,7 @@ from mofql.agents.environment import has_fixed_start
 from mofql.agents.rollout import Episode, rollout
 from mofql.agents.spaces import env_action, observation_vector, reward_space
 from mofql.fuzzy import RuleBase
+from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import step as kernels
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_by_weighted_sum
@@ -44,14 +45,14 @@ class FuzzyPolicy:
     space.
 
     Attributes:
-        rule_base: the rule grid.
+        rule_base: the rule base (the grid, or another kind: :mod:`mofql.fuzzy.rulebases`).
         rule_actions: one action index per rule, shape (M,).
         action_values: the action set, shape (|A|, d).
         discrete: whether actions are combined by vote (Discrete action space).
         label: a description, e.g. the extraction angle.
     """
 
-    rule_base: RuleBase
+    rule_base: RuleBase | RuleBaseKind
     rule_actions: IntArray
     action_values: FloatArray
     discrete: bool

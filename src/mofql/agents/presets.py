@@ -100,7 +100,9 @@ def objective_defaults(name: str, n_objectives: int) -> dict[str, Any]:
     """
     if isinstance(n_objectives, bool) or not isinstance(n_objectives, int) or n_objectives < 2:
         raise ValueError(f"n_objectives must be an integer >= 2, got {n_objectives!r}")
-    table = OBJECTIVE_DEFAULTS[name]
+    table = OBJECTIVE_DEFAULTS.get(name)  # a preset without a table sets nothing by n
+    if table is None:
+        return {}
     return dict(table[min(n_objectives, max(table))])
 
 

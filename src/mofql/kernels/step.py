@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mofql.fuzzy.kernels import blend, fire, vote
+from mofql.fuzzy.kernels import blend, vote
+from mofql.fuzzy.rulebases import fire_rules
 from mofql.kernels.bundles import ALPHA
 from mofql.kernels.qtable import TARGETS_FRONT, front_targets, global_q_star
 from mofql.kernels.selectors import draw_direction, fql_select, select_actions
@@ -42,7 +43,7 @@ def controller_output(strength, count, choice, action_values, discrete, out):
 @njit(cache=True, error_model="numpy")
 def policy_output(x, grid, rule_actions, action_values, discrete, index, strength, out):
     """A deterministic fuzzy policy: fire at ``x`` and apply each rule's fixed action."""
-    count = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, index, strength)
+    count = fire_rules(grid, x, index, strength)
     choice = np.empty(count, dtype=np.int64)
     for e in range(count):  # not rule_actions[index[:count]], which compiles numba's take
         choice[e] = rule_actions[index[e]]
@@ -95,8 +96,7 @@ next_targets = by_variants(
 @njit(cache=True, error_model="numpy", inline="always")
 def fire_start(grid, firing, x):
     """Fire the rules at an episode's first state ``x`` as the current ones; their count."""
-    n = fire(x, grid.centres, grid.offsets, grid.kinds, grid.strides, firing.index,
-             firing.strength)  # fmt: skip
+    n = fire_rules(grid, x, firing.index, firing.strength)
     firing.count[0] = n
     return n
 
@@ -132,8 +132,7 @@ def mofql_step(x_next, reward, terminated, done, state):
     choice = firing.choice
     candidates = scratch.candidates
     work = scratch.work
-    n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides,
-                  firing.next_index, firing.next_strength)  # fmt: skip
+    n_next = fire_rules(grid, x_next, firing.next_index, firing.next_strength)
     n_targets = next_targets(variants.for_targets, q, firing, n_next, terminated, params, scratch)
     targets = scratch.q_star[:n_targets]
     if variants.blended:
@@ -180,8 +179,7 @@ def fql_step(x_next, reward, terminated, done, state):
     q_t = 0.0
     for e in range(firing.count[0]):
         q_t += strength[e] * q[index[e], choice[e]]
-    n_next = fire(x_next, grid.centres, grid.offsets, grid.kinds, grid.strides, next_index,
-                  next_strength)  # fmt: skip
+    n_next = fire_rules(grid, x_next, next_index, next_strength)
     q_star = 0.0
     if not terminated:
         for e in range(n_next):
