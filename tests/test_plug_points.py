@@ -3,6 +3,8 @@ by its bundle's type), a readout, and a preset."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections import namedtuple
 from pathlib import Path
 from typing import Any
@@ -95,6 +97,27 @@ def test_a_new_rule_base_kind_learns_as_the_grid_of_the_same_rules(
     loaded = MOFQL.load(tmp_path / "model", env=LineEnv())
     assert isinstance(loaded.rule_base, IntervalRules) and loaded.rule_base.n_rules == 4
     np.testing.assert_array_equal(loaded.q_sets, toy.q_sets)
+
+
+def test_a_kind_from_outside_mofql_leaves_the_disk_cache_to_every_other_process(
+    tmp_path: Path,
+) -> None:
+    # numba's cache index of a function lists every signature compiled for it; a bundle class
+    # from this test module in the index of the cached step would make every process that
+    # cannot import this module fail to load the step. The toy kind runs in-memory twins.
+    toy = MOFQL(LineEnv(), MOFQLConfig(epochs=2, H=2, K_max=3), partitions=IntervalRules(0, 1, 3))
+    toy.learn()
+    toy.evaluate()
+    script = (
+        "import mofql; a = mofql.MOFQL(mofql.ReachAvoidEnv(max_steps=5), "
+        "mofql.MOFQLConfig(epochs=2, H=2, K_max=3)); a.compiled_episodes = False; a.learn(); "
+        "print(a.evaluate().returns.shape)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "(10, 2)"
 
 
 def test_an_unknown_rule_base_kind_is_refused_by_name(tmp_path: Path) -> None:

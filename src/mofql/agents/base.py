@@ -28,6 +28,7 @@ from mofql.agents.spaces import build_actions, build_rule_base, env_action, obse
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
+from mofql.kernels.entries import entries_for
 
 UNIFORM_BUFFER = 4096
 # Shown on the progress bar when the learning step has not been compiled in this process yet.
@@ -85,6 +86,8 @@ class FuzzyAgent:
             self.rule_base = build_rule_base(
                 env.observation_space, config.n_memberships, partitions
             )
+        # The compiled entry points for this rule base (cached on disk for mofql's own kinds).
+        self._entries = entries_for(self.rule_base.grid)
         self.action_values, self.discrete = build_actions(
             env.action_space, config.n_actions, actions
         )
@@ -311,9 +314,9 @@ class FuzzyAgent:
                         used += steps_run if by_steps else 1
                         if bar is not None:
                             # The last epoch's rate: the first one includes compiling. Drawn
-                            # by update() at most every tenth of a second (tqdm's mininterval):
-                            # redrawn at every epoch, the bar made runs of short episodes (Deep
-                            # Sea Treasure) up to 1.4 times slower and wrote megabytes to stderr.
+                            # by update() at most every tenth of a second (tqdm's mininterval),
+                            # not at every epoch: episodes can be one step long
+                            # (docs/performance.md, short episodes).
                             rate = f"{steps_run / max(seconds, 1e-9):,.0f}"
                             bar.set_postfix(steps=steps_run, steps_per_s=rate, refresh=False)
                             bar.update(steps_run if by_steps else 1)

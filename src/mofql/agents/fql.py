@@ -19,7 +19,7 @@ from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import step as kernels
-from mofql.kernels.bundles import FQLParams, new_step_state
+from mofql.kernels.bundles import FQLParams
 from mofql.kernels.variants import StepVariants
 from mofql.options import FQL_OPTIONS
 
@@ -111,21 +111,21 @@ class FQL(FuzzyAgent):
         )
 
     def _make_state(self) -> Any:
-        return new_step_state(
+        return self._entries.new_step_state(
             self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs,
             self._out, NO_VARIANTS,
         )  # fmt: skip
 
     def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
-        kernels.fql_begin(x, self.step_state())
+        self._entries.fql_begin(x, self.step_state())
 
     def _kernels_pending(self) -> bool:
-        return kernels.not_yet_compiled(kernels.fql_step)
+        return kernels.not_yet_compiled(self._entries.fql_step)
 
     def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
         self._ensure_uniforms()
-        kernels.fql_step(x, float(reward[0]), terminated, done, self._state)
+        self._entries.fql_step(x, float(reward[0]), terminated, done, self._state)
 
     def greedy_policy(self) -> FuzzyPolicy:
         """Each rule's action of largest q (the lowest on ties)."""

@@ -27,12 +27,8 @@ from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import episode
 from mofql.kernels import step as kernels
-from mofql.kernels.bundles import (
-    MOFQLParams,
-    MOFQLScratch,
-    QTable,
-    new_step_state,
-)
+from mofql.kernels.bundles import MOFQLParams, MOFQLScratch, QTable
+from mofql.kernels.entries import entries_for
 from mofql.kernels.qtable import global_set
 from mofql.kernels.variants import StepVariants
 from mofql.options import MOFQL_OPTIONS
@@ -177,19 +173,21 @@ class MOFQL(FuzzyAgent):
         )
 
     def _make_state(self) -> Any:
-        return new_step_state(
+        return self._entries.new_step_state(
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
             self.scratch, self._out, self._variants,
         )  # fmt: skip
 
     def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
-        kernels.mofql_begin(x, self.step_state())
+        self._entries.mofql_begin(x, self.step_state())
 
     def _kernels_pending(self) -> bool:
-        if self._compiled_episode() is not None:
-            return kernels.not_yet_compiled(episode.mofql_env_episode)
-        return kernels.not_yet_compiled(kernels.mofql_step)
+        dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
+        if dynamics is not None:
+            entries = entries_for(self.rule_base.grid, dynamics.spec)
+            return kernels.not_yet_compiled(entries.mofql_env_episode)
+        return kernels.not_yet_compiled(self._entries.mofql_step)
 
     def _compiled_episode(
         self,
@@ -198,6 +196,7 @@ class MOFQL(FuzzyAgent):
         if dynamics is None:
             return None
         spec, env_state, record = dynamics
+        run_episode = entries_for(self.rule_base.grid, spec).mofql_env_episode
 
         def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
             # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
@@ -206,7 +205,7 @@ class MOFQL(FuzzyAgent):
             state = self.step_state()
             tally = episode.new_tally(env_state, self.n_objectives, limit, self._draws_per_step, x)
             while True:
-                status, rows = episode.mofql_env_episode(spec, env_state, state, tally)
+                status, rows = run_episode(spec, env_state, state, tally)
                 if record is not None and rows:
                     record(tally.trace[:rows])
                 if status == episode.NEEDS_DRAWS:
@@ -226,11 +225,11 @@ class MOFQL(FuzzyAgent):
                 f"the environment returned a reward of {reward.shape[0]} values; its "
                 f"reward_space has {self.n_objectives}"
             )
-        kernels.mofql_step(x, reward, terminated, done, self._state)
+        self._entries.mofql_step(x, reward, terminated, done, self._state)
 
     def _mean_q_size(self) -> float:
-        # Recorded at every episode: the integer sum over the count is numpy's mean to the bit
-        # (sums of integers below 2^53 are exact in any order) in a quarter of the time.
+        # Recorded at every episode, so kept cheap: the integer sum over the count is numpy's
+        # mean to the bit (sums of integers below 2^53 are exact in any order).
         return int(self.counts.sum()) / self.counts.size
 
     def _on_learned(self) -> None:

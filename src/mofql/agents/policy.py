@@ -6,7 +6,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -17,7 +17,7 @@ from mofql.agents.rollout import Episode, rollout
 from mofql.agents.spaces import env_action, observation_vector, reward_space
 from mofql.fuzzy import RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
-from mofql.kernels import step as kernels
+from mofql.kernels.entries import entries_for
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_by_weighted_sum
 
@@ -77,7 +77,7 @@ class FuzzyPolicy:
         """The controller output for one observation, shape (d,) (the action index for votes)."""
         x = observation_vector(obs, self.rule_base.n_inputs)
         out = np.empty(self.action_values.shape[1])
-        kernels.policy_output(
+        entries_for(self.rule_base.grid).policy_output(
             x, self.rule_base.grid, self.rule_actions, self.action_values, self.discrete,
             self._index, self._strength, out,
         )  # fmt: skip
@@ -94,6 +94,26 @@ class FuzzyPolicy:
         if action_space is not None:
             return env_action(out, action_space, False)
         return out
+
+
+class TrainedAgent(Protocol):
+    """What the readouts use of a trained MOFQL agent (:class:`mofql.MOFQL`)."""
+
+    env: gym.Env[Any, Any]
+    config: Any
+    n_objectives: int
+    rule_base: Any
+    counts: IntArray
+    action_values: FloatArray
+    discrete: bool
+
+    def global_policies(self) -> list[FuzzyPolicy]: ...
+
+    def global_set(self, rule: int) -> tuple[FloatArray, Any]: ...
+
+    def q_set(self, rule: int, action: int) -> FloatArray: ...
+
+    def extraction_directions(self) -> tuple[FloatArray, FloatArray, list[str]]: ...
 
 
 @dataclass(frozen=True)

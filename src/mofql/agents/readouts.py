@@ -17,22 +17,20 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 
-from mofql.agents.policy import Evaluation, evaluate_policies
+from mofql.agents.policy import Evaluation, TrainedAgent, evaluate_policies
+from mofql.agents.tracking import evaluate_tracking
 from mofql.options import MOFQL_OPTIONS
-
-if TYPE_CHECKING:  # the agent calls this module to read itself out
-    from mofql.agents.mofql import MOFQL
 
 #: readout(agent, env, *, ref, episodes) -> Evaluation; ``env`` is never None here.
 Readout = Callable[..., Evaluation]
 
 
 def angle_readout(
-    agent: MOFQL, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
+    agent: TrainedAgent, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
 ) -> Evaluation:
     """The global policies of the config's extraction directions, evaluated by rollouts."""
     return evaluate_policies(
@@ -41,12 +39,10 @@ def angle_readout(
 
 
 def tracking_readout(
-    agent: MOFQL, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
+    agent: TrainedAgent, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
 ) -> Evaluation:
     """One tracking episode per vector of the start state's G* (``episodes`` is 1: tracking
     applies to deterministic environments with a fixed start)."""
-    from mofql.agents.tracking import evaluate_tracking
-
     return evaluate_tracking(agent, env, ref=ref)
 
 

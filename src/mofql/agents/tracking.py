@@ -11,46 +11,43 @@ rule; with fuzzy inputs the rule of largest firing strength stands for the state
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents.policy import Evaluation, scored
+from mofql.agents.policy import Evaluation, TrainedAgent, scored
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import env_action, observation_vector
 from mofql.pareto import choose_directions
-
-if TYPE_CHECKING:  # the agent calls this module to read itself out
-    from mofql.agents.mofql import MOFQL
 
 #: The longest episode a tracked policy is followed for.
 MAX_STEPS = 10_000
 
 
-def _dominant_rule(agent: MOFQL, obs: Any) -> int:
+def _dominant_rule(agent: TrainedAgent, obs: Any) -> int:
     index, strength = agent.rule_base.fire(observation_vector(obs, agent.rule_base.n_inputs))
     return int(index[int(np.argmax(strength))])
 
 
-def _copy(agent: MOFQL, env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:
+def _copy(agent: TrainedAgent, env: gym.Env[Any, Any] | None) -> gym.Env[Any, Any]:
     # Tracking runs on a copy, so that the caller's environment is left as it was.
     return copy.deepcopy(agent.env if env is None else env)
 
 
-def _start_front_in(agent: MOFQL, probe: gym.Env[Any, Any]) -> FloatArray:
+def _start_front_in(agent: TrainedAgent, probe: gym.Env[Any, Any]) -> FloatArray:
     obs, _ = probe.reset()
     front, _ = agent.global_set(_dominant_rule(agent, obs))
     return front
 
 
-def start_front(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+def start_front(agent: TrainedAgent, env: gym.Env[Any, Any] | None = None) -> FloatArray:
     """G* of the start state's rule: every trade-off the agent believes it can reach."""
     return _start_front_in(agent, _copy(agent, env))
 
 
-def default_targets(agent: MOFQL, env: gym.Env[Any, Any] | None = None) -> FloatArray:
+def default_targets(agent: TrainedAgent, env: gym.Env[Any, Any] | None = None) -> FloatArray:
     """The start state's G* vectors chosen by the extraction directions (one per direction,
     duplicates removed): the same trade-offs the angle extraction aims at."""
     front = start_front(agent, env)
@@ -65,7 +62,7 @@ def target_label(target: FloatArray) -> str:
 
 
 def track(
-    agent: MOFQL,
+    agent: TrainedAgent,
     target: Any,
     env: gym.Env[Any, Any] | None = None,
     *,
@@ -79,7 +76,7 @@ def track(
 
 
 def _track_in(
-    agent: MOFQL, goal: FloatArray, probe: gym.Env[Any, Any], max_steps: int
+    agent: TrainedAgent, goal: FloatArray, probe: gym.Env[Any, Any], max_steps: int
 ) -> tuple[FloatArray, int]:
     # One episode from probe.reset(); tracking applies to fixed-start deterministic
     # environments, where every reset of the same copy starts the same episode.
@@ -106,7 +103,11 @@ def _track_in(
 
 
 def evaluate_tracking(
-    agent: MOFQL, env: gym.Env[Any, Any] | None = None, *, targets: Any = None, ref: Any = None
+    agent: TrainedAgent,
+    env: gym.Env[Any, Any] | None = None,
+    *,
+    targets: Any = None,
+    ref: Any = None,
 ) -> Evaluation:
     """Discounted returns of tracking each target, their front and its hypervolume.
 
@@ -118,9 +119,8 @@ def evaluate_tracking(
         ref: the hypervolume reference point; default
             :func:`~mofql.agents.policy.default_reference`.
     """
-    # One copy for the whole readout (a copy per target took about a sixth of a readout of 28
-    # targets on Deep Sea Treasure): each episode begins with a reset of the fixed-start,
-    # deterministic env.
+    # One copy for the whole readout, not one per target: each episode begins with a reset of
+    # the fixed-start, deterministic env, so the copy is as good as new.
     probe = _copy(agent, env)
     if targets is None:
         goals = _start_front_in(agent, probe)

@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from mofql.envs.reach_avoid import ReachAvoidEnv
+
+class Field(Protocol):
+    """What is drawn of the game (a :class:`~mofql.envs.reach_avoid.ReachAvoidEnv`)."""
+
+    field_size: float
+    target: tuple[float, float]
+    pit: tuple[float, float]
+    capture_radius: float
+    pit_radius: float | None
+
 
 # Distinct path colours (RGB), cycled.
 PATH_COLOURS = np.array(
@@ -28,7 +36,7 @@ PIT_COLOUR = np.array([178, 34, 34], dtype=np.uint8)
 
 
 def draw_field(
-    env: ReachAvoidEnv, paths: Sequence[NDArray[np.float64]], size: int = 400
+    env: Field, paths: Sequence[NDArray[np.float64]], size: int = 400
 ) -> NDArray[np.uint8]:
     """The field with target, pit and the given paths, as an array of shape (size, size, 3).
 

@@ -1,1 +1,2 @@
-"""The experiment layer: training runs and their result folders (later: sweeps, reports)."""
+"""The experiment layer: training runs and their result folders, sweeps on a process pool or
+Dask, their archives, and the reproduction report."""

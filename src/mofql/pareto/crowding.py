@@ -276,7 +276,8 @@ def argmin_last(v, lo, hi):
     return pick_later(b0, i0, b2, i2)
 
 
-# Not inlined: inlining it at its call sites took 4 s more to compile for no measurable speed.
+# Not inlined: inlined at its call sites it costs compile time and gains no speed
+# (docs/performance.md).
 @njit(cache=True, error_model="numpy")
 def rescan_block(dist, block_d, block_i, block, m):
     lo = block * PRUNE_BLOCK
