@@ -14,7 +14,7 @@ from mofql import MOFQL, ReachAvoidEnv
 from mofql.agents.environment import compiled_dynamics
 from mofql.agents.presets import preset_config
 from mofql.envs import REACH_AVOID_ID
-from mofql.kernels import episode
+from mofql.kernels import entries, episode
 
 
 def trained(compiled: bool, env: gym.Env[Any, Any], preset: str = "paper", *,
@@ -55,14 +55,14 @@ def test_the_paper_preset_learns_the_same_in_both_loops(monkeypatch: pytest.Monk
     # 12 epochs of about 500 steps read several times the uniform buffer: the loop returns to
     # Python to top it up many times (counted below).
     statuses: list[int] = []
-    kernel = episode.mofql_env_episode
+    kernel = entries.CACHED.mofql_env_episode
 
     def counting(*args: Any) -> Any:
         status, rows = kernel(*args)
         statuses.append(status)
         return status, rows
 
-    monkeypatch.setattr(episode, "mofql_env_episode", counting)
+    monkeypatch.setattr(entries, "CACHED", entries.CACHED._replace(mofql_env_episode=counting))
     fast = trained(True, ReachAvoidEnv(), epochs=12, H=3)
     monkeypatch.undo()
     assert statuses.count(episode.NEEDS_DRAWS) >= 5
