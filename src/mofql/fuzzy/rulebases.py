@@ -24,6 +24,7 @@ from typing import Any, Protocol, runtime_checkable
 from numba import njit
 from numba.extending import overload
 
+from mofql._typed import registered, registrar
 from mofql.fuzzy import RuleBase
 from mofql.fuzzy.kernels import RuleGrid, fire
 
@@ -64,16 +65,7 @@ _FIRINGS: dict[type, Any] = {}
 def compiled_firing(bundle_class: type) -> Callable[[Any], Any]:
     """Register an ``@njit`` firing ``fire(grid, x, index, strength) -> count`` for rule bases
     whose bundle is a ``bundle_class`` (a namedtuple class). Use as a decorator above ``@njit``."""
-    if not (isinstance(bundle_class, type) and issubclass(bundle_class, tuple)):
-        raise TypeError(f"the bundle class must be a namedtuple class, got {bundle_class!r}")
-
-    def register(kernel: Any) -> Any:
-        if not hasattr(kernel, "py_func"):
-            raise TypeError("compiled_firing registers a numba @njit function")
-        _FIRINGS[bundle_class] = kernel
-        return kernel
-
-    return register
+    return registrar(_FIRINGS, bundle_class, "bundle")
 
 
 @compiled_firing(RuleGrid)
@@ -93,7 +85,7 @@ def fire_rules(grid: Any, x: Any, index: Any, strength: Any) -> int:
 # implementation's, annotations included.
 @overload(fire_rules, jit_options={"error_model": "numpy"})
 def _fire_rules(grid, x, index, strength):  # type: ignore[no-untyped-def]
-    kernel = _FIRINGS.get(getattr(grid, "instance_class", type(None)))
+    kernel = registered(_FIRINGS, grid)
     if kernel is None:
         return None
 

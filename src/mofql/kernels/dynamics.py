@@ -29,6 +29,8 @@ from typing import Any, NamedTuple
 
 from numba.extending import overload
 
+from mofql._typed import registered, registrar
+
 __all__ = [
     "RUNNING",
     "TERMINATED",
@@ -64,16 +66,7 @@ class CompiledDynamics(NamedTuple):
 def compiled_move(spec_class: type) -> Callable[[Any], Any]:
     """Register an ``@njit`` move as the dynamics of environments whose spec is a
     ``spec_class`` (a namedtuple class). Use as a decorator above ``@njit``."""
-    if not (isinstance(spec_class, type) and issubclass(spec_class, tuple)):
-        raise TypeError(f"the spec class must be a namedtuple class, got {spec_class!r}")
-
-    def register(move: Any) -> Any:
-        if not hasattr(move, "py_func"):
-            raise TypeError("compiled_move registers a numba @njit function")
-        _MOVES[spec_class] = move
-        return move
-
-    return register
+    return registrar(_MOVES, spec_class, "spec")
 
 
 def env_move(spec: Any, state: Any, action: Any, obs: Any, reward: Any) -> int:
@@ -85,7 +78,7 @@ def env_move(spec: Any, state: Any, action: Any, obs: Any, reward: Any) -> int:
 # implementation's, annotations included.
 @overload(env_move, jit_options={"error_model": "numpy"})
 def _env_move(spec, state, action, obs, reward):
-    move = _MOVES.get(getattr(spec, "instance_class", type(None)))
+    move = registered(_MOVES, spec)
     if move is None:
         return None
 
