@@ -1,9 +1,12 @@
 """Every hand-made mutant of tools/mutants.py still applies: its original text occurs exactly
-once in its file. A mutant whose text no longer matches would be reported as "not applied"
-only when someone runs the (slow) mutation tool, and the rule it guards would go unchecked."""
+once in its file (as written, or, for a one-line mutant, with whitespace ignored, so that a
+reformat does not retire it), and the mutated file still parses. A mutant whose text no longer
+matches would be reported as "not applied" only when someone runs the (slow) mutation tool, and
+the rule it guards would go unchecked."""
 
 from __future__ import annotations
 
+import ast
 import sys
 from pathlib import Path
 
@@ -18,5 +21,25 @@ import mutants  # noqa: E402
 def test_each_mutant_applies_once(k: int) -> None:
     path, original, mutated, what, _ = mutants.MUTANTS[k]
     text = (ROOT / "src" / "mofql" / path).read_text()
-    assert text.count(original) == 1, f"mutant {k} ({what}) matches {text.count(original)} times"
-    assert mutated != original
+    changed, matches = mutants.mutated_text(text, original, mutated)
+    assert changed is not None, f"mutant {k} ({what}) matches {matches} times"
+    assert changed != text
+    ast.parse(changed)  # a mutant is a wrong rule, not a syntax error
+
+
+def test_a_reflowed_line_still_takes_its_mutant() -> None:
+    # A formatter splits a long condition over lines inside its brackets: the one-line mutant
+    # still finds it, and the file it makes still parses (its indentation left alone).
+    text = (
+        "def f(a, b, c):\n"
+        "    fast = (\n        a\n        and b\n        and c\n    )\n"
+        "    return fast\n"
+    )
+    changed, matches = mutants.mutated_text(
+        text, "    fast = (a and b and c)", "    fast = (a and c)"
+    )
+    assert matches == 1 and changed is not None
+    assert "fast = (a and c)" in changed
+    ast.parse(changed)
+    # Several lines must match as written: their indentation is what they say.
+    assert mutants.mutated_text(text, "a\nand b", "a")[0] is None

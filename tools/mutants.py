@@ -426,6 +426,37 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
 ]
 
 
+def _squeezed(text: str) -> tuple[str, list[int]]:
+    """``text`` without whitespace, and the position in ``text`` of each character kept."""
+    kept = [(i, c) for i, c in enumerate(text) if not c.isspace()]
+    return "".join(c for _, c in kept), [i for i, _ in kept]
+
+
+def mutated_text(text: str, old: str, new: str) -> tuple[str | None, int]:
+    """``text`` with the mutant applied, and how many places matched (the text is None unless
+    exactly one did).
+
+    The original is looked for as written; a one-line original that is not found so is looked
+    for again with all whitespace ignored, so that a formatter that reflows a statement over
+    several lines (or joins them) does not retire the mutant; the mutated line then replaces
+    the matched span, its own indentation dropped. A mutant of several lines must match as
+    written (its indentation is its meaning).
+    """
+    count = text.count(old)
+    if count == 1:
+        return text.replace(old, new), 1
+    if count or "\n" in old.strip() or "\n" in new.strip():
+        return None, count
+    squeezed, where = _squeezed(text)
+    pattern, _ = _squeezed(old)
+    count = squeezed.count(pattern)
+    if count != 1 or not pattern:
+        return None, count
+    start = squeezed.index(pattern)
+    begin, end = where[start], where[start + len(pattern) - 1] + 1
+    return text[:begin] + new.strip() + text[end:], 1
+
+
 def run_mutant(k: int, timeout: float) -> tuple[str, float]:
     path, old, new, _, _ = MUTANTS[k]
     with tempfile.TemporaryDirectory() as tmp:
@@ -438,10 +469,10 @@ def run_mutant(k: int, timeout: float) -> tuple[str, float]:
             )
         shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
         target = copy / "src" / "mofql" / path
-        text = target.read_text()
-        if text.count(old) != 1:
-            return f"not applied ({text.count(old)} matches)", 0.0
-        target.write_text(text.replace(old, new))
+        mutated, matches = mutated_text(target.read_text(), old, new)
+        if mutated is None:
+            return f"not applied ({matches} matches)", 0.0
+        target.write_text(mutated)
         env = {
             **os.environ,
             "PYTHONPATH": str(copy / "src"),
