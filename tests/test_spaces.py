@@ -74,16 +74,16 @@ def test_mofql_train_names_the_flags_that_answer_each_refusal() -> None:
     for space, says in cases:
         with pytest.raises(ValueError) as refused:
             build_rule_base(space, 3)
-        assert says in train_message(str(refused.value))
-        assert "partitions=" not in train_message(str(refused.value))
+        assert says in train_message(refused.value)
+        assert "partitions=" not in train_message(refused.value)
     for space, says in [
         (spaces.Box(0.0, np.inf, (1,)), "give --actions as values, e.g. --actions 0,25,50,75,100"),
         (spaces.Box(0.0, 1.0, (2,)), "has 2 values: give --actions; evenly spaced"),
     ]:
         with pytest.raises(ValueError) as refused:
             build_actions(space, 5)
-        assert says in train_message(str(refused.value))
-        assert "actions=" not in train_message(str(refused.value))
+        assert says in train_message(refused.value)
+        assert "actions=" not in train_message(refused.value)
 
 
 def test_an_empty_range_needs_a_single_membership() -> None:

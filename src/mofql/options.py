@@ -27,6 +27,7 @@ __all__ = [
     "AUTO",
     "FQL_OPTIONS",
     "MOFQL_OPTIONS",
+    "ArgumentNeededError",
     "EnvFacts",
     "Option",
     "OptionError",
@@ -42,6 +43,25 @@ class OptionError(ValueError):
     def __init__(self, field: str, message: str) -> None:
         super().__init__(message)
         self.field = field
+
+
+class ArgumentNeededError(OptionError):
+    """A refusal that giving an argument answers (an observation space that needs explicit
+    partitions, an action space that needs an explicit action set).
+
+    The message says what to give through ``{arg}`` in ``template``, spelled as the Python API
+    takes it; ``need`` names what is asked for, so that another interface (the command line)
+    can say it its own way with :meth:`said_with`.
+    """
+
+    def __init__(self, field: str, need: str, template: str, python: str) -> None:
+        super().__init__(field, template.format(arg=python))
+        self.need = need
+        self.template = template
+
+    def said_with(self, arg: str) -> str:
+        """The message with the argument spelled ``arg``."""
+        return self.template.format(arg=arg)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,11 @@ from gymnasium import spaces
 
 from mofql._validation import FloatArray
 from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
+from mofql.options import ArgumentNeededError
+
+# How the Python API takes what a refusal asks for (the command line says it its own way).
+PARTITIONS = "partitions=..."
+ACTIONS = "the action set explicitly (actions=...)"
 
 #: The most states an integer observation space may have to get crisp partitions by default.
 CRISP_MAX_RULES = 100_000
@@ -62,15 +67,17 @@ def build_rule_base(
         if partitions is not None:
             return RuleBase(_checked(partitions, len(observation_space.nvec)))
         if sizes is None:
-            raise ValueError(
+            raise ArgumentNeededError(
+                "partitions", "partitions",
                 "the MultiDiscrete observation space is not one row of dimensions counting from "
                 f"0 (nvec {observation_space.nvec.tolist()}, start "
-                f"{observation_space.start.tolist()}): give partitions=..."
-            )
-        raise ValueError(
+                f"{observation_space.start.tolist()}): give {{arg}}", PARTITIONS,
+            )  # fmt: skip
+        raise ArgumentNeededError(
+            "partitions", "partitions",
             f"the MultiDiscrete observation space has {math.prod(sizes):,} states, more "
-            f"than the {CRISP_MAX_RULES:,} crisp rules made by default: give partitions=..."
-        )
+            f"than the {CRISP_MAX_RULES:,} crisp rules made by default: give {{arg}}", PARTITIONS,
+        )  # fmt: skip
     if not isinstance(observation_space, spaces.Box):
         kind = type(observation_space).__name__
         raise ValueError(
@@ -88,10 +95,11 @@ def build_rule_base(
         low = float(observation_space.low[i])
         high = float(observation_space.high[i])
         if not (math.isfinite(low) and math.isfinite(high)):
-            raise ValueError(
+            raise ArgumentNeededError(
+                "partitions", "range",
                 f"observation dimension {i} has an infinite bound ({low}, {high}): give its "
-                "membership centres explicitly (partitions=...)"
-            )
+                "membership centres explicitly ({arg})", PARTITIONS,
+            )  # fmt: skip
         if n_memberships >= 2 and not high > low:
             raise ValueError(f"observation dimension {i} has an empty range [{low}, {high}]")
         built.append(TriangularPartition.from_range(low, high, n_memberships))
@@ -141,12 +149,15 @@ def build_actions(
             raise ValueError(f"actions must lie within the action space bounds [{low}, {high}]")
         return np.ascontiguousarray(values), False
     if d != 1:
-        raise ValueError(
-            f"the action Box has {d} values: give the action set explicitly (actions=...); "
-            "evenly spaced values are made only for one-value actions"
-        )
+        raise ArgumentNeededError(
+            "actions", "set",
+            f"the action Box has {d} values: give {{arg}}; evenly spaced values are made only "
+            "for one-value actions", ACTIONS,
+        )  # fmt: skip
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
-        raise ValueError("the action Box has an infinite bound: give the action set explicitly")
+        raise ArgumentNeededError(
+            "actions", "values", "the action Box has an infinite bound: give {arg}", ACTIONS
+        )
     return np.linspace(low[0], high[0], n_actions).reshape(-1, 1), False
 
 

@@ -12,7 +12,7 @@ from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
 from mofql.agents.spaces import reward_dimension
 from mofql.cli._args import positive_int, real
-from mofql.options import MOFQL_OPTIONS, OptionError
+from mofql.options import MOFQL_OPTIONS, ArgumentNeededError, OptionError
 
 
 def _option_flags(*fields: str) -> tuple[tuple[str, str, Any, str], ...]:
@@ -174,23 +174,25 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     return run, preset
 
 
-#: The library's words for what to give, and the flags that give it (in this order).
-# The arguments of the spaces' refusals, as mofql train takes them.
-_FLAG_WORDS = (
-    ("(partitions=...)", "(--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
-    ("infinite bound: give the action set explicitly",
-     "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100"),
-    ("give the action set explicitly (actions=...)", "give --actions"),
-    ("give partitions=...", "give --partition"),
-)  # fmt: skip
+#: What the spaces' refusals ask for, by (field, need), as mofql train takes it.
+_GIVE = {
+    ("partitions", "partitions"): "--partition",
+    ("partitions", "range"): "--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200]",
+    ("actions", "set"): "--actions",
+    ("actions", "values"): "--actions as values, e.g. --actions 0,25,50,75,100",
+}
 
 
-def train_message(error: Exception | str) -> str:
+def train_message(error: Exception) -> str:
     """A library error as ``mofql train`` says it: naming the flags instead of the arguments.
 
-    A refused config value (:class:`~mofql.options.OptionError`) names its field first: the
-    field's flag follows it where it is not the field's own name (``K_max (--kmax)``)."""
+    A refusal that an argument answers (:class:`~mofql.options.ArgumentNeededError`) is said with
+    the flag that gives it (:data:`_GIVE`); a refused config value
+    (:class:`~mofql.options.OptionError`) names its field first, and the field's flag follows
+    it where it is not the field's own name (``K_max (--kmax)``)."""
     message = str(error)
+    if isinstance(error, ArgumentNeededError) and (error.field, error.need) in _GIVE:
+        return error.said_with(_GIVE[error.field, error.need])
     field = getattr(error, "field", None)
     if isinstance(error, OptionError) and field in FLAG_OF:
         if FLAG_OF[error.field] == "--" + error.field.replace("_", "-"):
@@ -199,8 +201,6 @@ def train_message(error: Exception | str) -> str:
             head, tail = error.field, message[len(error.field) :]
             return f"{head} ({FLAG_OF[error.field]}){tail}"
         return f"{message} ({FLAG_OF[error.field]})"
-    for words, flag in _FLAG_WORDS:
-        message = message.replace(words, flag)
     return message
 
 
