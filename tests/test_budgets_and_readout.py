@@ -13,7 +13,7 @@ from mofql.agents.config import FQLConfig
 from mofql.agents.spaces import build_rule_base
 from mofql.experiments.train import train_run
 from mofql.fuzzy import CrispPartition, TriangularPartition
-from toy_envs import ChoiceEnv, FixedPoint, RewardSequence, TreasureChain
+from toy_envs import ChoiceEnv, FixedPoint, LineEnv, RewardSequence, TreasureChain
 
 # ---- a budget of env steps ---------------------------------------------------------------
 
@@ -162,8 +162,8 @@ def test_auto_readout_tracks_every_start_vector_where_the_env_allows() -> None:
 
 def test_tracking_is_refused_where_it_does_not_apply() -> None:
     with pytest.raises(ValueError, match="readout 'tracking' needs an environment with a fixed"):
-        MOFQL(ChoiceEnv(), MOFQLConfig(H=2, readout="tracking"))
-    assert MOFQL(ChoiceEnv(), MOFQLConfig(H=2, readout="auto")).readout() == "angle"
+        MOFQL(LineEnv(), MOFQLConfig(H=2, readout="tracking"))
+    assert MOFQL(LineEnv(), MOFQLConfig(H=2, readout="auto")).readout() == "angle"
     with pytest.raises(ValueError, match="readout must be one of angle, tracking, auto"):
         MOFQLConfig(readout="best")
 

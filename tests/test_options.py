@@ -12,6 +12,7 @@ from mofql.agents.resolve import resolve
 from mofql.cli import CONFIG_FLAGS, main, train_message
 from mofql.kernels import qtable, selectors, update
 from mofql.options import AUTO, FQL_OPTIONS, MOFQL_OPTIONS, EnvFacts, OptionError
+from test_rank_blended import NoisyFork
 from toy_envs import ChoiceEnv, LineEnv, TreasureChain
 
 
@@ -70,10 +71,12 @@ def test_resolve_gives_the_config_the_agent_runs() -> None:
     chain = resolve(given, TreasureChain())  # fixed start, deterministic
     assert (chain.pairing, chain.td_error, chain.readout) == ("matched", "own", "tracking")
     assert chain.gamma == 0.5 and given.pairing == AUTO  # the rest as given, the given kept
-    line = resolve(given, LineEnv())  # declares nothing: random start, noisy
-    assert (line.pairing, line.td_error, line.readout) == ("rank", "blended", "angle")
-    agent = MOFQL(LineEnv(), given)
-    assert agent.config == given and agent.resolved == line
+    line = resolve(given, LineEnv())  # declares nothing; probed: random start, deterministic
+    assert (line.pairing, line.td_error, line.readout) == ("matched", "own", "angle")
+    fork = resolve(given, NoisyFork())  # probed: fixed start, noisy transitions
+    assert (fork.pairing, fork.td_error, fork.readout) == ("rank", "blended", "angle")
+    agent = MOFQL(NoisyFork(), given)
+    assert agent.config == given and agent.resolved == fork
     assert agent.step_variants().blended and agent.pairing() == "rank"
 
 

@@ -226,8 +226,45 @@ def test_the_front_preset_pairs_by_the_environment() -> None:
     assert resolved(NoisyFork(), MOFQLConfig(td_error="auto")) == ("row", "own")
 
 
-def test_the_mountain_cars_are_known_to_move_deterministically_from_a_random_start() -> None:
-    from mofql.agents.environment import KNOWN_PROPERTIES
+def test_the_mountain_cars_are_found_to_move_deterministically_from_a_random_start() -> None:
+    pytest.importorskip("mo_gymnasium")
+    from mofql.agents.environment import probe
+    from mofql.envs import make_env
 
     for env_id in ("mo-mountaincar-v0", "mo-mountaincar-timemove-v0"):
-        assert KNOWN_PROPERTIES[env_id] == {"fixed_start": False, "deterministic": True}
+        assert probe(make_env(env_id)) == {"fixed_start": False, "deterministic": True}
+    for env_id in ("deep-sea-treasure-v0", "deep-sea-treasure-concave-v0"):
+        assert probe(make_env(env_id)) == {"fixed_start": True, "deterministic": True}
+    assert probe(make_env("water-reservoir-v0"))["deterministic"] is False
+
+
+def test_probing_finds_what_an_undeclared_environment_does() -> None:
+    from mofql.agents.environment import has_fixed_start, is_deterministic, probe
+    from toy_envs import ChainEnv, ChoiceEnv, LineEnv
+
+    assert probe(NoisyFork()) == {"fixed_start": True, "deterministic": False}
+    assert probe(ChoiceEnv()) == {"fixed_start": True, "deterministic": True}
+    assert probe(LineEnv()) == {"fixed_start": False, "deterministic": True}  # random start
+
+    class RandomStart(gym.Wrapper[Any, Any, Any, Any]):
+        """Starts in s0 or, by a coin of the env's own stream, one step on in s1."""
+
+        def reset(self, *, seed: int | None = None, options: Any = None) -> Any:
+            obs, info = self.env.reset(seed=seed)
+            if self.env.unwrapped.np_random.integers(2):
+                obs, *_ = self.env.step(1)
+            return obs, info
+
+    assert has_fixed_start(ChainEnv()) and not has_fixed_start(RandomStart(ChainEnv()))
+    assert is_deterministic(RandomStart(ChainEnv()))
+    # A declaration wins over what probing would find.
+    declared = NoisyFork()
+    declared.deterministic = True  # type: ignore[attr-defined]
+    assert is_deterministic(declared)
+    # The caller's environment is left as it was: probing runs on copies.
+    env = NoisyFork()
+    env.reset(seed=3)
+    env.step(0)
+    cell = env.cell
+    probe(env)
+    assert env.cell == cell

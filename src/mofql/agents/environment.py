@@ -3,9 +3,9 @@
 Any Gymnasium environment works; these optional attributes of the unwrapped environment refine
 what the agents do with it, and the functions below read them with their defaults:
 
-- ``fixed_start`` (bool, default False): every reset starts from the same state, so one
+- ``fixed_start`` (bool, default: probed): every reset starts from the same state, so one
   evaluation episode per policy suffices (:func:`has_fixed_start`);
-- ``deterministic`` (bool, default False): a state and an action determine the next state and
+- ``deterministic`` (bool, default: probed): a state and an action determine the next state and
   the reward, so a policy can be read out by tracking a return vector (:func:`is_deterministic`,
   :mod:`mofql.agents.tracking`);
 - ``extraction_angle_max`` (radians in (0, pi/2], default pi/2): the policies of a
@@ -18,50 +18,104 @@ what the agents do with it, and the functions below read them with their default
 - ``compiled_dynamics()`` (a method): its step as compiled code, so that whole training
   episodes run compiled (:mod:`mofql.kernels.dynamics`, :func:`compiled_dynamics`).
 
-Environments made by ``gymnasium.make`` whose code cannot declare these (MO-Gymnasium's) are
-described by their registered id in :data:`KNOWN_PROPERTIES`.
+Where an environment declares neither ``fixed_start`` nor ``deterministic`` (MO-Gymnasium's
+cannot), both are found by trying it (:func:`probe`), never from its name.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import weakref
 from typing import Any
 
 import gymnasium
+import numpy as np
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
 
 from mofql.kernels.dynamics import CompiledDynamics
 
-#: What is known of registered environments that declare nothing themselves, by id: Deep Sea
-#: Treasure always starts at the top-left cell and moves deterministically; the mountain cars
-#: start at a random position and move deterministically from there.
-KNOWN_PROPERTIES: dict[str, dict[str, bool]] = {
-    **{
-        env_id: {"fixed_start": True, "deterministic": True}
-        for env_id in (
-            "deep-sea-treasure-v0",
-            "deep-sea-treasure-concave-v0",
-            "deep-sea-treasure-mirrored-v0",
-        )
-    },
-    **{
-        env_id: {"fixed_start": False, "deterministic": True}
-        for env_id in (
-            "mo-mountaincar-v0",
-            "mo-mountaincar-timemove-v0",
-            "mo-mountaincar-timeseq-v0",
-        )
-    },
-}
+#: Resets under these seeds that all give the same observation make a start fixed.
+PROBE_SEEDS = (0, 1, 2)
+#: Steps of the same actions replayed on two copies of the environment (episode after episode),
+#: with different random streams, that must give the same observations, rewards and ends for it
+#: to count as deterministic.
+PROBE_STEPS = 50
+
+# What probing found, per environment object (an environment is probed once).
+_probed: weakref.WeakKeyDictionary[Any, dict[str, bool]] = weakref.WeakKeyDictionary()
+
+
+def _flat(space: gymnasium.Space[Any], obs: Any) -> Any:
+    try:
+        return np.asarray(gymnasium.spaces.flatten(space, obs), dtype=np.float64)
+    except (TypeError, ValueError, NotImplementedError):
+        return np.asarray(obs)
+
+
+def _same(a: Any, b: Any) -> bool:
+    return bool(np.array_equal(np.asarray(a), np.asarray(b)))
+
+
+def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
+    """``fixed_start`` and ``deterministic`` of ``env``, found by trying it on copies (the
+    caller's environment is not touched), where the environment does not declare them.
+
+    A start is fixed when resets under :data:`PROBE_SEEDS` give the same observation. The
+    transitions are deterministic when two copies reset alike, then given different random
+    streams (``np_random``, through which Gymnasium environments draw), answer the same random
+    actions with the same observations, rewards and ends, episode after episode, for
+    :data:`PROBE_STEPS` steps. A probe
+    sees only so much: an environment whose noise shows rarely may look deterministic, which
+    is why what is read out is always evaluated by rollouts. An environment that cannot be
+    copied or tried counts as neither.
+    """
+    found = _probed.get(env)
+    if found is not None:
+        return found
+    try:
+        space = env.observation_space
+        starts = []
+        for seed in PROBE_SEEDS:
+            copy_ = copy.deepcopy(env)
+            obs, _ = copy_.reset(seed=seed)
+            starts.append(_flat(space, obs))
+        fixed = all(_same(starts[0], other) for other in starts[1:])
+        # Two copies reset alike (copied before the reset: some environments pickle by their
+        # constructor's arguments, so a copy after a reset would not be in its state), then
+        # each given its own random stream; episode after episode until PROBE_STEPS steps.
+        one, two = copy.deepcopy(env), copy.deepcopy(env)
+        actions = copy.deepcopy(env.action_space)
+        actions.seed(PROBE_SEEDS[0])
+        deterministic = True
+        steps = episode = 0
+        while deterministic and steps < PROBE_STEPS:
+            one.reset(seed=episode)
+            two.reset(seed=episode)
+            one.unwrapped.np_random = np.random.default_rng([episode, 1])
+            two.unwrapped.np_random = np.random.default_rng([episode, 2])
+            episode += 1
+            while steps < PROBE_STEPS:
+                action = actions.sample()
+                a, b = one.step(action), two.step(copy.deepcopy(action))
+                steps += 1
+                deterministic = _same(_flat(space, a[0]), _flat(space, b[0])) and all(
+                    _same(x, y) for x, y in zip(a[1:4], b[1:4], strict=True)
+                )
+                if not deterministic or a[2] or a[3]:
+                    break
+        found = {"fixed_start": fixed, "deterministic": deterministic}
+    except Exception:  # an environment that cannot be copied or stepped so claims nothing
+        found = {"fixed_start": False, "deterministic": False}
+    _probed[env] = found
+    return found
 
 
 def _declared(env: gymnasium.Env[Any, Any], name: str) -> bool:
     value = getattr(env.unwrapped, name, None)
     if value is not None:
         return bool(value)
-    spec = env.spec if env.spec is not None else env.unwrapped.spec
-    known = KNOWN_PROPERTIES.get(spec.id, {}) if spec is not None else {}
-    return bool(known.get(name, False))
+    return probe(env)[name]
 
 
 def has_fixed_start(env: gymnasium.Env[Any, Any]) -> bool:
