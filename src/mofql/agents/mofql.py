@@ -182,21 +182,26 @@ class MOFQL(FuzzyAgent):
         self._ensure_uniforms()
         self._entries.mofql_begin(x, self.step_state())
 
-    def _kernels_pending(self) -> bool:
+    def _env_episode(self) -> tuple[Any, Any] | None:
+        """The environment's compiled dynamics and the compiled episode over them, where the
+        environment offers them and :attr:`compiled_episodes` allows it (else None)."""
         dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
-        if dynamics is not None:
-            entries = entries_for(self.rule_base.grid, dynamics.spec)
-            return kernels.not_yet_compiled(entries.mofql_env_episode)
-        return kernels.not_yet_compiled(self._entries.mofql_step)
+        if dynamics is None:
+            return None
+        return dynamics, entries_for(self.rule_base.grid, dynamics.spec).mofql_env_episode
+
+    def _kernels_pending(self) -> bool:
+        found = self._env_episode()
+        kernel = self._entries.mofql_step if found is None else found[1]
+        return kernels.not_yet_compiled(kernel)
 
     def _compiled_episode(
         self,
     ) -> Callable[[FloatArray, FloatArray, int], tuple[int, FloatArray, FloatArray]] | None:
-        dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
-        if dynamics is None:
+        found = self._env_episode()
+        if found is None:
             return None
-        spec, env_state, record = dynamics
-        run_episode = entries_for(self.rule_base.grid, spec).mofql_env_episode
+        (spec, env_state, record), run_episode = found
 
         def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
             # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
