@@ -4,6 +4,7 @@ evaluates to the same outputs as mofql's controller."""
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import json
 import math
@@ -20,6 +21,7 @@ from mofql.agents.policy import FuzzyPolicy
 from mofql.controllers import Controller, format_rule_table, rule_table, visited_rules
 from mofql.export import export, load_controller, to_fll, to_python
 from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
+from mofql.fuzzy import kernels as fuzzy_kernels
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -54,11 +56,52 @@ def random_inputs(rule_base: RuleBase, n: int, seed: int = 0) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
-def test_the_controller_is_the_policy(game_agent: MOFQL) -> None:
-    for policy in game_agent.global_policies():
+def dense_output(policy: FuzzyPolicy, x: np.ndarray) -> np.ndarray:
+    """(2) written out: every rule's firing strength as the product of its terms' memberships
+    (each computed from the centres by the triangle's formula), times its action."""
+    rb = policy.rule_grid()
+    out = np.zeros(policy.action_values.shape[1])
+    for rule in range(rb.n_rules):
+        phi = 1.0
+        for part, j, v in zip(rb.partitions, rb.mf_indices(rule), x, strict=True):
+            c = np.asarray(part.centres)
+            left = c[j - 1] if j > 0 else -np.inf
+            right = c[j + 1] if j + 1 < len(c) else np.inf
+            if v <= c[j]:
+                phi *= 1.0 if j == 0 else max(0.0, (v - left) / (c[j] - left))
+            else:
+                phi *= 1.0 if j + 1 == len(c) else max(0.0, (right - v) / (right - c[j]))
+        out += phi * policy.action_values[policy.rule_actions[rule]]
+    return out
+
+
+def test_the_policy_is_the_takagi_sugeno_output_of_its_rules(game_agent: MOFQL) -> None:
+    for policy in game_agent.global_policies()[::3]:
         controller = Controller.from_policy(policy, game_agent.env)
-        for x in random_inputs(policy.rule_base, 500):
-            np.testing.assert_allclose(controller.output(x), policy.output(x), rtol=0, atol=1e-12)
+        assert isinstance(controller, FuzzyPolicy) and controller.label == policy.label
+        for x in random_inputs(policy.rule_base, 200):
+            np.testing.assert_array_equal(controller.output(x), policy.output(x))
+            np.testing.assert_allclose(policy.output(x), dense_output(policy, x), atol=1e-12)
+            phi = policy.firing(x)
+            assert phi.shape == (policy.rule_base.n_rules,) and phi.sum() == pytest.approx(1.0)
+
+
+def test_a_crisp_input_outside_its_states_is_refused(tmp_path: Path) -> None:
+    rb = RuleBase([CrispPartition(3), TriangularPartition.from_range(0.0, 1.0, 3)])
+    policy = FuzzyPolicy(rb, np.arange(9) % 2, np.array([[-1.0], [1.0]]), False)
+    module = tmp_path / "crisp.py"
+    export(policy, "python", module)
+    sys.path.insert(0, str(tmp_path))
+    try:
+        exported = __import__("crisp")
+    finally:
+        sys.path.remove(str(tmp_path))
+    for bad in ([3.0, 0.5], [1.5, 0.5], [-1.0, 0.5]):
+        with pytest.raises(ValueError, match=r"x\[0\] is a discrete input: it must be an integer"):
+            policy.output(bad)
+        with pytest.raises(ValueError, match=r"x\[0\] must be an integer state in \[0, 2\]"):
+            exported.output(bad)
+    assert exported.output([2.0, 0.5]) == policy.output([2.0, 0.5])
 
 
 def test_names_come_from_the_environment_or_are_generic() -> None:
@@ -165,7 +208,12 @@ def test_the_python_module_runs_alone_and_agrees(game_agent: MOFQL, tmp_path: Pa
     export(controller, "python", module)
     xs = random_inputs(controller.rule_base, 3000, seed=1)
     expected = np.array([controller.output(x) for x in xs])
-    np.testing.assert_allclose(run_module(module, xs), expected, rtol=0, atol=1e-9)
+    # The module runs mofql's own firing and output code, so it agrees to the last bit.
+    np.testing.assert_array_equal(run_module(module, xs), expected)
+    text = module.read_text()
+    for kernel in (fuzzy_kernels.fire, fuzzy_kernels.blend, fuzzy_kernels.vote):
+        body = inspect.getsource(kernel.py_func).split(":\n", 1)[1]
+        assert body in text
 
 
 def test_a_vote_controller_exports_as_python_and_json_but_not_fll(tmp_path: Path) -> None:

@@ -2,7 +2,8 @@
 
 - ``json``: the whole controller in mofql's schema (:meth:`Controller.to_dict`), which
   :func:`load_controller` reads back;
-- ``python``: a standalone module that evaluates the controller with numpy alone;
+- ``python``: a standalone module that evaluates the controller with numpy alone, by the
+  source of mofql's own firing and output kernels;
 - ``fll``: the FuzzyLite Language, a Takagi-Sugeno engine (product AND, weighted average) that
   fuzzylite and pyfuzzylite load;
 - ``fis``: MATLAB's Fuzzy Logic Toolbox, a Sugeno system (AndMethod prod, DefuzzMethod wtaver):
@@ -21,6 +22,7 @@ with the largest summed firing strength) has no counterpart in FLL: that format 
 
 from __future__ import annotations
 
+import inspect
 import json
 from pathlib import Path
 from typing import Any
@@ -29,7 +31,9 @@ import numpy as np
 
 from mofql._io import atomic_write_text, read_json
 from mofql.controllers import Controller
-from mofql.fuzzy import CrispPartition
+from mofql.fuzzy import CrispPartition, RuleBase
+from mofql.fuzzy import kernels as fuzzy_kernels
+from mofql.kernels import step
 
 FORMATS = ("json", "python", "fll", "fis", "fcl")
 
@@ -53,7 +57,7 @@ def load_controller(path: str | Path) -> Controller:
 
 def _term_shapes(controller: Controller, i: int) -> list[tuple[str, str]]:
     """(name, FLL term) of every membership function of input ``i``."""
-    part = controller.rule_base.partitions[i]
+    part = controller.rule_grid().partitions[i]
     names = controller.term_names[i]
     if isinstance(part, CrispPartition):
         return [(n, f"Rectangle {_num(s - 0.5)} {_num(s + 0.5)}") for s, n in enumerate(names)]
@@ -68,7 +72,7 @@ def _term_shapes(controller: Controller, i: int) -> list[tuple[str, str]]:
 
 
 def _input_range(controller: Controller, i: int) -> tuple[float, float]:
-    part = controller.rule_base.partitions[i]
+    part = controller.rule_grid().partitions[i]
     if isinstance(part, CrispPartition):
         return 0.0, float(part.size - 1)
     return part.centres[0], part.centres[-1]
@@ -105,74 +109,78 @@ PYTHON_TEMPLATE = '''"""A fuzzy controller learned by mofql{label}; it needs num
     output([x0, x1, ...])  # the action (for a vote: the action index)
 
 Inputs: {inputs}. Outputs: {outputs}.
+
+The functions below are mofql's own firing (3) and output (2), the code its agents run compiled.
 """
 
 import numpy as np
 
-# Per input: ("triangular", centres) with shoulders at both ends, or ("crisp", n_states).
-PARTITIONS = {partitions}
-# Rule r's membership of input i is TERMS[r][i]; its consequent is ACTIONS[RULE_ACTIONS[r]].
-TERMS = {terms}
-RULE_ACTIONS = {rule_actions}
-ACTIONS = {actions}
+TRIANGULAR = {triangular}
+CRISP = {crisp}
+# The rule grid: every input's centres end to end, the offsets into them, each input's kind and
+# the strides of the rule numbering (rule = sum_i term_i * STRIDES[i]).
+CENTRES = np.array({centres}, dtype=float)
+OFFSETS = np.array({offsets}, dtype=np.int64)
+KINDS = np.array({kinds}, dtype=np.int64)
+STRIDES = np.array({strides}, dtype=np.int64)
+MAX_FIRED = {max_fired}
+# Rule r's consequent is ACTIONS[RULE_ACTIONS[r]].
+RULE_ACTIONS = np.array({rule_actions}, dtype=np.int64)
+ACTIONS = np.array({actions}, dtype=float)
 DISCRETE = {discrete}
 
 
-def memberships(kind, data, value):
-    if kind == "crisp":
-        mu = np.zeros(data)
-        s = int(round(value))
-        if s == value and 0 <= s < data:
-            mu[s] = 1.0
-        return mu
-    c = np.asarray(data, dtype=float)
-    mu = np.zeros(len(c))
-    if len(c) == 1 or value <= c[0]:
-        mu[0] = 1.0
-    elif value >= c[-1]:
-        mu[-1] = 1.0
-    else:
-        j = int(np.searchsorted(c, value, side="right")) - 1
-        right = (value - c[j]) / (c[j + 1] - c[j])
-        mu[j], mu[j + 1] = 1.0 - right, right
-    return mu
-
+{kernels}
 
 def output(x):
     """The controller's output at the input vector x."""
     x = np.asarray(x, dtype=float).reshape(-1)
-    if x.shape != (len(PARTITIONS),):
-        raise ValueError(f"expected {{len(PARTITIONS)}} inputs, got {{x.shape}}")
-    mu = [memberships(kind, data, float(v)) for (kind, data), v in zip(PARTITIONS, x)]
-    phi = np.ones(1)
-    for m in mu:
-        phi = np.outer(phi, m).reshape(-1)
-    actions = np.asarray(ACTIONS, dtype=float)
-    rule_actions = np.asarray(RULE_ACTIONS)
-    if DISCRETE:
-        votes = np.bincount(rule_actions, weights=phi, minlength=len(actions))
-        return np.array([float(np.argmax(votes))])
-    return phi @ actions[rule_actions]
+    if x.shape != (len(KINDS),):
+        raise ValueError(f"expected {{len(KINDS)}} inputs, got {{x.shape}}")
+    for i in range(len(KINDS)):
+        size = OFFSETS[i + 1] - OFFSETS[i]
+        if KINDS[i] == CRISP and (x[i] != int(x[i]) or not 0 <= x[i] < size):
+            raise ValueError(f"x[{{i}}] must be an integer state in [0, {{size - 1}}]")
+    index = np.empty(MAX_FIRED, dtype=np.int64)
+    strength = np.empty(MAX_FIRED)
+    count = fire(x, CENTRES, OFFSETS, KINDS, STRIDES, index, strength)
+    out = np.empty(ACTIONS.shape[1])
+    controller_output(strength, count, RULE_ACTIONS[index[:count]], ACTIONS, DISCRETE, out)
+    return out
 '''
 
 
+def _plain_source(kernel: Any) -> str:
+    """A compiled kernel's Python source without its decorators."""
+    lines = inspect.getsource(kernel.py_func).splitlines()
+    while lines[0].startswith("@"):
+        lines.pop(0)
+    return "\n".join(lines) + "\n"
+
+
 def to_python(controller: Controller, module: str = "controller") -> str:
-    """A standalone Python module (numpy only) whose ``output(x)`` is the controller's."""
-    partitions = [
-        ("crisp", p.size) if isinstance(p, CrispPartition) else ("triangular", list(p.centres))
-        for p in controller.rule_base.partitions
-    ]
-    rb = controller.rule_base
+    """A standalone Python module (numpy only) whose ``output(x)`` is the controller's: the
+    source of mofql's firing and output kernels, run as plain Python over the controller's
+    tables."""
+    rb = controller.rule_grid("a python export")
+    kernels = (fuzzy_kernels.fire, fuzzy_kernels.blend, fuzzy_kernels.vote,
+               step.controller_output)  # fmt: skip
     return PYTHON_TEMPLATE.format(
         label=f" ({controller.label})" if controller.label else "",
         module=module,
         inputs=", ".join(controller.input_names),
         outputs=", ".join(controller.output_names),
-        partitions=repr(partitions),
-        terms=repr([list(rb.mf_indices(r)) for r in range(rb.n_rules)]),
+        triangular=fuzzy_kernels.TRIANGULAR,
+        crisp=fuzzy_kernels.CRISP,
+        centres=repr([float(c) for c in rb.centres]),
+        offsets=repr(rb.offsets.tolist()),
+        kinds=repr(rb.kinds.tolist()),
+        strides=repr(rb.strides.tolist()),
+        max_fired=rb.max_fired,
         rule_actions=repr([int(a) for a in controller.rule_actions]),
         actions=repr(controller.action_values.tolist()),
         discrete=repr(controller.discrete),
+        kernels="\n\n".join(_plain_source(k) for k in kernels),
     )
 
 
@@ -214,7 +222,7 @@ def _fis_num(value: float) -> str:
 def _fis_mfs(controller: Controller, i: int) -> list[tuple[str, str, list[float]]]:
     """(name, MATLAB membership type, parameters) of every term of input ``i``."""
     inf = float("inf")
-    part = controller.rule_base.partitions[i]
+    part = controller.rule_grid().partitions[i]
     names = controller.term_names[i]
     if isinstance(part, CrispPartition):
         return [(n, "trimf", [s - 1.0, float(s), s + 1.0]) for s, n in enumerate(names)]
@@ -230,7 +238,7 @@ def _fis_mfs(controller: Controller, i: int) -> list[tuple[str, str, list[float]
 def to_fis(controller: Controller) -> str:
     """The controller as a MATLAB Fuzzy Logic Toolbox ``.fis`` file (a Sugeno system)."""
     _no_vote(controller, "fis")
-    rb = controller.rule_base
+    rb = controller.rule_grid("FIS")
     values = controller.action_values
     lines = ["[System]", "Name='mofql_controller'", "Type='sugeno'", "Version=2.0",
              f"NumInputs={rb.n_inputs}", f"NumOutputs={values.shape[1]}",
@@ -267,7 +275,7 @@ def to_fcl(controller: Controller) -> str:
     lines += [f"    {name} : REAL;" for name in controller.output_names]
     lines += ["END_VAR"]
     for i, name in enumerate(controller.input_names):
-        part = controller.rule_base.partitions[i]
+        part = controller.rule_grid().partitions[i]
         lines += ["", f"FUZZIFY {name}"]
         names = controller.term_names[i]
         if isinstance(part, CrispPartition):
@@ -303,7 +311,7 @@ def to_fcl(controller: Controller) -> str:
 
 def read_fis(text: str) -> Controller:
     """Read a ``.fis`` file written by :func:`to_fis` back into a controller (exactly)."""
-    from mofql.fuzzy import RuleBase, TriangularPartition
+    from mofql.fuzzy import TriangularPartition
 
     sections: dict[str, dict[str, str]] = {}
     rules: list[str] = []
@@ -360,15 +368,16 @@ def read_fis(text: str) -> Controller:
         antecedent, _, rest = line.partition(",")
         index = rb.rule_index([int(v) - 1 for v in antecedent.split()])
         actions[index] = int(rest.split("(")[0].split()[0]) - 1
-    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False, tuple(inputs),
-                      tuple(terms), tuple(outputs))  # fmt: skip
+    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False,
+                      input_names=tuple(inputs), term_names=tuple(terms),
+                      output_names=tuple(outputs))  # fmt: skip
 
 
 def read_fcl(text: str) -> Controller:
     """Read an FCL file written by :func:`to_fcl` back into a controller (exactly)."""
     import re
 
-    from mofql.fuzzy import RuleBase, TriangularPartition
+    from mofql.fuzzy import TriangularPartition
 
     inputs = re.findall(r"FUZZIFY (\w+)\n(.*?)END_FUZZIFY", text, flags=re.S)
     outputs = re.findall(r"DEFUZZIFY (\w+)\n(.*?)END_DEFUZZIFY", text, flags=re.S)
@@ -395,5 +404,6 @@ def read_fcl(text: str) -> Controller:
         picked = dict(re.findall(r"(\w+) is (\w+)", antecedent))
         index = rb.rule_index([terms[i].index(picked[n]) for i, n in enumerate(names)])
         actions[index] = int(re.findall(r"is a(\d+)", consequent)[0])
-    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False, tuple(names),
-                      tuple(terms), tuple(n for n, _ in outputs))  # fmt: skip
+    return Controller(rb, actions, np.array(columns, dtype=np.float64).T, False,
+                      input_names=tuple(names), term_names=tuple(terms),
+                      output_names=tuple(n for n, _ in outputs))  # fmt: skip

@@ -5,19 +5,17 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
+from mofql.agents.controller import FuzzyPolicy as FuzzyPolicy
 from mofql.agents.environment import has_fixed_start
 from mofql.agents.rollout import Episode, rollout
-from mofql.agents.spaces import env_action, observation_vector, reward_space
-from mofql.fuzzy import RuleBase
-from mofql.fuzzy.rulebases import RuleBaseKind
-from mofql.kernels.entries import entries_for
+from mofql.agents.spaces import reward_space
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_by_weighted_sum
 
@@ -35,65 +33,6 @@ EXTRACTIONS: dict[str, Callable[[FloatArray, FloatArray, FloatArray], IntArray]]
 # Evaluation episodes of environments with a random start use these seeds, independent of any
 # training seed.
 EVALUATION_SEED_BASE = 1_000_003
-
-
-@dataclass(frozen=True, eq=False)
-class FuzzyPolicy:
-    """A deterministic fuzzy controller: rule ``l`` always outputs action ``rule_actions[l]``.
-
-    Its output is U(x) = sum_l Phi_l(x) a_l (2), or the vote of the rules for a Discrete action
-    space.
-
-    Attributes:
-        rule_base: the rule base (the grid, or another kind: :mod:`mofql.fuzzy.rulebases`).
-        rule_actions: one action index per rule, shape (M,).
-        action_values: the action set, shape (|A|, d).
-        discrete: whether actions are combined by vote (Discrete action space).
-        label: a description, e.g. the extraction angle.
-    """
-
-    rule_base: RuleBase | RuleBaseKind
-    rule_actions: IntArray
-    action_values: FloatArray
-    discrete: bool
-    label: str = ""
-    _index: IntArray = field(init=False, repr=False)
-    _strength: FloatArray = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        actions = np.ascontiguousarray(self.rule_actions, dtype=np.int64)
-        if actions.shape != (self.rule_base.n_rules,):
-            raise ValueError(
-                f"rule_actions must have shape ({self.rule_base.n_rules},), got {actions.shape}"
-            )
-        n_act = self.action_values.shape[0]
-        if actions.min() < 0 or actions.max() >= n_act:
-            raise ValueError(f"rule_actions must lie in [0, {n_act - 1}]")
-        object.__setattr__(self, "rule_actions", actions)
-        object.__setattr__(self, "_index", np.empty(self.rule_base.max_fired, dtype=np.int64))
-        object.__setattr__(self, "_strength", np.empty(self.rule_base.max_fired))
-
-    def output(self, obs: Any) -> FloatArray:
-        """The controller output for one observation, shape (d,) (the action index for votes)."""
-        x = observation_vector(obs, self.rule_base.n_inputs)
-        out = np.empty(self.action_values.shape[1])
-        entries_for(self.rule_base.grid).policy_output(
-            x, self.rule_base.grid, self.rule_actions, self.action_values, self.discrete,
-            self._index, self._strength, out,
-        )  # fmt: skip
-        return out
-
-    def predict(self, obs: Any, action_space: gym.Space[Any] | None = None) -> Any:
-        """The action for ``obs``: an int for a Discrete space, else an array.
-
-        With ``action_space`` the array is cast and shaped for it.
-        """
-        out = self.output(obs)
-        if self.discrete:
-            return int(out[0])
-        if action_space is not None:
-            return env_action(out, action_space, False)
-        return out
 
 
 class TrainedAgent(Protocol):

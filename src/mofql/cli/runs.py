@@ -115,7 +115,6 @@ def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     from pathlib import Path
 
     from mofql.agents import MOFQL
-    from mofql.controllers import Controller
     from mofql.experiments.train import chosen_policy
 
     folder = Path(args.run)
@@ -123,7 +122,7 @@ def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
         raise ValueError(f"{folder} is not a run folder of 'mofql train' (no model.json)")
     agent = MOFQL.load(folder / "model")
     policy = chosen_policy(agent, args.policy, args.angle, args.weights)
-    return agent, policy, Controller.from_policy(policy, agent.env)
+    return agent, policy, policy.named(agent.env)
 
 
 def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
