@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import Any, ClassVar, Self
 
-from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS, OptionError
+from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS, Option, OptionError
 
 # The names each option takes come from the options registry (mofql.options).
 SELECTORS = MOFQL_OPTIONS["selector"].choices
@@ -117,43 +117,114 @@ def _check_epsilon_end(value: Any) -> None:
         _check_real("epsilon_end", value, 0.0, 1.0)
 
 
-class _ConfigIO:
-    """``to_dict`` / ``from_dict`` for the config dataclasses (JSON-ready, unknown keys refused)."""
+@dataclass(frozen=True)
+class LearningConfig:
+    """What the configs of both agents hold: the discount, the exploration, the learning rate
+    and its schedule, the budget and the default grid (Section 3.1; MOFQL's Algorithm 1 uses
+    the same). Each agent's config adds its own fields and names its options' registry.
+
+    Attributes:
+        gamma: discount factor, in [0, 1].
+        tau: inverse temperature of the softmax selector, >= 0; 0 is uniform.
+        alpha_0, alpha_end: the learning rate decays geometrically from alpha_0 in the first
+            epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
+        epochs: number of episodes, >= 1 (the budget when ``steps`` is None).
+        selector: the action selector, a name of the agent's options registry.
+        epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1].
+        n_memberships: triangular membership functions per continuous input, >= 1 (used when no
+            partitions are given to the agent).
+        n_actions: values evenly spaced over a one-dimensional Box action space, >= 1 (used
+            when no action set is given).
+        step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
+            (the paper's decay, above), "constant" (alpha_0 throughout) or "visits" (each rule
+            and action learns with its own rate, see :class:`MOFQLConfig`).
+        steps: a budget of environment steps instead of episodes, >= 1, or None. When set,
+            training runs until that many env steps (the last episode is cut there, as a
+            truncation), ``epochs`` is not used, and the step-size schedule runs over the steps.
+        epsilon_end: None keeps ``epsilon`` throughout; a rate in [0, 1] makes the exploration
+            rate fall linearly from ``epsilon`` at the start of the budget (episodes or steps)
+            to ``epsilon_end`` at its end (beyond the paper).
+    """
+
+    #: The agent's options (:mod:`mofql.options`), each checked against its field.
+    OPTIONS: ClassVar[Mapping[str, Option]] = FQL_OPTIONS
+
+    gamma: float = 0.8
+    tau: float = 2.0
+    alpha_0: float = 0.01
+    alpha_end: float = 1e-4
+    epochs: int = 2000
+    selector: str = "softmax"
+    epsilon: float = 0.1
+    n_memberships: int = 5
+    n_actions: int = 5
+    step_size: str = "geometric"
+    steps: int | None = None
+    epsilon_end: float | None = None
+
+    def __post_init__(self) -> None:
+        _check_real("gamma", self.gamma, 0.0, 1.0)
+        _check_real("tau", self.tau, 0.0, math.inf)
+        _check_learning_rates(self.alpha_0, self.alpha_end)
+        _check_int("epochs", self.epochs, 1)
+        _check_steps(self.steps)
+        for option in self.OPTIONS.values():
+            option.check(getattr(self, option.field))
+        _check_real("epsilon", self.epsilon, 0.0, 1.0)
+        _check_epsilon_end(self.epsilon_end)
+        _check_int("n_memberships", self.n_memberships, 1)
+        _check_int("n_actions", self.n_actions, 1)
+
+    def alpha(self, epoch: int) -> float:
+        """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the
+        paper's: alpha_0 (alpha_end/alpha_0)^(e/(E-1)))."""
+        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
+
+    def alpha_at(self, epoch: int, steps_done: int) -> float:
+        """The learning rate of an episode starting after ``epoch`` episodes and ``steps_done``
+        env steps, see :func:`schedule_alpha`."""
+        return schedule_alpha(self, epoch, steps_done)
+
+    def epsilon_at(self, epoch: int, steps_done: int) -> float:
+        """The exploration rate of that episode, see :func:`schedule_epsilon`."""
+        return schedule_epsilon(self, epoch, steps_done)
 
     def to_dict(self) -> dict[str, Any]:
-        out = asdict(self)  # type: ignore[call-overload]
+        """JSON-ready: every field by name, tuples as lists."""
+        out = asdict(self)
         return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Any:
-        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        """Inverse of :meth:`to_dict`; unknown fields are refused by name."""
+        names = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
             raise ValueError(
                 f"unknown {cls.__name__} field(s): {', '.join(unknown)}; "
                 f"known: {', '.join(sorted(names))}"
             )
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        values: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
+        }
         return cls(**values)
 
 
 @dataclass(frozen=True)
-class MOFQLConfig(_ConfigIO):
+class MOFQLConfig(LearningConfig):
     """Hyper-parameters of MOFQL (Algorithm 1, Sections 4 and 5.1). Defaults are the paper's.
 
     Attributes:
-        gamma: discount factor, in [0, 1].
+        gamma, alpha_0, alpha_end, epochs, epsilon, epsilon_end, n_memberships, n_actions,
+            steps: as in :class:`LearningConfig`.
         tau: inverse temperature of the hypervolume softmax (18), >= 0; 0 is uniform.
         H: number of global Q-functions (direction lines) of (21)-(22), >= 1. With more than
             two objectives the directions are the simplex lattice with H - 1 partitions.
         K_max: most Q-vectors kept per rule and action, >= 1.
-        alpha_0, alpha_end: the learning rate decays geometrically from alpha_0 in the first
-            epoch to alpha_end in the last; 0 < alpha_end <= alpha_0 <= 1.
-        step_size: the learning rate's schedule, a name of :data:`STEP_SIZES`: "geometric"
-            (the paper's decay, above), "constant" (alpha_0 throughout) or "visits" (beyond the
-            paper: each rule and action learns with its own rate
-            max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum of the firing strengths
-            of its updates so far; 1/n for visit_power 1, a sample average in a crisp state).
+        step_size: as in :class:`LearningConfig`; "visits" (beyond the paper) gives each rule
+            and action its own rate max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum
+            of the firing strengths of its updates so far; 1/n for visit_power 1, a sample
+            average in a crisp state.
         visit_power: the exponent p of the "visits" step size, in (0, 1] (0.5 < p <= 1 are the
             usual conditions for stochastic approximation to converge).
         pruning: how a Q-set is cut to K_max vectors, a name of
@@ -162,10 +233,6 @@ class MOFQLConfig(_ConfigIO):
         extraction: how the global policies are read out of the rules, a name of
             :data:`mofql.options.MOFQL_OPTIONS`: "angle" (the paper's direction choice) or
             "weighted-sum" (linear scalarisation of each rule's normalised G*_l).
-        epochs: number of episodes, >= 1 (the budget when ``steps`` is None).
-        steps: a budget of environment steps instead of episodes, >= 1, or None. When set,
-            training runs until that many env steps (the last episode is cut there, as a
-            truncation), ``epochs`` is not used, and the step-size schedule runs over the steps.
         selector: "hypervolume-softmax" (18)-(19); "epsilon-greedy" on the hypervolume;
             "cardinality" (epsilon-greedy on how many of an action's vectors are non-dominated in
             the rule's union); "pareto" (epsilon-greedy, the greedy choice uniform among the
@@ -174,11 +241,6 @@ class MOFQLConfig(_ConfigIO):
             1 - epsilon, the action owning the vector of its G*_l chosen for it by (21), ties
             between actions holding that vector broken at random; with probability epsilon a
             uniform action).
-        epsilon: exploration rate of the epsilon-greedy selectors, in [0, 1] (direction-greedy
-            included).
-        epsilon_end: None keeps ``epsilon`` throughout; a rate in [0, 1] makes the exploration
-            rate fall linearly from ``epsilon`` at the start of the budget (episodes or steps)
-            to ``epsilon_end`` at its end (beyond the paper).
         pairing: "row" pairs each Q-vector with its own TD error (default); "literal" reads
             the ⊕ of (26) literally and pairs every Q-vector with every row's TD error;
             "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
@@ -202,10 +264,6 @@ class MOFQLConfig(_ConfigIO):
             else angle).
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
             per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
-        n_memberships: triangular membership functions per continuous input, >= 1 (used when no
-            partitions are given to the agent).
-        n_actions: steering values evenly spaced over a one-dimensional Box action space, >= 1
-            (used when no action set is given).
         n_policies: number of global policies extracted (two objectives), >= 1.
         policy_angle_max: policies are extracted at angles evenly spaced over
             [0, policy_angle_max] radians; None means pi/4 for the reach-avoid game (the paper's
@@ -214,43 +272,27 @@ class MOFQLConfig(_ConfigIO):
             simplex lattice with this many partitions, >= 1.
     """
 
-    gamma: float = 0.8
-    tau: float = 2.0
+    OPTIONS: ClassVar[Mapping[str, Option]] = MOFQL_OPTIONS
+
+    selector: str = "hypervolume-softmax"
     H: int = 9
     K_max: int = 30
-    alpha_0: float = 0.01
-    alpha_end: float = 1e-4
-    epochs: int = 2000
-    selector: str = "hypervolume-softmax"
-    epsilon: float = 0.1
     pairing: str = "row"
     selection_ref: tuple[float, ...] | None = None
-    n_memberships: int = 5
-    n_actions: int = 5
     n_policies: int = 10
     policy_angle_max: float | None = None
     policy_partitions: int = 3
-    step_size: str = "geometric"
     extraction: str = "angle"
     pruning: str = "crowding"
     targets: str = "angle"
-    steps: int | None = None
     readout: str = "angle"
     visit_power: float = 1.0
-    epsilon_end: float | None = None
     td_error: str = "own"
 
     def __post_init__(self) -> None:
-        _check_real("gamma", self.gamma, 0.0, 1.0)
-        _check_real("tau", self.tau, 0.0, math.inf)
+        super().__post_init__()
         _check_int("H", self.H, 1)
         _check_int("K_max", self.K_max, 1)
-        _check_learning_rates(self.alpha_0, self.alpha_end)
-        _check_int("epochs", self.epochs, 1)
-        _check_steps(self.steps)
-        for option in MOFQL_OPTIONS.values():
-            option.check(getattr(self, option.field))
-        _check_real("epsilon", self.epsilon, 0.0, 1.0)
         one_per_target = ("matched", "rank", "auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise OptionError(
@@ -266,78 +308,15 @@ class MOFQLConfig(_ConfigIO):
                 )
             for i, v in enumerate(self.selection_ref):
                 _check_real(f"selection_ref[{i}]", v, -math.inf, math.inf)
-        _check_int("n_memberships", self.n_memberships, 1)
-        _check_int("n_actions", self.n_actions, 1)
         _check_int("n_policies", self.n_policies, 1)
         if self.policy_angle_max is not None:
             _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
         _check_int("policy_partitions", self.policy_partitions, 1)
         _check_real("visit_power", self.visit_power, 0.0, 1.0, open_low=True)
-        _check_epsilon_end(self.epsilon_end)
-
-    def alpha(self, epoch: int) -> float:
-        """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the
-        paper's: alpha_0 (alpha_end/alpha_0)^(e/(E-1)))."""
-        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
-
-    def alpha_at(self, epoch: int, steps_done: int) -> float:
-        """The learning rate of an episode starting after ``epoch`` episodes and ``steps_done``
-        env steps, see :func:`schedule_alpha`."""
-        return schedule_alpha(self, epoch, steps_done)
-
-    def epsilon_at(self, epoch: int, steps_done: int) -> float:
-        """The exploration rate of that episode, see :func:`schedule_epsilon`."""
-        return schedule_epsilon(self, epoch, steps_done)
 
 
 @dataclass(frozen=True)
-class FQLConfig(_ConfigIO):
-    """Hyper-parameters of single-objective fuzzy Q-learning (Section 3.1, eq. 4 to 10).
-
-    Attributes:
-        gamma, alpha_0, alpha_end, epochs, n_memberships, n_actions: as in :class:`MOFQLConfig`.
-        tau: inverse temperature of the softmax (4) over the rule's q-values, >= 0.
-        selector: "softmax" (4) or "epsilon-greedy" (5).
-        epsilon: exploration rate of epsilon-greedy, in [0, 1].
-        step_size: the learning rate's schedule, as in :class:`MOFQLConfig`.
-        steps: a budget of env steps instead of episodes, as in :class:`MOFQLConfig`.
-        epsilon_end: a linear decay of ``epsilon``, as in :class:`MOFQLConfig`.
-    """
-
-    gamma: float = 0.8
-    tau: float = 2.0
-    alpha_0: float = 0.01
-    alpha_end: float = 1e-4
-    epochs: int = 2000
-    selector: str = "softmax"
-    epsilon: float = 0.1
-    n_memberships: int = 5
-    n_actions: int = 5
-    step_size: str = "geometric"
-    steps: int | None = None
-    epsilon_end: float | None = None
-
-    def __post_init__(self) -> None:
-        _check_real("gamma", self.gamma, 0.0, 1.0)
-        _check_real("tau", self.tau, 0.0, math.inf)
-        _check_learning_rates(self.alpha_0, self.alpha_end)
-        _check_epsilon_end(self.epsilon_end)
-        for option in FQL_OPTIONS.values():
-            option.check(getattr(self, option.field))
-        _check_int("epochs", self.epochs, 1)
-        _check_steps(self.steps)
-        _check_real("epsilon", self.epsilon, 0.0, 1.0)
-        _check_int("n_memberships", self.n_memberships, 1)
-        _check_int("n_actions", self.n_actions, 1)
-
-    def alpha(self, epoch: int) -> float:
-        """The learning rate of epoch ``epoch``, as in :meth:`MOFQLConfig.alpha`."""
-        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
-
-    def alpha_at(self, epoch: int, steps_done: int) -> float:
-        """As :meth:`MOFQLConfig.alpha_at`."""
-        return schedule_alpha(self, epoch, steps_done)
-
-    def epsilon_at(self, epoch: int, steps_done: int) -> float:
-        """The exploration rate of that episode, see :func:`schedule_epsilon`."""
-        return schedule_epsilon(self, epoch, steps_done)
+class FQLConfig(LearningConfig):
+    """Hyper-parameters of single-objective fuzzy Q-learning (Section 3.1, eq. 4 to 10): the
+    fields of :class:`LearningConfig`, with ``tau`` the inverse temperature of the softmax (4)
+    over the rule's q-values and ``selector`` "softmax" (4) or "epsilon-greedy" (5)."""
