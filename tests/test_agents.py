@@ -14,7 +14,7 @@ import pytest
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv, pareto, weighted_sum_fql
 from mofql.agents.policy import evaluate_policies
 from mofql.fuzzy import TriangularPartition
-from toy_envs import ChainEnv, ChoiceEnv, LineEnv
+from toy_envs import ChainEnv, ChoiceEnv, LineEnv, TreasureChain
 
 # ---------------------------------------------------------------------------------------------
 # One learning step, computed by hand from (20)-(26) with the (separately tested) set primitives
@@ -271,6 +271,32 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     agent.learn(1)
     loaded.learn(1)
     np.testing.assert_array_equal(agent.q_sets, loaded.q_sets)
+
+
+def test_a_loaded_model_keeps_what_auto_resolved_to(tmp_path: Path) -> None:
+    chain = TreasureChain()
+    config = MOFQLConfig(epochs=3, pairing="auto", td_error="auto", readout="auto", K_max=4)
+    agent = MOFQL(chain, config, seed=2)
+    assert (agent.resolved.pairing, agent.resolved.readout) == ("matched", "tracking")
+    agent.learn()
+    _, js = agent.save(tmp_path / "m")
+    meta = json.loads(js.read_text())
+    assert meta["config"]["pairing"] == "auto"  # the config as given, and what it became
+    assert meta["resolved"]["pairing"] == "matched" and meta["resolved"]["td_error"] == "own"
+    # The same chain said to be stochastic would resolve otherwise; the model keeps its own.
+    noisy = TreasureChain()
+    noisy.deterministic = False
+    assert MOFQL(noisy, config).resolved.pairing == "rank"
+    loaded = MOFQL.load(tmp_path / "m", env=noisy)
+    assert loaded.resolved == agent.resolved
+    # A record that contradicts the config, or is not a value of its option, is refused.
+    for pairing, says in (("auto", "does not resolve the config"), ("nearest", "must be one of")):
+        js.write_text(json.dumps({**meta, "resolved": {**meta["resolved"], "pairing": pairing}}))
+        with pytest.raises(ValueError, match=says):
+            MOFQL.load(tmp_path / "m", env=chain)
+    # A model written before the record resolves again, on the environment it is given.
+    js.write_text(json.dumps({k: v for k, v in meta.items() if k != "resolved"}))
+    assert MOFQL.load(tmp_path / "m", env=noisy).resolved.pairing == "rank"
 
 
 def test_models_without_the_uniform_buffer_still_load(tmp_path: Path) -> None:

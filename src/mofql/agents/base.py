@@ -413,15 +413,15 @@ class FuzzyAgent:
                 seed=int(meta["seed"]),
                 partitions=rule_base_from_dict(meta["rule_base"]),
                 actions=None if meta["discrete_actions"] else arrays["action_values"],
-                **cls._load_arguments(arrays),
+                **cls._load_arguments(meta, arrays),
             )
             agent._restore_arrays(arrays, path)
             agent._restore_common(meta, arrays)
         return agent
 
     @classmethod
-    def _load_arguments(cls, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-        """The constructor's arguments, besides the common ones, that a model's arrays hold."""
+    def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+        """The constructor's arguments, besides the common ones, that a model records."""
         return {}
 
     def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:

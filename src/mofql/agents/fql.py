@@ -163,7 +163,7 @@ class FQL(FuzzyAgent):
         self.q[...] = arrays["q"]
 
     @classmethod
-    def _load_arguments(cls, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
         return {"weights": arrays.get("weights")}
 
 

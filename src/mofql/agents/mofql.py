@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,7 @@ from mofql.agents.policy import (
     policy_angles,
 )
 from mofql.agents.readouts import READOUTS
-from mofql.agents.resolve import resolve
+from mofql.agents.resolve import resolution, resolve
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
@@ -54,6 +54,8 @@ class MOFQL(FuzzyAgent):
             ``config.n_memberships`` triangular functions over each Box dimension's bounds.
         actions: the action set for a Box action space, shape (|A|, d) or (|A|,); by default
             ``config.n_actions`` values evenly spaced over a one-value Box.
+        recorded: the options' values to run with instead of resolving "auto" from the
+            environment (what a saved model records; :meth:`load` passes it).
 
     Example:
         >>> import mofql
@@ -76,14 +78,16 @@ class MOFQL(FuzzyAgent):
         seed: int = 0,
         partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
         actions: Any = None,
+        recorded: Mapping[str, Any] | None = None,
     ) -> None:
         cfg = MOFQLConfig() if config is None else config
         if not isinstance(cfg, MOFQLConfig):
             raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
         n_obj = reward_dimension(env)
-        #: The config with every "auto" option resolved for the environment (the config
-        #: itself is kept as given, and is what save() records).
-        self.resolved = resolve(cfg, env)
+        #: The config with every "auto" option resolved for the environment, or as
+        #: ``recorded`` says (the resolution a saved model records; load passes it). The
+        #: config itself is kept as given; save() records both.
+        self.resolved = resolve(cfg, env, recorded)
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
         self.n_objectives = n_obj
         rb = self.rule_base
@@ -397,6 +401,14 @@ class MOFQL(FuzzyAgent):
 
     def _arrays(self) -> dict[str, np.ndarray]:
         return {"q_sets": self.q_sets, "counts": self.counts, "visits": self.visits}
+
+    def _extra_json(self) -> dict[str, Any]:
+        return {"resolved": resolution(self.resolved)}
+
+    @classmethod
+    def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+        # Models written before the resolution was recorded resolve it again.
+        return {"recorded": meta.get("resolved")}
 
     def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
         for name in ("q_sets", "counts"):

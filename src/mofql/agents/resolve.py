@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -22,25 +23,54 @@ def env_facts(env: gym.Env[Any, Any]) -> EnvFacts:
     )
 
 
-def resolve(config: MOFQLConfig, env: gym.Env[Any, Any]) -> MOFQLConfig:
+def resolve(
+    config: MOFQLConfig, env: gym.Env[Any, Any], recorded: Mapping[str, Any] | None = None
+) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env``, and the options
     ``env`` cannot take refused (:class:`~mofql.options.OptionError` naming the field): rank
     pairing beyond two objectives, the tracking readout without a fixed start and
-    deterministic transitions."""
-    facts = env_facts(env)
+    deterministic transitions.
+
+    ``recorded`` (what a saved model records, :func:`resolution`) gives the options' values
+    instead: a loaded agent keeps the choices it was trained with, whatever a new look at the
+    environment would say. A recorded value that is not a choice of its option, is "auto", or
+    differs from an option the config fixes is refused.
+    """
     values: dict[str, Any] = {name: str(getattr(config, name)) for name in MOFQL_OPTIONS}
-    for name, option in MOFQL_OPTIONS.items():
-        values[name] = option.resolve(values[name], facts, values)
-    if values["pairing"] == "rank" and facts.n_objectives != 2:
+    if recorded is not None:
+        for name, option in MOFQL_OPTIONS.items():
+            value = recorded.get(name, values[name])
+            option.check(value)
+            if value == AUTO or values[name] not in (AUTO, value):
+                raise ValueError(
+                    f"the recorded {name} {value!r} does not resolve the config's {values[name]!r}"
+                )
+            values[name] = value
+        facts = None
+    else:
+        facts = env_facts(env)
+        for name, option in MOFQL_OPTIONS.items():
+            values[name] = option.resolve(values[name], facts, values)
+    n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
+    if values["pairing"] == "rank" and n_objectives != 2:
         raise OptionError(
             "pairing",
             "pairing 'rank' orders the vectors along a two-objective front; the "
-            f"environment has {facts.n_objectives} objectives: use pairing 'matched'",
+            f"environment has {n_objectives} objectives: use pairing 'matched'",
         )
-    if values["readout"] == "tracking" and not (facts.fixed_start and facts.deterministic):
+    if (
+        facts is not None
+        and values["readout"] == "tracking"
+        and not (facts.fixed_start and facts.deterministic)
+    ):
         raise OptionError(
             "readout",
             "readout 'tracking' needs an environment with a fixed start and deterministic "
             f"transitions (see mofql.agents.environment); use readout 'angle' or '{AUTO}'",
         )
     return dataclasses.replace(config, **values)
+
+
+def resolution(resolved: MOFQLConfig) -> dict[str, str]:
+    """What a model records of its resolved config: the value of every option."""
+    return {name: str(getattr(resolved, name)) for name in MOFQL_OPTIONS}
