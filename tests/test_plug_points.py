@@ -1,5 +1,6 @@
 """The plug points, each exercised by adding a toy kind: a rule base (its compiled firing found
-by its bundle's type), a readout, and a preset."""
+by its bundle's type), a Q-table layout (its rows allocated as rules are visited), a readout,
+and a preset."""
 
 from __future__ import annotations
 
@@ -19,7 +20,10 @@ from mofql import MOFQL, MOFQLConfig
 from mofql.agents import readouts
 from mofql.agents.policy import Evaluation, scored
 from mofql.agents.presets import PRESETS, preset_config
+from mofql.agents.qtables import QTABLE_LAYOUTS
+from mofql.controllers import visited_rules
 from mofql.fuzzy.rulebases import RULE_BASE_KINDS, RuleBaseKind, compiled_firing
+from mofql.kernels.bundles import QTable
 from mofql.options import MOFQL_OPTIONS, OptionError
 from toy_envs import LineEnv
 
@@ -124,6 +128,83 @@ def test_an_unknown_rule_base_kind_is_refused_by_name(tmp_path: Path) -> None:
     toy = MOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=2), partitions=IntervalRules(0, 1, 2))
     toy.save(tmp_path / "model")  # "intervals" is not registered here
     with pytest.raises(ValueError, match="unknown rule base kind 'intervals'; the kinds are grid"):
+        MOFQL.load(tmp_path / "model", env=LineEnv())
+
+
+# ---- a Q-table layout: rows allocated as rules are first updated -------------------------
+
+
+class SlotQTable:
+    """A toy layout: a pool of rows, a rule's row taken from it when the rule is first updated
+    (row 0 keeps the initial {0} of every rule not yet updated). Its pool has a row for every
+    rule; a layout that grows its pool as it fills is the real use."""
+
+    name = "slots"
+
+    def __init__(self, n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> None:
+        self.sets = np.zeros((n_rules + 1, n_actions, k_max, n_objectives))
+        self.counts = np.ones((n_rules + 1, n_actions), dtype=np.int64)
+        self.visits = np.zeros((n_rules + 1, n_actions))
+        self.slot = np.full(n_rules, -1, dtype=np.int64)
+        self.used = np.ones(1, dtype=np.int64)
+        self.bundle = QTable(self.sets, self.counts, self.visits, self.slot, self.used)
+
+    def row(self, rule: int) -> int:
+        return max(int(self.slot[rule]), 0)
+
+    def rows(self) -> Any:
+        return np.maximum(self.slot, 0)
+
+    def arrays(self) -> dict[str, Any]:
+        return {"sets": self.sets, "counts": self.counts, "visits": self.visits,
+                "slot": self.slot, "used": self.used}  # fmt: skip
+
+    def restore(self, arrays: dict[str, Any], path: Any) -> None:
+        for name, mine in self.arrays().items():
+            mine[...] = arrays[name]
+
+
+@pytest.fixture
+def slot_layout(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(QTABLE_LAYOUTS, "slots", SlotQTable)
+
+
+def test_a_new_q_table_layout_learns_the_dense_tables_sets(
+    slot_layout: None, tmp_path: Path
+) -> None:
+    config = MOFQLConfig(epochs=20, H=3, K_max=5, gamma=0.9, n_memberships=25,
+                         step_size="visits")  # fmt: skip
+    dense = MOFQL(LineEnv(), config, seed=3, actions=[-0.1, 0.0, 0.1])
+    slots = MOFQL(LineEnv(), config, seed=3, actions=[-0.1, 0.0, 0.1], q_table="slots")
+    assert dense.learn().steps == slots.learn().steps
+    n_rules, n_act = dense.rule_base.n_rules, dense.action_values.shape[0]
+    for rule in range(n_rules):
+        for a in range(n_act):
+            np.testing.assert_array_equal(slots.q_set(rule, a), dense.q_set(rule, a))
+    # A row was taken for each rule updated (the visit counts say which), and no more; the
+    # shared row of the never-updated rules still holds {0}.
+    updated = int(np.sum(dense.visits.sum(axis=1) > 0))
+    assert 0 < updated < n_rules
+    assert slots.table.used[0] - 1 == updated
+    assert np.all(slots.counts[0] == 1) and not np.any(slots.q_sets[0])
+    np.testing.assert_array_equal(visited_rules(slots), visited_rules(dense))
+    # The model records the layout by name and loads it again.
+    slots.save(tmp_path / "model")
+    loaded = MOFQL.load(tmp_path / "model", env=LineEnv())
+    assert isinstance(loaded.table, SlotQTable)
+    np.testing.assert_array_equal(loaded.table.slot, slots.table.slot)
+    assert [p.rule_actions.tolist() for p in loaded.global_policies()] == [
+        p.rule_actions.tolist() for p in dense.global_policies()
+    ]
+
+
+def test_an_unknown_q_table_layout_is_refused_by_name(slot_layout: None, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="unknown Q-table layout 'sparse'; the layouts are dense"):
+        MOFQL(LineEnv(), MOFQLConfig(epochs=1), q_table="sparse")
+    toy = MOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=2), q_table="slots")
+    toy.save(tmp_path / "model")
+    del QTABLE_LAYOUTS["slots"]
+    with pytest.raises(ValueError, match="unknown Q-table layout 'slots'"):
         MOFQL.load(tmp_path / "model", env=LineEnv())
 
 

@@ -69,7 +69,7 @@ def kernel_update(q: np.ndarray, reward: np.ndarray, gamma: float, step: float,
     params = update_params(gamma=gamma, rates=np.array([step, 0.0]), k_max=k_max)
     work = ws.new_workspace(max(k_max, c) * len(q_star))
     candidates = np.zeros((max(k_max, c) * len(q_star), 2))
-    table = QTable(q_sets, counts, np.zeros((1, 1)))
+    table = QTable(q_sets, counts, np.zeros((1, 1)), np.empty(0, np.int64), np.zeros(1, np.int64))
     update.update_rule(ROW_PAIRING, table, 0, 0, 1.0, reward, q_star, params, candidates, work)
     return q_sets[0, 0, : counts[0, 0]].copy()
 

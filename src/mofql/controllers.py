@@ -28,13 +28,13 @@ __all__ = ["CONTROLLER_FORMAT", "Controller", "format_rule_table", "identifier",
 def visited_rules(agent: Any) -> BoolArray:
     """Which rules training updated: some action's Q-set moved from the initial {0} (or, with
     the visits step size, was counted)."""
-    counts = np.asarray(agent.counts)
-    sets = np.asarray(agent.q_sets)
-    moved: BoolArray = np.any(counts != 1, axis=1) | np.any(sets[:, :, 0, :] != 0.0, axis=(1, 2))
-    visits = getattr(agent, "visits", None)
-    if visits is not None:
-        moved |= np.any(np.asarray(visits) > 0, axis=1)
-    return moved
+    table = agent.table
+    counts = np.asarray(table.counts)
+    sets = np.asarray(table.sets)
+    moved = np.any(counts != 1, axis=1) | np.any(sets[:, :, 0, :] != 0.0, axis=(1, 2))
+    moved |= np.any(np.asarray(table.visits) > 0, axis=1)
+    by_rule: BoolArray = moved[table.rows()]
+    return by_rule
 
 
 def rule_table(

@@ -20,6 +20,7 @@ from mofql.agents.policy import (
     FuzzyPolicy,
     policy_angles,
 )
+from mofql.agents.qtables import make_q_table
 from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve
 from mofql.agents.spaces import reward_dimension
@@ -27,7 +28,7 @@ from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import episode
 from mofql.kernels import step as kernels
-from mofql.kernels.bundles import MOFQLParams, MOFQLScratch, QTable
+from mofql.kernels.bundles import MOFQLParams, MOFQLScratch
 from mofql.kernels.entries import entries_for
 from mofql.kernels.qtable import global_set
 from mofql.kernels.variants import StepVariants
@@ -56,6 +57,8 @@ class MOFQL(FuzzyAgent):
             ``config.n_actions`` values evenly spaced over a one-value Box.
         recorded: the options' values to run with instead of resolving "auto" from the
             environment (what a saved model records; :meth:`load` passes it).
+        q_table: the Q-table's layout, a name of :data:`mofql.agents.qtables.QTABLE_LAYOUTS`
+            (``"dense"``: a row per rule, the paper's table).
 
     Example:
         >>> import mofql
@@ -79,6 +82,7 @@ class MOFQL(FuzzyAgent):
         partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
         actions: Any = None,
         recorded: Mapping[str, Any] | None = None,
+        q_table: str = "dense",
     ) -> None:
         cfg = MOFQLConfig() if config is None else config
         if not isinstance(cfg, MOFQLConfig):
@@ -92,10 +96,14 @@ class MOFQL(FuzzyAgent):
         self.n_objectives = n_obj
         rb = self.rule_base
         n_act = self.action_values.shape[0]
-        self.q_sets = np.zeros((rb.n_rules, n_act, cfg.K_max, n_obj))
-        self.counts = np.ones((rb.n_rules, n_act), dtype=np.int64)
-        self.visits = np.zeros((rb.n_rules, n_act))
-        self.q_table = QTable(self.q_sets, self.counts, self.visits)
+        #: The Q-table (:mod:`mofql.agents.qtables`); ``q_sets``, ``counts`` and ``visits``
+        #: are its arrays, by row (for the dense layout the row is the rule).
+        self.table = make_q_table(q_table, rb.n_rules, n_act, cfg.K_max, n_obj)
+        self.q_sets = self.table.sets
+        self.counts = self.table.counts
+        self.visits = self.table.visits
+        self.q_table = self.table.bundle
+        self._entries = entries_for(rb.grid, self.q_table)
         self.angles, self.weights = self._directions(cfg.H)
         self._fixed_ref = np.zeros(n_obj)
         if cfg.selection_ref is not None:
@@ -192,7 +200,9 @@ class MOFQL(FuzzyAgent):
         dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
         if dynamics is None:
             return None
-        return dynamics, entries_for(self.rule_base.grid, dynamics.spec).mofql_env_episode
+        return dynamics, entries_for(
+            self.rule_base.grid, self.q_table, dynamics.spec
+        ).mofql_env_episode
 
     def _kernels_pending(self) -> bool:
         found = self._env_episode()
@@ -250,7 +260,8 @@ class MOFQL(FuzzyAgent):
         """A copy of q(rule, action), shape (m, n_objectives)."""
         if not 0 <= rule < self.rule_base.n_rules or not 0 <= action < self.counts.shape[1]:
             raise ValueError(f"no rule {rule} / action {action} in this agent")
-        return self.q_sets[rule, action, : self.counts[rule, action]].copy()
+        row = self.table.row(rule)
+        return self.q_sets[row, action, : self.counts[row, action]].copy()
 
     def global_set(self, rule: int) -> tuple[FloatArray, Any]:
         """G*_l of (20): the rule's non-dominated union, and the action owning each vector."""
@@ -400,24 +411,16 @@ class MOFQL(FuzzyAgent):
     # ---- persistence --------------------------------------------------------------------
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        return {"q_sets": self.q_sets, "counts": self.counts, "visits": self.visits}
+        return self.table.arrays()
 
     def _extra_json(self) -> dict[str, Any]:
-        return {"resolved": resolution(self.resolved)}
+        return {"resolved": resolution(self.resolved), "q_table": self.table.name}
 
     @classmethod
     def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-        # Models written before the resolution was recorded resolve it again.
-        return {"recorded": meta.get("resolved")}
+        # Models written before the resolution was recorded resolve it again; before the
+        # layout was recorded, every table was dense.
+        return {"recorded": meta.get("resolved"), "q_table": meta.get("q_table", "dense")}
 
     def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
-        for name in ("q_sets", "counts"):
-            if name not in arrays or arrays[name].shape != getattr(self, name).shape:
-                raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
-        self.q_sets[...] = arrays["q_sets"]
-        self.counts[...] = arrays["counts"]
-        visits = arrays.get("visits")  # older models have none: no visits counted
-        if visits is not None:
-            if visits.shape != self.visits.shape:
-                raise ValueError(f"{path}: array 'visits' has the wrong shape")
-            self.visits[...] = visits
+        self.table.restore(arrays, path)

@@ -100,7 +100,8 @@ def model_runs(runs: list[RunResult]) -> list[RunResult]:
 
 
 def _busiest_rule(agent: Any) -> int:
-    return int(np.argmax(agent.counts.sum(axis=1)))
+    # The rule whose Q-sets hold the most vectors.
+    return int(np.argmax(agent.table.counts.sum(axis=1)[agent.table.rows()]))
 
 
 def _save(fig: Any, path: Path) -> None:

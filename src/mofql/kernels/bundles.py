@@ -49,11 +49,14 @@ __all__ = [
 ]
 
 
-#: MOFQL's Q-table: ``sets`` of shape (rules, actions, K_max, objectives) and ``counts`` of
-#: shape (rules, actions); the first ``counts[l, a]`` rows of ``sets[l, a]`` are q(l, a).
-#: ``visits`` (rules, actions) sums the firing strengths of the updates of q(l, a), for the
-#: visit-count step size (kept at 0 by the other schedules).
-QTable = namedtuple("QTable", ["sets", "counts", "visits"])
+#: MOFQL's Q-table, by rows: ``sets`` of shape (rows, actions, K_max, objectives) and
+#: ``counts`` of shape (rows, actions); the first ``counts[r, a]`` vectors of ``sets[r, a]``
+#: are the Q-set of the rule whose row is r and action a. ``visits`` (rows, actions) sums the
+#: firing strengths of a set's updates, for the visit-count step size (kept at 0 by the other
+#: schedules). ``rows`` and ``used`` are the layout: empty ``rows`` for a row per rule, else
+#: each rule's row (-1 before its first update) and ``used[0]`` the rows taken
+#: (:mod:`mofql.kernels.layouts`).
+QTable = namedtuple("QTable", ["sets", "counts", "visits", "rows", "used"])
 
 #: The rules fired at the current state (``index``, ``strength``, their chosen action
 #: ``choice``, and how many: ``count[0]``) and at the next state (``next_index``,

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from mofql.kernels.layouts import q_row
 from mofql.kernels.update import nd_pruned
 from mofql.kernels.update2d import store_kept_2d
 from mofql.kernels.variants import by_variants
@@ -31,10 +32,11 @@ def rule_union(q, rule, union, owner):
     """Stack q(rule, a) for every action a (action-major) into ``union``, each row's action into
     ``owner``; return the row count."""
     c = 0
+    row = q_row(q, rule, False)
     for a in range(q.counts.shape[1]):
-        for k in range(q.counts[rule, a]):
+        for k in range(q.counts[row, a]):
             for d in range(union.shape[1]):  # not a slice copy (numba's shape-error message)
-                union[c, d] = q.sets[rule, a, k, d]
+                union[c, d] = q.sets[row, a, k, d]
             owner[c] = a
             c += 1
     return c
@@ -47,7 +49,7 @@ def rule_global_set_2d(q, rule):
     step, and the (lowest) action owning each vector. Returns new arrays."""
     work = new_workspace(q.sets.shape[1] * q.sets.shape[2])
     rows = ws.front(work)
-    k = global_front_2d(q.sets, q.counts, rule, work)
+    k = global_front_2d(q.sets, q.counts, q_row(q, rule, False), work)
     front = np.empty((k, 2))
     for i in range(k):  # not a slice copy, which compiles numba's shape-error message
         front[i, 0] = rows.x[i]
@@ -105,7 +107,7 @@ def _global_q_star_2d(variants, q, index, strength, count, params, scratch):
     fx = front.x
     fy = front.y
     for e in range(count):
-        k = global_front_2d(sets, counts, index[e], work)
+        k = global_front_2d(sets, counts, q_row(q, index[e], False), work)
         choose_by_angle_xy(fx, fy, k, angles, work)
         for j in range(q_star.shape[0]):
             q_star[j, 0] += strength[e] * fx[chosen[j]]
@@ -183,7 +185,7 @@ def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
     nxt = ws.prune_next(work)
     m = 0
     for e in range(count):
-        k = global_front_2d(sets, counts, index[e], work)
+        k = global_front_2d(sets, counts, q_row(q, index[e], False), work)
         s = strength[e]
         n = 0
         if e == 0:

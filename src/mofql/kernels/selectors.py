@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from mofql.kernels.bundles import EPSILON
+from mofql.kernels.layouts import q_row
 from mofql.kernels.qtable import rule_global_set, rule_union
 from mofql.kernels.variants import by_variants
 from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS
@@ -91,42 +92,44 @@ def epsilon_greedy(scores, n, epsilon, draws):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def selection_ref(sets, counts, rule, ref, lo, hi):
-    """ref_l = lo - 0.1 (hi - lo) over the union of the rule's Q-sets (docs/paper-notes.md)."""
+def selection_ref(sets, counts, row, ref, lo, hi):
+    """ref_l = lo - 0.1 (hi - lo) over the union of a rule's Q-sets, the table's ``row``
+    (docs/paper-notes.md)."""
     n_obj = sets.shape[3]
     lo[:] = np.inf
     hi[:] = -np.inf
     for a in range(counts.shape[1]):
-        c = counts[rule, a]
+        c = counts[row, a]
         if n_obj == 2:
             # Sorted by objective 1, so objective 2 descends: the ends suffice.
-            lo[0] = min(lo[0], sets[rule, a, 0, 0])
-            hi[0] = max(hi[0], sets[rule, a, c - 1, 0])
-            lo[1] = min(lo[1], sets[rule, a, c - 1, 1])
-            hi[1] = max(hi[1], sets[rule, a, 0, 1])
+            lo[0] = min(lo[0], sets[row, a, 0, 0])
+            hi[0] = max(hi[0], sets[row, a, c - 1, 0])
+            lo[1] = min(lo[1], sets[row, a, c - 1, 1])
+            hi[1] = max(hi[1], sets[row, a, 0, 1])
         else:
             for i in range(c):
                 for d in range(n_obj):
-                    lo[d] = min(lo[d], sets[rule, a, i, d])
-                    hi[d] = max(hi[d], sets[rule, a, i, d])
+                    lo[d] = min(lo[d], sets[row, a, i, d])
+                    hi[d] = max(hi[d], sets[row, a, i, d])
     for d in range(n_obj):
         ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])
 
 
 @njit(cache=True, error_model="numpy")
-def _hypervolume_scores_2d(variants, sets, counts, rule, ref, scores):
+def _hypervolume_scores_2d(variants, sets, counts, row, ref, scores):
     for a in range(counts.shape[1]):
-        scores[a] = hypervolume_sorted_2d(sets[rule, a], counts[rule, a], ref)
+        scores[a] = hypervolume_sorted_2d(sets[row, a], counts[row, a], ref)
 
 
 @njit(cache=True, error_model="numpy")
-def _hypervolume_scores_nd(variants, sets, counts, rule, ref, scores):
+def _hypervolume_scores_nd(variants, sets, counts, row, ref, scores):
     for a in range(counts.shape[1]):
-        scores[a] = hypervolume(sets[rule, a, : counts[rule, a]], ref)
+        scores[a] = hypervolume(sets[row, a, : counts[row, a]], ref)
 
 
-#: hypervolume_scores(variants, sets, counts, rule, ref, scores): HV(q(rule, a), ref) of every
-#: action a, into ``scores`` (the Q-table's arrays; sorted sets with two objectives).
+#: hypervolume_scores(variants, sets, counts, row, ref, scores): HV(q(l, a), ref) of every
+#: action a of the rule whose sets are the table's ``row``, into ``scores`` (the Q-table's
+#: arrays; sorted sets with two objectives).
 hypervolume_scores = by_variants(
     "hypervolume_scores",
     lambda r: _hypervolume_scores_2d if r.two_objectives else _hypervolume_scores_nd,
@@ -204,15 +207,16 @@ def _holder_choice(q, rule, vx, vy, v, scratch, draws):
     scores = scratch.scores
     n_act = q.counts.shape[1]
     n_obj = q.sets.shape[3]
+    row = q_row(q, rule, False)
     for a in range(n_act):
         scores[a] = 0.0
-        for i in range(q.counts[rule, a]):
+        for i in range(q.counts[row, a]):
             if n_obj == 2:
-                same = q.sets[rule, a, i, 0] == vx and q.sets[rule, a, i, 1] == vy
+                same = q.sets[row, a, i, 0] == vx and q.sets[row, a, i, 1] == vy
             else:
                 same = True
                 for d in range(n_obj):
-                    if q.sets[rule, a, i, d] != v[d]:
+                    if q.sets[row, a, i, d] != v[d]:
                         same = False
                         break
             if same:
@@ -227,7 +231,7 @@ def _direction_choice_2d(variants, q, rule, scratch, draws):
     # choice: tests/test_pareto.py), without allocating.
     work = scratch.work
     front = ws.front(work)
-    k = global_front_2d(q.sets, q.counts, rule, work)
+    k = global_front_2d(q.sets, q.counts, q_row(q, rule, False), work)
     choose_by_angle_xy(front.x, front.y, k, scratch.direction_angle, work)
     row = ws.angles(work).chosen[0]
     return _holder_choice(q, rule, front.x[row], front.y[row], front.x, scratch, draws)
@@ -290,14 +294,14 @@ def _select_hypervolume(variants, q, firing, count, params, draws, scratch):
     lo = np.empty(n_obj)
     hi = np.empty(n_obj)
     for e in range(count):
-        rule = index[e]
+        row = q_row(q, index[e], False)
         if params.use_fixed_ref:
             # An element loop: a slice copy would compile numba's shape-error message.
             for d in range(n_obj):
                 ref[d] = params.fixed_ref[d]
         else:
-            selection_ref(sets, counts, rule, ref, lo, hi)
-        hypervolume_scores(variants, sets, counts, rule, ref, scores)
+            selection_ref(sets, counts, row, ref, lo, hi)
+        hypervolume_scores(variants, sets, counts, row, ref, scores)
         choice[e] = hypervolume_choice(variants, scores, probs, n_act, params, draws)
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from mofql.kernels.bundles import ALPHA
+from mofql.kernels.layouts import q_row
 from mofql.kernels.update2d import prune_row_front_2d, row_front_2d, store_kept_2d
 from mofql.kernels.variants import StepVariants, by_variants
 from mofql.options import MOFQL_OPTIONS
@@ -253,15 +254,15 @@ update_set = by_variants("update_set", _update_path)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rule_step(q, rule, action, phi, params):
+def rule_step(q, row, action, phi, params):
     """The step alpha Phi of an update of q(rule, action) with firing strength ``phi`` (with
     visit-count step sizes, alpha / n^p, n the firing strength summed over its updates, this
     one counted)."""
     alpha = params.rates[ALPHA]
     step = alpha * phi
     if params.visit_power > 0.0:
-        visits = q.visits[rule, action] + phi
-        q.visits[rule, action] = visits
+        visits = q.visits[row, action] + phi
+        q.visits[row, action] = visits
         step = phi * max(params.alpha_floor, alpha / max(visits, 1.0) ** params.visit_power)
     return step
 
@@ -271,10 +272,11 @@ def update_rule(variants, q, rule, action, phi, reward, q_star, params, candidat
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
     to K_max (``q`` a :class:`~mofql.kernels.bundles.QTable`), by the ``variants``' pairing and
     pruning (:class:`~mofql.kernels.variants.StepVariants`)."""
-    step = rule_step(q, rule, action, phi, params)
-    c = q.counts[rule, action]
-    q.counts[rule, action] = update_set(
-        variants, q.sets[rule, action], c, reward, step, q_star, params, candidates, work
+    row = q_row(q, rule, True)
+    step = rule_step(q, row, action, phi, params)
+    c = q.counts[row, action]
+    q.counts[row, action] = update_set(
+        variants, q.sets[row, action], c, reward, step, q_star, params, candidates, work
     )
 
 
@@ -301,23 +303,27 @@ def _update_blended(variants, q, firing, reward, q_star, params, candidates, wor
             error[j, d] = reward[d] + params.gamma * q_star[j, d]
     rows = np.empty((count, h), dtype=np.int64)
     steps = np.empty(count)
+    table_rows = np.empty(count, dtype=np.int64)
     for e in range(count):
-        rule = index[e]
+        row = q_row(q, index[e], True)
+        table_rows[e] = row
         action = choice[e]
-        steps[e] = rule_step(q, rule, action, strength[e], params)
-        paired_rows(q.sets[rule, action], q.counts[rule, action], error, variants.pairing, rows[e])
+        steps[e] = rule_step(q, row, action, strength[e], params)
+        paired_rows(q.sets[row, action], q.counts[row, action], error, variants.pairing, rows[e])
     for e in range(count):
-        s = q.sets[index[e], choice[e]]
+        s = q.sets[table_rows[e], choice[e]]
         for j in range(h):
             for d in range(n):
                 error[j, d] -= strength[e] * s[rows[e, j], d]
     for e in range(count):
-        s = q.sets[index[e], choice[e]]
+        s = q.sets[table_rows[e], choice[e]]
         for j in range(h):
             i = rows[e, j]
             for d in range(n):
                 candidates[j, d] = s[i, d] + steps[e] * error[j, d]
-        q.counts[index[e], choice[e]] = store_pruned(variants, candidates, h, params.k_max, s, work)
+        q.counts[table_rows[e], choice[e]] = store_pruned(
+            variants, candidates, h, params.k_max, s, work
+        )
 
 
 @njit(cache=True, error_model="numpy")

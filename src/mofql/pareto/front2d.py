@@ -212,7 +212,7 @@ def sorted_front_xy(work, m, n_runs):
 
 
 @njit(cache=True, error_model="numpy")
-def global_front_2d(sets, counts, rule, work):
+def global_front_2d(sets, counts, row, work):
     """G*_l of (20) for two objectives, into ``ws.front(work)``; returns its size.
 
     The rule's sets are each sorted already, so their union is swept from the largest
@@ -221,7 +221,7 @@ def global_front_2d(sets, counts, rule, work):
     objective 2 kept so far. A set's head is moved past everything the kept front dominates at
     once. The owners (``ws.front(work).tag``) are the lowest actions holding each vector, as in
     :func:`mofql.kernels.qtable.rule_global_set`. ``sets`` and ``counts`` are the Q-table's
-    (:class:`~mofql.kernels.bundles.QTable`).
+    arrays and ``row`` the rule's row in them (:mod:`mofql.kernels.layouts`).
     """
     q_sets = sets
     n_act = counts.shape[1]
@@ -231,9 +231,9 @@ def global_front_2d(sets, counts, rule, work):
     head_y = heads.y
     at = heads.tag
     for a in range(n_act):
-        at[a] = counts[rule, a] - 1
-        head_x[a] = q_sets[rule, a, at[a], 0] if at[a] >= 0 else -np.inf
-        head_y[a] = q_sets[rule, a, at[a], 1] if at[a] >= 0 else -np.inf
+        at[a] = counts[row, a] - 1
+        head_x[a] = q_sets[row, a, at[a], 0] if at[a] >= 0 else -np.inf
+        head_y[a] = q_sets[row, a, at[a], 1] if at[a] >= 0 else -np.inf
     fx = front.x
     fy = front.y
     fo = front.tag
@@ -258,11 +258,11 @@ def global_front_2d(sets, counts, rule, work):
             best = by
         # Along a sorted set objective 2 rises as objective 1 falls: skip the dominated part.
         k = at[take] - 1
-        while k >= 0 and q_sets[rule, take, k, 1] <= best:
+        while k >= 0 and q_sets[row, take, k, 1] <= best:
             k -= 1
         at[take] = k
-        head_x[take] = q_sets[rule, take, k, 0] if k >= 0 else -np.inf
-        head_y[take] = q_sets[rule, take, k, 1] if k >= 0 else -np.inf
+        head_x[take] = q_sets[row, take, k, 0] if k >= 0 else -np.inf
+        head_y[take] = q_sets[row, take, k, 1] if k >= 0 else -np.inf
     reverse_xyo(fx, fy, fo, count)
     return count
 

@@ -1,0 +1,104 @@
+"""Q-table layouts, the Python side: how an agent's Q-sets are allocated, saved and named.
+
+MOFQL's Q-table holds, for every rule l and action a, the set q(l, a) of at most K_max vectors
+(Section 4.2). A layout decides where those sets live: it makes the arrays of one
+:class:`~mofql.kernels.bundles.QTable` (rows of sets, and the map from rules to rows that the
+compiled step reads, :mod:`mofql.kernels.layouts`), saves and restores them. A layout class
+takes ``(n_rules, n_actions, k_max, n_objectives)`` and offers the face of
+:class:`QTableLayout`; :data:`QTABLE_LAYOUTS` names the classes (``MOFQL(..., q_table=name)``,
+and the name a model file records).
+
+- ``dense``: a row per rule, all allocated at once (the paper's table): rule l is row l.
+
+To add a layout: a module with its class, and its name here (docs/extending.md). Every layout
+runs the same compiled step, which is why the map is data and not a kernel of its own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from mofql._validation import FloatArray, IntArray
+from mofql.kernels.bundles import QTable
+
+__all__ = ["QTABLE_LAYOUTS", "DenseQTable", "QTableLayout", "make_q_table"]
+
+
+class QTableLayout(Protocol):
+    """What an agent uses of a Q-table layout."""
+
+    name: str  # its key in QTABLE_LAYOUTS, recorded in model files
+    bundle: Any  # the namedtuple the compiled step takes
+    sets: FloatArray  # (rows, actions, K_max, objectives)
+    counts: IntArray  # (rows, actions): how many vectors of each set are used
+    visits: FloatArray  # (rows, actions): summed firing strengths of the updates
+
+    def row(self, rule: int) -> int:
+        """The row holding rule ``rule``'s sets (a row of the initial {0} if never updated)."""
+        ...
+
+    def rows(self) -> IntArray:
+        """:meth:`row` of every rule, shape (n_rules,)."""
+        ...
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What a model file keeps of the table (restored by :meth:`restore`)."""
+        ...
+
+    def restore(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+        """Take the table back from a model's arrays, checking their shapes."""
+        ...
+
+
+class DenseQTable:
+    """A row per rule, allocated at once: rule l's sets are ``sets[l]``. Every set starts as
+    {0} (one zero vector)."""
+
+    name = "dense"
+
+    def __init__(self, n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> None:
+        self.sets = np.zeros((n_rules, n_actions, k_max, n_objectives))
+        self.counts = np.ones((n_rules, n_actions), dtype=np.int64)
+        self.visits = np.zeros((n_rules, n_actions))
+        self.bundle = QTable(self.sets, self.counts, self.visits, np.empty(0, dtype=np.int64),
+                             np.zeros(1, dtype=np.int64))  # fmt: skip
+
+    def row(self, rule: int) -> int:
+        return int(rule)
+
+    def rows(self) -> IntArray:
+        return np.arange(self.counts.shape[0])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"q_sets": self.sets, "counts": self.counts, "visits": self.visits}
+
+    def restore(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+        for name, mine in (("q_sets", self.sets), ("counts", self.counts)):
+            if name not in arrays or arrays[name].shape != mine.shape:
+                raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
+        self.sets[...] = arrays["q_sets"]
+        self.counts[...] = arrays["counts"]
+        visits = arrays.get("visits")  # older models have none: no visits counted
+        if visits is not None:
+            if visits.shape != self.visits.shape:
+                raise ValueError(f"{path}: array 'visits' has the wrong shape")
+            self.visits[...] = visits
+
+
+#: The layouts by name: name -> a class taking (n_rules, n_actions, k_max, n_objectives).
+QTABLE_LAYOUTS: dict[str, Any] = {"dense": DenseQTable}
+
+
+def make_q_table(
+    name: str, n_rules: int, n_actions: int, k_max: int, n_objectives: int
+) -> QTableLayout:
+    """A new table of the layout ``name``; ValueError naming the layouts for an unknown one."""
+    if name not in QTABLE_LAYOUTS:
+        raise ValueError(
+            f"unknown Q-table layout {name!r}; the layouts are {', '.join(QTABLE_LAYOUTS)}"
+        )
+    table: QTableLayout = QTABLE_LAYOUTS[name](n_rules, n_actions, k_max, n_objectives)
+    return table
