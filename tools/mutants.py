@@ -89,8 +89,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
-        "            hi[0] = max(hi[0], sets[rule, a, c - 1, 0])",
-        "            hi[0] = max(hi[0], sets[rule, a, 0, 0])",
+        "            hi[0] = max(hi[0], sets[row, a, c - 1, 0])",
+        "            hi[0] = max(hi[0], sets[row, a, 0, 0])",
         "the reference reads the wrong end of a sorted set",
         False,
     ),
@@ -236,8 +236,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
-        "        visits = q.visits[rule, action] + phi\n",
-        "        visits = q.visits[rule, action] + 1.0\n",
+        "        visits = q.visits[row, action] + phi\n",
+        "        visits = q.visits[row, action] + 1.0\n",
         "the visit count adds one per update whatever the firing strength",
         False,
     ),
@@ -390,8 +390,8 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
-        "        steps[e] = rule_step(q, rule, action, strength[e], params)",
-        "        steps[e] = rule_step(q, rule, action, 1.0, params)",
+        "        steps[e] = rule_step(q, row, action, strength[e], params)",
+        "        steps[e] = rule_step(q, row, action, 1.0, params)",
         "the blended TD error's step ignores the rule's firing strength",
         False,
     ),
