@@ -185,7 +185,7 @@ class PlainMOFQL(MOFQL):
             u += s * self.action_values[a, 0]
         out[0] = u
 
-    def _kernels_pending(self) -> bool:
+    def kernels_pending(self) -> bool:
         return False  # this step is not compiled
 
     def _begin(self, x: FloatArray) -> None:

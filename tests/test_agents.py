@@ -72,7 +72,7 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
         agent.counts[rule, a] = len(rows)
     x0, x1 = 0.25, 0.6
     agent.alpha = config.alpha_0
-    agent._begin(np.array([x0]))
+    agent.begin_episode([x0])
     choice = {
         int(agent.firing.index[e]): int(agent.firing.choice[e])
         for e in range(agent.firing.count[0])
@@ -82,7 +82,7 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
     assert agent.output[0] == pytest.approx(expected_u)
     reward = np.array([0.05, -0.02])
     expected = hand_update(agent, x0, x1, reward, choice, pairing)
-    agent._step(np.array([x1]), reward, False, False)
+    assert agent.learn_step([x1], reward, False) is not None
     for (rule, a), q in expected.items():
         np.testing.assert_allclose(agent.q_set(rule, a), q, rtol=0, atol=1e-15)
     # Untouched sets stay as they were.
@@ -94,11 +94,34 @@ def test_one_step_equals_hand_computation(pairing: str) -> None:
 def test_terminal_step_bootstraps_nothing() -> None:
     agent = MOFQL(ChoiceEnv(), MOFQLConfig(alpha_0=0.5, alpha_end=0.5, H=2))
     agent.alpha = 0.5
-    agent._begin(np.array([0.0]))
-    a = int(agent.firing.choice[0])
-    agent._step(np.array([0.0]), np.array([1.0, 2.0]), True, True)
+    a = agent.begin_episode(0)
+    assert a == int(agent.firing.choice[0])
+    assert agent.learn_step(0, [1.0, 2.0], True) is None
     # From {0}: 0 + 0.5 (r + 0 - 0) for both lines, the same vector.
     np.testing.assert_array_equal(agent.q_set(0, a), [[0.5, 1.0]])
+
+
+def test_a_loop_of_ones_own_learns_as_learn_does() -> None:
+    # begin_episode and learn_step, driven by hand through the environment, give the Q-sets
+    # that learn() gives for the same episodes at the same rates and draws.
+    config = MOFQLConfig(epochs=3, H=3, K_max=4, gamma=0.9, alpha_0=0.2, alpha_end=0.2)
+    auto = MOFQL(ChainEnv(), config, seed=5)
+    auto.learn()
+    hand = MOFQL(ChainEnv(), config, seed=5)
+    env = hand.env
+    for _ in range(3):
+        hand.alpha, hand.epsilon = 0.2, config.epsilon
+        obs, _ = env.reset()
+        action = hand.begin_episode(obs)
+        while action is not None:
+            obs, reward, terminated, truncated, _ = env.step(action)
+            action = hand.learn_step(obs, reward, terminated, truncated)
+    np.testing.assert_array_equal(hand.q_sets, auto.q_sets)
+    np.testing.assert_array_equal(hand.counts, auto.counts)
+    with pytest.raises(ValueError, match="expected an observation of 1 values, got 2"):
+        hand.begin_episode([0, 1])
+    with pytest.raises(ValueError, match="non-finite reward"):
+        hand.learn_step(0, [np.nan, 0.0], True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -308,7 +331,7 @@ def test_models_without_the_uniform_buffer_still_load(tmp_path: Path) -> None:
         kept = {k: data[k] for k in data.files if not k.startswith("uniforms")}
     np.savez(tmp_path / "m.npz", **kept)
     loaded = MOFQL.load(tmp_path / "m")
-    assert loaded._upos[0] == len(loaded._uniforms)
+    assert loaded.draws.position[0] == len(loaded.draws.uniforms)
     np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
 
 
@@ -449,9 +472,12 @@ def test_fql_weighted_sum_is_the_same_on_every_cpu() -> None:
     # 0.3 r0 + 0.7 r1 rounded after each product and each sum, as IEEE arithmetic gives it on
     # any machine. The fused sum, fma(0.7, r1, 0.3 r0), which numpy's BLAS dot computes on
     # some CPUs, is one ulp away for this reward, and a run built on it differs.
-    agent = FQL(ChainEnv(), weights=[0.3, 0.7])
-    reward = np.array([-0.159, -0.482])
-    assert agent._learning_reward(reward)[0] == 0.3 * -0.159 + 0.7 * -0.482 == -0.3851
+    agent = FQL(ChainEnv(), FQLConfig(alpha_0=1.0, alpha_end=1.0), weights=[0.3, 0.7])
+    agent.alpha = 1.0
+    action = agent.begin_episode(0)
+    # From q = 0 with a step of 1, a terminal step leaves q(s0, a) at the scalar reward itself.
+    assert agent.learn_step(0, [-0.159, -0.482], True) is None
+    assert agent.q[0, action] == 0.3 * -0.159 + 0.7 * -0.482 == -0.3851
     # The fused sum, rounded once from the exact 0.7 r1 plus the rounded 0.3 r0: another float.
     fused = float(Fraction(0.7) * Fraction(-0.482) + Fraction(0.3 * -0.159))
     assert fused == -0.38509999999999994

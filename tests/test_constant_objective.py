@@ -85,8 +85,8 @@ def test_selection_agrees_given_a_reference_with_extent_in_the_constant_objectiv
     xs = np.linspace(0.0, 1.0, 41)
     for _ in range(5):
         for x in xs:
-            two._begin(np.array([x]))
-            three._begin(np.array([x]))
+            two.begin_episode([x])
+            three.begin_episode([x])
             n = int(two.firing.count[0])
             assert n == int(three.firing.count[0])
             np.testing.assert_array_equal(two.firing.choice[:n], three.firing.choice[:n])

@@ -33,8 +33,10 @@ def assert_same_run(
     """The same learning (the agents' ``tables``, draws and histories) and, on the game, the
     same pose and path."""
     (one, h1), (two, h2) = a, b
-    for name in (*tables, "_uniforms", "_upos"):
+    for name in tables:
         assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    assert np.array_equal(one.draws.uniforms, two.draws.uniforms)
+    assert np.array_equal(one.draws.position, two.draws.position)
     assert one.rng.bit_generator.state == two.rng.bit_generator.state
     assert (one.epochs_trained, one.steps_trained) == (two.epochs_trained, two.steps_trained)
     for x, y in zip(h1, h2, strict=True):
@@ -119,8 +121,8 @@ def test_only_the_unaltered_game_takes_the_compiled_loop(make: Any, compiled: bo
 def test_an_agent_with_a_step_of_its_own_keeps_the_python_loop() -> None:
     from plain_step import PlainMOFQL
 
-    assert PlainMOFQL(ReachAvoidEnv(), preset_config("paper"))._compiled_episode() is None
-    assert MOFQL(ReachAvoidEnv(), preset_config("paper"))._compiled_episode() is not None
+    assert PlainMOFQL(ReachAvoidEnv(), preset_config("paper")).uses_compiled_episode() is False
+    assert MOFQL(ReachAvoidEnv(), preset_config("paper")).uses_compiled_episode() is True
 
 
 def test_wrapped_games_keep_the_python_loop_and_its_results() -> None:

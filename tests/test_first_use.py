@@ -17,9 +17,9 @@ FRESH_PROCESS = """
 from mofql import MOFQL, MOFQLConfig
 from toy_envs import LineEnv
 agent = MOFQL(LineEnv(), MOFQLConfig(epochs=2, H=2, K_max=4), seed=0)
-print("pending before:", agent._kernels_pending())
+print("pending before:", agent.kernels_pending())
 agent.learn(progress=True)
-print("pending after:", agent._kernels_pending())
+print("pending after:", agent.kernels_pending())
 agent.learn(1, progress=True)
 """
 
@@ -44,9 +44,9 @@ def test_compiled_agents_have_nothing_pending() -> None:
         FQL(LineEnv(), FQLConfig(epochs=1), weights=[0.5, 0.5], seed=0),
     ):
         agent.learn()
-        assert not agent._kernels_pending()
+        assert not agent.kernels_pending()
     # The plain-numpy agent compiles nothing, so it never shows the note.
-    assert not PlainMOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=4), seed=0)._kernels_pending()
+    assert not PlainMOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=4), seed=0).kernels_pending()
 
 
 def test_the_bar_is_not_redrawn_at_every_epoch(capsys: pytest.CaptureFixture[str]) -> None:

@@ -605,7 +605,7 @@ def test_pruning_selection_finds_the_rth_largest(values: list[float], data: st.D
     v = np.array([7.0, *values, 7.0])  # a margin either side, outside the range searched
     r = data.draw(st.integers(1, len(values)))
     buf = np.zeros(len(v))
-    got = prune2d._rth_largest(v, 1, len(v) - 1, r, buf)
+    got = prune2d.rth_largest(v, 1, len(v) - 1, r, buf)
     assert got == sorted(values, reverse=True)[r - 1]
     assert v[0] == v[-1] == 7.0
 
@@ -662,7 +662,7 @@ def test_both_pruning_algorithms_equal_the_plain_pruning(
     front, m = np.c_[x, y], len(dx)
     k = data.draw(st.integers(2, m - 1))
     expected = reference_prune(front, k)
-    for prune in (prune2d._prune_blocks_xy, prune2d._prune_local_xy):
+    for prune in (prune2d.prune_blocks_xy, prune2d.prune_local_xy):
         (fx, fy), work = _load_front(front)
         kept = prune(fx, fy, m, k, work)
         assert np.array_equal(front[_linked_rows(ws.prune_next(work), kept, m)], expected), prune

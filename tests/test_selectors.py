@@ -46,7 +46,7 @@ def choices(agent: MOFQL | FQL, n: int) -> list[int]:
     """The action the rule takes at the start of ``n`` episodes (each draws afresh)."""
     picks = []
     for _ in range(n):
-        agent._begin(np.array([0.0]))
+        agent.begin_episode([0.0])
         picks.append(int(agent.firing.choice[0]))
     return picks
 
@@ -102,9 +102,9 @@ def test_hypervolume_softmax_draws_with_the_probabilities_of_18_and_19(tau: floa
     expected = np.r_[np.arange(4), np.arange(4)]
     got = []
     for u in uniforms:
-        agent._uniforms[:] = u
-        agent._upos[0] = 0
-        agent._begin(np.array([0.0]))
+        agent.draws.uniforms[:] = u
+        agent.draws.position[0] = 0
+        agent.begin_episode([0.0])
         got.append(int(agent.firing.choice[0]))
     assert got == expected.tolist()
 
@@ -143,9 +143,9 @@ def test_fql_softmax_draws_with_the_probabilities_of_4() -> None:
     cdf = np.cumsum(softmax(np.array(values), 3.0))
     got = []
     for u in np.r_[0.0, cdf[:-1]] + 1e-9:
-        agent._uniforms[:] = u
-        agent._upos[0] = 0
-        agent._begin(np.array([0.0]))
+        agent.draws.uniforms[:] = u
+        agent.draws.position[0] = 0
+        agent.begin_episode([0.0])
         got.append(int(agent.firing.choice[0]))
     assert got == [0, 1, 2, 3]
 

@@ -24,7 +24,13 @@ from mofql.agents.persistence import (
     write_model,
 )
 from mofql.agents.rollout import rollout
-from mofql.agents.spaces import build_actions, build_rule_base, env_action, observation_vector
+from mofql.agents.spaces import (
+    build_actions,
+    build_rule_base,
+    env_action,
+    observation_vector,
+    reward_vector,
+)
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
@@ -168,6 +174,31 @@ class FuzzyAgent:
         self._uniforms[left:] = self.rng.random(size - left)
         self._upos[0] = 0
 
+    # ---- one step at a time, for a loop of the caller's own ------------------------------
+
+    def begin_episode(self, observation: Any) -> Any:
+        """Start an episode at ``observation``, in a loop of your own instead of
+        :meth:`learn`: fire the rules there and choose their actions. Returns the action for
+        the environment (also in :attr:`output`, the controller's value).
+
+        The learning and exploration rates are :attr:`alpha` and :attr:`epsilon` as they are
+        set (:meth:`learn` sets them per episode from the config's schedules); the counters
+        and the history are :meth:`learn`'s alone.
+        """
+        self._begin(observation_vector(observation, self.rule_base.n_inputs))
+        return env_action(self._out, self.env.action_space, self.discrete)
+
+    def learn_step(
+        self, observation: Any, reward: Any, terminated: bool, truncated: bool = False
+    ) -> Any:
+        """Learn from the environment's answer to the last action (its next ``observation``,
+        ``reward`` and ends), as one step of :meth:`learn` does. Returns the next action, or
+        None when the episode is over; a terminal step bootstraps nothing."""
+        x = observation_vector(observation, self.rule_base.n_inputs)
+        done = bool(terminated) or bool(truncated)
+        self._step(x, self._learning_reward(reward_vector(reward)), bool(terminated), done)
+        return None if done else env_action(self._out, self.env.action_space, self.discrete)
+
     # ---- hooks of the concrete agents ---------------------------------------------------
 
     def _make_state(self) -> Any:
@@ -189,9 +220,15 @@ class FuzzyAgent:
     def _mean_q_size(self) -> float:
         return 1.0
 
-    def _kernels_pending(self) -> bool:
-        """Whether this process has yet to compile (or load from numba's cache) the step."""
+    def kernels_pending(self) -> bool:
+        """Whether this process has yet to compile (or load from numba's cache) the step: the
+        first :meth:`learn` then takes seconds before its first step."""
         return False
+
+    def uses_compiled_episode(self) -> bool:
+        """Whether :meth:`learn` runs whole episodes in compiled code (the environment offers
+        compiled dynamics and :attr:`compiled_episodes` allows them), not the Python loop."""
+        return self._compiled_episode() is not None
 
     def _on_learned(self) -> None:
         """Called after training changed the Q-values (e.g. to drop cached policies)."""
@@ -267,7 +304,7 @@ class FuzzyAgent:
 
             unit = "step" if by_steps else "epoch"
             bar = tqdm(total=budget, desc=f"{self.kind} {unit}s", unit=unit)
-            if budget and self._kernels_pending():
+            if budget and self.kernels_pending():
                 # Otherwise the bar sits at 0 for minutes after an install, with no word.
                 bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env

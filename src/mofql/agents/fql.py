@@ -120,7 +120,7 @@ class FQL(FuzzyAgent):
         self._ensure_uniforms()
         self._entries.fql_begin(x, self.step_state())
 
-    def _kernels_pending(self) -> bool:
+    def kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(self._entries.fql_step)
 
     def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:

@@ -204,7 +204,7 @@ class MOFQL(FuzzyAgent):
             self.rule_base.grid, self.q_table, dynamics.spec
         ).mofql_env_episode
 
-    def _kernels_pending(self) -> bool:
+    def kernels_pending(self) -> bool:
         found = self._env_episode()
         kernel = self._entries.mofql_step if found is None else found[1]
         return kernels.not_yet_compiled(kernel)

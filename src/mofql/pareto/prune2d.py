@@ -28,7 +28,7 @@ def crowding_xy(x, y, p, n, spread_x, spread_y):
 
 
 @njit(cache=True, error_model="numpy")
-def _rth_largest(v, lo, hi, r, buf):
+def rth_largest(v, lo, hi, r, buf):
     """The r-th largest of ``v[lo:hi]`` (1 <= r <= hi - lo), by quickselect in ``buf``.
 
     Each round moves the values above a median-of-three pivot to the front, then those equal
@@ -66,7 +66,7 @@ def _rth_largest(v, lo, hi, r, buf):
 
 
 @njit(cache=True, error_model="numpy")
-def _prune_blocks_xy(x, y, m, k_max, work):
+def prune_blocks_xy(x, y, m, k_max, work):
     """:func:`prune_xy` by removing the global minimum each time (for k_max >= 2 < m).
 
     Distances are kept in blocks of PRUNE_BLOCK rows with each block's minimum. A removal only
@@ -118,7 +118,7 @@ def _prune_blocks_xy(x, y, m, k_max, work):
 
 
 @njit(cache=True, error_model="numpy")
-def _prune_local_xy(x, y, m, k_max, work):
+def prune_local_xy(x, y, m, k_max, work):
     """:func:`prune_xy` (for k_max >= 2 < m) without replaying the removals in their order:
 
     - Order rows by the key (distance, then the later row first). A removal raises only its
@@ -178,7 +178,7 @@ def _prune_local_xy(x, y, m, k_max, work):
     wanted = k_max - 2
     theta = np.inf
     if wanted > 0:
-        theta = _rth_largest(dist, 1, m - 1, wanted, pw.select)
+        theta = rth_largest(dist, 1, m - 1, wanted, pw.select)
     ties = wanted
     for i in range(1, m - 1):
         if dist[i] > theta:
@@ -204,8 +204,8 @@ def prune_xy(x, y, m, k_max, work):
 
     The same rows as :func:`prune_mask` keeps: the most crowded row goes first, of equal
     distances the later row. Two exact ways to find them: replaying the removals in their
-    global order (:func:`_prune_blocks_xy`, a block scan per removal) when few rows go, and
-    one local pass over all rows (:func:`_prune_local_xy`) when most do.
+    global order (:func:`prune_blocks_xy`, a block scan per removal) when few rows go, and
+    one local pass over all rows (:func:`prune_local_xy`) when most do.
 
     Works in the workspace's :func:`~mofql.pareto.workspace.prune` views. The kept rows are
     left as the linked list ``prune(work).nxt`` from row 0 (ends at ``m``);
@@ -221,8 +221,8 @@ def prune_xy(x, y, m, k_max, work):
         nxt[0] = m
         return 1
     if 2 * (m - k_max) <= m + 20:
-        return _prune_blocks_xy(x, y, m, k_max, work)
-    return _prune_local_xy(x, y, m, k_max, work)
+        return prune_blocks_xy(x, y, m, k_max, work)
+    return prune_local_xy(x, y, m, k_max, work)
 
 
 @njit(cache=True, error_model="numpy")
