@@ -20,6 +20,7 @@ be equivalent.
 from __future__ import annotations
 
 import argparse
+import ast
 import os
 import shutil
 import subprocess
@@ -41,12 +42,16 @@ TESTS = [
     "tests/test_episode.py",
     "tests/test_reach_avoid.py",
     "tests/test_rank_blended.py",
+    "tests/test_plug_points.py",
 ]
 
-# (file, original text, mutated text, what the mistake is, known equivalent?)
-MUTANTS: list[tuple[str, str, str, str, bool]] = [
+# (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
+# scope is the qualified name of the function or class the change is in ("" for the module's
+# own statements): the original is looked for inside it alone (mutated_text).
+MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "kernels/selectors.py",
+        "",
         "    EPSILON_HV: _select_hypervolume,",
         "    EPSILON_HV: _select_cardinality,",
         "the dispatch table runs epsilon-greedy as the cardinality selector",
@@ -54,6 +59,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "_select_cardinality",
         "        if variants.selector == PARETO:",
         "        if variants.selector >= CARDINALITY:",
         "the cardinality selector scores as the pareto one",
@@ -61,6 +67,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "cardinalities",
         "            out[owner[i]] += 1.0",
         "            pass",
         "the cardinality count counts nothing",
@@ -68,6 +75,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "_select_cardinality",
         "scores[a] = 1.0 if scores[a] > 0.0 else 0.0",
         "scores[a] = 1.0 if scores[a] >= 0.0 else 0.0",
         "pareto counts actions with no vector in the front",
@@ -75,6 +83,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "argmax_random_tie",
         "    pick = min(int(next_uniform(draws) * ties), ties - 1)",
         "    pick = 0 * min(int(next_uniform(draws) * ties), ties - 1)",
         "greedy ties always go to the lowest action",
@@ -82,6 +91,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "selection_ref",
         "        ref[d] = lo[d] - 0.1 * (hi[d] - lo[d])",
         "        ref[d] = lo[d] - 0.2 * (hi[d] - lo[d])",
         "the selection reference's margin is doubled",
@@ -89,6 +99,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "selection_ref",
         "            hi[0] = max(hi[0], sets[row, a, c - 1, 0])",
         "            hi[0] = max(hi[0], sets[row, a, 0, 0])",
         "the reference reads the wrong end of a sorted set",
@@ -96,6 +107,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "_softmax_choice",
         "    softmax_kernel(probs[:n_act], params.tau, scores[:n_act])",
         "    softmax_kernel(probs[:n_act], 1.0, scores[:n_act])",
         "the softmax ignores tau",
@@ -103,6 +115,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "_select_hypervolume",
         "        if params.use_fixed_ref:",
         "        if False:",
         "a configured selection reference is ignored",
@@ -110,6 +123,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "epsilon_greedy",
         "    if next_uniform(draws) < epsilon:",
         "    if next_uniform(draws) <= epsilon:",
         "epsilon compared with <= (differs only for a draw of exactly epsilon)",
@@ -117,6 +131,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
+        "sample_index",
         "        if u < acc:",
         "        if u <= acc:",
         "the inverse-CDF draw takes <= (differs only on a boundary)",
@@ -124,6 +139,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/crowding.py",
+        "pick_later",
         "    take = (b1 < b0) | ((b1 == b0) & (i1 > i0))",
         "    take = (b1 < b0) | ((b1 == b0) & (i1 < i0))",
         "pruning ties between blocks' minima go to the earlier vector",
@@ -131,6 +147,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/prune2d.py",
+        "crowding_xy",
         "    total += (x[n] - x[p]) / spread_x",
         "    total += (x[n] - x[p]) / spread_y",
         "the 2-D crowding distance divides by the wrong spread",
@@ -138,6 +155,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/prune2d.py",
+        "prune_local_xy",
         "        if t == theta and ties > 0:",
         "        if t == theta and ties >= 0:",
         "the one-pass pruning keeps one tied vector too many",
@@ -145,6 +163,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/prune2d.py",
+        "prune_xy",
         "    if 2 * (m - k_max) <= m + 20:",
         "    if 2 * (m - k_max) < m + 20:",
         "the switch between two exact prunings moves by one row",
@@ -152,6 +171,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/crowding.py",
+        "prune_mask",
         "            victim = m - 1\n",
         "            victim = 0\n",
         "n-d pruning of all-infinite rows removes the first, not the last",
@@ -159,6 +179,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "_keep_crowding_2d",
         "    prune_sorted_2d(front, front.shape[0], k_max, keep)",
         "    prune_sorted_2d(front, front.shape[0], k_max + 1, keep)",
         "the general path keeps K_max + 1 vectors",
@@ -166,6 +187,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update2d.py",
+        "cluster_edges_xy",
         "    if not widest < narrowest:\n        return -1\n    return m",
         "    return m",
         "the edge shortcut skips its check that groups are narrower than gaps",
@@ -173,6 +195,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "_update_path",
         "        and variants.pairing == PAIR_ROW\n",
         "",
         "literal pairing takes the row-pairing fast path",
@@ -180,6 +203,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update2d.py",
+        "row_candidates_xy",
         "        if qx + step * (tx[order[0]] - qx) < previous:",
         "        if qx + step * (tx[order[0]] - qx) <= previous:",
         "the in-order check sends touching clusters to the merge (both exact)",
@@ -187,6 +211,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/step.py",
+        "_angle_targets",
         "    if terminated:\n        scratch.q_star[:, :] = 0.0\n    else:",
         "    if False:\n        scratch.q_star[:, :] = 0.0\n    else:",
         "a terminal state bootstraps (the paper's targets)",
@@ -194,6 +219,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/step.py",
+        "_front_targets",
         "    if terminated:\n        scratch.q_star[:, :] = 0.0\n        return 1",
         "    if False:\n        scratch.q_star[:, :] = 0.0\n        return 1",
         "a terminal state bootstraps (the whole-front targets)",
@@ -201,6 +227,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/front2d.py",
+        "choose_by_angle_xy",
         "                    if best < 0 or norm > best_norm:",
         "                    if best < 0 or norm >= best_norm:",
         "direction ties of equal norm go to the later row",
@@ -208,6 +235,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/front2d.py",
+        "nondominated_xy",
         "            if y[t] > yb or (y[t] == yb and o[t] < ob):",
         "            if y[t] > yb or (y[t] == yb and o[t] > ob):",
         "duplicate vectors are owned by the highest action",
@@ -215,13 +243,15 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/selectors.py",
-        '    return argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True, error_model="numpy")\ndef _direction_choice_2d(',
-        '    return 0 * argmax_random_tie(scores, n_act, draws)\n\n\n@njit(cache=True, error_model="numpy")\ndef _direction_choice_2d(',
+        "_holder_choice",
+        "    return argmax_random_tie(scores, n_act, draws)",
+        "    return 0 * argmax_random_tie(scores, n_act, draws)",
         "direction-greedy always takes the first action",
         False,
     ),
     (
         "kernels/selectors.py",
+        "_draw_direction",
         "        scratch.direction_angle[0] = next_uniform(draws) * (np.pi / 2)",
         "        scratch.direction_angle[0] = next_uniform(draws) * (np.pi / 4)",
         "direction-greedy draws its directions from half the quarter",
@@ -229,6 +259,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/front2d.py",
+        "global_front_2d",
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] > by):",
         "            if head_x[a] > bx or (head_x[a] == bx and head_y[a] >= by):",
         "G* sweep takes the later action on exactly equal heads",
@@ -236,6 +267,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "rule_step",
         "        visits = q.visits[row, action] + phi\n",
         "        visits = q.visits[row, action] + 1.0\n",
         "the visit count adds one per update whatever the firing strength",
@@ -243,6 +275,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "rule_step",
         "        step = phi * max(params.alpha_floor, alpha / max(visits, 1.0) ** params.visit_power)",
         "        step = phi * (alpha / max(visits, 1.0) ** params.visit_power)",
         "the visit-count step size ignores its floor alpha_end",
@@ -250,6 +283,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "nearest_row",
         "        if gap < best_gap:\n            best = i",
         "        if gap <= best_gap:\n            best = i",
         "matched pairing takes the last of equally near vectors",
@@ -257,6 +291,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "pair_candidates",
         "                candidates[j, d] = q[i, d] + step * (candidates[j, d] - q[i, d])",
         "                candidates[j, d] = q[0, d] + step * (candidates[j, d] - q[i, d])",
         "matched pairing moves the first vector, not the nearest",
@@ -264,6 +299,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/config.py",
+        "schedule_epsilon",
         "    return float(config.epsilon + (config.epsilon_end - config.epsilon) * share)",
         "    return float(config.epsilon + (config.epsilon_end - config.epsilon) * share**2)",
         "the exploration rate falls along a parabola, not a line",
@@ -271,6 +307,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "options.py",
+        "_readout_auto",
         '    return "tracking" if facts.fixed_start and facts.deterministic else "angle"',
         '    return "angle"',
         "readout auto never tracks",
@@ -278,6 +315,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/spaces.py",
+        "build_rule_base",
         "    if partitions is None and sizes is not None and math.prod(sizes) <= CRISP_MAX_RULES:",
         "    if partitions is None and sizes is not None and math.prod(sizes) < 0:",
         "integer spaces never get crisp partitions by default",
@@ -285,6 +323,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/rollout.py",
+        "rollout",
         "        done = bool(terminated or truncated) or steps == max_steps",
         "        done = bool(terminated or truncated)",
         "a step budget does not cut the last episode (the Python rollout)",
@@ -292,6 +331,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/episode.py",
+        "mofql_env_episode",
         "        done = moved != RUNNING or steps == limit",
         "        done = moved != RUNNING",
         "a step budget does not cut the last episode (the compiled episode)",
@@ -299,6 +339,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "envs/game.py",
+        "game_step",
         "    if state[STEPS_TAKEN] >= game.max_steps:",
         "    if state[STEPS_TAKEN] > game.max_steps:",
         "the game runs one step past its time limit (its step, compiled and through Python)",
@@ -306,6 +347,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/episode.py",
+        "mofql_env_episode",
         "                disc[k] += discount * reward[k]",
         "                disc[k] += gamma * reward[k]",
         "the compiled episode's discounted return discounts every step by gamma once",
@@ -313,6 +355,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "envs/game.py",
+        "wrap",
         "    elif r <= -math.pi:",
         "    elif r < -math.pi:",
         "the compiled wrap leaves -pi at -pi instead of mapping it to pi",
@@ -320,6 +363,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "envs/game.py",
+        "game_move",
         "    pose[1] = min(max(y, 0.0), game.field_size)",
         "    pose[1] = max(y, 0.0)",
         "the compiled game no longer clamps y to the top edge of the field",
@@ -327,6 +371,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/qtable.py",
+        "front_targets_2d",
         "                    cx[n] = out[i, 0] + s * fx[j]",
         "                    cx[n] = out[i, 0] + fx[j]",
         "the two-objective front targets add a later rule's front unweighted",
@@ -334,6 +379,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/qtable.py",
+        "front_targets_2d",
         "                cx[n] = s * fx[j]\n",
         "                cx[n] = fx[j]\n",
         "the two-objective front targets take the first rule's front unweighted",
@@ -341,6 +387,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "_store_pruned_2d",
         "    kept = prune_xy(front.x, front.y, k, k_max, work)\n    store_kept_2d(",
         "    kept = prune_xy(front.x, front.y, k, k_max + 1, work)\n    store_kept_2d(",
         "matched and rank pairing keep one vector more than K_max",
@@ -348,6 +395,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/nd.py",
+        "_lex_before",
         "            return a > b\n    return i < j",
         "            return a > b\n    return i > j",
         "the lexicographic sort puts the later of two equal rows first (ties not in input order)",
@@ -355,6 +403,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "pareto/crowding.py",
+        "_radix_order",
         "values[i] = 0.0 if v == 0.0 else v",
         "values[i] = v",
         "the radix sort keys -0.0 below 0.0 instead of tying them",
@@ -362,6 +411,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/fql.py",
+        "FQL._learning_reward",
         "        self._reward[0] = total\n",
         "        self._reward[0] = float(self.weights @ reward)\n",
         "weighted-sum FQL scalarises by numpy's BLAS dot again (fused or not by the CPU)",
@@ -369,6 +419,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "paired_rows",
         "            rows[order[r]] = (2 * r * (c - 1) + (h - 1)) // (2 * (h - 1))",
         "            rows[order[r]] = (2 * r * (c - 1) + (h - 2)) // (2 * (h - 1))",
         "rank pairing rounds a half rank down instead of up",
@@ -376,6 +427,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "paired_rows",
         '        order = np.argsort(y[:, 0], kind="mergesort")',
         '        order = np.argsort(y[:, 1], kind="mergesort")',
         "rank pairing ranks the targets by objective 2 (the reverse order along the front)",
@@ -383,6 +435,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "_update_blended",
         "                error[j, d] -= strength[e] * s[rows[e, j], d]",
         "                error[j, d] -= s[rows[e, j], d]",
         "the blended TD error blends the paired vectors without their firing strengths",
@@ -390,6 +443,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
+        "_update_blended",
         "        steps[e] = rule_step(q, row, action, strength[e], params)",
         "        steps[e] = rule_step(q, row, action, 1.0, params)",
         "the blended TD error's step ignores the rule's firing strength",
@@ -397,6 +451,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "options.py",
+        "_pairing_auto",
         'return "matched" if facts.deterministic or facts.n_objectives != 2 else "rank"',
         'return "rank" if facts.deterministic or facts.n_objectives != 2 else "matched"',
         "pairing auto takes rank pairing on deterministic transitions and matched on random ones",
@@ -404,6 +459,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "options.py",
+        "_td_error_auto",
         'return "blended" if config["pairing"] == "rank" else "own"',
         'return "own"',
         "td_error auto never blends",
@@ -411,6 +467,7 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "agents/base.py",
+        "FuzzyAgent.alpha",
         "        self._rates[ALPHA] = value",
         "        self._rates[EPSILON] = value",
         "the agent writes the episode's learning rate where the step reads the exploration rate",
@@ -418,9 +475,34 @@ MUTANTS: list[tuple[str, str, str, str, bool]] = [
     ),
     (
         "kernels/step.py",
+        "fql_step",
         "        q[index[e], choice[e]] += params.rates[ALPHA] * td_error * strength[e]",
         "        q[index[e], choice[e]] += params.rates[ALPHA + 1] * td_error * strength[e]",
         "FQL's update steps by the exploration rate instead of the learning rate",
+        False,
+    ),
+    (
+        "kernels/layouts.py",
+        "q_row",
+        "    q.used[0] = row + 1",
+        "    q.used[0] = row",
+        "a layout that allocates rows on visit gives every new rule the same row",
+        False,
+    ),
+    (
+        "kernels/layouts.py",
+        "q_row",
+        "    if not write:\n        return 0",
+        "    if not write:\n        return 1",
+        "an unvisited rule is read at the first allocated row instead of the initial {0}",
+        False,
+    ),
+    (
+        "agents/resolve.py",
+        "resolve",
+        "            values[name] = value\n        facts = None",
+        "            facts = None",
+        "a loaded model ignores the resolution it records",
         False,
     ),
 ]
@@ -432,16 +514,53 @@ def _squeezed(text: str) -> tuple[str, list[int]]:
     return "".join(c for _, c in kept), [i for i, _ in kept]
 
 
-def mutated_text(text: str, old: str, new: str) -> tuple[str | None, int]:
-    """``text`` with the mutant applied, and how many places matched (the text is None unless
-    exactly one did).
+def scope_lines(text: str, scope: str) -> list[tuple[int, int]]:
+    """The first and last line (1-based) of each function or class whose qualified name is
+    ``scope`` (``"Class.method"``, ``"outer.inner"``; a property's getter and setter share
+    one), none where there is none; the whole text for ``""``."""
+    if not scope:
+        return [(1, text.count("\n") + 1)]
+    nodes: list[ast.AST] = [ast.parse(text)]
+    for name in scope.split("."):
+        nodes = [
+            child
+            for node in nodes
+            for child in ast.iter_child_nodes(node)
+            if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef)
+            and child.name == name
+        ]
+    return [(n.lineno, n.end_lineno or n.lineno) for n in nodes if isinstance(n, ast.stmt)]
 
-    The original is looked for as written; a one-line original that is not found so is looked
-    for again with all whitespace ignored, so that a formatter that reflows a statement over
-    several lines (or joins them) does not retire the mutant; the mutated line then replaces
-    the matched span, its own indentation dropped. A mutant of several lines must match as
-    written (its indentation is its meaning).
+
+def mutated_text(text: str, scope: str, old: str, new: str) -> tuple[str | None, int]:
+    """``text`` with the mutant applied inside ``scope``, and how many places there matched
+    (the text is None unless exactly one did; -1 matches: no such scope).
+
+    The scope, a function or class found by name in the syntax tree, anchors the mutant: the
+    function may move, and the rest of the file change, without retiring it. Inside it the
+    original is looked for as written; a one-line original that is not found so is looked for
+    again with all whitespace ignored, so that a formatter that reflows a statement over
+    several lines (or joins them) does not retire the mutant either; the mutated line then
+    replaces the matched span, its own indentation dropped. A mutant of several lines must
+    match as written (its indentation is its meaning).
     """
+    ranges = scope_lines(text, scope)
+    if not ranges:
+        return None, -1
+    all_lines = text.split("\n")
+    results = []
+    for first, last in ranges:
+        changed, count = _mutated("\n".join(all_lines[first - 1 : last]), old, new)
+        results.append((first, last, changed, count))
+    total = sum(count for *_, count in results)
+    hits = [r for r in results if r[2] is not None]
+    if total != 1 or len(hits) != 1:
+        return None, total
+    first, last, changed, _ = hits[0]
+    return "\n".join([*all_lines[: first - 1], str(changed), *all_lines[last:]]), 1
+
+
+def _mutated(text: str, old: str, new: str) -> tuple[str | None, int]:
     count = text.count(old)
     if count == 1:
         return text.replace(old, new), 1
@@ -458,7 +577,7 @@ def mutated_text(text: str, old: str, new: str) -> tuple[str | None, int]:
 
 
 def run_mutant(k: int, timeout: float) -> tuple[str, float]:
-    path, old, new, _, _ = MUTANTS[k]
+    path, scope, old, new, _, _ = MUTANTS[k]
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "repo"
         shutil.copytree(ROOT / "src", copy / "src", ignore=shutil.ignore_patterns("__pycache__"))
@@ -469,7 +588,7 @@ def run_mutant(k: int, timeout: float) -> tuple[str, float]:
             )
         shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
         target = copy / "src" / "mofql" / path
-        mutated, matches = mutated_text(target.read_text(), old, new)
+        mutated, matches = mutated_text(target.read_text(), scope, old, new)
         if mutated is None:
             return f"not applied ({matches} matches)", 0.0
         target.write_text(mutated)
@@ -503,7 +622,7 @@ def main() -> None:
     survived = []
     for k in chosen:
         outcome, seconds = run_mutant(k, args.timeout)
-        path, _, _, what, equivalent = MUTANTS[k]
+        path, _, _, _, what, equivalent = MUTANTS[k]
         print(f"| {k} | {path}: {what} | {'yes' if equivalent else 'no'} | {outcome} | "
               f"{seconds:.0f} |", flush=True)  # fmt: skip
         if outcome == "SURVIVED":
