@@ -1,4 +1,5 @@
-"""Tiny deterministic multi-objective environments with known answers, for the agent tests."""
+"""Tiny multi-objective environments with known answers, for the agent tests (deterministic
+but for NoisyFork, whose one random step is the point)."""
 
 from __future__ import annotations
 
@@ -172,3 +173,30 @@ class FixedPoint(gym.Env[np.ndarray, int]):
 
     def step(self, action: int) -> Any:
         return np.array([self.x]), self.reward.copy(), True, False, {}
+
+
+class NoisyFork(gym.Env[int, int]):
+    """Cell 0 leads (reward 0) to cell 1 or 2 at random, each with probability 1/2; there,
+    action a ends the episode with reward ``front[a]`` (cell 1) or ``front[a] + (3, -3)``
+    (cell 2, the same front moved along itself). So the start's TD targets jump between two
+    fronts, and the second lies wholly to one side of the first."""
+
+    def __init__(self) -> None:
+        self.front = np.array([[0.0, 2.0], [1.0, 1.0], [2.0, 0.0]])
+        self.shift = np.array([3.0, -3.0])
+        self.observation_space = spaces.Discrete(3)
+        self.action_space = spaces.Discrete(3)
+        self.reward_space = spaces.Box(-3.0, 5.0, shape=(2,))
+        self.cell = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.cell = 0
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        if self.cell == 0:
+            self.cell = 1 + int(self.np_random.integers(2))
+            return self.cell, np.zeros(2), False, False, {}
+        reward = self.front[int(action)] + (self.shift if self.cell == 2 else 0.0)
+        return self.cell, reward, True, False, {}

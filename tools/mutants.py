@@ -31,18 +31,18 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = [
-    "tests/test_selectors.py",
-    "tests/test_golden.py",
-    "tests/test_pareto.py",
-    "tests/test_update_paths.py",
-    "tests/test_agents.py",
-    "tests/test_plain_step.py",
-    "tests/test_front_targets.py",
-    "tests/test_budgets_and_readout.py",
-    "tests/test_episode.py",
-    "tests/test_reach_avoid.py",
-    "tests/test_rank_blended.py",
-    "tests/test_plug_points.py",
+    "tests/kernels/test_selectors.py",
+    "tests/golden/test_golden.py",
+    "tests/kernels/test_pareto.py",
+    "tests/kernels/test_update_paths.py",
+    "tests/agents/test_agents.py",
+    "tests/kernels/test_plain_step.py",
+    "tests/kernels/test_front_targets.py",
+    "tests/agents/test_budgets_and_readout.py",
+    "tests/agents/test_episode.py",
+    "tests/agents/test_reach_avoid.py",
+    "tests/agents/test_rank_blended.py",
+    "tests/agents/test_plug_points.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The

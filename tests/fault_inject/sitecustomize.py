@@ -1,4 +1,4 @@
-"""Fault injection for the subprocess tests of tests/test_faults.py.
+"""Fault injection for the subprocess tests of tests/commands/test_faults.py.
 
 A subprocess run with this folder on PYTHONPATH imports this module at start-up (as does every
 worker process it spawns, which inherit the environment). It reads:

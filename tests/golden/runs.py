@@ -1,7 +1,7 @@
 """The golden runs: small fixed-seed trainings whose fingerprints (a hash of the learned
 tables, the hypervolume, the step count) are recorded in ``golden.json`` beside this file.
 
-``tests/test_golden.py`` runs each and compares; ``python tools/golden.py --why "..."`` runs
+``tests/golden/test_golden.py`` runs each and compares; ``python tools/golden.py --why "..."`` runs
 each and records the new fingerprints with the reason (a change of the learning rules changes
 them; a refactoring must not).
 """

@@ -6,7 +6,7 @@ and checks, then the call into the compiled learning step) costs more than the l
 at small H. Here the move and MOFQL's step (:func:`~mofql.kernels.step.mofql_step`) run in one
 loop, entered from Python once per episode: the same transitions, rewards, random draws and
 updates as the Python loop of :meth:`~mofql.agents.base.FuzzyAgent.learn`, bit for bit
-(tests/test_episode.py).
+(tests/agents/test_episode.py).
 
 The loop returns to Python early when the uniform buffer runs low, so that Python tops it up
 exactly where the Python loop would (the step's draws, and the Generator's state afterwards,

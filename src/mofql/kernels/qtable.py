@@ -165,8 +165,8 @@ def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
     """:func:`front_targets` for two objectives in the scratch workspace, without allocating:
     the same sums (row i of the total plus the weighted row j of G*_l, as V ⊕ W forms them),
     the same non-dominated set, ascending in objective 1, and the same crowding pruning, so
-    the same rows as :func:`front_targets_general` (tests/test_front_targets.py). Each row of
-    the total gives one run of sums, sorted already, which the merge sort takes as such.
+    the same rows as :func:`front_targets_general` (tests/kernels/test_front_targets.py). Each
+    row of the total gives one run of sums, sorted already, which the merge sort takes as such.
 
     The workspace must hold k_max x |A| k_max rows (the total's rows times the largest G*_l).
     """

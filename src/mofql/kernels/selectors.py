@@ -228,7 +228,7 @@ def _holder_choice(q, rule, vx, vy, v, scratch, draws):
 @njit(cache=True, error_model="numpy")
 def _direction_choice_2d(variants, q, rule, scratch, draws):
     # G*_l sorted in the scratch's workspace, and the sorted direction choice (the full scan's
-    # choice: tests/test_pareto.py), without allocating.
+    # choice: tests/kernels/test_pareto.py), without allocating.
     work = scratch.work
     front = ws.front(work)
     k = global_front_2d(q.sets, q.counts, q_row(q, rule, False), work)

@@ -49,7 +49,7 @@ def test_the_golden_runs_do_not_depend_on_the_cpus_numpy() -> None:
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:xdist", "-p", "no:cacheprovider",
          "-o", "addopts=", f"{here}::test_the_golden_run", "-k", "weighted-sum"],
-        env=env, cwd=here.parents[1], capture_output=True, text=True, timeout=900,
+        env=env, cwd=here.parents[2], capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     if done.returncode < 0:  # e.g. SIGILL: those kernels do not run on this CPU
         pytest.skip(f"OpenBLAS's {blas} kernels do not run here (signal {-done.returncode})")

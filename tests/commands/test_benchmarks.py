@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("mo_gymnasium")
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 #: Environments whose table is checked in the slow suite only: on a cold cache

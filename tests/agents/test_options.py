@@ -12,8 +12,7 @@ from mofql.agents.resolve import resolve
 from mofql.cli import CONFIG_FLAGS, main, train_message
 from mofql.kernels import qtable, selectors, update
 from mofql.options import AUTO, FQL_OPTIONS, MOFQL_OPTIONS, EnvFacts, OptionError
-from test_rank_blended import NoisyFork
-from toy_envs import ChoiceEnv, LineEnv, TreasureChain
+from toy_envs import ChoiceEnv, LineEnv, NoisyFork, TreasureChain
 
 
 def test_every_option_names_its_values_once_with_codes_in_order() -> None:

@@ -15,7 +15,7 @@ import pytest
 from mofql.experiments.report import make_report
 from mofql.experiments.sweep import SweepError, load_sweep, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.toml"
 TIMING = {"training_seconds", "steps_per_second"}
 

@@ -17,7 +17,7 @@ from mofql.experiments.report_figures import model_runs
 from mofql.experiments.results import load_results
 from mofql.experiments.sweep import SweepError, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "configs" / "smoke.toml"
 TIMING = {"training_seconds", "steps_per_second"}
 

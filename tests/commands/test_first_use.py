@@ -28,7 +28,7 @@ def test_a_fresh_process_says_the_first_epoch_compiles() -> None:
     proc = subprocess.run(
         [sys.executable, "-c", FRESH_PROCESS],
         capture_output=True, text=True, timeout=900,
-        cwd=Path(__file__).parent,
+        cwd=Path(__file__).parents[1],
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "pending before: True" in proc.stdout and "pending after: False" in proc.stdout

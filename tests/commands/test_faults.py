@@ -25,7 +25,7 @@ import pytest
 
 from mofql._io import write_json
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run_cli(*args: str, **kwargs: object) -> subprocess.CompletedProcess[str]:
@@ -54,7 +54,7 @@ def test_result_files_get_the_umask_mode(tmp_path: Path) -> None:
         os.umask(old)
 
 
-FAULTS = str(Path(__file__).resolve().parent / "fault_inject")
+FAULTS = str(Path(__file__).resolve().parents[1] / "fault_inject")
 
 
 def faulty(**env: str) -> dict[str, str]:
@@ -565,7 +565,7 @@ def test_every_result_file_gets_the_umask_mode(tmp_path: Path) -> None:
 
 def test_no_gymnasium_entry_point_is_declared() -> None:
     # Gymnasium 1.x never loads plugins: the id "mofql:mofql/reach-avoid-v0" is the way in
-    # (tests/test_reach_avoid.py makes it in a fresh interpreter).
+    # (tests/agents/test_reach_avoid.py makes it in a fresh interpreter).
     from importlib.metadata import entry_points
 
     assert not [e for e in entry_points(group="gymnasium.envs") if e.value.startswith("mofql")]
