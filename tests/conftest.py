@@ -13,9 +13,12 @@ Hypothesis profiles are chosen by ``HYPOTHESIS_PROFILE`` (``default``, ``ci`` or
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -36,3 +39,41 @@ settings.register_profile("thorough", max_examples=3000, deadline=None)
 settings.load_profile(
     os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
 )
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# ---- trained runs shared by the tests of every layer (once per process: under pytest-xdist, once
+# per worker). They are read, never changed: a test that damages or extends one copies it first.
+
+
+@pytest.fixture(scope="session")
+def game_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small run of ``mofql train`` on the game (30 epochs, H 5, K_max 8), its folder."""
+    out = tmp_path_factory.mktemp("game") / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "mofql", "train", "--epochs", "30", "--H", "5", "--kmax", "8",
+         "--no-plots", "--quiet", "--out", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
+def game_agent(game_run: Path) -> Any:
+    """The agent of :func:`game_run`, loaded (to read, not to train further)."""
+    from mofql import MOFQL
+
+    return MOFQL.load(game_run / "model")
+
+
+@pytest.fixture(scope="session")
+def smoke_sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The smoke sweep (configs/smoke.toml) run on two workers, its folder."""
+    from mofql.experiments.sweep import run_sweep
+
+    out = tmp_path_factory.mktemp("smoke") / "sweep"
+    counts = run_sweep(ROOT / "configs" / "smoke.toml", out, workers=2)
+    assert counts["done"] == 10 and counts["failed"] == 0
+    return out

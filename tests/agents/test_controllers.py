@@ -28,20 +28,6 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "mofql", *args], capture_output=True, text=True)
 
 
-@pytest.fixture(scope="module")
-def game_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("game") / "run"
-    proc = run_cli("train", "--epochs", "30", "--H", "5", "--kmax", "8", "--no-plots", "--quiet",
-                   "--out", str(out))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
-@pytest.fixture(scope="module")
-def game_agent(game_run: Path) -> MOFQL:
-    return MOFQL.load(game_run / "model")
-
-
 def random_inputs(rule_base: RuleBase, n: int, seed: int = 0) -> np.ndarray:
     """Inputs over and beyond every partition (the shoulders and past them), with some exactly
     on the centres."""

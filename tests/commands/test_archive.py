@@ -24,13 +24,10 @@ TIMING = {"training_seconds", "steps_per_second"}
 pytestmark = pytest.mark.skipif(not SMOKE.exists(), reason="needs a source checkout")
 
 
-@pytest.fixture(scope="module")
-def smoke(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The smoke sweep, run once for this module; tests copy it before changing it."""
-    out = tmp_path_factory.mktemp("smoke") / "sweep"
-    counts = run_sweep(SMOKE, out, workers=2)
-    assert counts["done"] == 10 and counts["failed"] == 0
-    return out
+@pytest.fixture
+def smoke(smoke_sweep: Path) -> Path:
+    """The session's smoke sweep; tests copy it before changing it."""
+    return smoke_sweep
 
 
 def summary_rows(folder: Path) -> list[dict[str, str]]:

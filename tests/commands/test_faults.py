@@ -398,12 +398,10 @@ def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
 # ---- damaged files ---------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("trained") / "run"
-    proc = run_cli(*TRAIN, "--out", str(out))
-    assert proc.returncode == 0, proc.stderr
-    return out
+@pytest.fixture
+def trained(game_run: Path) -> Path:
+    """A trained run folder to damage (each test damages a copy)."""
+    return game_run
 
 
 def damage(run: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None]) -> Path:

@@ -27,12 +27,11 @@ def read_summary(folder: Path) -> list[dict[str, str]]:
         return [{k: v for k, v in row.items() if k not in TIMING} for row in csv.DictReader(fh)]
 
 
-def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path) -> None:
+def test_smoke_sweep_same_on_one_and_two_workers(tmp_path: Path, smoke_sweep: Path) -> None:
     one = run_sweep(SMOKE, tmp_path / "one", workers=1)
-    two = run_sweep(SMOKE, tmp_path / "two", workers=2)
-    assert one["done"] == two["done"] == 10 and one["failed"] == two["failed"] == 0
+    assert one["done"] == 10 and one["failed"] == 0
     rows = read_summary(tmp_path / "one")
-    assert rows == read_summary(tmp_path / "two")
+    assert rows == read_summary(smoke_sweep)  # the same sweep on two workers
     assert {r["status"] for r in rows} == {"done"}
     # Child seeds come from SeedSequence(root).spawn and are recorded per run.
     plan = load_sweep(SMOKE)
