@@ -241,3 +241,26 @@ def test_probing_finds_what_an_undeclared_environment_does() -> None:
     cell = env.cell
     probe(env)
     assert env.cell == cell
+
+
+def test_what_the_caller_gives_wins_over_declaration_and_probe() -> None:
+    from mofql.agents.environment import give_properties, is_deterministic, property_sources
+
+    # A probe finds the fork stochastic and the chain declares itself deterministic: what is
+    # given wins over both, for that environment object alone, and the agent resolves by it.
+    fork, chain = NoisyFork(), TreasureChain()
+    assert property_sources(fork)["deterministic"] == {"value": False, "from": "probed"}
+    assert property_sources(chain)["deterministic"] == {"value": True, "from": "declared"}
+    give_properties(fork, deterministic=True)
+    give_properties(chain, deterministic=False)
+    assert is_deterministic(fork) and not is_deterministic(chain)
+    assert property_sources(chain)["deterministic"] == {"value": False, "from": "given"}
+    assert chain.deterministic is True  # the environment itself is not changed
+    assert is_deterministic(TreasureChain())
+    auto = MOFQLConfig(pairing="auto", readout="auto")
+    assert MOFQL(chain, auto).resolved.pairing == "rank"
+    assert MOFQL(chain, auto).resolved.readout == "angle"
+    with pytest.raises(ValueError, match="unknown environment property 'determinstic'"):
+        give_properties(chain, determinstic=True)
+    with pytest.raises(ValueError, match="fixed_start must be true or false, got 'yes'"):
+        give_properties(chain, fixed_start="yes")  # type: ignore[arg-type]

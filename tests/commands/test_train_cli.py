@@ -154,3 +154,37 @@ def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) 
     result = run_cli("train", *args, "--quiet", "--no-plots")
     assert result.returncode == 2
     assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_env_properties_given_on_the_command_line_are_recorded_and_repeated(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--env", "deep-sea-treasure-v0", "--steps", "300", "--H", "3", "--quiet",
+            "--no-plots", "--env-property", "deterministic=false", "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    assert "environment: fixed start (probed), stochastic (given)" in capsys.readouterr().out
+    record = json.loads((out / "config.json").read_text())["env_properties"]
+    assert record == {"fixed_start": {"value": True, "from": "probed"},
+                      "deterministic": {"value": False, "from": "given"}}  # fmt: skip
+    # Resolved by it: the front preset's auto pairing is rank on stochastic transitions.
+    assert json.loads((out / "model.json").read_text())["resolved"]["pairing"] == "rank"
+    again = tmp_path / "again"
+    assert main(["train", "--from", str(out), "--out", str(again), "--quiet", "--no-plots"]) == 0
+    assert json.loads((again / "config.json").read_text())["env_properties"] == record
+    assert (again / "model.npz").read_bytes() == (out / "model.npz").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("item", "says"),
+    [
+        ("deterministic", "--env-property takes NAME=true or NAME=false"),
+        ("deterministic=maybe", "--env-property takes NAME=true or NAME=false"),
+        ("determinstic=true", "unknown environment property 'determinstic'; the properties are"),
+    ],
+)
+def test_a_bad_env_property_is_one_line(tmp_path: Path, item: str, says: str) -> None:
+    proc = run_cli("train", "--epochs", "1", "--env-property", item, "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2
+    assert says in proc.stderr and proc.stderr.count("\n") <= 3, proc.stderr
+    assert not (tmp_path / "x").exists()

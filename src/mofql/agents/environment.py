@@ -19,7 +19,10 @@ what the agents do with it, and the functions below read them with their default
   episodes run compiled (:mod:`mofql.kernels.dynamics`, :func:`compiled_dynamics`).
 
 Where an environment declares neither ``fixed_start`` nor ``deterministic`` (MO-Gymnasium's
-cannot), both are found by trying it (:func:`probe`), never from its name.
+cannot), both are found by trying it (:func:`probe`), never from its name. The caller may give
+either for an environment object (:func:`give_properties`, ``mofql train --env-property``),
+which wins over what the environment declares and what a probe would find;
+:func:`property_sources` says, for a run's record, what each is and where it came from.
 """
 
 from __future__ import annotations
@@ -42,8 +45,49 @@ PROBE_SEEDS = (0, 1, 2)
 #: to count as deterministic.
 PROBE_STEPS = 50
 
+#: The properties the caller may give, probe or declare.
+PROPERTIES = ("fixed_start", "deterministic")
+
 # What probing found, per environment object (an environment is probed once).
 _probed: weakref.WeakKeyDictionary[Any, dict[str, bool]] = weakref.WeakKeyDictionary()
+# What the caller said, per environment object.
+_given: weakref.WeakKeyDictionary[Any, dict[str, bool]] = weakref.WeakKeyDictionary()
+
+
+def give_properties(env: gymnasium.Env[Any, Any], **properties: bool) -> gymnasium.Env[Any, Any]:
+    """Say what ``env`` is (``fixed_start=True``, ``deterministic=False``): what is given wins
+    over the environment's own declaration and over probing, for this environment object (the
+    environment itself is not changed). Returns ``env``."""
+    for name, value in properties.items():
+        if name not in PROPERTIES:
+            raise ValueError(
+                f"unknown environment property {name!r}; the properties are {', '.join(PROPERTIES)}"
+            )
+        if not isinstance(value, bool | np.bool_):
+            raise ValueError(f"environment property {name} must be true or false, got {value!r}")
+    _given.setdefault(env, {}).update({k: bool(v) for k, v in properties.items()})
+    return env
+
+
+def given_properties(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
+    """What the caller gave for ``env`` (:func:`give_properties`)."""
+    return dict(_given.get(env, {}))
+
+
+def property_sources(env: gymnasium.Env[Any, Any]) -> dict[str, dict[str, Any]]:
+    """Each property's value and where it came from: ``given`` (by the caller), ``declared``
+    (by the environment) or ``probed`` (:func:`probe`)."""
+    given = _given.get(env, {})
+    out = {}
+    for name in PROPERTIES:
+        if name in given:
+            source = "given"
+        elif getattr(env.unwrapped, name, None) is not None:
+            source = "declared"
+        else:
+            source = "probed"
+        out[name] = {"value": _declared(env, name), "from": source}
+    return out
 
 
 def _flat(space: gymnasium.Space[Any], obs: Any) -> Any:
@@ -112,6 +156,9 @@ def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
 
 
 def _declared(env: gymnasium.Env[Any, Any], name: str) -> bool:
+    given = _given.get(env)
+    if given is not None and name in given:
+        return given[name]
     value = getattr(env.unwrapped, name, None)
     if value is not None:
         return bool(value)

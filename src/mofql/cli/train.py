@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from pathlib import Path
 from typing import Any
 
 from mofql.agents.config import MOFQLConfig
@@ -87,6 +88,16 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         "--env", default=None, help="a Gymnasium / MO-Gymnasium id (default: the reach-avoid game)"
     )
     train.add_argument(
+        "--env-property",
+        dest="env_properties",
+        action="append",
+        default=None,
+        metavar="NAME=BOOL",
+        help="say what the environment is instead of probing it: fixed_start=true|false, "
+        "deterministic=true|false (repeatable; default: what it declares, else probed by "
+        "3 seeded resets and 50 random steps on each of two copies)",
+    )
+    train.add_argument(
         "--partition",
         default=None,
         help="per observation dimension, ';'-separated: N, LOW:HIGH:N or crisp (one item: all)",
@@ -151,6 +162,12 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
             "ref": None,
             "eval_every": 50,
         }
+    if args.env_properties:
+        from mofql.envs import ReachAvoidEnv, give_properties
+
+        if run["env"] is None:
+            run["env"] = ReachAvoidEnv()
+        give_properties(run["env"], **_env_properties(args.env_properties))
     if args.seed is not None:
         run["seed"] = args.seed
     if args.eval_every is not None:
@@ -172,6 +189,23 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
                 f"--ref must be numbers separated by commas, got {args.ref!r}"
             ) from None
     return run, preset
+
+
+_TRUTH = {"true": True, "yes": True, "1": True, "false": False, "no": False, "0": False}
+
+
+def _env_properties(items: list[str]) -> dict[str, bool]:
+    """``--env-property NAME=BOOL`` items as keyword arguments of ``give_properties``."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or value.strip().lower() not in _TRUTH:
+            raise ValueError(
+                f"--env-property takes NAME=true or NAME=false, e.g. deterministic=true; "
+                f"got {item!r}"
+            )
+        out[name.strip()] = _TRUTH[value.strip().lower()]
+    return out
 
 
 #: What the spaces' refusals ask for, by (field, need), as mofql train takes it.
@@ -231,6 +265,15 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         f"({summary['steps_per_second']:,.0f} steps/s; the first epoch, "
         f"{summary['first_epoch_seconds']:.1f} s, includes loading or compiling the kernels)"
     )
+    from mofql._io import read_json
+
+    properties = read_json(Path(out) / "config.json").get("env_properties")
+    if properties:
+        said = {True: {"fixed_start": "fixed start", "deterministic": "deterministic"},
+                False: {"fixed_start": "random start", "deterministic": "stochastic"}}  # fmt: skip
+        print("environment: " + ", ".join(
+            f"{said[p['value']][name]} ({p['from']})" for name, p in properties.items()
+        ))  # fmt: skip
     plots = summary.get("plots")
     if isinstance(plots, str):
         print(f"plots {plots}")

@@ -15,6 +15,7 @@ import gymnasium
 
 from mofql.agents.environment import (
     extraction_angle_max,
+    give_properties,
     has_fixed_start,
     is_deterministic,
     make_env,
@@ -26,6 +27,7 @@ __all__ = [
     "REACH_AVOID_ID",
     "ReachAvoidEnv",
     "extraction_angle_max",
+    "give_properties",
     "has_fixed_start",
     "is_deterministic",
     "make_env",

@@ -23,6 +23,7 @@ import numpy as np
 from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig, default_reference
+from mofql.agents.environment import give_properties, property_sources
 from mofql.agents.persistence import env_record
 from mofql.agents.policy import run_policy
 from mofql.envs import ReachAvoidEnv
@@ -180,7 +181,8 @@ def _train_into(
         {"agent": "MOFQL", "config": config.to_dict(), "seed": seed, "env": env_record(game),
          "mofql": __version__, "preset": preset, "rule_base": agent.rule_base.to_dict(),
          "action_values": None if agent.discrete else agent.action_values.tolist(),
-         "ref": ref_given, "reference_point": ref.tolist(), "eval_every": eval_every},
+         "ref": ref_given, "reference_point": ref.tolist(), "eval_every": eval_every,
+         "env_properties": property_sources(game)},
     )  # fmt: skip
 
     curve: dict[int, float] = {}
@@ -421,6 +423,13 @@ def read_run_record(path: str | Path) -> dict[str, Any]:
                 if env_entry["id"] == REACH_AVOID_ID
                 else make_env(env_entry["id"], **kwargs)
             )
+        given = {
+            name: entry["value"]
+            for name, entry in (record.get("env_properties") or {}).items()
+            if entry["from"] == "given"
+        }
+        if given:
+            env = give_properties(ReachAvoidEnv() if env is None else env, **given)
         seed = record["seed"]
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
