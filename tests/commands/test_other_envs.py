@@ -126,3 +126,44 @@ def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
             main(["train", *args, "--epochs", "1", "--out", str(tmp_path / "x"), "--quiet"])
         assert exit_info.value.code == 2
         assert message in capsys.readouterr().err
+
+
+def _needs_a_missing_module(**kwargs: object) -> None:
+    raise ModuleNotFoundError("No module named 'fakedep'", name="fakedep")
+
+
+def _needs_box2d(**kwargs: object) -> None:
+    import gymnasium
+
+    raise gymnasium.error.DependencyNotInstalled(
+        "Box2D is not installed, you can install it by run `pip install swig` followed by "
+        '`pip install "gymnasium[box2d]"`'
+    )
+
+
+@pytest.mark.parametrize(
+    ("entry", "says"),
+    [
+        (_needs_a_missing_module, "needs the Python module 'fakedep', which is not installed: "
+                                  "pip install fakedep"),
+        (_needs_box2d, "needs a package that is not installed (Box2D is not installed: "
+                       "pip install box2d)"),
+    ],
+)  # fmt: skip
+def test_an_env_whose_dependency_is_missing_is_one_line_with_the_pip_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], entry: object, says: str
+) -> None:
+    import gymnasium
+
+    env_id = f"mofql-test-missing-{entry.__name__.strip('_')}-v0"  # type: ignore[attr-defined]
+    gymnasium.register(env_id, entry_point=entry)  # type: ignore[arg-type]
+    try:
+        with pytest.raises(SystemExit) as exit_info:
+            main(["train", "--env", env_id, "--epochs", "1", "--out", str(tmp_path / "x"),
+                  "--quiet"])  # fmt: skip
+    finally:
+        gymnasium.registry.pop(env_id)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"environment {env_id!r} {says}" in err and "Traceback" not in err, err
+    assert not (tmp_path / "x").exists()

@@ -197,10 +197,34 @@ def remake_record(env: gymnasium.Env[Any, Any]) -> dict[str, Any] | None:
     return {"id": env_id, "kwargs": dict(kwargs)}
 
 
+#: The pip package that installs a module an environment may import, where the names differ.
+PIP_NAMES = {"Box2D": "box2d", "pygame": "pygame-ce", "cv2": "opencv-python", "yaml": "pyyaml"}
+
+
+def _missing(env_id: str, exc: BaseException) -> ValueError:
+    """A missing dependency of an environment, said in one line with the pip command."""
+    if isinstance(exc, ModuleNotFoundError) and exc.name:
+        top = exc.name.split(".")[0]
+        return ValueError(
+            f"environment {env_id!r} needs the Python module {top!r}, which is not installed: "
+            f"pip install {PIP_NAMES.get(top, top)}"
+        )
+    text = " ".join(str(exc).split())
+    if "box2d" in text.lower():
+        text = "Box2D is not installed: pip install box2d"
+    return ValueError(f"environment {env_id!r} needs a package that is not installed ({text})")
+
+
 def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
-    """``gymnasium.make`` that also knows MO-Gymnasium's ids (imported when needed)."""
+    """``gymnasium.make`` that also knows MO-Gymnasium's ids (imported when needed). An id
+    that is not registered, or whose environment needs a package that is not installed, is
+    one ValueError saying so (with the pip command for the package)."""
     try:
         return gymnasium.make(env_id, **kwargs)
+    except gymnasium.error.DependencyNotInstalled as exc:
+        raise _missing(env_id, exc) from None
+    except ModuleNotFoundError as exc:
+        raise _missing(env_id, exc) from None
     except gymnasium.error.Error as first:
         try:
             import mo_gymnasium  # noqa: F401 - registers its environments
@@ -210,6 +234,8 @@ def make_env(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
                              "mofql, pip install '.[mo]')") from None  # fmt: skip
         try:
             return gymnasium.make(env_id, disable_env_checker=True, **kwargs)
+        except (gymnasium.error.DependencyNotInstalled, ModuleNotFoundError) as exc:
+            raise _missing(env_id, exc) from None
         except gymnasium.error.Error as exc:
             raise ValueError(f"unknown environment {env_id!r} ({exc})") from None
 
