@@ -27,6 +27,8 @@ ENV_ARGS = {
     ],
     "mo-mountaincar-timemove-v0": [],
     "mo-mountaincar-v0": [],
+    # A Dict observation (Discrete and MultiBinary parts), read as 6 crisp dimensions.
+    "breakable-bottles-v0": ["--gamma", "0.99", "--ref=-100,-100,-100"],
 }
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from mofql._interrupt import holding_signals
 from mofql._validation import FloatArray
+from mofql.agents.flatten import flat_observations
 from mofql.agents.history import Callback, History
 from mofql.agents.persistence import (
     MODEL_FORMAT,
@@ -74,6 +75,8 @@ class FuzzyAgent:
             raise ValueError(f"env must be a gymnasium.Env, got {type(env).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        # A Dict, Tuple or MultiBinary observation is read as one vector (agents/flatten.py).
+        env = flat_observations(env)
         self.env = env
         self.config = config
         self.seed = int(seed)

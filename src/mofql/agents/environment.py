@@ -70,14 +70,15 @@ def give_properties(env: gymnasium.Env[Any, Any], **properties: bool) -> gymnasi
 
 
 def given_properties(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
-    """What the caller gave for ``env`` (:func:`give_properties`)."""
-    return dict(_given.get(env, {}))
+    """What the caller gave for ``env``, or for an environment it wraps
+    (:func:`give_properties`)."""
+    return _given_for(env)
 
 
 def property_sources(env: gymnasium.Env[Any, Any]) -> dict[str, dict[str, Any]]:
     """Each property's value and where it came from: ``given`` (by the caller), ``declared``
     (by the environment) or ``probed`` (:func:`probe`)."""
-    given = _given.get(env, {})
+    given = _given_for(env)
     out = {}
     for name in PROPERTIES:
         if name in given:
@@ -155,9 +156,21 @@ def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
     return found
 
 
+def _given_for(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
+    """What the caller gave for ``env`` or for an environment it wraps (the outermost wins)."""
+    found: dict[str, bool] = {}
+    inner: Any = env
+    while True:
+        for name, value in _given.get(inner, {}).items():
+            found.setdefault(name, value)
+        if not isinstance(inner, gymnasium.Wrapper):
+            return found
+        inner = inner.env
+
+
 def _declared(env: gymnasium.Env[Any, Any], name: str) -> bool:
-    given = _given.get(env)
-    if given is not None and name in given:
+    given = _given_for(env)
+    if name in given:
         return given[name]
     value = getattr(env.unwrapped, name, None)
     if value is not None:

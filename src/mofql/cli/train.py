@@ -173,10 +173,11 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     if args.eval_every is not None:
         run["eval_every"] = args.eval_every
     if args.partition is not None or args.actions is not None:
+        from mofql.agents.flatten import flat_observations
         from mofql.envs import ReachAvoidEnv
         from mofql.experiments.specs import parse_actions, parse_partition
 
-        probe = run["env"] or ReachAvoidEnv()
+        probe = flat_observations(run["env"] or ReachAvoidEnv())  # as the agent reads it
         if args.partition is not None:
             run["partitions"] = parse_partition(args.partition, probe.observation_space)
         if args.actions is not None:

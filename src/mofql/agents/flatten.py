@@ -1,0 +1,105 @@
+"""Composite observations (Dict, Tuple, MultiBinary) as the one vector a rule base takes.
+
+A rule base has one input per observation dimension (:mod:`mofql.agents.spaces`), so an
+environment whose observations are a Dict, a Tuple or a MultiBinary array, nested or not, is
+seen through :class:`FlatObservation`: its components laid end to end in the space's own order
+(a Dict's keys as Gymnasium orders them). Every discrete component becomes one crisp dimension
+counting from 0: a Discrete(n, start) its value minus ``start``, a MultiBinary each bit, a
+MultiDiscrete each entry minus its start, an integer Box each entry minus its low bound. When
+every component is discrete the observation space is a MultiDiscrete (so the grid is crisp,
+one rule per state, as for any integer space); a real-valued Box among them makes it a Box of
+float64, each discrete dimension spanning [0, n - 1].
+
+Gymnasium's own ``flatten`` writes a Discrete as a one-hot vector, n inputs of which one is
+1: as fuzzy inputs that multiplies the rules by 2^n for nothing, hence this flattening.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mofql._validation import FloatArray
+
+__all__ = ["FlatObservation", "flat_observations"]
+
+_COMPOSITE = (spaces.Dict, spaces.Tuple, spaces.MultiBinary)
+
+
+def _parts(space: gym.Space[Any], where: str) -> list[tuple[float, float, bool]]:
+    """(low, high, discrete) of every dimension ``space`` flattens to."""
+    if isinstance(space, spaces.Dict):
+        return [p for key, sub in space.spaces.items() for p in _parts(sub, f"{where}[{key!r}]")]
+    if isinstance(space, spaces.Tuple):
+        return [p for i, sub in enumerate(space.spaces) for p in _parts(sub, f"{where}[{i}]")]
+    if isinstance(space, spaces.Discrete):
+        return [(0.0, float(space.n - 1), True)]
+    if isinstance(space, spaces.MultiBinary):
+        return [(0.0, 1.0, True)] * int(np.prod(space.shape))
+    if isinstance(space, spaces.MultiDiscrete):
+        return [(0.0, float(n - 1), True) for n in np.asarray(space.nvec).reshape(-1)]
+    if isinstance(space, spaces.Box):
+        low = np.asarray(space.low, dtype=np.float64).reshape(-1)
+        high = np.asarray(space.high, dtype=np.float64).reshape(-1)
+        if np.issubdtype(space.dtype, np.integer):
+            return [(0.0, float(h - lo), True) for lo, h in zip(low, high, strict=True)]
+        return [(float(lo), float(h), False) for lo, h in zip(low, high, strict=True)]
+    raise ValueError(
+        f"the observation {where or 'space'} is a {type(space).__name__}, which mofql cannot "
+        "read as fuzzy inputs (Box, Discrete, MultiDiscrete, MultiBinary, and Dict or Tuple "
+        "of those)"
+    )
+
+
+def _values(space: gym.Space[Any], obs: Any, out: list[float]) -> None:
+    if isinstance(space, spaces.Dict):
+        for key, sub in space.spaces.items():
+            _values(sub, obs[key], out)
+    elif isinstance(space, spaces.Tuple):
+        for sub, part in zip(space.spaces, obs, strict=True):
+            _values(sub, part, out)
+    elif isinstance(space, spaces.Discrete):
+        out.append(float(int(obs) - int(space.start)))
+    elif isinstance(space, spaces.MultiDiscrete):
+        start = np.asarray(getattr(space, "start", 0)).reshape(-1)
+        out.extend((np.asarray(obs).reshape(-1) - start).astype(np.float64).tolist())
+    elif isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.integer):
+        low = np.asarray(space.low).reshape(-1)
+        out.extend((np.asarray(obs).reshape(-1) - low).astype(np.float64).tolist())
+    else:  # MultiBinary, real Box
+        out.extend(np.asarray(obs, dtype=np.float64).reshape(-1).tolist())
+
+
+class FlatObservation(gym.ObservationWrapper[Any, Any, Any]):
+    """``env`` with its composite observations as one vector (see the module's docstring)."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self._inner_space = env.observation_space
+        parts = _parts(env.observation_space, "")
+        if all(discrete for _, _, discrete in parts):
+            self.observation_space = spaces.MultiDiscrete([int(h) + 1 for _, h, _ in parts])
+        else:
+            self.observation_space = spaces.Box(
+                np.array([lo for lo, _, _ in parts]), np.array([h for _, h, _ in parts]),
+                dtype=np.float64,
+            )  # fmt: skip
+
+    def observation(self, observation: Any) -> FloatArray:
+        out: list[float] = []
+        _values(self._inner_space, observation, out)
+        values = np.array(out, dtype=np.float64)
+        if isinstance(self.observation_space, spaces.MultiDiscrete):
+            return values.astype(np.int64)
+        return values
+
+
+def flat_observations(env: gym.Env[Any, Any]) -> gym.Env[Any, Any]:
+    """``env`` itself, or, where its observations are composite (a Dict, a Tuple or a
+    MultiBinary), ``env`` seen through :class:`FlatObservation`."""
+    if isinstance(env.observation_space, _COMPOSITE):
+        return FlatObservation(env)
+    return env
