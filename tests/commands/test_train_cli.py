@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mofql import MOFQLConfig
 from mofql.cli import main
 
 
@@ -188,3 +189,29 @@ def test_a_bad_env_property_is_one_line(tmp_path: Path, item: str, says: str) ->
     assert proc.returncode == 2
     assert says in proc.stderr and proc.stderr.count("\n") <= 3, proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_the_curve_is_measured_40_times_over_the_budget_not_per_episode(tmp_path: Path) -> None:
+    # Short episodes (one to five steps): a budget of 400 steps is about a hundred episodes,
+    # and the curve is still measured once per 10 steps, 40 times, not at every few episodes.
+    from mofql.experiments.train import MEASUREMENTS, train_run
+    from toy_envs import TreasureChain
+
+    config = MOFQLConfig(steps=400, H=3, K_max=4, gamma=0.9)
+    summary = train_run(tmp_path / "steps", config, env=TreasureChain(), ref=[0.0, -10.0],
+                        plots=False)  # fmt: skip
+    assert summary["epochs"] > 2 * MEASUREMENTS
+    assert MEASUREMENTS - 1 <= summary["measurements"] <= MEASUREMENTS
+    with open(tmp_path / "steps" / "history.csv") as fh:
+        measured = [r for r in csv.DictReader(fh) if r["hypervolume"] != ""]
+    assert len(measured) in (summary["measurements"], summary["measurements"] + 1)
+    assert summary["measuring_seconds"] >= 0 and summary["readout_seconds"] >= 0
+    parts = summary["training_seconds"] + summary["measuring_seconds"] + summary["readout_seconds"]
+    assert parts <= summary["wall_seconds"]
+    # An episode budget: every epochs / 40 epochs (50 for the paper's 2000); a given period wins.
+    by_epochs = train_run(tmp_path / "epochs", MOFQLConfig(epochs=80, H=3, K_max=4),
+                          env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
+    assert by_epochs["measurements"] == 40
+    given = train_run(tmp_path / "given", MOFQLConfig(epochs=80, H=3, K_max=4), eval_every=20,
+                      env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
+    assert given["measurements"] == 4

@@ -82,7 +82,9 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         "--eval-every",
         type=positive_int,
         default=None,
-        help="epochs between HV measurements (50; 0: at the end only)",
+        help="epochs between HV measurements of the convergence curve (default: 40 "
+        "measurements over the budget, every epochs/40 epochs or steps/40 env steps; 0: at "
+        "the end only)",
     )
     train.add_argument(
         "--env", default=None, help="a Gymnasium / MO-Gymnasium id (default: the reach-avoid game)"
@@ -160,7 +162,7 @@ def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
             "partitions": None,
             "actions": None,
             "ref": None,
-            "eval_every": 50,
+            "eval_every": None,
         }
     if args.env_properties:
         from mofql.envs import ReachAvoidEnv, give_properties
@@ -265,6 +267,12 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         f"{summary['env_steps']:,} env steps in {summary['training_seconds']:.1f} s "
         f"({summary['steps_per_second']:,.0f} steps/s; the first epoch, "
         f"{summary['first_epoch_seconds']:.1f} s, includes loading or compiling the kernels)"
+    )
+    print(
+        f"wall time {summary['wall_seconds']:.1f} s: {summary['training_seconds']:.1f} s "
+        f"training, {summary['measuring_seconds']:.1f} s measuring the convergence curve "
+        f"({summary['measurements']} read-outs), {summary['readout_seconds']:.1f} s the final "
+        "read-out"
     )
     from mofql._io import read_json
 

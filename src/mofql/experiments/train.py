@@ -91,7 +91,7 @@ def train_run(
     partitions: Any = None,
     actions: Any = None,
     ref: Any = None,
-    eval_every: int = 50,
+    eval_every: int | None = None,
     progress: bool = False,
     plots: bool = True,
     force: bool = False,
@@ -120,7 +120,10 @@ def train_run(
         ref: the hypervolume reference point; default the lowest possible return,
             reward_space.low / (1 - gamma), which needs a bounded reward space.
         eval_every: measure the global policies' hypervolume every this many epochs (and at
-            the end), for the convergence curve; 0 measures at the end only.
+            the end), for the convergence curve; 0 measures at the end only; None (the
+            default) measures :data:`MEASUREMENTS` times, evenly over the budget: every
+            epochs / 40 epochs (50 for the paper's 2000), or, with a budget of steps, at every
+            steps / 40 env steps, so that many short episodes do not mean many measurements.
         progress: show a progress bar.
         plots: draw the PNG figures (needs matplotlib).
         force: allow writing into a non-empty folder (removing an earlier run's files).
@@ -129,8 +132,10 @@ def train_run(
     Returns:
         The summary (also written to ``summary.json``).
     """
-    if isinstance(eval_every, bool) or not isinstance(eval_every, int) or eval_every < 0:
-        raise ValueError(f"eval_every must be an integer >= 0, got {eval_every!r}")
+    if eval_every is not None and (
+        isinstance(eval_every, bool) or not isinstance(eval_every, int) or eval_every < 0
+    ):
+        raise ValueError(f"eval_every must be an integer >= 0 or None, got {eval_every!r}")
     ref_given = None if ref is None else [float(v) for v in np.asarray(ref).reshape(-1)]
     game = ReachAvoidEnv() if env is None else env
     agent = MOFQL(game, config, seed=seed, partitions=partitions, actions=actions)
@@ -152,6 +157,29 @@ def train_run(
         raise
 
 
+#: How many times a run measures its convergence curve by default, evenly over its budget.
+MEASUREMENTS = 40
+
+
+def _measurement_schedule(config: MOFQLConfig, eval_every: int | None) -> Any:
+    """``due(epochs_done, steps_done)``: whether to measure the curve after this epoch."""
+    if eval_every is not None:
+        return lambda epochs, steps: eval_every > 0 and epochs % eval_every == 0
+    if config.steps is None:
+        period = max(1, round(config.epochs / MEASUREMENTS))
+        return lambda epochs, steps: epochs % period == 0
+    step_period = max(1, config.steps // MEASUREMENTS)
+    next_at = [step_period]
+
+    def by_steps(epochs: int, steps: int) -> bool:
+        if steps < next_at[0]:
+            return False
+        next_at[0] = (steps // step_period + 1) * step_period
+        return True
+
+    return by_steps
+
+
 def _remove_run_files(folder: Path, created: bool) -> None:
     """Remove what this run wrote into ``folder`` (and the folder, if the run created it)."""
     for name in (*RUN_FILES, *PLOT_FILES):
@@ -168,7 +196,7 @@ def _train_into(
     game: gym.Env[Any, Any],
     ref: np.ndarray,
     ref_given: list[float] | None,
-    eval_every: int,
+    eval_every: int | None,
     progress: bool,
     plots: bool,
     preset: str | None,
@@ -186,10 +214,15 @@ def _train_into(
     )  # fmt: skip
 
     curve: dict[int, float] = {}
+    measuring = [0.0, 0]  # seconds spent measuring the curve, and how many measurements
+    due = _measurement_schedule(config, eval_every)
 
     def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
-        if eval_every > 0 and len(a.last_history) % eval_every == 0:
+        if due(len(a.last_history), a.steps_trained):
+            t0 = time.perf_counter()
             curve[epoch] = a.evaluate(ref=ref).hypervolume
+            measuring[0] += time.perf_counter() - t0
+            measuring[1] += 1
 
     started = time.perf_counter()
     try:
@@ -202,13 +235,14 @@ def _train_into(
             raise type(exc)(
                 "interrupted before the first epoch finished: nothing was kept"
             ) from None
-        _write_results(folder, agent, ref, ref_given, rows, curve, started, interrupted=True)
+        _write_results(folder, agent, ref, ref_given, rows, curve, started, measuring,
+                       interrupted=True)  # fmt: skip
         raise type(exc)(
             f"interrupted after {len(rows)} epochs: {folder} keeps their model, history and "
             "front (summary.json says interrupted); rerun with --force to start again"
         ) from None
     summary, evaluation = _write_results(
-        folder, agent, ref, ref_given, agent.last_history.rows(), curve, started
+        folder, agent, ref, ref_given, agent.last_history.rows(), curve, started, measuring
     )
     if plots:
         summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
@@ -223,13 +257,16 @@ def _write_results(
     rows: list[dict[str, Any]],
     curve: dict[int, float],
     started: float,
+    measuring: list[Any],
     *,
     interrupted: bool = False,
 ) -> tuple[dict[str, Any], Evaluation]:
     """Write history.csv, front.csv, the model and summary.json of the epochs in ``rows``;
     return the summary and the evaluation it was made from."""
-    wall = time.perf_counter() - started
+    t0 = time.perf_counter()
     evaluation = agent.evaluate(ref=ref)
+    readout = time.perf_counter() - t0
+    wall = time.perf_counter() - started
     if rows:
         curve[rows[-1]["epoch"]] = evaluation.hypervolume
     table = [{**row, "hypervolume": curve.get(row["epoch"], "")} for row in rows]
@@ -251,6 +288,10 @@ def _write_results(
         "env_steps": int(sum(steps)),
         "training_seconds": float(sum(seconds)),
         "wall_seconds": wall,
+        # The wall time's split: measuring the convergence curve, and the final read-out.
+        "measurements": int(measuring[1]),
+        "measuring_seconds": float(measuring[0]),
+        "readout_seconds": readout,
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
         "steps_per_second": _rate(steps, seconds),
