@@ -90,3 +90,31 @@ def test_the_agent_learns_through_a_dict_observation_and_keeps_given_properties(
     # What was given for the environment holds for the agent's view of it too.
     assert not is_deterministic(agent.env)
     assert agent.evaluate(ref=[0.0, 0.0]).returns.shape[1] == 2
+
+
+def test_an_observation_outside_its_space_is_refused_not_read_past_the_rules() -> None:
+    class Liar(Observed):
+        def step(self, action: int) -> Any:
+            return {"a": 7, "b": np.array([0, 1], np.int8)}, np.array([1.0, 0.0]), True, False, {}
+
+    liar = Liar(spaces.Dict({"a": spaces.Discrete(3), "b": spaces.MultiBinary(2)}))
+    agent = MOFQL(liar, MOFQLConfig(epochs=1, H=2, K_max=2))
+    with pytest.raises(ValueError, match=r"observation\['a'\] is 7, outside its declared space"):
+        agent.learn()
+
+    class PlainLiar(gym.Env[int, int]):
+        observation_space = spaces.Discrete(3)
+        action_space = spaces.Discrete(2)
+        reward_space = spaces.Box(0.0, 1.0, shape=(2,))
+
+        def reset(self, *, seed: int | None = None, options: Any = None) -> Any:
+            super().reset(seed=seed)
+            return 0, {}
+
+        def step(self, action: int) -> Any:
+            return 5, np.array([1.0, 0.0]), False, False, {}
+
+    agent = MOFQL(PlainLiar(), MOFQLConfig(epochs=1, H=2, K_max=2))
+    with pytest.raises(ValueError, match="returned 5 for observation dimension 0, a discrete "
+                                         "input whose states are 0 to 2"):  # fmt: skip
+        agent.learn()

@@ -27,8 +27,6 @@ ENV_ARGS = {
     ],
     "mo-mountaincar-timemove-v0": [],
     "mo-mountaincar-v0": [],
-    # A Dict observation (Discrete and MultiBinary parts), read as 6 crisp dimensions.
-    "breakable-bottles-v0": ["--gamma", "0.99", "--ref=-100,-100,-100"],
 }
 
 
@@ -169,3 +167,21 @@ def test_an_env_whose_dependency_is_missing_is_one_line_with_the_pip_command(
     err = capsys.readouterr().err
     assert f"environment {env_id!r} {says}" in err and "Traceback" not in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_breakable_bottles_is_read_until_it_breaks_its_own_observation_space(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Its Dict observation is read as 6 crisp dimensions (360 states); but its MultiBinary
+    # "bottles_dropped" counts bottles (2 and 3 occur), so training stops at the first such
+    # observation with one line saying so, instead of indexing past the rules.
+    with warnings.catch_warnings(), pytest.raises(SystemExit) as exit_info:
+        warnings.simplefilter("ignore")
+        main(["train", "--env", "breakable-bottles-v0", "--steps", "20000", "--gamma", "0.99",
+              "--out", str(tmp_path / "x"), "--quiet", "--no-plots"])  # fmt: skip
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "observation['bottles_dropped'] is [" in err
+    assert (
+        "outside its declared space MultiBinary(3): the environment breaks its observation" in err
+    )

@@ -32,7 +32,7 @@ from mofql.agents.spaces import (
     observation_vector,
     reward_vector,
 )
-from mofql.fuzzy import Partition, RuleBase
+from mofql.fuzzy import CrispPartition, Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
@@ -95,6 +95,12 @@ class FuzzyAgent:
             self.rule_base = build_rule_base(
                 env.observation_space, config.n_memberships, partitions
             )
+        # The crisp inputs and their sizes, whose values each observation must respect.
+        self._crisp = tuple(
+            (i, p.size)
+            for i, p in enumerate(getattr(self.rule_base, "partitions", ()))
+            if isinstance(p, CrispPartition)
+        )
         # The compiled entry points for this rule base (cached on disk for mofql's own kinds).
         self._entries = entries_for(self.rule_base.grid)
         self.action_values, self.discrete = build_actions(
@@ -177,6 +183,20 @@ class FuzzyAgent:
         self._uniforms[left:] = self.rng.random(size - left)
         self._upos[0] = 0
 
+    def _vector(self, obs: Any) -> FloatArray:
+        """An observation as the rule base's input vector; a crisp input that is not one of its
+        states is refused (the compiled firing would read past the rules)."""
+        x = observation_vector(obs, self.rule_base.n_inputs)
+        for i, size in self._crisp:
+            value = x[i]
+            if value != int(value) or not 0 <= value < size:
+                raise ValueError(
+                    f"the environment returned {value:g} for observation dimension {i}, a "
+                    f"discrete input whose states are 0 to {size - 1}: outside its observation "
+                    "space"
+                )
+        return x
+
     # ---- one step at a time, for a loop of the caller's own ------------------------------
 
     def begin_episode(self, observation: Any) -> Any:
@@ -188,7 +208,7 @@ class FuzzyAgent:
         set (:meth:`learn` sets them per episode from the config's schedules); the counters
         and the history are :meth:`learn`'s alone.
         """
-        self._begin(observation_vector(observation, self.rule_base.n_inputs))
+        self._begin(self._vector(observation))
         return env_action(self._out, self.env.action_space, self.discrete)
 
     def learn_step(
@@ -197,7 +217,7 @@ class FuzzyAgent:
         """Learn from the environment's answer to the last action (its next ``observation``,
         ``reward`` and ends), as one step of :meth:`learn` does. Returns the next action, or
         None when the episode is over; a terminal step bootstraps nothing."""
-        x = observation_vector(observation, self.rule_base.n_inputs)
+        x = self._vector(observation)
         done = bool(terminated) or bool(truncated)
         self._step(x, self._learning_reward(reward_vector(reward)), bool(terminated), done)
         return None if done else env_action(self._out, self.env.action_space, self.discrete)
@@ -311,7 +331,6 @@ class FuzzyAgent:
                 # Otherwise the bar sits at 0 for minutes after an install, with no word.
                 bar.set_postfix_str(FIRST_USE_NOTE)
         env = self.env
-        n_inputs = self.rule_base.n_inputs
         out = self._out
         compiled = self._compiled_episode()
         used = 0  # episodes or steps of this call's budget
@@ -330,7 +349,7 @@ class FuzzyAgent:
                     else:
                         obs, _ = env.reset(seed=self.env_seed)
                         self._env_seeded = True
-                    x = observation_vector(obs, n_inputs)
+                    x = self._vector(obs)
                     limit = budget - used if by_steps else -1
                     if compiled is not None:
                         steps_run, ret, disc = compiled(x, out, limit)
@@ -381,14 +400,13 @@ class FuzzyAgent:
         run (-1: no limit). Returns the steps run and the undiscounted and discounted
         returns."""
         env = self.env
-        n_inputs = self.rule_base.n_inputs
         out = self._out
 
         def act(_: Any) -> Any:
             return env_action(out, env.action_space, self.discrete)
 
         def learn(obs: Any, reward: FloatArray, terminated: bool, done: bool) -> None:
-            x = observation_vector(obs, n_inputs)
+            x = self._vector(obs)
             self._step(x, self._learning_reward(reward), terminated, done)
 
         episode = rollout(env, act, float(self.config.gamma), obs=obs,

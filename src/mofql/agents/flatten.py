@@ -54,14 +54,23 @@ def _parts(space: gym.Space[Any], where: str) -> list[tuple[float, float, bool]]
     )
 
 
-def _values(space: gym.Space[Any], obs: Any, out: list[float]) -> None:
+def _values(space: gym.Space[Any], obs: Any, out: list[float], where: str = "") -> None:
     if isinstance(space, spaces.Dict):
         for key, sub in space.spaces.items():
-            _values(sub, obs[key], out)
-    elif isinstance(space, spaces.Tuple):
-        for sub, part in zip(space.spaces, obs, strict=True):
-            _values(sub, part, out)
-    elif isinstance(space, spaces.Discrete):
+            _values(sub, obs[key], out, f"{where}[{key!r}]")
+        return
+    if isinstance(space, spaces.Tuple):
+        for i, (sub, part) in enumerate(zip(space.spaces, obs, strict=True)):
+            _values(sub, part, out, f"{where}[{i}]")
+        return
+    # A discrete part outside its space would index past the rules: refuse it by name.
+    discrete = not isinstance(space, spaces.Box) or np.issubdtype(space.dtype, np.integer)
+    if discrete and not space.contains(np.asarray(obs, dtype=space.dtype)):
+        raise ValueError(
+            f"the environment's observation{where} is {np.asarray(obs).tolist()}, outside "
+            f"its declared space {space}: the environment breaks its observation space"
+        )
+    if isinstance(space, spaces.Discrete):
         out.append(float(int(obs) - int(space.start)))
     elif isinstance(space, spaces.MultiDiscrete):
         start = np.asarray(getattr(space, "start", 0)).reshape(-1)
