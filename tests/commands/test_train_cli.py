@@ -215,3 +215,30 @@ def test_the_curve_is_measured_40_times_over_the_budget_not_per_episode(tmp_path
     given = train_run(tmp_path / "given", MOFQLConfig(epochs=80, H=3, K_max=4), eval_every=20,
                       env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
     assert given["measurements"] == 4
+
+
+def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
+    tmp_path: Path,
+) -> None:
+    from gymnasium import spaces
+
+    from mofql.experiments.train import OBSERVED_MARGIN, train_run
+    from toy_envs import TreasureChain
+
+    env = TreasureChain()
+    env.reward_space = spaces.Box(np.array([-np.inf, -1.0]), np.array([8.0, -1.0]))
+    summary = train_run(tmp_path / "r", MOFQLConfig(epochs=80, H=3, K_max=4, gamma=0.9),
+                        env=env, plots=False)  # fmt: skip
+    ref = np.array(summary["reference_point"])
+    assert ref[1] == pytest.approx(-1.0 / (1 - 0.9))  # the bounded objective keeps its bound
+    with open(tmp_path / "r" / "front.csv") as fh:
+        returns = np.array(
+            [[float(r["return_0"]), float(r["return_1"])] for r in csv.DictReader(fh)]
+        )
+    lo, hi = returns[:, 0].min(), returns[:, 0].max()
+    assert ref[0] < lo and ref[0] >= lo - OBSERVED_MARGIN * max(hi - lo, 10.0)
+    assert summary["reference_rule"].startswith("objective(s) 0: 0.1 of the observed returns'")
+    assert summary["hypervolume"] > 0
+    with open(tmp_path / "r" / "history.csv") as fh:
+        curve = [float(r["hypervolume"]) for r in csv.DictReader(fh) if r["hypervolume"]]
+    assert len(curve) == 40 and curve[-1] == summary["hypervolume"]

@@ -22,11 +22,13 @@ import numpy as np
 
 from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
-from mofql.agents import MOFQL, Evaluation, MOFQLConfig, default_reference
+from mofql.agents import MOFQL, Evaluation, MOFQLConfig
 from mofql.agents.environment import give_properties, property_sources
 from mofql.agents.persistence import env_record
-from mofql.agents.policy import run_policy
+from mofql.agents.policy import run_policy, scored
+from mofql.agents.spaces import reward_dimension, reward_space
 from mofql.envs import ReachAvoidEnv
+from mofql.pareto import hypervolume, nondominated_mask
 
 RUN_FILES = ("config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json")
 PLOT_FILES = ("front.png", "trajectories.png", "convergence.png")
@@ -118,7 +120,10 @@ def train_run(
         env: the environment; the default reach-avoid game if None.
         partitions, actions: passed to :class:`mofql.MOFQL` (needed for unbounded spaces).
         ref: the hypervolume reference point; default the lowest possible return,
-            reward_space.low / (1 - gamma), which needs a bounded reward space.
+            reward_space.low / (1 - gamma), for each objective whose reward is bounded below
+            (and gamma < 1); for any other, a tenth of the observed returns' range below the
+            lowest return measured in the run (:func:`observed_reference`; summary.json says
+            which rule gave each).
         eval_every: measure the global policies' hypervolume every this many epochs (and at
             the end), for the convergence curve; 0 measures at the end only; None (the
             default) measures :data:`MEASUREMENTS` times, evenly over the budget: every
@@ -140,7 +145,7 @@ def train_run(
     game = ReachAvoidEnv() if env is None else env
     agent = MOFQL(game, config, seed=seed, partitions=partitions, actions=actions)
     if ref is None:
-        ref = default_reference(game, config.gamma)
+        ref = bound_reference(game, config.gamma)  # NaN where the returns have no bound
     else:
         ref = np.asarray(ref, dtype=np.float64)
         if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
@@ -155,6 +160,46 @@ def train_run(
         # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
         _remove_run_files(folder, created)
         raise
+
+
+def bound_reference(env: gym.Env[Any, Any], gamma: float) -> np.ndarray:
+    """The lowest possible return of each objective, reward_space.low / (1 - gamma), and NaN
+    for an objective whose reward has no lower bound (or for every one when gamma is 1)."""
+    space = reward_space(env)
+    low = np.full(reward_dimension(env), -np.inf) if space is None else (
+        np.asarray(space.low, dtype=np.float64).reshape(-1)
+    )  # fmt: skip
+    if gamma >= 1.0:
+        return np.full(low.shape, np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(low), low / (1.0 - gamma), np.nan)
+
+
+#: How far below the lowest observed return the observed reference lies, as a share of the
+#: observed range (1 where every observed return of the objective is the same).
+OBSERVED_MARGIN = 0.1
+
+
+def observed_reference(returns: np.ndarray) -> np.ndarray:
+    """A reference point strictly below every return in ``returns`` (rows): per objective, the
+    lowest less :data:`OBSERVED_MARGIN` of the range, or less 1 where the range is 0."""
+    lo, hi = returns.min(axis=0), returns.max(axis=0)
+    span = hi - lo
+    return np.asarray(lo - np.where(span > 0, OBSERVED_MARGIN * span, 1.0), dtype=np.float64)
+
+
+def _reference_rule(ref_given: list[float] | None, unbounded: list[int]) -> str:
+    if ref_given is not None:
+        return "given"
+    bound = "reward_space.low / (1 - gamma): the lowest possible return"
+    if not unbounded:
+        return bound
+    observed = (
+        f"{OBSERVED_MARGIN:g} of the observed returns' range (1 where it is 0) below the lowest "
+        "return measured in this run"
+    )
+    names = ", ".join(str(k) for k in unbounded)
+    return f"objective(s) {names}: {observed}, the reward being unbounded below; others: {bound}"
 
 
 #: How many times a run measures its convergence curve by default, evenly over its budget.
@@ -213,14 +258,17 @@ def _train_into(
          "env_properties": property_sources(game)},
     )  # fmt: skip
 
-    curve: dict[int, float] = {}
+    # The returns of each measurement; their hypervolumes are taken once the reference point is
+    # known (with a reward unbounded below, only after the last measurement).
+    curve: dict[int, np.ndarray] = {}
     measuring = [0.0, 0]  # seconds spent measuring the curve, and how many measurements
     due = _measurement_schedule(config, eval_every)
+    scratch_ref = np.nan_to_num(ref)
 
     def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
         if due(len(a.last_history), a.steps_trained):
             t0 = time.perf_counter()
-            curve[epoch] = a.evaluate(ref=ref).hypervolume
+            curve[epoch] = a.evaluate(ref=scratch_ref).returns
             measuring[0] += time.perf_counter() - t0
             measuring[1] += 1
 
@@ -241,11 +289,11 @@ def _train_into(
             f"interrupted after {len(rows)} epochs: {folder} keeps their model, history and "
             "front (summary.json says interrupted); rerun with --force to start again"
         ) from None
-    summary, evaluation = _write_results(
+    summary, evaluation, hypervolumes = _write_results(
         folder, agent, ref, ref_given, agent.last_history.rows(), curve, started, measuring
     )
     if plots:
-        summary["plots"] = draw_run_plots(folder, agent, evaluation, curve, game)
+        summary["plots"] = draw_run_plots(folder, agent, evaluation, hypervolumes, game)
     return summary
 
 
@@ -255,21 +303,31 @@ def _write_results(
     ref: np.ndarray,
     ref_given: list[float] | None,
     rows: list[dict[str, Any]],
-    curve: dict[int, float],
+    curve: dict[int, np.ndarray],
     started: float,
     measuring: list[Any],
     *,
     interrupted: bool = False,
-) -> tuple[dict[str, Any], Evaluation]:
+) -> tuple[dict[str, Any], Evaluation, dict[int, float]]:
     """Write history.csv, front.csv, the model and summary.json of the epochs in ``rows``;
-    return the summary and the evaluation it was made from."""
+    return the summary, the evaluation it was made from and the curve's hypervolumes."""
     t0 = time.perf_counter()
-    evaluation = agent.evaluate(ref=ref)
+    evaluation = agent.evaluate(ref=np.nan_to_num(ref))
     readout = time.perf_counter() - t0
     wall = time.perf_counter() - started
     if rows:
-        curve[rows[-1]["epoch"]] = evaluation.hypervolume
-    table = [{**row, "hypervolume": curve.get(row["epoch"], "")} for row in rows]
+        curve[rows[-1]["epoch"]] = evaluation.returns
+    unbounded = [k for k in range(len(ref)) if not np.isfinite(ref[k])]
+    if unbounded:
+        seen = np.vstack([evaluation.returns, *curve.values()])
+        ref = np.where(np.isfinite(ref), ref, observed_reference(seen))
+    evaluation = scored(evaluation.returns, agent.env, float(agent.config.gamma), ref,
+                        evaluation.episodes, evaluation.labels)  # fmt: skip
+    hypervolumes = {
+        epoch: hypervolume(returns[nondominated_mask(returns)], ref)
+        for epoch, returns in curve.items()
+    }
+    table = [{**row, "hypervolume": hypervolumes.get(row["epoch"], "")} for row in rows]
     write_csv(folder / "history.csv", table, list(table[0]) if table else ["epoch"])
     write_front(folder / "front.csv", agent, evaluation)
     agent.save(folder / "model")
@@ -278,9 +336,7 @@ def _write_results(
     summary: dict[str, Any] = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
-        "reference_rule": "reward_space.low / (1 - gamma): the lowest possible return"
-        if ref_given is None
-        else "given",
+        "reference_rule": _reference_rule(ref_given, unbounded),
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
         "readout": agent.readout(),
@@ -300,7 +356,7 @@ def _write_results(
     if interrupted:
         summary["interrupted"] = True
     write_json(folder / "summary.json", summary)
-    return summary, evaluation
+    return summary, evaluation, hypervolumes
 
 
 def _rate(steps: list[int], seconds: list[float]) -> float:
