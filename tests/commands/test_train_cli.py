@@ -43,6 +43,7 @@ def test_train_writes_every_file_and_evaluate_reproduces(
     summary = json.loads((out / "summary.json").read_text())
     assert summary["env_steps"] == sum(int(r["steps"]) for r in history)
     assert summary["reference_point"] == pytest.approx([-2.5, -2.5])
+    assert summary["probe_seconds"] == 0.0  # the game declares what it is
     assert summary["hypervolume"] == pytest.approx(float(history[2]["hypervolume"]))
     # evaluate reloads the model and replays the same front.
     assert main(["evaluate", str(out)]) == 0
@@ -168,6 +169,9 @@ def test_env_properties_given_on_the_command_line_are_recorded_and_repeated(
     record = json.loads((out / "config.json").read_text())["env_properties"]
     assert record == {"fixed_start": {"value": True, "from": "probed"},
                       "deterministic": {"value": False, "from": "given"}}  # fmt: skip
+    # Probing what was not given took a moment, which the summary states (the game declares
+    # both, and is never probed).
+    assert 0 < json.loads((out / "summary.json").read_text())["probe_seconds"] < 5
     # Resolved by it: the front preset's auto pairing is rank on stochastic transitions.
     assert json.loads((out / "model.json").read_text())["resolved"]["pairing"] == "rank"
     again = tmp_path / "again"

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 import weakref
 from typing import Any
 
@@ -50,6 +51,8 @@ PROPERTIES = ("fixed_start", "deterministic")
 
 # What probing found, per environment object (an environment is probed once).
 _probed: weakref.WeakKeyDictionary[Any, dict[str, bool]] = weakref.WeakKeyDictionary()
+# How long each probe took, per environment object.
+_probe_seconds: weakref.WeakKeyDictionary[Any, float] = weakref.WeakKeyDictionary()
 # What the caller said, per environment object.
 _given: weakref.WeakKeyDictionary[Any, dict[str, bool]] = weakref.WeakKeyDictionary()
 
@@ -118,6 +121,7 @@ def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
     found = _probed.get(env)
     if found is not None:
         return found
+    started = time.perf_counter()
     try:
         space = env.observation_space
         starts = []
@@ -153,7 +157,19 @@ def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
     except Exception:  # an environment that cannot be copied or stepped so claims nothing
         found = {"fixed_start": False, "deterministic": False}
     _probed[env] = found
+    _probe_seconds[env] = time.perf_counter() - started
     return found
+
+
+def probe_seconds(env: gymnasium.Env[Any, Any]) -> float:
+    """The seconds spent probing ``env`` and the environments it wraps (0 where none was)."""
+    total = 0.0
+    inner: Any = env
+    while True:
+        total += _probe_seconds.get(inner, 0.0)
+        if not isinstance(inner, gymnasium.Wrapper):
+            return total
+        inner = inner.env
 
 
 def _given_for(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:

@@ -23,7 +23,7 @@ import numpy as np
 from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig
-from mofql.agents.environment import give_properties, property_sources
+from mofql.agents.environment import give_properties, probe_seconds, property_sources
 from mofql.agents.persistence import env_record
 from mofql.agents.policy import run_policy, scored
 from mofql.agents.spaces import reward_dimension, reward_space
@@ -348,6 +348,8 @@ def _write_results(
         "measurements": int(measuring[1]),
         "measuring_seconds": float(measuring[0]),
         "readout_seconds": readout,
+        # Trying the environment for the properties it does not declare (when it was probed).
+        "probe_seconds": probe_seconds(agent.env),
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
         "steps_per_second": _rate(steps, seconds),
