@@ -72,6 +72,17 @@ def test_partition_specs() -> None:
     assert parts[1] == TriangularPartition.from_range(-1.0, 1.0, 5)
     dst = mo_gym.make("deep-sea-treasure-v0")
     assert parse_partition("crisp", dst.observation_space) == [CrispPartition(12)] * 2
+    # A MultiDiscrete (also a Dict observation as the agent reads it): its values' range.
+    from gymnasium import spaces
+
+    grid = spaces.MultiDiscrete([4, 2, 5])
+    assert parse_partition("crisp; crisp; 3", grid) == [
+        CrispPartition(4), CrispPartition(2), TriangularPartition([0.0, 2.0, 4.0])
+    ]  # fmt: skip
+    with pytest.raises(ValueError, match="crisp needs integer bounds 0 to n - 1, got"):
+        parse_partition("crisp", spaces.MultiDiscrete([3, 3], start=[1, 0]))
+    with pytest.raises(ValueError, match="needs a one-dimensional Box or MultiDiscrete"):
+        parse_partition("3", spaces.Discrete(4))
 
 
 @pytest.mark.parametrize(

@@ -44,10 +44,20 @@ def _number(text: str, what: str) -> float:
 
 
 def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partition] | None:
-    """Partitions for a Box observation space from a spec (see the module docstring)."""
-    if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
-        raise ValueError("--partition needs a one-dimensional Box observation space")
-    n = observation_space.shape[0]
+    """Partitions for a one-dimensional Box or MultiDiscrete observation space (a composite
+    one as the agent reads it, :mod:`mofql.agents.flatten`) from a spec (see the module
+    docstring)."""
+    if isinstance(observation_space, spaces.MultiDiscrete) and observation_space.nvec.ndim == 1:
+        start = np.asarray(getattr(observation_space, "start", 0), dtype=np.float64)
+        low_bounds = np.broadcast_to(start, observation_space.nvec.shape)
+        high_bounds = low_bounds + observation_space.nvec - 1
+    elif isinstance(observation_space, spaces.Box) and len(observation_space.shape) == 1:
+        low_bounds, high_bounds = observation_space.low, observation_space.high
+    else:
+        raise ValueError(
+            "--partition needs a one-dimensional Box or MultiDiscrete observation space"
+        )
+    n = len(low_bounds)
     items = [s.strip() for s in spec.split(";") if s.strip()]
     if len(items) == 1:
         items = items * n
@@ -56,8 +66,8 @@ def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partit
     parts: list[Partition] = []
     for i, item in enumerate(items):
         what = f"--partition dimension {i} ({item!r})"
-        low = float(observation_space.low[i])
-        high = float(observation_space.high[i])
+        low = float(low_bounds[i])
+        high = float(high_bounds[i])
         if item.lower() == "crisp":
             if low != 0.0 or not math.isfinite(high) or high != math.floor(high):
                 raise ValueError(
