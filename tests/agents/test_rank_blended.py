@@ -264,3 +264,15 @@ def test_what_the_caller_gives_wins_over_declaration_and_probe() -> None:
         give_properties(chain, determinstic=True)
     with pytest.raises(ValueError, match="fixed_start must be true or false, got 'yes'"):
         give_properties(chain, fixed_start="yes")  # type: ignore[arg-type]
+
+
+def test_probing_finds_the_rare_noise_of_two_mo_gymnasium_environments() -> None:
+    pytest.importorskip("mo_gymnasium")
+    from mofql.agents.environment import probe
+    from mofql.envs import make_env
+
+    # Enemies that strike now and then, bottles that break at random: neither shows in the
+    # first 50 steps of random play, both within the probe's 500.
+    for env_id in ("resource-gathering-v0", "breakable-bottles-v0"):
+        assert probe(make_env(env_id)) == {"fixed_start": True, "deterministic": False}
+    assert probe(make_env("fruit-tree-v0")) == {"fixed_start": True, "deterministic": True}

@@ -44,7 +44,7 @@ PROBE_SEEDS = (0, 1, 2)
 #: Steps of the same actions replayed on two copies of the environment (episode after episode),
 #: with different random streams, that must give the same observations, rewards and ends for it
 #: to count as deterministic.
-PROBE_STEPS = 50
+PROBE_STEPS = 500
 
 #: The properties the caller may give, probe or declare.
 PROPERTIES = ("fixed_start", "deterministic")

@@ -97,7 +97,7 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         metavar="NAME=BOOL",
         help="say what the environment is instead of probing it: fixed_start=true|false, "
         "deterministic=true|false (repeatable; default: what it declares, else probed by "
-        "3 seeded resets and 50 random steps on each of two copies)",
+        "3 seeded resets and 500 random steps on each of two copies)",
     )
     train.add_argument(
         "--partition",
