@@ -15,7 +15,7 @@ from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents.controller import FuzzyPolicy as FuzzyPolicy
 from mofql.agents.environment import has_fixed_start
 from mofql.agents.rollout import Episode, rollout
-from mofql.agents.spaces import reward_space
+from mofql.agents.spaces import reward_dimension, reward_space
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
 from mofql.pareto.directions import choose_by_weighted_sum
 
@@ -80,16 +80,27 @@ class Evaluation:
         return self.returns[self.on_front]
 
 
+def bound_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
+    """The lowest possible discounted return of each objective, reward_space.low / (1 - gamma),
+    and NaN for an objective whose reward has no lower bound (for every one when gamma is 1)."""
+    space = reward_space(env)
+    low = np.full(reward_dimension(env), -np.inf) if space is None else (
+        np.asarray(space.low, dtype=np.float64).reshape(-1)
+    )  # fmt: skip
+    if gamma >= 1.0:
+        return np.full(low.shape, np.nan)
+    return np.where(np.isfinite(low), low / (1.0 - gamma), np.nan)
+
+
 def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
     """The lowest possible discounted return, reward_space.low / (1 - gamma)."""
-    space = reward_space(env)
-    low = None if space is None else np.asarray(space.low, dtype=np.float64)
-    if gamma >= 1.0 or low is None or not np.all(np.isfinite(low)):
+    ref = None if reward_space(env) is None else bound_reference(env, gamma)
+    if ref is None or not np.all(np.isfinite(ref)):
         raise ValueError(
             "no default hypervolume reference point: it is reward_space.low / (1 - gamma), which "
             "needs gamma < 1 and a bounded reward space; give ref=... explicitly"
         )
-    return low / (1.0 - gamma)
+    return ref
 
 
 def run_policy(

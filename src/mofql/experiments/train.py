@@ -25,8 +25,7 @@ from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig
 from mofql.agents.environment import give_properties, probe_seconds, property_sources
 from mofql.agents.persistence import env_record
-from mofql.agents.policy import run_policy, scored
-from mofql.agents.spaces import reward_dimension, reward_space
+from mofql.agents.policy import bound_reference, run_policy, scored
 from mofql.envs import ReachAvoidEnv
 from mofql.pareto import hypervolume, nondominated_mask
 
@@ -160,19 +159,6 @@ def train_run(
         # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
         _remove_run_files(folder, created)
         raise
-
-
-def bound_reference(env: gym.Env[Any, Any], gamma: float) -> np.ndarray:
-    """The lowest possible return of each objective, reward_space.low / (1 - gamma), and NaN
-    for an objective whose reward has no lower bound (or for every one when gamma is 1)."""
-    space = reward_space(env)
-    low = np.full(reward_dimension(env), -np.inf) if space is None else (
-        np.asarray(space.low, dtype=np.float64).reshape(-1)
-    )  # fmt: skip
-    if gamma >= 1.0:
-        return np.full(low.shape, np.nan)
-    with np.errstate(invalid="ignore"):
-        return np.where(np.isfinite(low), low / (1.0 - gamma), np.nan)
 
 
 #: How far below the lowest observed return the observed reference lies, as a share of the
