@@ -32,7 +32,7 @@ from mofql.agents.spaces import (
     observation_vector,
     reward_vector,
 )
-from mofql.fuzzy import CrispPartition, Partition, RuleBase
+from mofql.fuzzy import Partition, RuleBase, crisp_inputs
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
@@ -95,12 +95,8 @@ class FuzzyAgent:
             self.rule_base = build_rule_base(
                 env.observation_space, config.n_memberships, partitions
             )
-        # The crisp inputs and their sizes, whose values each observation must respect.
-        self._crisp = tuple(
-            (i, p.size)
-            for i, p in enumerate(getattr(self.rule_base, "partitions", ()))
-            if isinstance(p, CrispPartition)
-        )
+        # The crisp inputs, whose states each observation must respect.
+        self._crisp = crisp_inputs(self.rule_base)
         # The compiled entry points for this rule base (cached on disk for mofql's own kinds).
         self._entries = entries_for(self.rule_base.grid)
         self.action_values, self.discrete = build_actions(
@@ -187,13 +183,12 @@ class FuzzyAgent:
         """An observation as the rule base's input vector; a crisp input that is not one of its
         states is refused (the compiled firing would read past the rules)."""
         x = observation_vector(obs, self.rule_base.n_inputs)
-        for i, size in self._crisp:
-            value = x[i]
-            if value != int(value) or not 0 <= value < size:
+        for i, part in self._crisp:
+            if not part.holds(x[i]):
                 raise ValueError(
-                    f"the environment returned {value:g} for observation dimension {i}, a "
-                    f"discrete input whose states are 0 to {size - 1}: outside its observation "
-                    "space"
+                    f"the environment returned {x[i]:g} for observation dimension {i}, a "
+                    f"discrete input whose states are 0 to {part.size - 1}: outside its "
+                    "observation space"
                 )
         return x
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from mofql._validation import FloatArray, IntArray, check_format
 from mofql.agents.spaces import env_action, observation_vector
-from mofql.fuzzy import CrispPartition, RuleBase, partition_from_dict
+from mofql.fuzzy import CrispPartition, RuleBase, crisp_inputs, partition_from_dict
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels.entries import entries_for
 
@@ -72,7 +72,7 @@ class FuzzyPolicy:
     output_names: tuple[str, ...] = ()
     _index: IntArray = dataclasses.field(init=False, repr=False)
     _strength: FloatArray = dataclasses.field(init=False, repr=False)
-    _crisp: tuple[tuple[int, int], ...] = dataclasses.field(init=False, repr=False)
+    _crisp: tuple[tuple[int, CrispPartition], ...] = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         rb = self.rule_base
@@ -101,14 +101,11 @@ class FuzzyPolicy:
                     raise ValueError(f"input {i} needs {part.size} term names, got {len(names)}")
         if len(outputs) != d:
             raise ValueError(f"expected {d} output names, got {len(outputs)}")
-        crisp = tuple(
-            (i, p.size) for i, p in enumerate(partitions or ()) if isinstance(p, CrispPartition)
-        )
         for name, value in (
             ("rule_actions", actions), ("action_values", values), ("input_names", tuple(inputs)),
             ("term_names", tuple(tuple(t) for t in terms)), ("output_names", tuple(outputs)),
             ("_index", np.empty(rb.max_fired, dtype=np.int64)),
-            ("_strength", np.empty(rb.max_fired)), ("_crisp", crisp),
+            ("_strength", np.empty(rb.max_fired)), ("_crisp", crisp_inputs(rb)),
         ):  # fmt: skip
             object.__setattr__(self, name, value)
 
@@ -117,13 +114,8 @@ class FuzzyPolicy:
     def output(self, obs: Any) -> FloatArray:
         """The controller output for one observation, shape (d,) (the action index for votes)."""
         x = observation_vector(obs, self.rule_base.n_inputs)
-        for i, size in self._crisp:
-            value = x[i]
-            if value != int(value) or not 0 <= value < size:
-                raise ValueError(
-                    f"x[{i}] is a discrete input: it must be an integer in [0, {size - 1}], "
-                    f"got {value}"
-                )
+        for i, part in self._crisp:
+            part.check(x[i], f"x[{i}]")
         out = np.empty(self.action_values.shape[1])
         entries_for(self.rule_base.grid).policy_output(
             x, self.rule_base.grid, self.rule_actions, self.action_values, self.discrete,

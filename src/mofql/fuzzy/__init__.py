@@ -24,7 +24,7 @@ import numpy as np
 from mofql._validation import FloatArray, IntArray, as_count, as_float_array, as_real, as_vector
 from mofql.fuzzy import kernels
 
-__all__ = ["CrispPartition", "Partition", "RuleBase", "TriangularPartition"]
+__all__ = ["CrispPartition", "Partition", "RuleBase", "TriangularPartition", "crisp_inputs"]
 
 
 @dataclass(frozen=True)
@@ -110,8 +110,12 @@ class CrispPartition:
         """The states themselves, 0 to n_states - 1."""
         return tuple(float(s) for s in range(self.n_states))
 
+    def holds(self, value: float) -> bool:
+        """Whether ``value`` (finite) is one of the states."""
+        return value == math.floor(value) and 0 <= value < self.n_states
+
     def check(self, value: float, name: str) -> None:
-        if value != math.floor(value) or not 0 <= value < self.n_states:
+        if not self.holds(value):
             raise ValueError(
                 f"{name} is a discrete input: it must be an integer in [0, {self.n_states - 1}], "
                 f"got {value}"
@@ -129,6 +133,12 @@ class CrispPartition:
 
 
 Partition = TriangularPartition | CrispPartition
+
+
+def crisp_inputs(rule_base: Any) -> tuple[tuple[int, CrispPartition], ...]:
+    """The crisp inputs of a grid rule base, with their partitions (none for other kinds)."""
+    parts = getattr(rule_base, "partitions", ())
+    return tuple((i, p) for i, p in enumerate(parts) if isinstance(p, CrispPartition))
 
 
 def partition_from_dict(data: dict[str, Any]) -> Partition:
