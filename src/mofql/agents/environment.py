@@ -31,6 +31,7 @@ import copy
 import math
 import time
 import weakref
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium
@@ -163,25 +164,25 @@ def probe(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
 
 def probe_seconds(env: gymnasium.Env[Any, Any]) -> float:
     """The seconds spent probing ``env`` and the environments it wraps (0 where none was)."""
-    total = 0.0
+    return sum(_probe_seconds.get(layer, 0.0) for layer in _layers(env))
+
+
+def _layers(env: gymnasium.Env[Any, Any]) -> Iterator[Any]:
+    """``env`` and every environment it wraps, outermost first."""
     inner: Any = env
-    while True:
-        total += _probe_seconds.get(inner, 0.0)
-        if not isinstance(inner, gymnasium.Wrapper):
-            return total
+    yield inner
+    while isinstance(inner, gymnasium.Wrapper):
         inner = inner.env
+        yield inner
 
 
 def _given_for(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
     """What the caller gave for ``env`` or for an environment it wraps (the outermost wins)."""
     found: dict[str, bool] = {}
-    inner: Any = env
-    while True:
-        for name, value in _given.get(inner, {}).items():
+    for layer in _layers(env):
+        for name, value in _given.get(layer, {}).items():
             found.setdefault(name, value)
-        if not isinstance(inner, gymnasium.Wrapper):
-            return found
-        inner = inner.env
+    return found
 
 
 def _declared(env: gymnasium.Env[Any, Any], name: str) -> bool:
