@@ -73,12 +73,6 @@ def give_properties(env: gymnasium.Env[Any, Any], **properties: bool) -> gymnasi
     return env
 
 
-def given_properties(env: gymnasium.Env[Any, Any]) -> dict[str, bool]:
-    """What the caller gave for ``env``, or for an environment it wraps
-    (:func:`give_properties`)."""
-    return _given_for(env)
-
-
 def property_sources(env: gymnasium.Env[Any, Any]) -> dict[str, dict[str, Any]]:
     """Each property's value and where it came from: ``given`` (by the caller), ``declared``
     (by the environment) or ``probed`` (:func:`probe`)."""
