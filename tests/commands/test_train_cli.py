@@ -242,6 +242,10 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     lo, hi = returns[:, 0].min(), returns[:, 0].max()
     assert ref[0] < lo and ref[0] >= lo - OBSERVED_MARGIN * max(hi - lo, 10.0)
     assert summary["reference_rule"].startswith("objective(s) 0: 0.1 of the observed returns'")
+    # config.json, written before the run, leaves the observed entry open, in strict JSON.
+    text = (tmp_path / "r" / "config.json").read_text()
+    config = json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in config.json"))
+    assert config["reference_point"] == [None, pytest.approx(-10.0)]
     assert summary["hypervolume"] > 0
     with open(tmp_path / "r" / "history.csv") as fh:
         curve = [float(r["hypervolume"]) for r in csv.DictReader(fh) if r["hypervolume"]]

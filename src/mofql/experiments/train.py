@@ -240,8 +240,9 @@ def _train_into(
         {"agent": "MOFQL", "config": config.to_dict(), "seed": seed, "env": env_record(game),
          "mofql": __version__, "preset": preset, "rule_base": agent.rule_base.to_dict(),
          "action_values": None if agent.discrete else agent.action_values.tolist(),
-         "ref": ref_given, "reference_point": ref.tolist(), "eval_every": eval_every,
-         "env_properties": property_sources(game)},
+         # Null for an objective whose reference is known only once the run has measured it.
+         "ref": ref_given, "reference_point": [v if np.isfinite(v) else None for v in ref.tolist()],
+         "eval_every": eval_every, "env_properties": property_sources(game)},
     )  # fmt: skip
 
     # The returns of each measurement; their hypervolumes are taken once the reference point is
