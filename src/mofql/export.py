@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from mofql._io import atomic_write_text, read_json
 from mofql.controllers import Controller
+from mofql.files import atomic_write_text, read_json
 from mofql.fuzzy import CrispPartition, RuleBase
 from mofql.fuzzy import kernels as fuzzy_kernels
 from mofql.kernels import step

@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from mofql._io import write_json
+from mofql.files import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -167,11 +167,11 @@ def test_a_signal_during_an_epochs_bookkeeping_waits_for_it(
     # the epoch is recorded whole, then the run stops, and the run folder counts it, though
     # the callback that reports epochs never saw it.
     from mofql import MOFQL, MOFQLConfig
-    from mofql._interrupt import Terminated, terminate_as_interrupt
     from mofql.experiments.train import train_run
+    from mofql.signals import Terminated, terminate_as_interrupt
 
     calls = []
-    measure = MOFQL._mean_q_size
+    measure = MOFQL.mean_q_size
 
     def signalling(self: MOFQL) -> float:
         calls.append(1)
@@ -179,7 +179,7 @@ def test_a_signal_during_an_epochs_bookkeeping_waits_for_it(
             os.kill(os.getpid(), signal.SIGTERM)
         return measure(self)
 
-    monkeypatch.setattr(MOFQL, "_mean_q_size", signalling)
+    monkeypatch.setattr(MOFQL, "mean_q_size", signalling)
     out = tmp_path / "run"
     config = MOFQLConfig(H=3, K_max=4, epochs=6)
     with terminate_as_interrupt(), pytest.raises(Terminated, match="after 2 epochs"):
@@ -195,7 +195,7 @@ def test_a_signal_during_an_epochs_bookkeeping_waits_for_it(
 
 
 def test_held_signals_reach_the_handler_they_would_have_reached() -> None:
-    from mofql._interrupt import HeldSignals, holding_signals
+    from mofql.signals import HeldSignals, holding_signals
 
     seen: list[str] = []
 
@@ -576,8 +576,8 @@ def test_warnings_lose_their_colour_codes_off_a_terminal(monkeypatch: pytest.Mon
     from mofql import cli
 
     monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)
-    cli._plain_warnings()
-    cli._plain_warnings()  # idempotent: wrapped once
+    cli.plain_warnings()
+    cli.plain_warnings()  # idempotent: wrapped once
     text = warnings.formatwarning("\x1b[33mWARN: Box low's precision\x1b[0m", UserWarning, "f", 1)
     assert "\x1b" not in text and "WARN: Box low's precision" in text
 

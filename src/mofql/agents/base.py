@@ -10,7 +10,6 @@ from typing import Any, ClassVar, Self
 import gymnasium as gym
 import numpy as np
 
-from mofql._interrupt import holding_signals
 from mofql._validation import FloatArray
 from mofql.agents.flatten import flat_observations
 from mofql.agents.history import Callback, History
@@ -36,6 +35,7 @@ from mofql.fuzzy import Partition, RuleBase, crisp_inputs
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
+from mofql.signals import holding_signals
 
 UNIFORM_BUFFER = 4096
 # Shown on the progress bar when the learning step has not been compiled in this process yet.
@@ -235,7 +235,9 @@ class FuzzyAgent:
     def _learning_reward(self, reward: FloatArray) -> FloatArray:
         return reward
 
-    def _mean_q_size(self) -> float:
+    def mean_q_size(self) -> float:
+        """The mean number of vectors per Q-set, recorded in the history at every episode (1
+        for a learner that keeps one vector per rule and action)."""
         return 1.0
 
     def kernels_pending(self) -> bool:
@@ -359,7 +361,7 @@ class FuzzyAgent:
                         history.steps.append(steps_run)
                         history.returns.append(ret)
                         history.discounted_returns.append(disc)
-                        history.mean_q_size.append(self._mean_q_size())
+                        history.mean_q_size.append(self.mean_q_size())
                         history.alpha.append(alpha)
                         history.seconds.append(seconds)
                         self.epochs_trained += 1

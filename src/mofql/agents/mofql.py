@@ -246,7 +246,8 @@ class MOFQL(FuzzyAgent):
             )
         self._entries.mofql_step(x, reward, terminated, done, self._state)
 
-    def _mean_q_size(self) -> float:
+    def mean_q_size(self) -> float:
+        """The mean number of non-dominated vectors over all Q-sets."""
         # Recorded at every episode, so kept cheap: the integer sum over the count is numpy's
         # mean to the bit (sums of integers below 2^53 are exact in any order).
         return int(self.counts.sum()) / self.counts.size

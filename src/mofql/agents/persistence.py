@@ -16,10 +16,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mofql._io import atomic_write_bytes, atomic_write_text
 from mofql._validation import check_format
 from mofql._version import __version__
 from mofql.agents.environment import make_env, remake_record
+from mofql.files import atomic_write_bytes, atomic_write_text
 
 MODEL_FORMAT = "mofql-model"
 MODEL_FORMAT_VERSION = 1

@@ -17,12 +17,12 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from mofql._interrupt import exit_status, interrupted_message, terminate_as_interrupt
 from mofql._version import __version__
 from mofql.cli import runs, sweeps, train
 from mofql.cli._args import Parser
 from mofql.cli.examples import run_examples
 from mofql.cli.train import CONFIG_FLAGS, FLAG_OF, train_message
+from mofql.signals import exit_status, interrupted_message, terminate_as_interrupt
 
 __all__ = ["CONFIG_FLAGS", "FLAG_OF", "build_parser", "describe_os_error", "main", "train_message"]
 
@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
 
-def _plain_warnings() -> None:
+def plain_warnings() -> None:
     """Print warnings without colour codes (Gymnasium colours its own) where stderr is not a
     terminal: a log file should not hold escape sequences."""
     if getattr(warnings.formatwarning, "_mofql_plain", False):
@@ -79,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not sys.stderr.isatty():
-        _plain_warnings()
+        plain_warnings()
     # MO-Gymnasium's own spaces cast their float64 bounds to float32 and say so at every make:
     # nothing a user of mofql can act on.
     warnings.filterwarnings(

@@ -274,7 +274,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         f"({summary['measurements']} read-outs), {summary['readout_seconds']:.1f} s the final "
         "read-out"
     )
-    from mofql._io import read_json
+    from mofql.files import read_json
 
     properties = read_json(Path(out) / "config.json").get("env_properties")
     if properties:

@@ -24,9 +24,9 @@ import io
 from pathlib import Path
 from typing import Any
 
-from mofql._io import atomic_write_bytes, atomic_write_text, read_json
 from mofql.experiments.executors import SweepError
 from mofql.experiments.sweep import finished_rows, write_summary
+from mofql.files import atomic_write_bytes, atomic_write_text, read_json
 
 MARKER = "result.json"  # written last: a run folder without it is not finished
 RUN_FILES = ("config.json", "summary.json", "front.csv")

@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from mofql._io import atomic_write_text
 from mofql.experiments import paper_values as paper
 from mofql.experiments.results import (
     RunResult,
@@ -27,6 +26,7 @@ from mofql.experiments.results import (
     run_hypervolume,
     strictly_dominated,
 )
+from mofql.files import atomic_write_text
 
 MISSING = "—"
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mofql._io import read_json
+from mofql.files import read_json
 from mofql.pareto import hypervolume, nondominated_mask
 
 

@@ -44,7 +44,6 @@ from typing import Any
 
 import numpy as np
 
-from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.agents import MOFQLConfig
 from mofql.experiments.executors import (
     SCHEDULER_TIMEOUT,
@@ -53,6 +52,7 @@ from mofql.experiments.executors import (
     stop_pool,
 )
 from mofql.experiments.executors import SweepError as SweepError
+from mofql.files import read_json, remove_stale_temporaries, write_csv, write_json
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}

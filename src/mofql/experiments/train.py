@@ -20,13 +20,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mofql._io import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql._version import __version__
 from mofql.agents import MOFQL, Evaluation, MOFQLConfig
 from mofql.agents.environment import give_properties, probe_seconds, property_sources
 from mofql.agents.persistence import env_record
 from mofql.agents.policy import bound_reference, run_policy, scored
 from mofql.envs import ReachAvoidEnv
+from mofql.files import read_json, remove_stale_temporaries, write_csv, write_json
 from mofql.pareto import hypervolume, nondominated_mask
 
 RUN_FILES = ("config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json")
@@ -105,7 +105,7 @@ def train_run(
     preset), so that :func:`run_from_record` repeats it exactly.
 
     On Ctrl-C (``KeyboardInterrupt``, or SIGTERM under
-    :func:`mofql._interrupt.terminate_as_interrupt`) the run keeps what it learned: once at
+    :func:`mofql.signals.terminate_as_interrupt`) the run keeps what it learned: once at
     least one epoch has finished, the model (with whatever the episode in progress had already
     learned), the history of the finished epochs, the front of the policies read out then and
     a summary marked ``"interrupted": true`` are written, without plots; before that, the folder
