@@ -505,6 +505,22 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "a loaded model ignores the resolution it records",
         False,
     ),
+    (
+        "kernels/step.py",
+        "mofql_step",
+        "    if firing.count[0] == NOT_STARTED:\n        draw_direction(",
+        "    if firing.count[0] == NOT_STARTED + 1:\n        draw_direction(",
+        "an episode's start draws no direction (and runs the update over no rules)",
+        False,
+    ),
+    (
+        "kernels/episode.py",
+        "mofql_env_episode",
+        "        start_episode(state.firing)",
+        "        state.firing.count[0] = 0",
+        "the compiled episode starts as a step from no rules (no direction drawn)",
+        False,
+    ),
 ]
 
 

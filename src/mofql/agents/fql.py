@@ -118,7 +118,9 @@ class FQL(FuzzyAgent):
 
     def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
-        self._entries.fql_begin(x, self.step_state())
+        state = self.step_state()
+        self.firing.count[0] = kernels.NOT_STARTED  # the step below starts the episode
+        self._entries.fql_step(x, 0.0, False, False, state)
 
     def kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(self._entries.fql_step)

@@ -94,6 +94,7 @@ class MOFQL(FuzzyAgent):
         self.resolved = resolve(cfg, env, recorded)
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
         self.n_objectives = n_obj
+        self._no_reward = np.zeros(n_obj)  # the reward given to an episode's start step
         rb = self.rule_base
         n_act = self.action_values.shape[0]
         #: The Q-table (:mod:`mofql.agents.qtables`); ``q_sets``, ``counts`` and ``visits``
@@ -192,7 +193,9 @@ class MOFQL(FuzzyAgent):
 
     def _begin(self, x: FloatArray) -> None:
         self._ensure_uniforms()
-        self._entries.mofql_begin(x, self.step_state())
+        state = self.step_state()
+        self.firing.count[0] = kernels.NOT_STARTED  # the step below starts the episode
+        self._entries.mofql_step(x, self._no_reward, False, False, state)
 
     def _env_episode(self) -> tuple[Any, Any] | None:
         """The environment's compiled dynamics and the compiled episode over them, where the
@@ -218,8 +221,7 @@ class MOFQL(FuzzyAgent):
         (spec, env_state, record), run_episode = found
 
         def run(x: FloatArray, out: FloatArray, limit: int) -> tuple[int, FloatArray, FloatArray]:
-            # The loop begins the episode at x itself (mofql_begin inlined: not compiled on
-            # its own for the loop), with the draws _begin would have.
+            # The loop begins the episode at x itself, with the draws _begin would have.
             self._ensure_uniforms()
             state = self.step_state()
             tally = episode.new_tally(env_state, self.n_objectives, limit, self._draws_per_step, x)

@@ -26,9 +26,7 @@ class Entries(NamedTuple):
     """The compiled functions an agent calls from Python."""
 
     new_step_state: Any
-    mofql_begin: Any
     mofql_step: Any
-    fql_begin: Any
     fql_step: Any
     policy_output: Any
     mofql_env_episode: Any
@@ -36,9 +34,7 @@ class Entries(NamedTuple):
 
 CACHED = Entries(
     bundles.new_step_state,
-    step.mofql_begin,
     step.mofql_step,
-    step.fql_begin,
     step.fql_step,
     step.policy_output,
     episode.mofql_env_episode,

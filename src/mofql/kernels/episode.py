@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from mofql.kernels.dynamics import RUNNING, TERMINATED, env_move
-from mofql.kernels.step import mofql_begin, mofql_step
+from mofql.kernels.step import mofql_step, start_episode
 
 #: What the loop reports: the episode ended (or reached its step budget), the uniform buffer
 #: needs topping up before the next step, the controller's output is not finite, or the trace
@@ -63,7 +63,7 @@ def new_tally(env_state: Any, n_objectives: int, limit: int, draws_per_step: int
 def mofql_env_episode(spec: Any, env_state: Any, state: Any, tally: Any) -> tuple[int, int]:
     """Run MOFQL on the environment of ``spec`` from its ``env_state`` until the episode ends,
     its step budget is spent, or the loop must return to Python (see the module); the first
-    entry begins the episode at ``tally.obs`` (:func:`~mofql.kernels.step.mofql_begin`).
+    entry begins the episode at ``tally.obs`` (:func:`~mofql.kernels.step.start_episode`).
     Returns the status and how many rows of ``tally.trace`` it wrote."""
     counters = tally.counters
     ret = tally.ret
@@ -81,11 +81,21 @@ def mofql_env_episode(spec: Any, env_state: Any, state: Any, tally: Any) -> tupl
     discount = tally.discount[0]
     status = ENDED
     rows = 0
-    if counters[TO_BEGIN]:
-        # The draws are there: Python topped them up before the first entry, as before _begin.
+    # The step runs at the loop's top, once in the code (each copy is compiled): on the first
+    # entry it starts the episode at obs (the draws are there: Python topped them up before,
+    # as before _begin); on a later entry it ran before the loop returned to Python.
+    stepping = counters[TO_BEGIN] != 0
+    if stepping:
         counters[TO_BEGIN] = 0
-        mofql_begin(obs, state)
+        start_episode(state.firing)
+    terminated = False
+    done = False
     while True:
+        if stepping:
+            mofql_step(obs, reward, terminated, done, state)
+            if done:
+                break
+        stepping = True
         if uniforms.shape[0] - position[0] < per_step:
             status = NEEDS_DRAWS
             break
@@ -113,9 +123,6 @@ def mofql_env_episode(spec: Any, env_state: Any, state: Any, tally: Any) -> tupl
         steps += 1
         terminated = moved == TERMINATED
         done = moved != RUNNING or steps == limit
-        mofql_step(obs, reward, terminated, done, state)
-        if done:
-            break
     counters[STEPS] = steps
     tally.discount[0] = discount
     return status, rows

@@ -93,33 +93,27 @@ next_targets = by_variants(
 )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def fire_start(grid, firing, x):
-    """Fire the rules at an episode's first state ``x`` as the current ones; their count."""
-    n = fire_rules(grid, x, firing.index, firing.strength)
-    firing.count[0] = n
-    return n
+#: ``firing.count[0]`` before an episode's first state: no rule has fired yet, so the next
+#: step only starts the episode (:func:`start_episode`).
+NOT_STARTED = -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def mofql_begin(x, state):
-    """Start an episode at state ``x``: fire, choose the rules' actions, write the output."""
-    firing = state.firing
-    params = state.params
-    variants = state.variants
-    n = fire_start(state.grid, firing, x)
-    draw_direction(variants.for_selection, params, state.draws, state.scratch)
-    select_actions(variants.for_selection, state.q, firing, n, params, state.draws, state.scratch)
-    controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
-                      state.out)  # fmt: skip
+def start_episode(firing):
+    """Mark the episode as not started: the next :func:`mofql_step` (or :func:`fql_step`) fires
+    the rules at its state, chooses their actions and writes the output, learning nothing."""
+    firing.count[0] = NOT_STARTED
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def mofql_step(x_next, reward, terminated, done, state):
-    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``.
+    """One step of Algorithm 1 after the environment moved to ``x_next`` with ``reward``; at
+    an episode's first state (after :func:`start_episode`) the start alone: fire, draw the
+    episode's direction, choose the actions, write the output (``reward`` is not read).
 
-    The bundles and their arrays are taken out of ``state`` once: in numba every read of a
-    bundle's field updates the reference counts of the arrays in it.
+    The start is this function rather than one of its own so that each variant compiles one
+    entry, not two. The bundles and their arrays are taken out of ``state`` once: in numba
+    every read of a bundle's field updates the reference counts of the arrays in it.
     """
     grid = state.grid
     q = state.q
@@ -133,14 +127,19 @@ def mofql_step(x_next, reward, terminated, done, state):
     candidates = scratch.candidates
     work = scratch.work
     n_next = fire_rules(grid, x_next, firing.next_index, firing.next_strength)
-    n_targets = next_targets(variants.for_targets, q, firing, n_next, terminated, params, scratch)
-    targets = scratch.q_star[:n_targets]
-    if variants.blended:
-        update_blended(variants.for_update, q, firing, reward, targets, params, candidates, work)
+    if firing.count[0] == NOT_STARTED:
+        draw_direction(variants.for_selection, params, state.draws, scratch)
     else:
-        for e in range(firing.count[0]):
-            update_rule(variants.for_update, q, index[e], choice[e], strength[e], reward, targets,
-                        params, candidates, work)  # fmt: skip
+        n_targets = next_targets(variants.for_targets, q, firing, n_next, terminated, params,
+                                 scratch)  # fmt: skip
+        targets = scratch.q_star[:n_targets]
+        if variants.blended:
+            update_blended(variants.for_update, q, firing, reward, targets, params, candidates,
+                           work)  # fmt: skip
+        else:
+            for e in range(firing.count[0]):
+                update_rule(variants.for_update, q, index[e], choice[e], strength[e], reward,
+                            targets, params, candidates, work)  # fmt: skip
     advance(firing, n_next)
     if not done:
         select_actions(variants.for_selection, q, firing, n_next, params, state.draws, scratch)
@@ -154,19 +153,9 @@ def mofql_step(x_next, reward, terminated, done, state):
 
 
 @njit(cache=True, error_model="numpy")
-def fql_begin(x, state):
-    """Start an FQL episode at state ``x``."""
-    firing = state.firing
-    params = state.params
-    n = fire_start(state.grid, firing, x)
-    fql_select(state.q, firing, n, params, state.draws, state.scratch)
-    controller_output(firing.strength, n, firing.choice, params.action_values, params.discrete,
-                      state.out)  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy")
 def fql_step(x_next, reward, terminated, done, state):
-    """One FQL step: TD (9) with Q_t (7) and Q*_t (8), update (10)."""
+    """One FQL step: TD (9) with Q_t (7) and Q*_t (8), update (10); at an episode's first
+    state (after :func:`start_episode`) the start alone, as in :func:`mofql_step`."""
     grid = state.grid
     q = state.q
     firing = state.firing
@@ -176,17 +165,18 @@ def fql_step(x_next, reward, terminated, done, state):
     choice = firing.choice
     next_index = firing.next_index
     next_strength = firing.next_strength
-    q_t = 0.0
-    for e in range(firing.count[0]):
-        q_t += strength[e] * q[index[e], choice[e]]
     n_next = fire_rules(grid, x_next, next_index, next_strength)
-    q_star = 0.0
-    if not terminated:
-        for e in range(n_next):
-            q_star += next_strength[e] * q[next_index[e]].max()
-    td_error = reward + params.gamma * q_star - q_t
-    for e in range(firing.count[0]):
-        q[index[e], choice[e]] += params.rates[ALPHA] * td_error * strength[e]
+    if firing.count[0] != NOT_STARTED:
+        q_t = 0.0
+        for e in range(firing.count[0]):
+            q_t += strength[e] * q[index[e], choice[e]]
+        q_star = 0.0
+        if not terminated:
+            for e in range(n_next):
+                q_star += next_strength[e] * q[next_index[e]].max()
+        td_error = reward + params.gamma * q_star - q_t
+        for e in range(firing.count[0]):
+            q[index[e], choice[e]] += params.rates[ALPHA] * td_error * strength[e]
     advance(firing, n_next)
     if not done:
         fql_select(q, firing, n_next, params, state.draws, state.scratch)
