@@ -200,3 +200,59 @@ class NoisyFork(gym.Env[int, int]):
             return self.cell, np.zeros(2), False, False, {}
         reward = self.front[int(action)] + (self.shift if self.cell == 2 else 0.0)
         return self.cell, reward, True, False, {}
+
+
+class RandomTree(gym.Env[int, int]):
+    """A deterministic tree, ``depth`` levels of ``branching`` actions, with a random integer
+    reward vector (0 to 9 in each of ``n_objectives``) on every edge but the last, whose reward
+    is a random trade-off (a point of the simplex of sum 20, to one decimal), so that most
+    leaves are on the front, as in fruit-tree; an episode runs from the root to a leaf. It
+    declares nothing about itself (start, determinism, preset): mofql must find out by trying.
+    Its true front is known by enumerating the leaves (:meth:`front`).
+
+    Nodes are numbered breadth-first: the children of node s are s * branching + 1 + a.
+    """
+
+    def __init__(self, depth: int = 4, branching: int = 2, n_objectives: int = 3,
+                 seed: int = 0) -> None:  # fmt: skip
+        if depth < 1 or branching < 2 or n_objectives < 2:
+            raise ValueError("a tree needs depth >= 1, branching >= 2 and 2 objectives or more")
+        self.depth, self.branching = depth, branching
+        inner = (branching**depth - 1) // (branching - 1)
+        rng = np.random.default_rng(seed)
+        self.rewards = rng.integers(0, 10, size=(inner, branching, n_objectives)).astype(float)
+        last = (branching ** (depth - 1) - 1) // (branching - 1)  # the first node of the last level
+        trade_offs = rng.dirichlet(np.ones(n_objectives), size=(inner - last, branching))
+        self.rewards[last:] = np.round(20.0 * trade_offs, 1)
+        self.observation_space = spaces.Discrete(inner + branching**depth)
+        self.action_space = spaces.Discrete(branching)
+        self.reward_space = spaces.Box(0.0, 20.0, shape=(n_objectives,))
+        self.node = 0
+        self.level = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.node, self.level = 0, 0
+        return 0, {}
+
+    def step(self, action: int) -> Any:
+        reward = self.rewards[self.node, int(action)].copy()
+        self.node = self.node * self.branching + 1 + int(action)
+        self.level += 1
+        return self.node, reward, self.level == self.depth, False, {}
+
+    def returns(self, gamma: float) -> np.ndarray:
+        """The discounted return of every root-to-leaf path, shape (leaves, n_objectives)."""
+        paths = np.zeros((1, self.rewards.shape[2]))
+        nodes = np.zeros(1, dtype=np.int64)
+        for level in range(self.depth):
+            steps = self.rewards[nodes]  # (paths, branching, n)
+            paths = (paths[:, None, :] + gamma**level * steps).reshape(-1, paths.shape[1])
+            nodes = (nodes[:, None] * self.branching + 1 + np.arange(self.branching)).reshape(-1)
+        return paths
+
+    def front(self, gamma: float) -> np.ndarray:
+        """The true front: the distinct non-dominated path returns."""
+        from mofql.pareto import nondominated
+
+        return np.unique(nondominated(self.returns(gamma)), axis=0)

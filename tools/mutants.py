@@ -43,6 +43,7 @@ TESTS = [
     "tests/agents/test_reach_avoid.py",
     "tests/agents/test_rank_blended.py",
     "tests/agents/test_plug_points.py",
+    "tests/agents/test_random_trees.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -519,6 +520,22 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "        start_episode(state.firing)",
         "        state.firing.count[0] = 0",
         "the compiled episode starts as a step from no rules (no direction drawn)",
+        False,
+    ),
+    (
+        "options.py",
+        "_step_size_auto",
+        '    return "constant" if facts.crisp and facts.deterministic else "visits"',
+        '    return "visits"',
+        "a crisp deterministic table averages its targets (no exact set backup)",
+        False,
+    ),
+    (
+        "options.py",
+        "_step_size_auto",
+        '    return "constant" if facts.crisp and facts.deterministic else "visits"',
+        '    return "constant" if facts.deterministic else "visits"',
+        "fuzzy tables of deterministic envs step at alpha_0 throughout",
         False,
     ),
 ]

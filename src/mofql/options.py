@@ -67,11 +67,13 @@ class ArgumentNeededError(OptionError):
 @dataclass(frozen=True)
 class EnvFacts:
     """What "auto" resolves from: what is known of an environment (its declared properties,
-    :mod:`mofql.agents.environment`) and its number of objectives."""
+    :mod:`mofql.agents.environment`), its number of objectives, and whether the agent's rule
+    base is a crisp table (every input a crisp partition: one rule per discrete state)."""
 
     deterministic: bool
     fixed_start: bool
     n_objectives: int
+    crisp: bool = False
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,14 @@ def _readout_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
     return "tracking" if facts.fixed_start and facts.deterministic else "angle"
 
 
+def _step_size_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
+    # A crisp table with deterministic transitions needs no averaging: each update is then
+    # the exact backup of its set, r + gamma times the next state's front (alpha_0 = 1, as the
+    # front preset sets it). Firing strengths that mix states, or noisy transitions, need the
+    # visit-count decay.
+    return "constant" if facts.crisp and facts.deterministic else "visits"
+
+
 _STEP_SIZES = {
     "geometric": "the paper's decay from alpha_0 in the first epoch to alpha_end in the last",
     "constant": "alpha_0 throughout",
@@ -202,7 +212,8 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
             {"crowding": "the most crowded vector goes first (NSGA-II's crowding distance)"},
         ),
         "step_size": Option(
-            "step_size", "--step-size", "learning-rate schedule", _STEP_SIZES
+            "step_size", "--step-size", "learning-rate schedule", _STEP_SIZES,
+            auto=_step_size_auto,
         ),
         "extraction": Option(
             "extraction", "--extraction", "policy extraction",

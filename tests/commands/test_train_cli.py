@@ -136,7 +136,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     # The front preset's budget is its step count: its episode count is never used.
     assert "budget in episodes (paper: 2000; front: by --steps)" in text
     assert "instead of --epochs (paper: none; front: 200000)" in text
-    assert "geometric, constant, visits (paper: geometric; front: visits)" in text
+    assert "geometric, constant, visits, auto (paper: geometric; front: auto)" in text
     assert "or on any Gymnasium / MO-Gymnasium environment given by --env" in text
 
 

@@ -125,7 +125,10 @@ class FuzzyAgent:
         # step from this array; the controller's output, written by the step.
         self._rates = np.zeros(2)
         self._out = np.zeros(self.action_values.shape[1])
-        self.alpha = float(config.alpha_at(0, 0))
+        #: The config the agent runs, every "auto" option resolved (MOFQL resolves its own;
+        #: FQL's take no "auto"): the schedules are read from it.
+        self.resolved = config
+        self.alpha = float(config.alpha_0)  # every schedule's first rate
         self.epsilon = float(config.epsilon_at(0, 0))
         self.last_history = History()  # of the latest learn() call, as far as it got
         self._state: Any = None  # the compiled step's StepState: step_state()
@@ -178,6 +181,11 @@ class FuzzyAgent:
         self._uniforms[:left] = self._uniforms[pos:]
         self._uniforms[left:] = self.rng.random(size - left)
         self._upos[0] = 0
+
+    def crisp_table(self) -> bool:
+        """Whether the rule base is a crisp table: every input a crisp partition, so that one
+        rule fires at a time, with strength 1 (a discrete observation space's default)."""
+        return len(self._crisp) == self.rule_base.n_inputs
 
     def _vector(self, obs: Any) -> FloatArray:
         """An observation as the rule base's input vector; a crisp input that is not one of its
@@ -337,9 +345,9 @@ class FuzzyAgent:
             with holding_signals() as held:
                 while used < budget:
                     epoch = self.epochs_trained
-                    alpha = self.config.alpha_at(epoch, self.steps_trained)
+                    alpha = self.resolved.alpha_at(epoch, self.steps_trained)
                     self.alpha = alpha
-                    self.epsilon = self.config.epsilon_at(epoch, self.steps_trained)
+                    self.epsilon = self.resolved.epsilon_at(epoch, self.steps_trained)
                     t0 = time.perf_counter()
                     if self._env_seeded:
                         obs, _ = env.reset()

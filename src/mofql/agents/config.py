@@ -74,6 +74,17 @@ STEP_SIZES: dict[str, Callable[[float, float, int, int], float]] = {
 FQL_STEP_SIZES = FQL_OPTIONS["step_size"].values
 
 
+def step_schedule(name: str) -> Callable[[float, float, int, int], float]:
+    """The schedule of a resolved ``step_size`` ("auto" is refused: it resolves for an
+    environment, in the agent's ``resolved`` config)."""
+    if name not in STEP_SIZES:
+        raise ValueError(
+            f"step_size {name!r} has no schedule of its own: it resolves for an environment "
+            "(read the agent's resolved config)"
+        )
+    return STEP_SIZES[name]
+
+
 def _check_steps(steps: Any) -> None:
     if steps is not None:
         _check_int("steps", steps, 1)
@@ -87,7 +98,7 @@ def schedule_alpha(config: Any, epoch: int, steps_done: int) -> float:
     the rate the schedule gives "epoch" s of S. Past the budget the last value is kept.
     """
     total, done = _budget_position(config, epoch, steps_done)
-    return STEP_SIZES[config.step_size](config.alpha_0, config.alpha_end, total, done)
+    return step_schedule(config.step_size)(config.alpha_0, config.alpha_end, total, done)
 
 
 def _budget_position(config: Any, epoch: int, steps_done: int) -> tuple[int, int]:
@@ -178,7 +189,7 @@ class LearningConfig:
     def alpha(self, epoch: int) -> float:
         """The learning rate of epoch ``epoch`` (0-based) by the ``step_size`` schedule (the
         paper's: alpha_0 (alpha_end/alpha_0)^(e/(E-1)))."""
-        return STEP_SIZES[self.step_size](self.alpha_0, self.alpha_end, self.epochs, epoch)
+        return step_schedule(self.step_size)(self.alpha_0, self.alpha_end, self.epochs, epoch)
 
     def alpha_at(self, epoch: int, steps_done: int) -> float:
         """The learning rate of an episode starting after ``epoch`` episodes and ``steps_done``
@@ -224,7 +235,9 @@ class MOFQLConfig(LearningConfig):
         step_size: as in :class:`LearningConfig`; "visits" (beyond the paper) gives each rule
             and action its own rate max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum
             of the firing strengths of its updates so far; 1/n for visit_power 1, a sample
-            average in a crisp state.
+            average in a crisp state. "auto" (the front preset's): "constant" where the rule
+            base is a crisp table and the transitions are deterministic (with alpha_0 = 1 each
+            update is then the exact backup of its set), else "visits".
         visit_power: the exponent p of the "visits" step size, in (0, 1] (0.5 < p <= 1 are the
             usual conditions for stochastic approximation to converge).
         pruning: how a Q-set is cut to K_max vectors, a name of

@@ -72,6 +72,7 @@ class MOFQL(FuzzyAgent):
     kind = "MOFQL"
     config_class = MOFQLConfig
     config: MOFQLConfig
+    resolved: MOFQLConfig
 
     def __init__(
         self,
@@ -88,11 +89,11 @@ class MOFQL(FuzzyAgent):
         if not isinstance(cfg, MOFQLConfig):
             raise ValueError(f"config must be a MOFQLConfig, got {type(cfg).__name__}")
         n_obj = reward_dimension(env)
-        #: The config with every "auto" option resolved for the environment, or as
-        #: ``recorded`` says (the resolution a saved model records; load passes it). The
-        #: config itself is kept as given; save() records both.
-        self.resolved = resolve(cfg, env, recorded)
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
+        #: The config with every "auto" option resolved for the environment and the rule base,
+        #: or as ``recorded`` says (the resolution a saved model records; load passes it). The
+        #: config itself is kept as given; save() records both.
+        self.resolved = resolve(cfg, env, recorded, crisp=self.crisp_table())
         self.n_objectives = n_obj
         self._no_reward = np.zeros(n_obj)  # the reward given to an episode's start step
         rb = self.rule_base
@@ -164,7 +165,7 @@ class MOFQL(FuzzyAgent):
             weights=self.weights,
             action_values=self.action_values,
             discrete=bool(self.discrete),
-            visit_power=float(cfg.visit_power) if cfg.step_size == "visits" else 0.0,
+            visit_power=float(cfg.visit_power) if self.resolved.step_size == "visits" else 0.0,
             alpha_floor=float(cfg.alpha_end),
         )
 
@@ -390,7 +391,7 @@ class MOFQL(FuzzyAgent):
         "auto" resolved for that environment; "tracking" where it does not apply is refused."""
         if env is None:
             return self.resolved.readout
-        return resolve(self.config, env).readout
+        return resolve(self.config, env, crisp=self.crisp_table()).readout
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""

@@ -31,8 +31,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "targets": "front",
         "pairing": "auto",
         "td_error": "auto",
-        # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n).
-        "step_size": "visits",
+        # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n); a crisp
+        # table with deterministic transitions at 1 throughout (the exact set backup).
+        "step_size": "auto",
         "visit_power": 0.5,
         "alpha_0": 1.0,
         "alpha_end": 0.01,

@@ -14,19 +14,26 @@ from mofql.agents.spaces import reward_dimension
 from mofql.options import AUTO, MOFQL_OPTIONS, EnvFacts, OptionError
 
 
-def env_facts(env: gym.Env[Any, Any]) -> EnvFacts:
-    """What "auto" options resolve from: ``env``'s declared properties and objectives."""
+def env_facts(env: gym.Env[Any, Any], *, crisp: bool = False) -> EnvFacts:
+    """What "auto" options resolve from: ``env``'s declared properties and objectives, and
+    whether the rule base is a crisp table (``crisp``)."""
     return EnvFacts(
         deterministic=is_deterministic(env),
         fixed_start=has_fixed_start(env),
         n_objectives=reward_dimension(env),
+        crisp=crisp,
     )
 
 
 def resolve(
-    config: MOFQLConfig, env: gym.Env[Any, Any], recorded: Mapping[str, Any] | None = None
+    config: MOFQLConfig,
+    env: gym.Env[Any, Any],
+    recorded: Mapping[str, Any] | None = None,
+    *,
+    crisp: bool = False,
 ) -> MOFQLConfig:
-    """``config`` with each "auto" option replaced by its value for ``env``, and the options
+    """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
+    that is a crisp table where ``crisp``), and the options
     ``env`` cannot take refused (:class:`~mofql.options.OptionError` naming the field): rank
     pairing beyond two objectives, the tracking readout without a fixed start and
     deterministic transitions.
@@ -48,7 +55,7 @@ def resolve(
             values[name] = value
         facts = None
     else:
-        facts = env_facts(env)
+        facts = env_facts(env, crisp=crisp)
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
     n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
