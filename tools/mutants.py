@@ -501,8 +501,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/resolve.py",
         "resolve",
-        "            values[name] = value\n        facts = None",
-        "            facts = None",
+        "            values[name] = value\n        k_max = recorded",
+        "            pass\n        k_max = recorded",
         "a loaded model ignores the resolution it records",
         False,
     ),
@@ -536,6 +536,22 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         '    return "constant" if facts.crisp and facts.deterministic else "visits"',
         '    return "constant" if facts.deterministic else "visits"',
         "fuzzy tables of deterministic envs step at alpha_0 throughout",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "auto_k_max",
+        "    if not exact:\n        return FUZZY_K_MAX",
+        "    if exact:\n        return FUZZY_K_MAX",
+        "exact sets are cut to the fuzzy default, approximate ones grow to the memory bound",
+        False,
+    ),
+    (
+        "agents/resolve.py",
+        "resolve",
+        '        k_max = recorded.get("K_max", config.K_max)',
+        "        k_max = config.K_max",
+        "a loaded model ignores the K_max it records",
         False,
     ),
 ]

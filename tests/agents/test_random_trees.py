@@ -11,6 +11,8 @@ import pytest
 
 from mofql import MOFQL
 from mofql.agents.presets import default_preset, preset_config
+from mofql.agents.qtables import FUZZY_K_MAX, SET_MEMORY, auto_k_max, set_bytes
+from mofql.cli import main
 from mofql.experiments.train import train_run
 from toy_envs import LineEnv, NoisyFork, RandomTree
 
@@ -38,7 +40,8 @@ def test_a_trees_enumerated_returns_are_its_episodes() -> None:
 
 @pytest.mark.parametrize(
     ("depth", "branching", "n_objectives", "seed", "points"),
-    [(4, 2, 3, 1, 8), (3, 3, 4, 0, 18), (5, 2, 6, 0, 32)],
+    # The last: a front of 50 points, more than the 30 vectors a fuzzy table's set keeps.
+    [(4, 2, 3, 1, 8), (3, 3, 4, 0, 18), (5, 2, 6, 0, 32), (7, 2, 4, 3, 50)],
 )
 def test_the_defaults_find_every_point_of_a_trees_front(
     tmp_path: Path, depth: int, branching: int, n_objectives: int, seed: int, points: int
@@ -50,7 +53,7 @@ def test_the_defaults_find_every_point_of_a_trees_front(
     assert len(true_front) == points
     preset = default_preset(tree)
     out = tmp_path / "run"
-    summary = train_run(out, preset_config(preset, gamma=GAMMA, steps=20_000), env=tree,
+    summary = train_run(out, preset_config(preset, gamma=GAMMA, steps=30_000), env=tree,
                         plots=False, preset=preset)  # fmt: skip
     with open(out / "front.csv") as fh:
         rows = [r for r in csv.DictReader(fh) if r["on_front"] == "True"]
@@ -73,3 +76,40 @@ def test_the_step_size_resolves_to_the_exact_backup_only_on_a_deterministic_cris
     )
     with pytest.raises(ValueError, match="step_size 'auto' has no schedule of its own"):
         front.alpha(0)
+
+
+def test_exact_sets_keep_every_vector_up_to_the_memory_bound(tmp_path: Path) -> None:
+    front = preset_config("front", gamma=GAMMA, steps=100)
+    assert front.K_max == "auto"
+    tree = MOFQL(RandomTree(depth=7), front)
+    k = tree.resolved.K_max
+    rules, actions = tree.rule_base.n_rules, tree.action_values.shape[0]
+    # The largest K_max that fits, and what the agent allocated is what was counted.
+    assert set_bytes(rules, actions, k, 3) <= SET_MEMORY < set_bytes(rules, actions, k + 1, 3)
+    arrays = [tree.q_sets, *(a for a in tree.scratch if isinstance(a, np.ndarray)),
+              tree.scratch.work.floats, tree.scratch.work.ints]  # fmt: skip
+    grown = [a for a in arrays if a.size >= k]  # the ones that grow with K_max
+    assert sum(a.nbytes for a in grown) == set_bytes(rules, actions, k, 3)
+    assert auto_k_max(10**9, 4, 2, exact=True) == FUZZY_K_MAX  # never below the fuzzy default
+    # Approximate sets (noisy transitions, or a fuzzy table) keep the fuzzy default.
+    assert MOFQL(NoisyFork(), front).resolved.K_max == FUZZY_K_MAX
+    assert MOFQL(LineEnv(), front).resolved.K_max == FUZZY_K_MAX
+    assert MOFQL(RandomTree(), preset_config("front", K_max=12)).resolved.K_max == 12
+    # A saved model records what auto resolved to, and loads with it.
+    paths = tree.save(tmp_path / "model")
+    loaded = MOFQL.load(paths[0].with_suffix(""), env=RandomTree(depth=7))
+    assert loaded.resolved.K_max == k
+
+
+def test_kmax_takes_auto_or_a_count_on_the_command_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["train", "--kmax", "many", "--quiet", "--no-plots"])
+    assert done.value.code == 2
+    assert "--kmax: expected an integer, got 'many'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    assert "up to 64 MiB of sets and scratch, else 30) (paper: 30; front: auto)" in " ".join(
+        capsys.readouterr().out.split()
+    )

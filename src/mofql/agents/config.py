@@ -7,7 +7,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any, ClassVar, Self
 
-from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS, Option, OptionError
+from mofql.options import AUTO, FQL_OPTIONS, MOFQL_OPTIONS, Option, OptionError
 
 # The names each option takes come from the options registry (mofql.options).
 SELECTORS = MOFQL_OPTIONS["selector"].choices
@@ -231,7 +231,10 @@ class MOFQLConfig(LearningConfig):
         tau: inverse temperature of the hypervolume softmax (18), >= 0; 0 is uniform.
         H: number of global Q-functions (direction lines) of (21)-(22), >= 1. With more than
             two objectives the directions are the simplex lattice with H - 1 partitions.
-        K_max: most Q-vectors kept per rule and action, >= 1.
+        K_max: most Q-vectors kept per rule and action, >= 1, or "auto" (the front
+            preset's): every non-dominated vector on a crisp table with deterministic
+            transitions, up to the largest K_max (at most 1000) whose sets and update scratch
+            fit in 64 MiB; else 30 (:func:`mofql.agents.qtables.auto_k_max`).
         step_size: as in :class:`LearningConfig`; "visits" (beyond the paper) gives each rule
             and action its own rate max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum
             of the firing strengths of its updates so far; 1/n for visit_power 1, a sample
@@ -289,7 +292,7 @@ class MOFQLConfig(LearningConfig):
 
     selector: str = "hypervolume-softmax"
     H: int = 9
-    K_max: int = 30
+    K_max: int | str = 30
     pairing: str = "row"
     selection_ref: tuple[float, ...] | None = None
     n_policies: int = 10
@@ -305,7 +308,8 @@ class MOFQLConfig(LearningConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_int("H", self.H, 1)
-        _check_int("K_max", self.K_max, 1)
+        if self.K_max != AUTO:
+            _check_int("K_max", self.K_max, 1)
         one_per_target = ("matched", "rank", "auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise OptionError(

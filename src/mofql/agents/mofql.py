@@ -34,7 +34,25 @@ from mofql.kernels.qtable import global_set
 from mofql.kernels.variants import StepVariants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
-from mofql.pareto.workspace import new_workspace
+from mofql.pareto.workspace import WORKSPACE_ROWS, new_workspace
+
+
+def scratch_shapes(
+    k_max: int, h: int, per_row: int, n_actions: int, n_objectives: int, front: bool
+) -> dict[str, tuple[int, ...]]:
+    """The shapes of the update's scratch arrays that grow with K_max: ``h`` targets per update
+    (K_max for front targets, else the H lines), ``per_row`` candidates per vector and target
+    (K_max for literal pairing, else 1). ``work`` is the workspace's (rows, width): room for the
+    h x K_max candidates or a rule's union (front targets: the sums of K_max vectors and a
+    union's front, which holds up to |A| K_max)."""
+    width = max(k_max * max(h * (n_actions if front else 1), n_actions), 1) + 1
+    return {
+        "union": (n_actions * k_max, n_objectives),
+        "owner": (n_actions * k_max,),
+        "q_star": (h, n_objectives),
+        "candidates": (k_max * per_row * h, n_objectives),
+        "work": (WORKSPACE_ROWS, width),
+    }
 
 
 class MOFQL(FuzzyAgent):
@@ -93,14 +111,15 @@ class MOFQL(FuzzyAgent):
         #: The config with every "auto" option resolved for the environment and the rule base,
         #: or as ``recorded`` says (the resolution a saved model records; load passes it). The
         #: config itself is kept as given; save() records both.
-        self.resolved = resolve(cfg, env, recorded, crisp=self.crisp_table())
+        self.resolved = self._resolve(env, recorded)
         self.n_objectives = n_obj
         self._no_reward = np.zeros(n_obj)  # the reward given to an episode's start step
         rb = self.rule_base
         n_act = self.action_values.shape[0]
+        k_max = int(self.resolved.K_max)
         #: The Q-table (:mod:`mofql.agents.qtables`); ``q_sets``, ``counts`` and ``visits``
         #: are its arrays, by row (for the dense layout the row is the rule).
-        self.table = make_q_table(q_table, rb.n_rules, n_act, cfg.K_max, n_obj)
+        self.table = make_q_table(q_table, rb.n_rules, n_act, k_max, n_obj)
         self.q_sets = self.table.sets
         self.counts = self.table.counts
         self.visits = self.table.visits
@@ -117,18 +136,17 @@ class MOFQL(FuzzyAgent):
             self._fixed_ref[:] = cfg.selection_ref
         # The targets of an update: the H lines, or (front targets) up to K_max vectors.
         front = cfg.targets == "front"
-        h = cfg.K_max if front else self.weights.shape[0]
-        per_row = cfg.K_max if cfg.pairing == "literal" else 1
+        h = k_max if front else self.weights.shape[0]
+        per_row = k_max if self.resolved.pairing == "literal" else 1
+        shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj, front)
         self.scratch = MOFQLScratch(
-            union=np.zeros((n_act * cfg.K_max, n_obj)),
-            owner=np.zeros(n_act * cfg.K_max, dtype=np.int64),
+            union=np.zeros(shapes["union"]),
+            owner=np.zeros(shapes["owner"], dtype=np.int64),
             scores=np.zeros(n_act),
             probs=np.zeros(n_act),
-            q_star=np.zeros((h, n_obj)),
-            candidates=np.zeros((cfg.K_max * per_row * h, n_obj)),
-            # Room for the H x K_max candidates or a rule's union (front targets: the sums of
-            # K_max vectors and a union's front, which holds up to |A| K_max).
-            work=new_workspace(cfg.K_max * max(h * (n_act if front else 1), n_act)),
+            q_star=np.zeros(shapes["q_star"]),
+            candidates=np.zeros(shapes["candidates"]),
+            work=new_workspace(shapes["work"][1] - 1),
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )
@@ -158,7 +176,7 @@ class MOFQL(FuzzyAgent):
             gamma=float(cfg.gamma),
             tau=float(cfg.tau),
             rates=self._rates,
-            k_max=int(cfg.K_max),
+            k_max=int(self.resolved.K_max),
             use_fixed_ref=cfg.selection_ref is not None,
             fixed_ref=self._fixed_ref,
             angles=self.angles,
@@ -391,7 +409,14 @@ class MOFQL(FuzzyAgent):
         "auto" resolved for that environment; "tracking" where it does not apply is refused."""
         if env is None:
             return self.resolved.readout
-        return resolve(self.config, env, crisp=self.crisp_table()).readout
+        return self._resolve(env).readout
+
+    def _resolve(
+        self, env: gym.Env[Any, Any], recorded: Mapping[str, Any] | None = None
+    ) -> MOFQLConfig:
+        # The config resolved for ``env`` and this agent's rule base and actions.
+        table = (self.rule_base.n_rules, self.action_values.shape[0])
+        return resolve(self.config, env, recorded, crisp=self.crisp_table(), table=table)
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""

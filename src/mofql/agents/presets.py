@@ -44,7 +44,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "epsilon_end": 0.05,
         # Every learned trade-off read out where the environment allows it.
         "readout": "auto",
-        "K_max": 30,
+        # Every non-dominated vector where the sets are exact (a crisp table, deterministic
+        # transitions), up to a memory bound; 30 elsewhere.
+        "K_max": "auto",
         "steps": 200_000,
     },
 }

@@ -24,7 +24,25 @@ import numpy as np
 from mofql._validation import FloatArray, IntArray
 from mofql.kernels.bundles import QTable
 
-__all__ = ["QTABLE_LAYOUTS", "DenseQTable", "QTableLayout", "make_q_table"]
+__all__ = [
+    "FUZZY_K_MAX",
+    "QTABLE_LAYOUTS",
+    "SET_MEMORY",
+    "DenseQTable",
+    "QTableLayout",
+    "auto_k_max",
+    "make_q_table",
+    "set_bytes",
+]
+
+#: K_max "auto" where the table is fuzzy or the transitions are noisy: a set is then a
+#: learned approximation, and 30 vectors cover the fronts benchmarked (docs/benchmarks.md).
+FUZZY_K_MAX = 30
+#: K_max "auto" on a crisp table with deterministic transitions: every non-dominated vector is
+#: kept (the sets are exact) up to the largest K_max, at most 1000, whose sets and update
+#: scratch (:func:`set_bytes`) fit in this many bytes.
+SET_MEMORY = 64 * 2**20
+_CRISP_K_MAX_CAP = 1000
 
 
 class QTableLayout(Protocol):
@@ -90,6 +108,33 @@ class DenseQTable:
 
 #: The layouts by name: name -> a class taking (n_rules, n_actions, k_max, n_objectives).
 QTABLE_LAYOUTS: dict[str, Any] = {"dense": DenseQTable}
+
+
+def set_bytes(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> int:
+    """Bytes of a dense table's sets at ``k_max`` and of the update's scratch for front
+    targets (``MOFQL``'s :func:`~mofql.agents.mofql.scratch_shapes`, the largest part)."""
+    from mofql.agents.mofql import scratch_shapes
+
+    floats = n_rules * n_actions * k_max * n_objectives
+    for shape in scratch_shapes(k_max, k_max, 1, n_actions, n_objectives, True).values():
+        floats += int(np.prod(shape))
+    return 8 * floats
+
+
+def auto_k_max(n_rules: int, n_actions: int, n_objectives: int, exact: bool) -> int:
+    """K_max "auto": :data:`FUZZY_K_MAX` unless the sets are ``exact`` (a crisp table with
+    deterministic transitions), then the largest K_max up to 1000 whose :func:`set_bytes`
+    fit in :data:`SET_MEMORY` (never below :data:`FUZZY_K_MAX`)."""
+    if not exact:
+        return FUZZY_K_MAX
+    low, high = FUZZY_K_MAX, _CRISP_K_MAX_CAP
+    while low < high:  # the largest k in [low, high] that fits (set_bytes grows with k)
+        mid = (low + high + 1) // 2
+        if set_bytes(n_rules, n_actions, mid, n_objectives) <= SET_MEMORY:
+            low = mid
+        else:
+            high = mid - 1
+    return low
 
 
 def make_q_table(

@@ -10,6 +10,7 @@ import gymnasium as gym
 
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.environment import has_fixed_start, is_deterministic
+from mofql.agents.qtables import auto_k_max
 from mofql.agents.spaces import reward_dimension
 from mofql.options import AUTO, MOFQL_OPTIONS, EnvFacts, OptionError
 
@@ -31,9 +32,11 @@ def resolve(
     recorded: Mapping[str, Any] | None = None,
     *,
     crisp: bool = False,
+    table: tuple[int, int] = (1, 1),
 ) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
-    that is a crisp table where ``crisp``), and the options
+    that is a crisp table where ``crisp``; ``table`` is its (rules, actions), which K_max
+    "auto" sizes the sets by, :func:`~mofql.agents.qtables.auto_k_max`), and the options
     ``env`` cannot take refused (:class:`~mofql.options.OptionError` naming the field): rank
     pairing beyond two objectives, the tracking readout without a fixed start and
     deterministic transitions.
@@ -53,11 +56,18 @@ def resolve(
                     f"the recorded {name} {value!r} does not resolve the config's {values[name]!r}"
                 )
             values[name] = value
+        k_max = recorded.get("K_max", config.K_max)
+        if k_max == AUTO or config.K_max not in (AUTO, k_max):
+            raise ValueError(f"the recorded K_max {k_max!r} does not resolve the config's "
+                             f"{config.K_max!r}")  # fmt: skip
         facts = None
     else:
         facts = env_facts(env, crisp=crisp)
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
+        k_max = config.K_max
+        if k_max == AUTO:
+            k_max = auto_k_max(*table, facts.n_objectives, crisp and facts.deterministic)
     n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
     if values["pairing"] == "rank" and n_objectives != 2:
         raise OptionError(
@@ -75,9 +85,10 @@ def resolve(
             "readout 'tracking' needs an environment with a fixed start and deterministic "
             f"transitions (see mofql.agents.environment); use readout 'angle' or '{AUTO}'",
         )
-    return dataclasses.replace(config, **values)
+    return dataclasses.replace(config, K_max=k_max, **values)
 
 
-def resolution(resolved: MOFQLConfig) -> dict[str, str]:
-    """What a model records of its resolved config: the value of every option."""
-    return {name: str(getattr(resolved, name)) for name in MOFQL_OPTIONS}
+def resolution(resolved: MOFQLConfig) -> dict[str, Any]:
+    """What a model records of its resolved config: the value of every option, and K_max."""
+    return {**{name: str(getattr(resolved, name)) for name in MOFQL_OPTIONS},
+            "K_max": int(resolved.K_max)}  # fmt: skip

@@ -21,6 +21,11 @@ def positive_int(text: str) -> int:
     return value
 
 
+def count_or_auto(text: str) -> int | str:
+    """An integer, or "auto" (a value the config resolves)."""
+    return "auto" if text == "auto" else positive_int(text)
+
+
 def real(text: str) -> float:
     try:
         return float(text)

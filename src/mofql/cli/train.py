@@ -12,7 +12,7 @@ from typing import Any
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
 from mofql.agents.spaces import reward_dimension
-from mofql.cli._args import positive_int, real
+from mofql.cli._args import count_or_auto, positive_int, real
 from mofql.options import MOFQL_OPTIONS, ArgumentNeededError, OptionError
 
 
@@ -31,7 +31,14 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--gamma", "gamma", real, "discount factor"),
     ("--tau", "tau", real, "softmax inverse temperature"),
     ("--H", "H", positive_int, "global Q-functions"),
-    ("--kmax", "K_max", positive_int, "Q-vectors kept"),
+    (
+        "--kmax",
+        "K_max",
+        count_or_auto,
+        "Q-vectors kept per rule and action (auto: all the "
+        "non-dominated ones on a crisp deterministic table, up to 64 MiB of sets and scratch, "
+        "else 30)",
+    ),
     ("--epochs", "epochs", positive_int, "budget in episodes"),
     ("--steps", "steps", positive_int, "budget in env steps, instead of --epochs"),
     ("--alpha0", "alpha_0", real, "first learning rate"),

@@ -56,6 +56,9 @@ _N_FLOATS = 16
 _CAND_TAG, _MERGE_TAG, _FRONT_TAG, _TARGET_ORDER, _HEAD_AT, _EDGE_ROW, _KEPT_ROWS = range(7)
 _RUNS, _STAR, _PREV, _NXT, _BLOCK_AT, _KNOWN, _CHOSEN = range(7, 14)
 _N_INTS = 14
+#: Rows of a workspace's float and integer arrays together (its memory: 8 bytes each per
+#: unit of width).
+WORKSPACE_ROWS = _N_FLOATS + _N_INTS
 
 
 @njit(cache=True, error_model="numpy")
