@@ -86,6 +86,7 @@ class Option:
         summary: what the option decides, a few words (the flag's help).
         docs: each value and what it does, in code order (a value's code is its position).
         auto: how "auto" resolves, or None where the option takes no "auto".
+        auto_doc: the same in words (for ``--help`` and the docs); required with ``auto``.
     """
 
     field: str
@@ -93,6 +94,11 @@ class Option:
     summary: str
     docs: Mapping[str, str]
     auto: Callable[[EnvFacts, Mapping[str, str]], str] | None = None
+    auto_doc: str | None = None
+
+    def __post_init__(self) -> None:
+        if (self.auto is None) != (self.auto_doc is None):
+            raise ValueError(f"option {self.field}: give auto and auto_doc together")
 
     @property
     def values(self) -> tuple[str, ...]:
@@ -197,6 +203,7 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "its rank along the front",
             },
             auto=_pairing_auto,
+            auto_doc="matched on deterministic transitions or beyond two objectives, else rank",
         ),
         "td_error": Option(
             "td_error", "--td-error", "what a TD target is compared with",
@@ -206,6 +213,7 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "firing strength",
             },
             auto=_td_error_auto,
+            auto_doc="blended with rank pairing, else own",
         ),
         "pruning": Option(
             "pruning", None, "how a Q-set is cut to K_max",
@@ -214,6 +222,7 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
         "step_size": Option(
             "step_size", "--step-size", "learning-rate schedule", _STEP_SIZES,
             auto=_step_size_auto,
+            auto_doc="constant on a crisp table with deterministic transitions, else visits",
         ),
         "extraction": Option(
             "extraction", "--extraction", "policy extraction",
@@ -230,6 +239,7 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "(fixed start, deterministic transitions)",
             },
             auto=_readout_auto,
+            auto_doc="tracking with a fixed start and deterministic transitions, else angle",
         ),
     }
 )  # fmt: skip

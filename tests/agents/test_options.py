@@ -22,6 +22,14 @@ def test_every_option_names_its_values_once_with_codes_in_order() -> None:
             assert len(set(option.values)) == len(option.values) and AUTO not in option.values
             assert dict(option.codes) == {v: k for k, v in enumerate(option.values)}
             assert (AUTO in option.choices) == (option.auto is not None)
+            assert (option.auto_doc is not None) == (option.auto is not None)
+
+
+def test_an_auto_without_its_words_is_refused() -> None:
+    from mofql.options import Option
+
+    with pytest.raises(ValueError, match="option pairing: give auto and auto_doc together"):
+        Option("pairing", None, "TD pairing", {"row": "r"}, auto=lambda facts, config: "row")
 
 
 def test_the_kernels_branch_on_the_registrys_codes() -> None:
@@ -117,7 +125,8 @@ def test_the_command_line_takes_its_flags_and_help_from_the_registry(
             continue
         assert flags[option.flag] == field
         row = next(row for row in CONFIG_FLAGS if row[0] == option.flag)
-        assert row[3] == f"{option.summary}: {', '.join(option.choices)}"
+        resolves = "" if option.auto_doc is None else f"; auto: {option.auto_doc}"
+        assert row[3] == f"{option.summary}: {', '.join(option.choices)}{resolves}"
         assert option.flag in help_text and ", ".join(option.choices) in help_text
 
 

@@ -136,7 +136,10 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     # The front preset's budget is its step count: its episode count is never used.
     assert "budget in episodes (paper: 2000; front: by --steps)" in text
     assert "instead of --epochs (paper: none; front: 200000)" in text
-    assert "geometric, constant, visits, auto (paper: geometric; front: auto)" in text
+    # Each "auto" says how it resolves.
+    assert "geometric, constant, visits, auto; auto: constant on a crisp table with" in text
+    assert "deterministic transitions, else visits (paper: geometric; front: auto)" in text
+    assert "auto: tracking with a fixed start and deterministic transitions, else angle" in text
     assert "or on any Gymnasium / MO-Gymnasium environment given by --env" in text
 
 

@@ -22,7 +22,10 @@ def _option_flags(*fields: str) -> tuple[tuple[str, str, Any, str], ...]:
     for field in fields:
         option = MOFQL_OPTIONS[field]
         if option.flag is not None:
-            rows.append((option.flag, field, str, f"{option.summary}: {', '.join(option.choices)}"))
+            text = f"{option.summary}: {', '.join(option.choices)}"
+            if option.auto_doc is not None:
+                text += f"; auto: {option.auto_doc}"
+            rows.append((option.flag, field, str, text))
     return tuple(rows)
 
 
