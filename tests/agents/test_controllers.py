@@ -330,7 +330,7 @@ def test_plot_policy_draws_the_surface_and_the_field(game_run: Path, tmp_path: P
 
 
 def test_evaluate_one_trade_off_or_a_sweep_of_them(game_run: Path, game_agent: MOFQL) -> None:
-    from mofql.experiments.train import evaluate_run
+    from mofql.experiments.finished import evaluate_run
 
     ref = json.loads((game_run / "summary.json").read_text())["reference_point"]
     whole = game_agent.evaluate(ref=ref)

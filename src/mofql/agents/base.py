@@ -25,8 +25,8 @@ from mofql.agents.persistence import (
 )
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import (
+    agent_rule_base,
     build_actions,
-    build_rule_base,
     env_action,
     observation_vector,
     reward_vector,
@@ -80,21 +80,7 @@ class FuzzyAgent:
         self.env = env
         self.config = config
         self.seed = int(seed)
-        if isinstance(partitions, RuleBaseKind):
-            self.rule_base = partitions
-            n_obs = (
-                1
-                if isinstance(env.observation_space, gym.spaces.Discrete)
-                else int(np.prod(env.observation_space.shape or (1,)))
-            )
-            if self.rule_base.n_inputs != n_obs:
-                raise ValueError(
-                    f"the rule base has {self.rule_base.n_inputs} inputs, the observation {n_obs}"
-                )
-        else:
-            self.rule_base = build_rule_base(
-                env.observation_space, config.n_memberships, partitions
-            )
+        self.rule_base = agent_rule_base(env.observation_space, config.n_memberships, partitions)
         # The crisp inputs, whose states each observation must respect.
         self._crisp = crisp_inputs(self.rule_base)
         # The compiled entry points for this rule base (cached on disk for mofql's own kinds).
@@ -183,8 +169,7 @@ class FuzzyAgent:
         self._upos[0] = 0
 
     def crisp_table(self) -> bool:
-        """Whether the rule base is a crisp table: every input a crisp partition, so that one
-        rule fires at a time, with strength 1 (a discrete observation space's default)."""
+        """Whether every input is crisp: one rule fires at a time, with strength 1."""
         return len(self._crisp) == self.rule_base.n_inputs
 
     def _vector(self, obs: Any) -> FloatArray:

@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from mofql._validation import FloatArray
 from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
+from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.options import ArgumentNeededError
 
 # How the Python API takes what a refusal asks for (the command line says it its own way).
@@ -37,6 +38,25 @@ def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
     if np.any(space.low != 0):
         return None
     return [int(h) + 1 for h in space.high]
+
+
+def agent_rule_base(
+    observation_space: gym.Space[Any],
+    n_memberships: int,
+    partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None,
+) -> RuleBaseKind:
+    """An agent's rule base: a given rule base kind (checked to have one input per observation
+    dimension), else :func:`build_rule_base` of the space and the partitions."""
+    if not isinstance(partitions, RuleBaseKind):
+        return build_rule_base(observation_space, n_memberships, partitions)
+    n_obs = (
+        1
+        if isinstance(observation_space, spaces.Discrete)
+        else int(np.prod(observation_space.shape or (1,)))
+    )
+    if partitions.n_inputs != n_obs:
+        raise ValueError(f"the rule base has {partitions.n_inputs} inputs, the observation {n_obs}")
+    return partitions
 
 
 def build_rule_base(

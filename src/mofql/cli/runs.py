@@ -70,7 +70,7 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
 
 
 def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from mofql.experiments.train import evaluate_run
+    from mofql.experiments.finished import evaluate_run
 
     try:
         if args.sweep_angles is not None and args.sweep_angles < 2:
@@ -115,7 +115,7 @@ def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     from pathlib import Path
 
     from mofql.agents import MOFQL
-    from mofql.experiments.train import chosen_policy
+    from mofql.experiments.finished import chosen_policy
 
     folder = Path(args.run)
     if not (folder / "model.json").is_file():

@@ -140,7 +140,7 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
 def _train_arguments(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     """The arguments of ``train_run`` the flags give (with ``--from``: the recorded run's,
     changed by the flags given), and the preset's name."""
-    from mofql.experiments.train import read_run_record
+    from mofql.experiments.finished import read_run_record
 
     if args.seed is not None and args.seed < 0:
         raise ValueError(f"seed must be >= 0, got {args.seed}")
