@@ -20,7 +20,7 @@ from mofql.agents.policy import (
     FuzzyPolicy,
     policy_angles,
 )
-from mofql.agents.qtables import make_q_table
+from mofql.agents.qtables import make_q_table, scratch_shapes
 from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve
 from mofql.agents.spaces import reward_dimension
@@ -34,25 +34,7 @@ from mofql.kernels.qtable import global_set
 from mofql.kernels.variants import StepVariants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
-from mofql.pareto.workspace import WORKSPACE_ROWS, new_workspace
-
-
-def scratch_shapes(
-    k_max: int, h: int, per_row: int, n_actions: int, n_objectives: int, front: bool
-) -> dict[str, tuple[int, ...]]:
-    """The shapes of the update's scratch arrays that grow with K_max: ``h`` targets per update
-    (K_max for front targets, else the H lines), ``per_row`` candidates per vector and target
-    (K_max for literal pairing, else 1). ``work`` is the workspace's (rows, width): room for the
-    h x K_max candidates or a rule's union (front targets: the sums of K_max vectors and a
-    union's front, which holds up to |A| K_max)."""
-    width = max(k_max * max(h * (n_actions if front else 1), n_actions), 1) + 1
-    return {
-        "union": (n_actions * k_max, n_objectives),
-        "owner": (n_actions * k_max,),
-        "q_star": (h, n_objectives),
-        "candidates": (k_max * per_row * h, n_objectives),
-        "work": (WORKSPACE_ROWS, width),
-    }
+from mofql.pareto.workspace import new_workspace
 
 
 class MOFQL(FuzzyAgent):

@@ -23,6 +23,7 @@ import numpy as np
 
 from mofql._validation import FloatArray, IntArray
 from mofql.kernels.bundles import QTable
+from mofql.pareto.workspace import WORKSPACE_ROWS
 
 __all__ = [
     "FUZZY_K_MAX",
@@ -32,6 +33,7 @@ __all__ = [
     "QTableLayout",
     "auto_k_max",
     "make_q_table",
+    "scratch_shapes",
     "set_bytes",
 ]
 
@@ -110,11 +112,27 @@ class DenseQTable:
 QTABLE_LAYOUTS: dict[str, Any] = {"dense": DenseQTable}
 
 
+def scratch_shapes(
+    k_max: int, h: int, per_row: int, n_actions: int, n_objectives: int, front: bool
+) -> dict[str, tuple[int, ...]]:
+    """The shapes of MOFQL's update scratch arrays that grow with K_max: ``h`` targets per update
+    (K_max for front targets, else the H lines), ``per_row`` candidates per vector and target
+    (K_max for literal pairing, else 1). ``work`` is the workspace's (rows, width): room for the
+    h x K_max candidates or a rule's union (front targets: the sums of K_max vectors and a
+    union's front, which holds up to |A| K_max)."""
+    width = max(k_max * max(h * (n_actions if front else 1), n_actions), 1) + 1
+    return {
+        "union": (n_actions * k_max, n_objectives),
+        "owner": (n_actions * k_max,),
+        "q_star": (h, n_objectives),
+        "candidates": (k_max * per_row * h, n_objectives),
+        "work": (WORKSPACE_ROWS, width),
+    }
+
+
 def set_bytes(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> int:
     """Bytes of a dense table's sets at ``k_max`` and of the update's scratch for front
-    targets (``MOFQL``'s :func:`~mofql.agents.mofql.scratch_shapes`, the largest part)."""
-    from mofql.agents.mofql import scratch_shapes
-
+    targets (:func:`scratch_shapes`, the largest part)."""
     floats = n_rules * n_actions * k_max * n_objectives
     for shape in scratch_shapes(k_max, k_max, 1, n_actions, n_objectives, True).values():
         floats += int(np.prod(shape))
