@@ -175,6 +175,7 @@ def test_sweep_on_a_dask_cluster(tmp_path: Path) -> None:
         ("[grid]\ngamma = 0.5\n", "must be a non-empty list"),
         ("[extras]\n", "unknown table"),
         ("this is = = not toml", "not valid TOML"),
+        ('[grid]\nK_max = [5, "auto"]\n', "a sweep's K_max must be a number"),
     ],
 )
 def test_bad_sweep_files_fail_before_any_run(tmp_path: Path, text: str, message: str) -> None:

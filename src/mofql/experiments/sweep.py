@@ -170,6 +170,10 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
             configs.append(MOFQLConfig.from_dict(combo).to_dict())
         except (ValueError, TypeError) as exc:
             raise SweepError(f"{p}: bad configuration {combo}: {exc}") from None
+        if configs[-1]["K_max"] == "auto":
+            # The report's cells are (gamma, tau, H, K_max), counted before any run resolves.
+            raise SweepError(f"{p}: a sweep's K_max must be a number (the report's grid cells "
+                             f"are (gamma, tau, H, K_max)), got 'auto'")  # fmt: skip
     # The fields that differ between runs name the run folders.
     varied = sorted(k for k in CONFIG_FIELDS if len({repr(c[k]) for c in configs}) > 1)
     children = np.random.SeedSequence(root_seed).spawn(n_seeds)
