@@ -20,7 +20,7 @@ from mofql.agents.policy import (
     FuzzyPolicy,
     policy_angles,
 )
-from mofql.agents.qtables import make_q_table, scratch_shapes
+from mofql.agents.qtables import make_q_table, scratch_shapes, workspace_rows
 from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve
 from mofql.agents.spaces import reward_dimension
@@ -120,7 +120,7 @@ class MOFQL(FuzzyAgent):
         front = cfg.targets == "front"
         h = k_max if front else self.weights.shape[0]
         per_row = k_max if self.resolved.pairing == "literal" else 1
-        shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj, front)
+        shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj)
         self.scratch = MOFQLScratch(
             union=np.zeros(shapes["union"]),
             owner=np.zeros(shapes["owner"], dtype=np.int64),
@@ -128,7 +128,7 @@ class MOFQL(FuzzyAgent):
             probs=np.zeros(n_act),
             q_star=np.zeros(shapes["q_star"]),
             candidates=np.zeros(shapes["candidates"]),
-            work=new_workspace(shapes["work"][1] - 1),
+            work=new_workspace(workspace_rows(k_max, h, n_act, front)),
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )

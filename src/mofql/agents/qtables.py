@@ -23,7 +23,7 @@ import numpy as np
 
 from mofql._validation import FloatArray, IntArray
 from mofql.kernels.bundles import QTable
-from mofql.pareto.workspace import WORKSPACE_ROWS
+from mofql.pareto.workspace import workspace_bytes
 
 __all__ = [
     "FUZZY_K_MAX",
@@ -35,6 +35,7 @@ __all__ = [
     "make_q_table",
     "scratch_shapes",
     "set_bytes",
+    "workspace_rows",
 ]
 
 #: K_max "auto" where the table is fuzzy or the transitions are noisy: a set is then a
@@ -113,30 +114,32 @@ QTABLE_LAYOUTS: dict[str, Any] = {"dense": DenseQTable}
 
 
 def scratch_shapes(
-    k_max: int, h: int, per_row: int, n_actions: int, n_objectives: int, front: bool
+    k_max: int, h: int, per_row: int, n_actions: int, n_objectives: int
 ) -> dict[str, tuple[int, ...]]:
     """The shapes of MOFQL's update scratch arrays that grow with K_max: ``h`` targets per update
     (K_max for front targets, else the H lines), ``per_row`` candidates per vector and target
-    (K_max for literal pairing, else 1). ``work`` is the workspace's (rows, width): room for the
-    h x K_max candidates or a rule's union (front targets: the sums of K_max vectors and a
-    union's front, which holds up to |A| K_max)."""
-    width = max(k_max * max(h * (n_actions if front else 1), n_actions), 1) + 1
+    (K_max for literal pairing, else 1). The workspace is apart: :func:`workspace_rows`."""
     return {
         "union": (n_actions * k_max, n_objectives),
         "owner": (n_actions * k_max,),
         "q_star": (h, n_objectives),
         "candidates": (k_max * per_row * h, n_objectives),
-        "work": (WORKSPACE_ROWS, width),
     }
+
+
+def workspace_rows(k_max: int, h: int, n_actions: int, front: bool) -> int:
+    """The rows of MOFQL's update workspace: room for the h x K_max candidates or a rule's union
+    (front targets: the sums of K_max vectors and a union's front, which holds up to |A| K_max)."""
+    return k_max * max(h * (n_actions if front else 1), n_actions)
 
 
 def set_bytes(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> int:
     """Bytes of a dense table's sets at ``k_max`` and of the update's scratch for front
-    targets (:func:`scratch_shapes`, the largest part)."""
+    targets (:func:`scratch_shapes` and :func:`workspace_rows`, the largest part)."""
     floats = n_rules * n_actions * k_max * n_objectives
-    for shape in scratch_shapes(k_max, k_max, 1, n_actions, n_objectives, True).values():
+    for shape in scratch_shapes(k_max, k_max, 1, n_actions, n_objectives).values():
         floats += int(np.prod(shape))
-    return 8 * floats
+    return 8 * floats + workspace_bytes(workspace_rows(k_max, k_max, n_actions, True))
 
 
 def auto_k_max(n_rules: int, n_actions: int, n_objectives: int, exact: bool) -> int:

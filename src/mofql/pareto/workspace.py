@@ -56,9 +56,6 @@ _N_FLOATS = 16
 _CAND_TAG, _MERGE_TAG, _FRONT_TAG, _TARGET_ORDER, _HEAD_AT, _EDGE_ROW, _KEPT_ROWS = range(7)
 _RUNS, _STAR, _PREV, _NXT, _BLOCK_AT, _KNOWN, _CHOSEN = range(7, 14)
 _N_INTS = 14
-#: Rows of a workspace's float and integer arrays together (its memory: 8 bytes each per
-#: unit of width).
-WORKSPACE_ROWS = _N_FLOATS + _N_INTS
 
 
 @njit(cache=True, error_model="numpy")
@@ -66,6 +63,12 @@ def new_workspace(n_rows):
     """A :class:`Workspace` for sets of up to ``n_rows`` vectors (callable from compiled code)."""
     width = max(n_rows, 1) + 1
     return Workspace(np.zeros((_N_FLOATS, width)), np.zeros((_N_INTS, width), dtype=np.int64))
+
+
+def workspace_bytes(n_rows: int) -> int:
+    """The bytes of :func:`new_workspace`'s arrays for ``n_rows`` (from Python: what a
+    workspace will take before it is made)."""
+    return 8 * (_N_FLOATS + _N_INTS) * (max(n_rows, 1) + 1)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
