@@ -35,6 +35,7 @@ from mofql.fuzzy import Partition, RuleBase, crisp_inputs
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
+from mofql.kernels.step import NOT_STARTED
 from mofql.signals import holding_signals
 
 UNIFORM_BUFFER = 4096
@@ -61,6 +62,9 @@ class FuzzyAgent:
     #: same results as the Python loop, bit for bit. Set False to time or test the Python
     #: loop, and in a subclass whose step differs from its base's.
     compiled_episodes: bool = True
+    #: Zeros of the learning reward's size (each agent makes its own): the reward of the step
+    #: that begins an episode, which it does not read.
+    _no_reward: FloatArray
 
     def __init__(
         self,
@@ -217,8 +221,12 @@ class FuzzyAgent:
         raise NotImplementedError
 
     def _begin(self, x: FloatArray) -> None:
-        """Begin an episode at state ``x``: the first action into :attr:`output`."""
-        raise NotImplementedError
+        """Begin an episode at state ``x``: the learning step from no fired rules
+        (:data:`~mofql.kernels.step.NOT_STARTED`) fires there and writes the first action into
+        :attr:`output`, learning nothing (its reward, :attr:`_no_reward`, is not read)."""
+        self.step_state()
+        self.firing.count[0] = NOT_STARTED
+        self._step(x, self._no_reward, False, False)
 
     def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
         """Learn from the transition to ``x`` and, unless ``done``, write the next action

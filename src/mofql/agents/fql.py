@@ -73,6 +73,7 @@ class FQL(FuzzyAgent):
         self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
         self._probs = np.zeros(self.action_values.shape[0])
         self._reward = np.zeros(1)
+        self._no_reward = np.zeros(1)
 
     def _learning_reward(self, reward: FloatArray) -> FloatArray:
         if self.weights is None:
@@ -115,12 +116,6 @@ class FQL(FuzzyAgent):
             self.rule_base.grid, self.q, self.params(), self.firing, self.draws, self._probs,
             self._out, NO_VARIANTS,
         )  # fmt: skip
-
-    def _begin(self, x: FloatArray) -> None:
-        self._ensure_uniforms()
-        state = self.step_state()
-        self.firing.count[0] = kernels.NOT_STARTED  # the step below starts the episode
-        self._entries.fql_step(x, 0.0, False, False, state)
 
     def kernels_pending(self) -> bool:
         return kernels.not_yet_compiled(self._entries.fql_step)

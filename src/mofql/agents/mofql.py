@@ -95,7 +95,7 @@ class MOFQL(FuzzyAgent):
         #: config itself is kept as given; save() records both.
         self.resolved = self._resolve(env, recorded)
         self.n_objectives = n_obj
-        self._no_reward = np.zeros(n_obj)  # the reward given to an episode's start step
+        self._no_reward = np.zeros(n_obj)
         rb = self.rule_base
         n_act = self.action_values.shape[0]
         k_max = int(self.resolved.K_max)
@@ -191,12 +191,6 @@ class MOFQL(FuzzyAgent):
             self.rule_base.grid, self.q_table, self.params(), self.firing, self.draws,
             self.scratch, self._out, self._variants,
         )  # fmt: skip
-
-    def _begin(self, x: FloatArray) -> None:
-        self._ensure_uniforms()
-        state = self.step_state()
-        self.firing.count[0] = kernels.NOT_STARTED  # the step below starts the episode
-        self._entries.mofql_step(x, self._no_reward, False, False, state)
 
     def _env_episode(self) -> tuple[Any, Any] | None:
         """The environment's compiled dynamics and the compiled episode over them, where the
