@@ -44,6 +44,7 @@ TESTS = [
     "tests/agents/test_rank_blended.py",
     "tests/agents/test_plug_points.py",
     "tests/agents/test_random_trees.py",
+    "tests/agents/test_tracking.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -552,6 +553,14 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         '        k_max = recorded.get("K_max", config.K_max)',
         "        k_max = config.K_max",
         "a loaded model ignores the K_max it records",
+        False,
+    ),
+    (
+        "kernels/qtable.py",
+        "nearest_action",
+        "            if gap < best_gap:",
+        "            if gap <= best_gap:",
+        "tracking's choice breaks ties toward the higher action",
         False,
     ),
 ]

@@ -59,3 +59,22 @@ def test_the_readout_tracks_every_target_as_one_track_would() -> None:
     np.testing.assert_array_equal(given.returns, one_by_one[::-1])
     with pytest.raises(ValueError, match="targets must be rows of 2 values"):
         evaluate_tracking(agent, targets=[[1.0, 2.0, 3.0]])
+
+
+def test_the_tracked_action_holds_the_nearest_vector_and_ties_go_to_the_lower_action() -> None:
+    untrained = MOFQL(ChainEnv(), MOFQLConfig(H=3), seed=0)
+    # Every Q-set is still {0}: all actions tie, the lowest is taken.
+    assert untrained.nearest_action(0, np.array([0.3, -0.2])) == 0
+    agent = trained_chain()
+    rng = np.random.default_rng(4)
+    n_actions = agent.counts.shape[1]
+    for rule in range(agent.rule_base.n_rules):
+        sets = [agent.q_set(rule, a) for a in range(n_actions)]
+        for target in rng.uniform(-0.2, 1.2, size=(50, 2)):
+            gaps = [float(np.min(np.sum((s - target) ** 2, axis=1))) for s in sets]
+            assert agent.nearest_action(rule, target) == int(np.argmin(gaps))
+        # A target on one of the vectors: the action holding it (the first of those that do).
+        for a in range(n_actions):
+            for vector in sets[a]:
+                holders = [b for b in range(n_actions) if (sets[b] == vector).all(axis=1).any()]
+                assert agent.nearest_action(rule, vector.copy()) == holders[0]

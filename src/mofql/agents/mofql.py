@@ -30,7 +30,7 @@ from mofql.kernels import episode
 from mofql.kernels import step as kernels
 from mofql.kernels.bundles import MOFQLParams, MOFQLScratch
 from mofql.kernels.entries import entries_for
-from mofql.kernels.qtable import global_set
+from mofql.kernels.qtable import global_set, nearest_action
 from mofql.kernels.variants import StepVariants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
@@ -260,6 +260,11 @@ class MOFQL(FuzzyAgent):
             raise ValueError(f"no rule {rule} / action {action} in this agent")
         row = self.table.row(rule)
         return self.q_sets[row, action, : self.counts[row, action]].copy()
+
+    def nearest_action(self, rule: int, target: FloatArray) -> int:
+        """The action whose q(rule, a) holds the vector nearest ``target`` (a float64 vector
+        of n_objectives; squared distance, on ties the lower action)."""
+        return int(nearest_action(self.q_table, rule, target))
 
     def global_set(self, rule: int) -> tuple[FloatArray, Any]:
         """G*_l of (20): the rule's non-dominated union, and the action owning each vector."""

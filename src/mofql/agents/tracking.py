@@ -84,13 +84,7 @@ def _track_in(
     target = [goal]
 
     def act(obs: Any) -> Any:
-        rule = _dominant_rule(agent, obs)
-        best_action, best_gap = 0, np.inf
-        for a in range(agent.counts.shape[1]):
-            q = agent.q_set(rule, a)
-            gap = float(np.min(np.sum((q - target[0]) ** 2, axis=1)))
-            if gap < best_gap:  # ties: the lower action
-                best_action, best_gap = a, gap
+        best_action = agent.nearest_action(_dominant_rule(agent, obs), target[0])
         output = np.array([best_action]) if agent.discrete else agent.action_values[best_action]
         return env_action(output.astype(np.float64), probe.action_space, agent.discrete)
 

@@ -43,6 +43,25 @@ def rule_union(q, rule, union, owner):
 
 
 @njit(cache=True, error_model="numpy")
+def nearest_action(q, rule, target):
+    """The action whose q(rule, a) holds the vector nearest ``target`` (squared distance; on
+    ties the lower action): the choice policy tracking makes at each step."""
+    row = q_row(q, rule, False)
+    best = 0
+    best_gap = np.inf
+    for a in range(q.counts.shape[1]):
+        for k in range(q.counts[row, a]):
+            gap = 0.0
+            for d in range(target.shape[0]):
+                diff = q.sets[row, a, k, d] - target[d]
+                gap += diff * diff
+            if gap < best_gap:
+                best = a
+                best_gap = gap
+    return best
+
+
+@njit(cache=True, error_model="numpy")
 def rule_global_set_2d(q, rule):
     """G*_l of (20) with two objectives: the rule's non-dominated union sorted by ascending
     objective 1, computed by :func:`~mofql.pareto.front2d.global_front_2d` as in the learning
