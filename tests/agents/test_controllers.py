@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from command_line import run_mofql
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
 from mofql.agents.policy import FuzzyPolicy
 from mofql.controllers import Controller, format_rule_table, rule_table, visited_rules
@@ -25,6 +26,7 @@ from mofql.fuzzy import kernels as fuzzy_kernels
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m mofql ARGS``: the real command, in a process of its own."""
     return subprocess.run([sys.executable, "-m", "mofql", *args], capture_output=True, text=True)
 
 
@@ -276,7 +278,7 @@ def test_python_text_names_the_inputs(game_agent: MOFQL) -> None:
     ],
 )
 def test_bad_rules_arguments_are_one_line(game_run: Path, args: list[str], says: str) -> None:
-    proc = run_cli("rules", str(game_run), *args)
+    proc = run_mofql("rules", str(game_run), *args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], proc.stderr
@@ -313,19 +315,19 @@ def test_the_control_surface_is_the_controllers_output(game_agent: MOFQL) -> Non
 def test_plot_policy_draws_the_surface_and_the_field(game_run: Path, tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     out = tmp_path / "p.png"
-    proc = run_cli("plot-policy", str(game_run), "--angle", "20", "--x", "angle_to_target",
+    proc = run_mofql("plot-policy", str(game_run), "--angle", "20", "--x", "angle_to_target",
                    "--y", "distance_to_target", "--at", "angle_to_pit=0.5",
                    "--out", str(out))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    proc = run_cli("plot-policy", str(game_run), "--policy", "3")
+    proc = run_mofql("plot-policy", str(game_run), "--policy", "3")
     assert proc.returncode == 0 and (game_run / "policy-3.png").is_file()
     for args, says in ((["--x", "speed"], "--x: no input 'speed'"),
                        (["--x", "angle_to_pit", "--y", "angle_to_pit"], "must be different"),
                        (["--at", "angle_to_pit=left"], "the value must be a number"),
                        (["--at", "speed=1"], "--at: no input 'speed'"),
                        (["--at", "speed"], "--at takes INPUT=VALUE")):  # fmt: skip
-        proc = run_cli("plot-policy", str(game_run), *args, "--out", str(tmp_path / "x.png"))
+        proc = run_mofql("plot-policy", str(game_run), *args, "--out", str(tmp_path / "x.png"))
         assert proc.returncode == 2 and says in proc.stderr.strip(), proc.stderr
 
 
@@ -347,12 +349,12 @@ def test_evaluate_one_trade_off_or_a_sweep_of_them(game_run: Path, game_agent: M
     np.testing.assert_array_equal(
         swept["returns"][-1], evaluate_policies(game_agent.env, [last], 0.8, ref=ref).returns[0]
     )
-    proc = run_cli("evaluate", str(game_run), "--sweep-angles", "5")
+    proc = run_mofql("evaluate", str(game_run), "--sweep-angles", "5")
     assert proc.returncode == 0, proc.stderr
     assert "plot " in proc.stdout and "note: the run recorded" not in proc.stdout
-    proc = run_cli("evaluate", str(game_run), "--sweep-angles", "1")
+    proc = run_mofql("evaluate", str(game_run), "--sweep-angles", "1")
     assert proc.returncode == 2 and "needs N >= 2" in proc.stderr
-    proc = run_cli("evaluate", str(game_run), "--angle", "-1")
+    proc = run_mofql("evaluate", str(game_run), "--angle", "-1")
     assert proc.returncode == 2 and "--angle must lie in [0, 90]" in proc.stderr
 
 
@@ -414,23 +416,23 @@ def test_fuzzylite_evaluates_every_format_the_same(
 def test_a_grid_world_policy_reads_and_exports_as_a_vote(tmp_path: Path) -> None:
     pytest.importorskip("mo_gymnasium")
     out = tmp_path / "dst"
-    proc = run_cli("train", "--env", "deep-sea-treasure-concave-v0", "--steps", "2000",
+    proc = run_mofql("train", "--env", "deep-sea-treasure-concave-v0", "--steps", "2000",
                    "--no-plots", "--quiet", "--out", str(out))  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    proc = run_cli("rules", str(out), "--format", "csv")
+    proc = run_mofql("rules", str(out), "--format", "csv")
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader(io.StringIO(proc.stdout)))
     assert len(rows) == 144 and rows[13]["if"] == "x0 is S1 and x1 is S1"
     assert {r["then"].split()[0] for r in rows} == {"action"}
-    proc = run_cli("rules", str(out))
+    proc = run_mofql("rules", str(out))
     assert "read out by tracking" in proc.stdout  # says which policies it shows
     module = tmp_path / "dst_policy.py"
-    proc = run_cli("export", str(out), "--format", "python", "--out", str(module))
+    proc = run_mofql("export", str(out), "--format", "python", "--out", str(module))
     assert proc.returncode == 0 and "read out by tracking" in proc.stderr
     agent = MOFQL.load(out / "model")
     policy = agent.policy(0)
     cells = np.array([[r, c] for r in range(12) for c in range(12)], dtype=float)
     np.testing.assert_array_equal(run_module(module, cells)[:, 0],
                                   [policy.output(x)[0] for x in cells])  # fmt: skip
-    proc = run_cli("export", str(out), "--format", "fis")
+    proc = run_mofql("export", str(out), "--format", "fis")
     assert proc.returncode == 2 and "vote cannot be written in fis" in proc.stderr

@@ -5,12 +5,11 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from command_line import run_mofql
 from mofql.experiments.archive import MODEL_FILES, archive_sweep
 from mofql.experiments.report import make_report
 from mofql.experiments.report_figures import model_runs
@@ -139,17 +138,13 @@ def test_bad_archive_folders_are_refused(smoke: Path, tmp_path: Path) -> None:
 
 
 def test_cli_archive_and_report_out(smoke: Path, tmp_path: Path) -> None:
-    def mofql(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "mofql", *args], capture_output=True,
-                              text=True)  # fmt: skip
-
-    proc = mofql("archive", str(smoke), "--out", str(tmp_path / "a"))
+    proc = run_mofql("archive", str(smoke), "--out", str(tmp_path / "a"))
     assert proc.returncode == 0, proc.stderr
     assert "10 of 10 runs (10 from" in proc.stdout
-    proc = mofql("report", str(tmp_path / "a"), "--out", str(tmp_path / "r"))
+    proc = run_mofql("report", str(tmp_path / "a"), "--out", str(tmp_path / "r"))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "r" / "report.md").is_file()
-    proc = mofql("archive", str(tmp_path), "--out", str(tmp_path / "b"))
+    proc = run_mofql("archive", str(tmp_path), "--out", str(tmp_path / "b"))
     assert proc.returncode == 2 and "no plan.json" in proc.stderr
     assert "Traceback" not in proc.stderr
 

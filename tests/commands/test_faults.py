@@ -23,6 +23,7 @@ from typing import Any
 
 import pytest
 
+from command_line import one_line, run_mofql
 from mofql.files import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,14 +33,6 @@ def run_cli(*args: str, **kwargs: object) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "mofql", *args], capture_output=True, text=True, **kwargs
     )  # type: ignore[call-overload, no-any-return]
-
-
-def one_line(stderr: str) -> str:
-    """The single line a fault prints (asserting there is one, and no traceback)."""
-    lines = [line for line in stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, stderr
-    assert "Traceback" not in stderr
-    return lines[0]
 
 
 def test_result_files_get_the_umask_mode(tmp_path: Path) -> None:
@@ -128,14 +121,16 @@ def test_train_interrupted_keeps_the_epochs_done(
     with open(out / "history.csv") as fh:
         assert len(list(csv.DictReader(fh))) == epochs
     # evaluate reads the interrupted run and says so.
-    shown = run_cli("evaluate", str(out))
+    shown = run_mofql("evaluate", str(out))
     assert shown.returncode == 0, shown.stderr
     assert f"interrupted after {epochs} epochs" in shown.stdout
     assert f"hypervolume {summary['hypervolume']:.6g}" in shown.stdout
     # The same command is refused with what to do; with --force it finishes.
-    again = run_cli(*args, "--quiet")
+    again = run_mofql(*args, "--quiet")
     assert again.returncode == 2 and "interrupted after" in one_line(again.stderr)
-    done = run_cli("train", "--epochs", "3", "--no-plots", "--out", str(out), "--quiet", "--force")
+    done = run_mofql(
+        "train", "--epochs", "3", "--no-plots", "--out", str(out), "--quiet", "--force"
+    )
     assert done.returncode == 0, done.stderr
     assert "interrupted" not in json.loads((out / "summary.json").read_text())
 
@@ -226,7 +221,13 @@ def test_held_signals_reach_the_handler_they_would_have_reached() -> None:
 
 # ---- mofql sweep: SIGINT and SIGTERM ---------------------------------------------------------
 
-SWEEP = "[sweep]\nseeds = 4\neval_every = 0\n[base]\nepochs = 20\n[grid]\ntau = [0.0, 2.0]\n"
+# Eight small runs (H 3, K_max 4: a fraction of a second each): the signal lands when the first
+# is done, with the others still to run, and the resume that finishes them is quick.
+SWEEP = (
+    "[sweep]\nseeds = 4\neval_every = 0\n"
+    "[base]\nepochs = 20\nH = 3\nK_max = 4\n"
+    "[grid]\ntau = [0.0, 2.0]\n"
+)
 
 
 def summary_statuses(out: Path) -> dict[str, str]:
@@ -448,108 +449,7 @@ def test_a_garbage_model_npz_is_one_line_without_numpys_advice(
 # ---- input gaps ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    ("actions", "says"),
-    [
-        ("0", "at least 2 actions"),
-        ("1", "at least 2 actions"),
-        ("0.2", "at least 2 actions"),
-        ("1,,2", "has an empty item"),
-        ("0.1,", "has an empty item"),
-        ("0.1,0.2,0.1", "repeats 0.1"),
-        ("", "is empty"),
-    ],
-)
-def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
-    proc = run_cli("train", "--epochs", "1", "--actions", actions, "--quiet")
-    assert proc.returncode == 2
-    line = one_line(proc.stderr)
-    assert says in line and line.endswith("(see 'mofql train --help')"), line
-
-
-@pytest.mark.parametrize(
-    ("text", "says"),
-    [
-        ("", "names no configuration"),
-        ("[sweep]\nseeds = 2\n", "names no configuration"),
-        ("[base]\ntau = 1.0\n[grid]\ntau = [0.0, 2.0]\n", "tau in both [base] and [grid]"),
-    ],
-)
-def test_sweep_files_that_say_nothing_or_twice_are_refused(
-    tmp_path: Path, text: str, says: str
-) -> None:
-    sweep = tmp_path / "s.toml"
-    sweep.write_text(text)
-    proc = run_cli("sweep", str(sweep), "--out", str(tmp_path / "out"))
-    assert proc.returncode == 2 and says in one_line(proc.stderr)
-    assert not (tmp_path / "out").exists()
-
-
-def test_sweep_refuses_a_folder_that_is_not_a_sweep_and_zero_workers(
-    tmp_path: Path, trained: Path
-) -> None:
-    sweep = tmp_path / "s.toml"
-    sweep.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
-    before = sorted(p.name for p in trained.iterdir())
-    proc = run_cli("sweep", str(sweep), "--out", str(trained))
-    assert proc.returncode == 2 and "not a sweep folder" in one_line(proc.stderr)
-    assert sorted(p.name for p in trained.iterdir()) == before
-    out = tmp_path / "out"
-    assert run_cli("sweep", str(sweep), "--out", str(out)).returncode == 0
-    # --workers 0 is refused even when there is nothing left to run.
-    proc = run_cli("sweep", str(sweep), "--out", str(out), "--workers", "0")
-    assert proc.returncode == 2 and "--workers must be an integer >= 1" in one_line(proc.stderr)
-
-
 # ---- what a run folder records, --from and --force --------------------------------------------
-
-
-def test_a_run_folder_repeats_its_run_byte_for_byte(tmp_path: Path) -> None:
-    first = tmp_path / "first"
-    proc = run_cli("train", "--epochs", "4", "--partition", "3", "--actions", "0.3,-0.3",
-                   "--ref=-3,-3", "--seed", "7", "--eval-every", "2", "--no-plots", "--quiet",
-                   "--out", str(first))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    record = json.loads((first / "config.json").read_text())
-    partitions = record["rule_base"]["partitions"]
-    assert len(partitions) == 3 and all(len(p["centres"]) == 3 for p in partitions)
-    assert record["action_values"] == [[0.3], [-0.3]]
-    assert record["ref"] == [-3.0, -3.0] and record["seed"] == 7 and record["eval_every"] == 2
-    assert record["preset"] == "paper" and record["env"]["id"] == "mofql/reach-avoid-v0"
-    again = tmp_path / "again"
-    proc = run_cli("train", "--from", str(first / "config.json"), "--no-plots", "--quiet",
-                   "--out", str(again))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    for name in ("front.csv", "model.npz", "config.json"):
-        assert (again / name).read_bytes() == (first / name).read_bytes(), name
-    # Flags given with --from change the recorded run.
-    other = tmp_path / "other"
-    proc = run_cli("train", "--from", str(first), "--seed", "8", "--no-plots", "--quiet",
-                   "--out", str(other))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads((other / "config.json").read_text())["seed"] == 8
-    assert (other / "front.csv").read_bytes() != (first / "front.csv").read_bytes()
-    proc = run_cli("train", "--from", str(first), "--preset", "front", "--quiet")
-    assert proc.returncode == 2 and "takes no --preset" in one_line(proc.stderr)
-    proc = run_cli("train", "--from", str(tmp_path / "missing.json"), "--quiet")
-    assert proc.returncode == 2 and "missing.json does not exist" in one_line(proc.stderr)
-
-
-def test_force_removes_the_previous_runs_files_and_only_those(tmp_path: Path) -> None:
-    out = tmp_path / "run"
-    proc = run_cli("train", "--epochs", "2", "--H", "3", "--kmax", "4", "--eval-every", "1",
-                   "--quiet", "--out", str(out))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    assert (out / "trajectories.png").is_file() and (out / "convergence.png").is_file()
-    (out / "notes.md").write_text("mine")
-    (out / "policy-3.png").write_bytes(b"a figure of the old model")  # as plot-policy draws
-    (out / "sweep-angles.png").write_bytes(b"another")
-    proc = run_cli(*TRAIN, "--out", str(out), "--force")
-    assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json",
-         "notes.md"]
-    )  # fmt: skip
 
 
 def test_every_result_file_gets_the_umask_mode(tmp_path: Path) -> None:

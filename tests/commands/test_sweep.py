@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from command_line import one_line, run_mofql
 from mofql.experiments.report import make_report
 from mofql.experiments.sweep import SweepError, load_sweep, run_sweep
 
@@ -216,3 +217,37 @@ def test_a_resumed_sweep_removes_the_temporary_file_of_a_killed_write(tmp_path: 
     mine.write_text("not the sweep's")
     assert run_sweep(sweep, out, workers=1)["already_done"] == 1
     assert not stale.exists() and mine.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("", "names no configuration"),
+        ("[sweep]\nseeds = 2\n", "names no configuration"),
+        ("[base]\ntau = 1.0\n[grid]\ntau = [0.0, 2.0]\n", "tau in both [base] and [grid]"),
+    ],
+)
+def test_sweep_files_that_say_nothing_or_twice_are_refused(
+    tmp_path: Path, text: str, says: str
+) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(text)
+    proc = run_mofql("sweep", str(sweep), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and says in one_line(proc.stderr)
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_refuses_a_folder_that_is_not_a_sweep_and_zero_workers(
+    tmp_path: Path, game_run: Path
+) -> None:
+    sweep = tmp_path / "s.toml"
+    sweep.write_text("[base]\nepochs = 1\nK_max = 2\nH = 2\n")
+    before = sorted(p.name for p in game_run.iterdir())
+    proc = run_mofql("sweep", str(sweep), "--out", str(game_run))
+    assert proc.returncode == 2 and "not a sweep folder" in one_line(proc.stderr)
+    assert sorted(p.name for p in game_run.iterdir()) == before
+    out = tmp_path / "out"
+    assert run_mofql("sweep", str(sweep), "--out", str(out)).returncode == 0
+    # --workers 0 is refused even when there is nothing left to run.
+    proc = run_mofql("sweep", str(sweep), "--out", str(out), "--workers", "0")
+    assert proc.returncode == 2 and "--workers must be an integer >= 1" in one_line(proc.stderr)

@@ -11,11 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from command_line import one_line, run_mofql
 from mofql import MOFQLConfig
 from mofql.cli import main
 
 
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+def run_module(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m mofql ARGS``: the real command, in a process of its own."""
     return subprocess.run([sys.executable, "-m", "mofql", *args], capture_output=True, text=True)
 
 
@@ -56,7 +58,7 @@ def test_train_writes_every_file_and_evaluate_reproduces(
 
 def test_train_refuses_a_non_empty_folder(tmp_path: Path) -> None:
     (tmp_path / "old.txt").write_text("keep me")
-    proc = run_cli("train", "--epochs", "1", "--out", str(tmp_path), "--quiet")
+    proc = run_module("train", "--epochs", "1", "--out", str(tmp_path), "--quiet")
     assert proc.returncode == 2 and "not empty" in proc.stderr
     assert (tmp_path / "old.txt").read_text() == "keep me"
 
@@ -76,7 +78,7 @@ def test_train_refuses_a_non_empty_folder(tmp_path: Path) -> None:
     ],
 )
 def test_train_bad_arguments_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
-    proc = run_cli("train", *args, "--out", str(tmp_path / "x"), "--quiet")
+    proc = run_mofql("train", *args, "--out", str(tmp_path / "x"), "--quiet")
     assert proc.returncode == 2
     assert message in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
@@ -84,7 +86,7 @@ def test_train_bad_arguments_exit_2(tmp_path: Path, args: list[str], message: st
 
 
 def test_evaluate_bad_folder_exit_2(tmp_path: Path) -> None:
-    proc = run_cli("evaluate", str(tmp_path / "missing"))
+    proc = run_mofql("evaluate", str(tmp_path / "missing"))
     assert proc.returncode == 2 and "does not exist" in proc.stderr
     assert "Traceback" not in proc.stderr
 
@@ -156,7 +158,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     ],
 )
 def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) -> None:
-    result = run_cli("train", *args, "--quiet", "--no-plots")
+    result = run_mofql("train", *args, "--quiet", "--no-plots")
     assert result.returncode == 2
     assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
 
@@ -192,7 +194,7 @@ def test_env_properties_given_on_the_command_line_are_recorded_and_repeated(
     ],
 )
 def test_a_bad_env_property_is_one_line(tmp_path: Path, item: str, says: str) -> None:
-    proc = run_cli("train", "--epochs", "1", "--env-property", item, "--out", str(tmp_path / "x"))
+    proc = run_mofql("train", "--epochs", "1", "--env-property", item, "--out", str(tmp_path / "x"))
     assert proc.returncode == 2
     assert says in proc.stderr and proc.stderr.count("\n") <= 3, proc.stderr
     assert not (tmp_path / "x").exists()
@@ -253,3 +255,71 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     with open(tmp_path / "r" / "history.csv") as fh:
         curve = [float(r["hypervolume"]) for r in csv.DictReader(fh) if r["hypervolume"]]
     assert len(curve) == 40 and curve[-1] == summary["hypervolume"]
+
+
+@pytest.mark.parametrize(
+    ("actions", "says"),
+    [
+        ("0", "at least 2 actions"),
+        ("1", "at least 2 actions"),
+        ("0.2", "at least 2 actions"),
+        ("1,,2", "has an empty item"),
+        ("0.1,", "has an empty item"),
+        ("0.1,0.2,0.1", "repeats 0.1"),
+        ("", "is empty"),
+    ],
+)
+def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
+    proc = run_mofql("train", "--epochs", "1", "--actions", actions, "--quiet")
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert says in line and line.endswith("(see 'mofql train --help')"), line
+
+
+def test_a_run_folder_repeats_its_run_byte_for_byte(tmp_path: Path) -> None:
+    first = tmp_path / "first"
+    proc = run_mofql("train", "--epochs", "4", "--partition", "3", "--actions", "0.3,-0.3",
+                   "--ref=-3,-3", "--seed", "7", "--eval-every", "2", "--no-plots", "--quiet",
+                   "--out", str(first))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((first / "config.json").read_text())
+    partitions = record["rule_base"]["partitions"]
+    assert len(partitions) == 3 and all(len(p["centres"]) == 3 for p in partitions)
+    assert record["action_values"] == [[0.3], [-0.3]]
+    assert record["ref"] == [-3.0, -3.0] and record["seed"] == 7 and record["eval_every"] == 2
+    assert record["preset"] == "paper" and record["env"]["id"] == "mofql/reach-avoid-v0"
+    again = tmp_path / "again"
+    proc = run_mofql("train", "--from", str(first / "config.json"), "--no-plots", "--quiet",
+                   "--out", str(again))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    for name in ("front.csv", "model.npz", "config.json"):
+        assert (again / name).read_bytes() == (first / name).read_bytes(), name
+    # Flags given with --from change the recorded run.
+    other = tmp_path / "other"
+    proc = run_mofql("train", "--from", str(first), "--seed", "8", "--no-plots", "--quiet",
+                   "--out", str(other))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((other / "config.json").read_text())["seed"] == 8
+    assert (other / "front.csv").read_bytes() != (first / "front.csv").read_bytes()
+    proc = run_mofql("train", "--from", str(first), "--preset", "front", "--quiet")
+    assert proc.returncode == 2 and "takes no --preset" in one_line(proc.stderr)
+    proc = run_mofql("train", "--from", str(tmp_path / "missing.json"), "--quiet")
+    assert proc.returncode == 2 and "missing.json does not exist" in one_line(proc.stderr)
+
+
+def test_force_removes_the_previous_runs_files_and_only_those(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = run_mofql("train", "--epochs", "2", "--H", "3", "--kmax", "4", "--eval-every", "1",
+                   "--quiet", "--out", str(out))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "trajectories.png").is_file() and (out / "convergence.png").is_file()
+    (out / "notes.md").write_text("mine")
+    (out / "policy-3.png").write_bytes(b"a figure of the old model")  # as plot-policy draws
+    (out / "sweep-angles.png").write_bytes(b"another")
+    proc = run_mofql("train", "--epochs", "3", "--H", "3", "--kmax", "4", "--no-plots", "--quiet",
+                     "--out", str(out), "--force")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json",
+         "notes.md"]
+    )  # fmt: skip
