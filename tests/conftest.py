@@ -22,7 +22,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-# The tests' shared helpers (toy_envs, reference) for the tests of every layer's folder.
+# The tests' shared helpers (toy_envs, reference, command_line), for the tests of every layer.
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 settings.register_profile(
