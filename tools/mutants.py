@@ -45,6 +45,7 @@ TESTS = [
     "tests/agents/test_plug_points.py",
     "tests/agents/test_random_trees.py",
     "tests/agents/test_tracking.py",
+    "tests/agents/test_sparse_table.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -318,8 +319,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/spaces.py",
         "build_rule_base",
-        "    if partitions is None and sizes is not None and math.prod(sizes) <= CRISP_MAX_RULES:",
-        "    if partitions is None and sizes is not None and math.prod(sizes) < 0:",
+        "        and math.prod(sizes) <= CRISP_MAX_RULES",
+        "        and math.prod(sizes) < 0",
         "integer spaces never get crisp partitions by default",
         False,
     ),
@@ -561,6 +562,38 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "            if gap < best_gap:",
         "            if gap <= best_gap:",
         "tracking's choice breaks ties toward the higher action",
+        False,
+    ),
+    (
+        "kernels/layouts.py",
+        "q_row",
+        "    if q.used.shape[0] == 2:",
+        "    if q.used.shape[0] == 3:",
+        "a hashed map is read as a map with an entry per rule",
+        False,
+    ),
+    (
+        "kernels/layouts.py",
+        "hashed_row",
+        "                return 0",
+        "                return 1",
+        "a rule not yet updated reads the first updated rule's sets instead of {0}",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "auto_layout",
+        'return "dense" if dense <= DENSE_MEMORY or not crisp else "sparse"',
+        'return "dense" if dense <= DENSE_MEMORY and not crisp else "sparse"',
+        "auto makes every crisp table sparse and fuzzy ones dense only when small",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "SparseQTable._allocate",
+        "            counts[:used] = self._counts[:used]\n",
+        "",
+        "a sparse table made larger forgets how many vectors its sets hold",
         False,
     ),
 ]

@@ -231,10 +231,15 @@ def test_other_spaces_keep_triangles_or_ask_for_partitions() -> None:
     assert all(isinstance(p, TriangularPartition) for p in real.partitions)
     shifted = build_rule_base(spaces.Box(-1, 3, (1,), dtype=np.int64), 4)
     assert isinstance(shifted.partitions[0], TriangularPartition)
-    huge = build_rule_base(spaces.Box(0, 999, (3,), dtype=np.int64), 3)  # 10^9 states
+    # 10^9 states are crisp (a sparse table holds the states visited); 2 million values over
+    # the dimensions are not.
+    large = build_rule_base(spaces.Box(0, 999, (3,), dtype=np.int64), 3)
+    assert all(isinstance(p, CrispPartition) for p in large.partitions)
+    assert build_rule_base(spaces.MultiDiscrete([1000, 1000, 1000]), 3).n_rules == 10**9
+    huge = build_rule_base(spaces.Box(0, 999_999, (2,), dtype=np.int64), 3)
     assert all(isinstance(p, TriangularPartition) for p in huge.partitions)
-    with pytest.raises(ValueError, match="MultiDiscrete observation space has 1,000,000,000"):
-        build_rule_base(spaces.MultiDiscrete([1000, 1000, 1000]), 3)
+    with pytest.raises(ValueError, match="has 1,000,000,000,000 states in 2,000,000 values"):
+        build_rule_base(spaces.MultiDiscrete([10**6, 10**6]), 3)
     given = build_rule_base(spaces.Box(0, 11, (1,), dtype=np.int32), 5,
                             [TriangularPartition.from_range(0, 11, 3)])  # fmt: skip
     assert isinstance(given.partitions[0], TriangularPartition)

@@ -140,6 +140,7 @@ class SlotQTable:
     rule; a layout that grows its pool as it fills is the real use."""
 
     name = "slots"
+    grows = False
 
     def __init__(self, n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> None:
         self.sets = np.zeros((n_rules + 1, n_actions, k_max, n_objectives))
@@ -162,6 +163,12 @@ class SlotQTable:
     def restore(self, arrays: dict[str, Any], path: Any) -> None:
         for name, mine in self.arrays().items():
             mine[...] = arrays[name]
+
+    def reserve(self, rows: int) -> bool:
+        return False  # a row for every rule from the start
+
+    def memory_bytes(self) -> int:
+        return int(self.sets.nbytes + self.counts.nbytes + self.visits.nbytes)
 
 
 @pytest.fixture
@@ -199,8 +206,8 @@ def test_a_new_q_table_layout_learns_the_dense_tables_sets(
 
 
 def test_an_unknown_q_table_layout_is_refused_by_name(slot_layout: None, tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="unknown Q-table layout 'sparse'; the layouts are dense"):
-        MOFQL(LineEnv(), MOFQLConfig(epochs=1), q_table="sparse")
+    with pytest.raises(ValueError, match="unknown Q-table layout 'rows'; the layouts are dense"):
+        MOFQL(LineEnv(), MOFQLConfig(epochs=1), q_table="rows")
     toy = MOFQL(LineEnv(), MOFQLConfig(epochs=1, H=2, K_max=2), q_table="slots")
     toy.save(tmp_path / "model")
     del QTABLE_LAYOUTS["slots"]

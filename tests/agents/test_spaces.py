@@ -11,7 +11,7 @@ import pytest
 from gymnasium import spaces
 
 from mofql import MOFQL, MOFQLConfig
-from mofql.agents.spaces import CRISP_MAX_RULES, build_actions, build_rule_base
+from mofql.agents.spaces import CRISP_MAX_RULES, CRISP_MAX_VALUES, build_actions, build_rule_base
 from mofql.cli import train_message
 from mofql.fuzzy import CrispPartition, TriangularPartition
 from toy_envs import LineEnv
@@ -27,15 +27,20 @@ def test_discrete_observations_are_crisp_and_take_nothing_else() -> None:
         build_rule_base(spaces.Discrete(4, start=1), 5)
 
 
-def test_crisp_by_default_up_to_the_limit_and_not_beyond() -> None:
-    assert CRISP_MAX_RULES == 100_000
-    at = build_rule_base(spaces.Box(0, CRISP_MAX_RULES - 1, (1,), dtype=np.int64), 3)
-    assert at.partitions == (CrispPartition(CRISP_MAX_RULES),)
-    over = build_rule_base(spaces.Box(0, CRISP_MAX_RULES, (1,), dtype=np.int64), 3)
+def test_crisp_by_default_up_to_the_limits_and_not_beyond() -> None:
+    # Up to 2^62 states (a rule index is an int64) and a million values over the dimensions.
+    assert CRISP_MAX_RULES == 2**62 and CRISP_MAX_VALUES == 1_000_000
+    at = build_rule_base(spaces.Box(0, CRISP_MAX_VALUES - 1, (1,), dtype=np.int64), 3)
+    assert at.partitions == (CrispPartition(CRISP_MAX_VALUES),)
+    over = build_rule_base(spaces.Box(0, CRISP_MAX_VALUES, (1,), dtype=np.int64), 3)
     assert isinstance(over.partitions[0], TriangularPartition)
-    assert build_rule_base(spaces.MultiDiscrete([CRISP_MAX_RULES]), 3).n_rules == CRISP_MAX_RULES
-    with pytest.raises(ValueError, match="has 100,001 states, more than the 100,000 crisp rules"):
-        build_rule_base(spaces.MultiDiscrete([CRISP_MAX_RULES + 1]), 3)
+    assert build_rule_base(spaces.MultiDiscrete([2] * 62), 3).n_rules == CRISP_MAX_RULES
+    four_rooms = build_rule_base(spaces.Box(0, 13, (14,), dtype=np.int32), 3)
+    assert four_rooms.n_rules == 14**14 and four_rooms.max_fired == 1
+    with pytest.raises(ValueError, match="has 9,223,372,036,854,775,808 states in 126 values"):
+        build_rule_base(spaces.MultiDiscrete([2] * 63), 3)
+    with pytest.raises(ValueError, match="1,000,001 values, more than the"):
+        build_rule_base(spaces.MultiDiscrete([CRISP_MAX_VALUES + 1]), 3)
 
 
 def test_given_partitions_are_used_as_they_are_and_counted() -> None:
@@ -67,7 +72,7 @@ def test_mofql_train_names_the_flags_that_answer_each_refusal() -> None:
     # The library's refusals as the command line says them: every "give ..." names a flag.
     cases = [
         (spaces.MultiDiscrete([3, 4], start=[1, 0]), "give --partition"),
-        (spaces.MultiDiscrete([1000, 1000]), "crisp rules made by default: give --partition"),
+        (spaces.MultiDiscrete([2] * 63), "values made by default: give --partition"),
         (spaces.Box(np.array([0.0]), np.array([np.inf])),
          "explicitly (--partition LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])"),
     ]  # fmt: skip

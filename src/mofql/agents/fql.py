@@ -70,7 +70,14 @@ class FQL(FuzzyAgent):
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
                 )
             self.weights = w
-        self.q = np.zeros((self.rule_base.n_rules, self.action_values.shape[0]))
+        n_rules, n_actions = self.rule_base.n_rules, self.action_values.shape[0]
+        try:
+            self.q = np.zeros((n_rules, n_actions))
+        except MemoryError:  # FQL's table is dense: a value per rule and action
+            raise ValueError(
+                f"FQL's Q-table of {n_rules:,} rules and {n_actions} actions would take "
+                f"{8 * n_rules * n_actions / 2**30:,.1f} GiB: give fewer rules (partitions=)"
+            ) from None
         self._probs = np.zeros(self.action_values.shape[0])
         self._reward = np.zeros(1)
         self._no_reward = np.zeros(1)

@@ -10,7 +10,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mofql._validation import FloatArray, as_points, as_vector
+from mofql._validation import FloatArray, IntArray, as_points, as_vector
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.environment import compiled_dynamics, extraction_angle_max
@@ -20,7 +20,13 @@ from mofql.agents.policy import (
     FuzzyPolicy,
     policy_angles,
 )
-from mofql.agents.qtables import make_q_table, scratch_shapes, workspace_rows
+from mofql.agents.qtables import (
+    LISTED_RULES,
+    auto_layout,
+    make_q_table,
+    scratch_shapes,
+    workspace_rows,
+)
 from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve
 from mofql.agents.spaces import reward_dimension
@@ -58,7 +64,10 @@ class MOFQL(FuzzyAgent):
         recorded: the options' values to run with instead of resolving "auto" from the
             environment (what a saved model records; :meth:`load` passes it).
         q_table: the Q-table's layout, a name of :data:`mofql.agents.qtables.QTABLE_LAYOUTS`
-            (``"dense"``: a row per rule, the paper's table).
+            (``"dense"``: a row per rule, the paper's table; ``"sparse"``: rows allocated as
+            rules are first updated), or ``"auto"``: dense unless a crisp table's sets would
+            take more than :data:`~mofql.agents.qtables.DENSE_MEMORY`
+            (:func:`~mofql.agents.qtables.auto_layout`).
 
     Example:
         >>> import mofql
@@ -83,7 +92,7 @@ class MOFQL(FuzzyAgent):
         partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
         actions: Any = None,
         recorded: Mapping[str, Any] | None = None,
-        q_table: str = "dense",
+        q_table: str = "auto",
     ) -> None:
         cfg = MOFQLConfig() if config is None else config
         if not isinstance(cfg, MOFQLConfig):
@@ -99,13 +108,11 @@ class MOFQL(FuzzyAgent):
         rb = self.rule_base
         n_act = self.action_values.shape[0]
         k_max = int(self.resolved.K_max)
-        #: The Q-table (:mod:`mofql.agents.qtables`); ``q_sets``, ``counts`` and ``visits``
-        #: are its arrays, by row (for the dense layout the row is the rule).
+        if q_table == "auto":
+            q_table = auto_layout(rb.n_rules, n_act, k_max, n_obj, self.crisp_table())
+        #: The Q-table (:mod:`mofql.agents.qtables`); :attr:`q_sets`, :attr:`counts` and
+        #: :attr:`visits` are its arrays, by row (for the dense layout the row is the rule).
         self.table = make_q_table(q_table, rb.n_rules, n_act, k_max, n_obj)
-        self.q_sets = self.table.sets
-        self.counts = self.table.counts
-        self.visits = self.table.visits
-        self.q_table = self.table.bundle
         self._entries = entries_for(rb.grid, self.q_table)
         self.angles, self.weights = self._directions(cfg.H)
         self._fixed_ref = np.zeros(n_obj)
@@ -195,7 +202,9 @@ class MOFQL(FuzzyAgent):
     def _env_episode(self) -> tuple[Any, Any] | None:
         """The environment's compiled dynamics and the compiled episode over them, where the
         environment offers them and :attr:`compiled_episodes` allows it (else None)."""
-        dynamics = compiled_dynamics(self.env) if self.compiled_episodes else None
+        # A table that grows needs Python between steps (reserve), which the loop never visits.
+        allowed = self.compiled_episodes and not self.table.grows
+        dynamics = compiled_dynamics(self.env) if allowed else None
         if dynamics is None:
             return None
         return dynamics, entries_for(
@@ -234,7 +243,29 @@ class MOFQL(FuzzyAgent):
 
         return run
 
+    @property
+    def q_sets(self) -> FloatArray:
+        """The Q-table's sets by row, shape (rows, actions, K_max, objectives) (read-only use)."""
+        return self.table.sets
+
+    @property
+    def counts(self) -> IntArray:
+        """How many vectors of each set are used, shape (rows, actions)."""
+        return self.table.counts
+
+    @property
+    def visits(self) -> FloatArray:
+        """The firing strengths summed over each set's updates, shape (rows, actions)."""
+        return self.table.visits
+
+    @property
+    def q_table(self) -> Any:
+        """The Q-table as the compiled kernels take it (:class:`~mofql.kernels.bundles.QTable`)."""
+        return self.table.bundle
+
     def _step(self, x: FloatArray, reward: FloatArray, terminated: bool, done: bool) -> None:
+        if self.table.grows and self.table.reserve(self.rule_base.max_fired):
+            self._state = self._make_state()  # the same state over the table's new arrays
         self._ensure_uniforms()
         if reward.shape[0] != self.n_objectives:
             raise ValueError(
@@ -322,6 +353,12 @@ class MOFQL(FuzzyAgent):
                 raise ValueError(f"weights must be non-negative with {self.n_objectives} columns")
             if weights is not None:
                 labels = ["w=(" + ", ".join(f"{v:.2f}" for v in row) + ")" for row in w]
+        if self.rule_base.n_rules > LISTED_RULES:
+            raise ValueError(
+                f"the rule base has {self.rule_base.n_rules:,} rules: a global policy gives each "
+                f"an action, and more than {LISTED_RULES:,} are not listed; the tracking readout "
+                "(--readout tracking) follows the Q-table instead"
+            )
         choose = EXTRACTIONS[self.config.extraction]
         rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
         for rule in range(self.rule_base.n_rules):

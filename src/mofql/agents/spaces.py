@@ -19,8 +19,12 @@ from mofql.options import ArgumentNeededError
 PARTITIONS = "partitions=..."
 ACTIONS = "the action set explicitly (actions=...)"
 
-#: The most states an integer observation space may have to get crisp partitions by default.
-CRISP_MAX_RULES = 100_000
+#: The most states an integer observation space may have to get crisp partitions by default:
+#: each state is a rule, numbered by an int64 (a large table is sparse, its rows allocated as
+#: states are visited: :func:`mofql.agents.qtables.auto_layout`).
+CRISP_MAX_RULES = 2**62
+#: The most values all its dimensions may have together (each value is a crisp set, kept).
+CRISP_MAX_VALUES = 1_000_000
 
 
 def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
@@ -68,8 +72,9 @@ def build_rule_base(
 
     A Discrete space gets the crisp partition (one rule per state). So do a MultiDiscrete space
     and an integer Box whose values are 0 to n - 1 in each dimension, one crisp partition per
-    dimension, when they have at most :data:`CRISP_MAX_RULES` states in all (a grid world: the
-    triangles' interpolation between cells would only blur it). Any other Box gets
+    dimension, when they have at most :data:`CRISP_MAX_RULES` states in all and
+    :data:`CRISP_MAX_VALUES` values over the dimensions (a grid world: the triangles'
+    interpolation between cells would only blur it). Any other Box gets
     ``n_memberships`` evenly spaced triangular functions per dimension, from its low to its high
     bound. Given ``partitions`` (one per observation dimension) are used as they are, which is
     required when a Box bound is infinite.
@@ -81,7 +86,12 @@ def build_rule_base(
             raise ValueError("a Discrete observation space must start at 0")
         return RuleBase([CrispPartition(int(observation_space.n))])
     sizes = crisp_sizes(observation_space)
-    if partitions is None and sizes is not None and math.prod(sizes) <= CRISP_MAX_RULES:
+    if (
+        partitions is None
+        and sizes is not None
+        and math.prod(sizes) <= CRISP_MAX_RULES
+        and sum(sizes) <= CRISP_MAX_VALUES
+    ):
         return RuleBase([CrispPartition(n) for n in sizes])
     if isinstance(observation_space, spaces.MultiDiscrete):
         if partitions is not None:
@@ -95,8 +105,9 @@ def build_rule_base(
             )  # fmt: skip
         raise ArgumentNeededError(
             "partitions", "partitions",
-            f"the MultiDiscrete observation space has {math.prod(sizes):,} states, more "
-            f"than the {CRISP_MAX_RULES:,} crisp rules made by default: give {{arg}}", PARTITIONS,
+            f"the MultiDiscrete observation space has {math.prod(sizes):,} states in "
+            f"{sum(sizes):,} values, more than the {CRISP_MAX_RULES:,} crisp rules or "
+            f"{CRISP_MAX_VALUES:,} values made by default: give {{arg}}", PARTITIONS,
         )  # fmt: skip
     if not isinstance(observation_space, spaces.Box):
         kind = type(observation_space).__name__

@@ -175,6 +175,12 @@ def observed_reference(returns: np.ndarray) -> np.ndarray:
     return np.asarray(lo - np.where(span > 0, OBSERVED_MARGIN * span, 1.0), dtype=np.float64)
 
 
+def _table_summary(agent: MOFQL) -> dict[str, Any]:
+    table = agent.table
+    return {"layout": table.name, "rows": int(table.counts.shape[0]),
+            "bytes": int(table.memory_bytes())}  # fmt: skip
+
+
 def _reference_rule(ref_given: list[float] | None, unbounded: list[int]) -> str:
     if ref_given is not None:
         return "given"
@@ -338,6 +344,9 @@ def _write_results(
         "readout_seconds": readout,
         # Trying the environment for the properties it does not declare (when it was probed).
         "probe_seconds": probe_seconds(agent.env),
+        # The Q-table: its layout, the rows it holds and the memory its arrays take (a sparse
+        # table's grow with the states visited).
+        "q_table": _table_summary(agent),
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
         "steps_per_second": _rate(steps, seconds),
