@@ -276,6 +276,7 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     agent = MOFQL(
         ReachAvoidEnv(max_steps=100), small_game_config(selector="epsilon-greedy"), seed=4
     )
+    agent.compiled_episodes = False  # the epsilon-greedy step test_selectors.py compiles
     agent.learn(2)
     npz, js = agent.save(tmp_path / "model")
     assert npz.name == "model.npz" and js.name == "model.json"
@@ -451,6 +452,10 @@ def test_default_reference_needs_gamma_below_one() -> None:
 )
 def test_every_selector_runs_and_extracts(selector: str) -> None:
     agent = MOFQL(ReachAvoidEnv(max_steps=50), small_game_config(selector=selector), seed=0)
+    # The Python loop, whose compiled step per selector is the one tests/kernels/
+    # test_selectors.py compiles (the game's compiled episode gives the loop's run bit for
+    # bit: tests/agents/test_episode.py), so the suite compiles each selector once.
+    agent.compiled_episodes = False
     history = agent.learn()
     assert len(history) == 3 and all(s == 50 for s in history.steps)
     policies = agent.global_policies()

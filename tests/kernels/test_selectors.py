@@ -174,10 +174,12 @@ def test_direction_greedy_is_deterministic_for_a_seed() -> None:
     runs = []
     for _ in range(2):
         agent = MOFQL(ReachAvoidEnv(max_steps=60), config, seed=5)
+        agent.compiled_episodes = False  # the step the other direction-greedy tests compile
         history = agent.learn()
         runs.append((agent.q_sets.copy(), agent.counts.copy(), np.array(history.returns)))
     for a, b in zip(runs[0], runs[1], strict=True):
         np.testing.assert_array_equal(a, b)
     other = MOFQL(ReachAvoidEnv(max_steps=60), config, seed=6)
+    other.compiled_episodes = False
     other.learn()
     assert not np.array_equal(other.q_sets, runs[0][0])
