@@ -13,7 +13,6 @@ Hypothesis profiles are chosen by ``HYPOTHESIS_PROFILE`` (``default``, ``ci`` or
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -50,13 +49,13 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def game_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A small run of ``mofql train`` on the game (30 epochs, H 5, K_max 8), its folder."""
+    from command_line import run_mofql
+
     out = tmp_path_factory.mktemp("game") / "run"
-    proc = subprocess.run(
-        [sys.executable, "-m", "mofql", "train", "--epochs", "30", "--H", "5", "--kmax", "8",
-         "--no-plots", "--quiet", "--out", str(out)],
-        capture_output=True, text=True,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    # In this process: the kernels it compiles are then this worker's for the tests after it.
+    done = run_mofql("train", "--epochs", "30", "--H", "5", "--kmax", "8", "--no-plots",
+                     "--quiet", "--out", str(out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
     return out
 
 
