@@ -513,3 +513,17 @@ def test_reach_avoid_learning_improves_the_front() -> None:
 
     steps = run_policy(probe, agent.global_policies()[0], 0.8).steps
     assert steps < probe.max_steps and probe.distances()[0] < probe.capture_radius
+
+
+def test_policies_sharing_a_return_are_named_and_the_front_counts_its_points_once() -> None:
+    from mofql.agents.policy import Evaluation
+
+    returns = np.array([[0.0, 1.0], [2.0, 0.5], [0.0, 1.0], [1.0, 0.0], [2.0, 0.5], [0.0, 1.0]])
+    on_front = np.array([True, True, True, False, True, True])
+    evaluation = Evaluation(returns, on_front, 1.0, np.zeros(2), 1)
+    assert evaluation.same_as.tolist() == [0, 1, 0, 3, 1, 0]
+    assert evaluation.front_points == 2  # (0, 1) and (2, 0.5), each held by several policies
+    # Equal to the bit: a return one ulp away is another point.
+    nudged = returns.copy()
+    nudged[2, 1] = np.nextafter(1.0, 2.0)
+    assert Evaluation(nudged, on_front, 1.0, np.zeros(2), 1).same_as.tolist() == [0, 1, 2, 3, 1, 0]

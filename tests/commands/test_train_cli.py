@@ -42,7 +42,14 @@ def test_train_writes_every_file_and_evaluate_reproduces(
     with open(out / "front.csv") as fh:
         front = list(csv.DictReader(fh))
     assert len(front) == 10 and {r["on_front"] for r in front} <= {"True", "False"}
+    # same_as names the first policy with the same return; the summary counts distinct points.
+    on = [(r["return_0"], r["return_1"]) for r in front if r["on_front"] == "True"]
+    written = [(r["return_0"], r["return_1"]) for r in front]
+    for i, r in enumerate(front):
+        first = written.index(written[i])
+        assert r["same_as"] == ("" if first == i else str(first))
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["front_points"] == len(set(on)) <= summary["policies_on_front"]
     assert summary["env_steps"] == sum(int(r["steps"]) for r in history)
     assert summary["reference_point"] == pytest.approx([-2.5, -2.5])
     assert summary["probe_seconds"] == 0.0  # the game declares what it is
@@ -323,3 +330,11 @@ def test_force_removes_the_previous_runs_files_and_only_those(tmp_path: Path) ->
         ["config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json",
          "notes.md"]
     )  # fmt: skip
+
+
+def test_the_front_line_counts_distinct_returns_only_where_policies_share_one() -> None:
+    from mofql.cli.train import front_text
+
+    assert front_text(10, 10, 10) == "10/10 policies on the front"
+    assert front_text(9, 10, 1) == "9/10 policies on the front (1 distinct return)"
+    assert front_text(4, 10, 3) == "4/10 policies on the front (3 distinct returns)"

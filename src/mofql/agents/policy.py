@@ -81,6 +81,23 @@ class Evaluation:
     def front(self) -> FloatArray:
         return self.returns[self.on_front]
 
+    @property
+    def same_as(self) -> IntArray:
+        """For each policy, the first policy whose return is the same vector (bit for bit):
+        itself for the first of its kind. Readouts may give several policies one return (two
+        directions choosing the same actions); the front's points are the distinct ones."""
+        first: dict[bytes, int] = {}
+        out = np.empty(self.returns.shape[0], dtype=np.int64)
+        for i, row in enumerate(self.returns):
+            out[i] = first.setdefault(np.ascontiguousarray(row).tobytes(), i)
+        return out
+
+    @property
+    def front_points(self) -> int:
+        """How many distinct return vectors are on the front."""
+        same = self.same_as
+        return int(np.sum(self.on_front & (same == np.arange(same.shape[0]))))
+
 
 def bound_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
     """The lowest possible discounted return of each objective, reward_space.low / (1 - gamma),

@@ -86,11 +86,13 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
     # As wide as the longest label (a tracked policy's names its target return).
     width = max([12, *(len(label) for label in result["labels"])])
     print(f"policy  {'direction':{width}s}  {header}  on front")
-    for i, (label, ret, on) in enumerate(
-        zip(result["labels"], returns, result["on_front"], strict=True)
+    for i, (label, ret, on, same) in enumerate(
+        zip(result["labels"], returns, result["on_front"], result["same_as"], strict=True)
     ):
         values = "  ".join(f"{v:12.6f}" for v in ret)
-        print(f"{i:6d}  {label:{width}s}  {values}  {'yes' if on else 'no'}")
+        # A policy whose return an earlier one has: named, so the front's points are read once.
+        shared = f" (the return of {same})" if same != i else ""
+        print(f"{i:6d}  {label:{width}s}  {values}  {'yes' if on else 'no'}{shared}")
     ref = ", ".join(f"{v:g}" for v in result["reference_point"])
     print(f"hypervolume {result['hypervolume']:.6g} (reference ({ref}))")
     if result["interrupted"]:

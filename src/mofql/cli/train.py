@@ -251,6 +251,15 @@ def train_message(error: Exception) -> str:
     return message
 
 
+def front_text(on_front: int, policies: int, points: int) -> str:
+    """How many policies are on the front, and how many distinct returns they make where some
+    share one."""
+    text = f"{on_front}/{policies} policies on the front"
+    if points < on_front:
+        text += f" ({points} distinct return{'s' if points != 1 else ''})"
+    return text
+
+
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import train_run
 
@@ -271,7 +280,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     print(f"wrote {out} (preset {preset}, readout {summary['readout']})")
     print(
         f"hypervolume {summary['hypervolume']:.6g} (reference ({ref_text})), "
-        f"{summary['policies_on_front']}/{summary['policies']} policies on the front"
+        f"{front_text(summary['policies_on_front'], summary['policies'], summary['front_points'])}"
     )
     print(
         f"{summary['env_steps']:,} env steps in {summary['training_seconds']:.1f} s "

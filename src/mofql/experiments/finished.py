@@ -64,6 +64,7 @@ def evaluate_run(
     return {
         "returns": evaluation.returns,
         "on_front": evaluation.on_front,
+        "same_as": evaluation.same_as,
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref,
         "labels": list(evaluation.labels),

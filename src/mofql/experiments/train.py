@@ -333,6 +333,8 @@ def _write_results(
         "reference_rule": _reference_rule(ref_given, unbounded),
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
+        # The distinct returns among them (several policies may share one).
+        "front_points": evaluation.front_points,
         "readout": agent.readout(),
         "epochs": len(rows),
         "env_steps": int(sum(steps)),
@@ -368,11 +370,15 @@ def _rate(steps: list[int], seconds: list[float]) -> float:
 
 def write_front(path: Path, agent: MOFQL, evaluation: Evaluation) -> None:
     rows = []
+    same = evaluation.same_as
     for i, (ret, on) in enumerate(zip(evaluation.returns, evaluation.on_front, strict=True)):
         row: dict[str, Any] = {"policy": i, "direction": evaluation.labels[i]}
         for k, v in enumerate(ret):
             row[f"return_{k}"] = float(v)
         row["on_front"] = bool(on)
+        # The first policy with the same return, where an earlier one has it (else empty).
+        first = int(same[i])
+        row["same_as"] = "" if first == i else first
         rows.append(row)
     write_csv(path, rows, list(rows[0]))
 
