@@ -136,3 +136,15 @@ def test_four_room_trains_through_the_command_line_on_a_sparse_table(tmp_path: P
     assert table["layout"] == "sparse" and 1 < table["rows"] <= 3000 + 1
     assert table["bytes"] < 64 * 2**20  # the dense table would take 16 TiB
     assert summary["env_steps"] == 3000 and summary["policies"] >= 1
+
+
+def test_per_rule_listings_of_a_huge_rule_base_are_refused_in_one_line() -> None:
+    pytest.importorskip("mo_gymnasium")
+    from mofql.envs import make_env
+
+    agent = MOFQL(make_env("four-room-v0"), MOFQLConfig(H=2, K_max=4))
+    assert agent.table.name == "sparse" and agent.rule_base.n_rules == 14**14
+    with pytest.raises(ValueError, match="a global policy gives each an action, and more than"):
+        agent.global_policies()
+    with pytest.raises(ValueError, match=r"lists no row per rule .* holds the 0 rules updated"):
+        agent.table.rows()

@@ -356,8 +356,8 @@ class MOFQL(FuzzyAgent):
         if self.rule_base.n_rules > LISTED_RULES:
             raise ValueError(
                 f"the rule base has {self.rule_base.n_rules:,} rules: a global policy gives each "
-                f"an action, and more than {LISTED_RULES:,} are not listed; the tracking readout "
-                "(--readout tracking) follows the Q-table instead"
+                f"an action, and more than {LISTED_RULES:,} are not listed (no rule table, export "
+                "or angle readout); the tracking readout follows the Q-table instead"
             )
         choose = EXTRACTIONS[self.config.extraction]
         rule_actions = np.zeros((len(w), self.rule_base.n_rules), dtype=np.int64)
