@@ -596,6 +596,14 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "a sparse table made larger forgets how many vectors its sets hold",
         False,
     ),
+    (
+        "agents/policy.py",
+        "Evaluation.same_as",
+        "            out[i] = first.setdefault(np.ascontiguousarray(row).tobytes(), i)",
+        "            out[i] = first.get(np.ascontiguousarray(row).tobytes(), i)",
+        "policies sharing a return are each named their own first, so the front counts them twice",
+        False,
+    ),
 ]
 
 
