@@ -32,7 +32,7 @@ __all__ = ["EMPTY", "hashed_row", "q_row", "store_pairs"]
 #: The rule of an empty slot of a hashed map.
 EMPTY = -1
 
-# Fibonacci hashing: the rule times 2^64 / golden ratio, modulo 2^64; the high bits name the slot.
+# Fibonacci hashing: the rule times 2^64 / golden ratio, modulo 2^64.
 _SPREAD = np.uint64(0x9E3779B97F4A7C15)
 
 
@@ -57,40 +57,38 @@ def q_row(q, rule, write):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_slot(rule, mask):
-    return np.int64((np.uint64(rule) * _SPREAD) >> np.uint64(32)) & mask
+def _slot(rows, rule):
+    """The slot of the hashed map ``rows`` that holds ``rule``, or the empty slot where it would
+    go: linear probing from the slot its hash names (Fibonacci hashing, the high bits)."""
+    mask = rows.shape[0] // 2 - 1
+    slot = np.int64((np.uint64(rule) * _SPREAD) >> np.uint64(32)) & mask
+    while rows[2 * slot] != rule and rows[2 * slot] != EMPTY:
+        slot = (slot + 1) & mask
+    return slot
 
 
 @njit(cache=True, error_model="numpy")
 def hashed_row(rows, used, rule, write):
     """:func:`q_row` in a hashed map ``rows``: the rule's row, row 0 for a rule not stored (to
     read), or a new row stored for it (to update, ``write`` True)."""
-    mask = rows.shape[0] // 2 - 1
-    slot = _first_slot(rule, mask)
-    while True:
-        key = rows[2 * slot]
-        if key == rule:
-            return rows[2 * slot + 1]
-        if key == EMPTY:
-            if not write:
-                return 0
-            row = used[0]
-            used[0] = row + 1
-            used[1] += 1
-            rows[2 * slot] = rule
-            rows[2 * slot + 1] = row
-            return row
-        slot = (slot + 1) & mask
+    slot = _slot(rows, rule)
+    if rows[2 * slot] == rule:
+        return rows[2 * slot + 1]
+    if not write:
+        return 0
+    row = used[0]
+    used[0] = row + 1
+    used[1] += 1
+    rows[2 * slot] = rule
+    rows[2 * slot + 1] = row
+    return row
 
 
 @njit(cache=True, error_model="numpy")
 def store_pairs(rows, rules, table_rows):
     """Store the pairs (``rules[i]``, ``table_rows[i]``) in the empty hashed map ``rows`` (for a
     map made larger, or read back from a file); the rules must be distinct."""
-    mask = rows.shape[0] // 2 - 1
     for i in range(rules.shape[0]):
-        slot = _first_slot(rules[i], mask)
-        while rows[2 * slot] != EMPTY:
-            slot = (slot + 1) & mask
+        slot = _slot(rows, rules[i])
         rows[2 * slot] = rules[i]
         rows[2 * slot + 1] = table_rows[i]
