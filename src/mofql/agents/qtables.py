@@ -150,35 +150,30 @@ class SparseQTable:
 
     name = "sparse"
     grows = True
-    _sets: FloatArray
-    _counts: IntArray
-    _visits: FloatArray
 
     def __init__(self, n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> None:
         self.n_rules = n_rules
         self._set_shape = (n_actions, k_max, n_objectives)
         self._used = np.array([1, 0], dtype=np.int64)  # rows taken (row 0 too), rules stored
-        self._allocate(1 + FIRST_ROWS)
+        self._allocate(1 + FIRST_ROWS, np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64))
 
-    def _allocate(self, capacity: int) -> None:
-        # New arrays of ``capacity`` rows holding the rows in use, and a map with at least
-        # twice as many slots as rows (so that it never fills and its probes stay short).
-        used = int(self._used[0])
-        sets = np.zeros((capacity, *self._set_shape))
-        counts = np.ones((capacity, self._set_shape[0]), dtype=np.int64)
-        visits = np.zeros((capacity, self._set_shape[0]))
-        if hasattr(self, "_sets"):
-            sets[:used] = self._sets[:used]
-            counts[:used] = self._counts[:used]
-            visits[:used] = self._visits[:used]
-            rules, table_rows = self.stored()
-        else:
-            rules = table_rows = np.empty(0, dtype=np.int64)
+    def _allocate(self, capacity: int, rules: IntArray, table_rows: IntArray) -> None:
+        # New arrays of ``capacity`` rows, every set {0}, and a map with at least twice as many
+        # slots as rows (so that it never fills and its probes stay short) holding the pairs.
+        self._sets = np.zeros((capacity, *self._set_shape))
+        self._counts = np.ones((capacity, self._set_shape[0]), dtype=np.int64)
+        self._visits = np.zeros((capacity, self._set_shape[0]))
         slots = 1 << max(4, (2 * capacity - 1).bit_length())
         self._map = np.full(2 * slots, EMPTY, dtype=np.int64)
         store_pairs(self._map, rules, table_rows)
-        self._sets, self._counts, self._visits = sets, counts, visits
-        self.bundle = QTable(sets, counts, visits, self._map, self._used)
+        self.bundle = QTable(self._sets, self._counts, self._visits, self._map, self._used)
+
+    def _keep(self, sets: FloatArray, counts: IntArray, visits: FloatArray) -> None:
+        # The rows in use, written into the new arrays.
+        used = sets.shape[0]
+        self._sets[:used] = sets
+        self._counts[:used] = counts
+        self._visits[:used] = visits
 
     @property
     def sets(self) -> FloatArray:
@@ -213,7 +208,9 @@ class SparseQTable:
         needed = int(self._used[0]) + rows
         if needed <= self.capacity:
             return False
-        self._allocate(max(2 * self.capacity, needed))
+        in_use = self.sets, self.counts, self.visits  # views of the arrays being replaced
+        self._allocate(max(2 * self.capacity, needed), *self.stored())
+        self._keep(*in_use)
         return True
 
     def row(self, rule: int) -> int:
@@ -252,13 +249,9 @@ class SparseQTable:
             or (rules.shape[0] and not 0 <= int(rules.min()) <= int(rules.max()) < self.n_rules)
         ):
             raise ValueError(f"{path}: the sparse Q-table's arrays do not fit together")
-        self._used[:] = (1, 0)
-        del self._sets
-        self._allocate(max(1 + FIRST_ROWS, used))
-        self._sets[:used] = sets
-        self._counts[:used] = counts
-        self._visits[:used] = visits
-        store_pairs(self._map, rules.astype(np.int64), table_rows.astype(np.int64))
+        self._allocate(max(1 + FIRST_ROWS, used), rules.astype(np.int64),
+                       table_rows.astype(np.int64))  # fmt: skip
+        self._keep(sets, counts, visits)
         self._used[:] = (used, used - 1)
 
 
