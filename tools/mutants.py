@@ -575,8 +575,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "kernels/layouts.py",
         "hashed_row",
-        "                return 0",
-        "                return 1",
+        "        return 0",
+        "        return 1",
         "a rule not yet updated reads the first updated rule's sets instead of {0}",
         False,
     ),
@@ -590,10 +590,10 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     ),
     (
         "agents/qtables.py",
-        "SparseQTable._allocate",
-        "            counts[:used] = self._counts[:used]\n",
+        "SparseQTable._keep",
+        "        self._counts[:used] = counts\n",
         "",
-        "a sparse table made larger forgets how many vectors its sets hold",
+        "a sparse table made larger (or read back) forgets how many vectors its sets hold",
         False,
     ),
     (

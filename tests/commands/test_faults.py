@@ -446,10 +446,7 @@ def test_a_garbage_model_npz_is_one_line_without_numpys_advice(
     assert "allow_pickle" not in line
 
 
-# ---- input gaps ------------------------------------------------------------------------------
-
-
-# ---- what a run folder records, --from and --force --------------------------------------------
+# ---- file modes and the package's entry points --------------------------------------------------
 
 
 def test_every_result_file_gets_the_umask_mode(tmp_path: Path) -> None:
