@@ -85,6 +85,10 @@ def test_resolve_gives_the_config_the_agent_runs() -> None:
     agent = MOFQL(NoisyFork(), given)
     assert agent.config == given and agent.resolved == fork
     assert agent.step_variants().blended and agent.pairing() == "rank"
+    # K_max "auto" on a crisp deterministic table is sized by the table, which must be given.
+    with pytest.raises(ValueError, match=r"resolve needs table=\(rules, actions\)"):
+        resolve(MOFQLConfig(K_max=AUTO), TreasureChain(), crisp=True)
+    assert resolve(MOFQLConfig(K_max=AUTO), TreasureChain(), crisp=True, table=(3, 2)).K_max > 30
 
 
 def test_what_an_environment_cannot_take_is_refused_by_field() -> None:

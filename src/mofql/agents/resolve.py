@@ -32,7 +32,7 @@ def resolve(
     recorded: Mapping[str, Any] | None = None,
     *,
     crisp: bool = False,
-    table: tuple[int, int] = (1, 1),
+    table: tuple[int, int] | None = None,
 ) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
     that is a crisp table where ``crisp``; ``table`` is its (rules, actions), which K_max
@@ -66,8 +66,12 @@ def resolve(
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
         k_max = config.K_max
+        exact = crisp and facts.deterministic
         if k_max == AUTO:
-            k_max = auto_k_max(*table, facts.n_objectives, crisp and facts.deterministic)
+            if exact and table is None:  # exact sets are sized by the table they fill
+                raise ValueError("resolve needs table=(rules, actions) to size K_max 'auto' "
+                                 "on a crisp table")  # fmt: skip
+            k_max = auto_k_max(*(table or (1, 1)), facts.n_objectives, exact)
     n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
     if values["pairing"] == "rank" and n_objectives != 2:
         raise OptionError(
