@@ -256,3 +256,17 @@ class RandomTree(gym.Env[int, int]):
         from mofql.pareto import nondominated
 
         return np.unique(nondominated(self.returns(gamma)), axis=0)
+
+
+class FanTree(RandomTree):
+    """A deterministic binary tree of two objectives whose every leaf is on the front: the edge
+    of action a at level t pays 2^(depth - 1 - t) times (a, 1 - a), so every path's return lies
+    on one line of slope -1, each at a point of its own (with gamma < 1 too: an edge outweighs
+    all the edges below it). Its sets hold up to 2^(depth - 1) vectors per action."""
+
+    def __init__(self, depth: int = 6) -> None:
+        super().__init__(depth, 2, 2, seed=0)
+        for node in range(self.rewards.shape[0]):
+            level = (node + 1).bit_length() - 1
+            self.rewards[node] = 2.0 ** (depth - 1 - level) * np.array([[0.0, 1.0], [1.0, 0.0]])
+        self.reward_space = spaces.Box(0.0, 2.0 ** (depth - 1), shape=(2,))

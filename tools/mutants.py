@@ -46,6 +46,7 @@ TESTS = [
     "tests/agents/test_random_trees.py",
     "tests/agents/test_tracking.py",
     "tests/agents/test_sparse_table.py",
+    "tests/agents/test_options.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -541,11 +542,43 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         False,
     ),
     (
+        "agents/mofql.py",
+        "MOFQL._widen_full_sets",
+        "        if int(self.counts.max()) < k_max:",
+        "        if int(self.counts.max()) <= k_max:",
+        "a full set (which may have been cut) does not widen the sets",
+        False,
+    ),
+    (
         "agents/qtables.py",
-        "auto_k_max",
-        "    if not exact:\n        return FUZZY_K_MAX",
-        "    if exact:\n        return FUZZY_K_MAX",
-        "exact sets are cut to the fuzzy default, approximate ones grow to the memory bound",
+        "widened_k_max",
+        "    return _largest_fitting(rows, n_actions, n_objectives, k_max + 1, 2 * k_max)",
+        "    return _largest_fitting(rows, n_actions, n_objectives, k_max + 1, k_max + 1)",
+        "full sets widen by one vector, not twice as many",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "auto_layout",
+        '    return "dense" if not crisp or (dense <= DENSE_MEMORY and not grows) else "sparse"',
+        '    return "dense" if not crisp or dense <= DENSE_MEMORY else "sparse"',
+        "sets that grow widen a dense table's every rule, visited or not",
+        False,
+    ),
+    (
+        "agents/resolve.py",
+        "sets_grow",
+        "    return crisp and is_deterministic(env)",
+        "    return is_deterministic(env)",
+        "the sets of fuzzy tables widen (they are approximations, kept at 30)",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "SparseQTable.mean_count",
+        "        return (int(self.counts[1:].sum()) + never) / sets",
+        "        return int(self.counts.sum()) / self.counts.size",
+        "a sparse table's mean set size counts the rows in use alone",
         False,
     ),
     (
@@ -583,8 +616,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/qtables.py",
         "auto_layout",
-        'return "dense" if dense <= DENSE_MEMORY or not crisp else "sparse"',
-        'return "dense" if dense <= DENSE_MEMORY and not crisp else "sparse"',
+        'return "dense" if not crisp or (dense <= DENSE_MEMORY and not grows) else "sparse"',
+        'return "dense" if not crisp and (dense <= DENSE_MEMORY and not grows) else "sparse"',
         "auto makes every crisp table sparse and fuzzy ones dense only when small",
         False,
     ),

@@ -8,7 +8,7 @@ import pytest
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.config import STEP_SIZES, FQLConfig
 from mofql.agents.policy import EXTRACTIONS
-from mofql.agents.resolve import resolve
+from mofql.agents.resolve import resolve, sets_grow
 from mofql.cli import CONFIG_FLAGS, main, train_message
 from mofql.kernels import qtable, selectors, update
 from mofql.options import AUTO, FQL_OPTIONS, MOFQL_OPTIONS, EnvFacts, OptionError
@@ -85,10 +85,16 @@ def test_resolve_gives_the_config_the_agent_runs() -> None:
     agent = MOFQL(NoisyFork(), given)
     assert agent.config == given and agent.resolved == fork
     assert agent.step_variants().blended and agent.pairing() == "rank"
-    # K_max "auto" on a crisp deterministic table is sized by the table, which must be given.
-    with pytest.raises(ValueError, match=r"resolve needs table=\(rules, actions\)"):
-        resolve(MOFQLConfig(K_max=AUTO), TreasureChain(), crisp=True)
-    assert resolve(MOFQLConfig(K_max=AUTO), TreasureChain(), crisp=True, table=(3, 2)).K_max > 30
+    # K_max "auto" starts at 30; on a crisp deterministic table the sets then grow.
+    auto = MOFQLConfig(K_max=AUTO)
+    assert resolve(auto, TreasureChain(), crisp=True).K_max == 30
+    assert sets_grow(auto, TreasureChain(), crisp=True)
+    assert not sets_grow(auto, TreasureChain()) and not sets_grow(auto, NoisyFork(), crisp=True)
+    assert not sets_grow(MOFQLConfig(K_max=40), TreasureChain(), crisp=True)
+    assert sets_grow(auto, NoisyFork(), {"K_max": 60, "K_max_grows": True})  # as recorded
+    assert not sets_grow(auto, TreasureChain(), {"K_max": 257}, crisp=True)  # older models
+    with pytest.raises(ValueError, match="K_max_grows must be true or false"):
+        sets_grow(auto, TreasureChain(), {"K_max": 60, "K_max_grows": "yes"})
 
 
 def test_what_an_environment_cannot_take_is_refused_by_field() -> None:

@@ -148,7 +148,20 @@ class SlotQTable:
         self.visits = np.zeros((n_rules + 1, n_actions))
         self.slot = np.full(n_rules, -1, dtype=np.int64)
         self.used = np.ones(1, dtype=np.int64)
+        self.capacity = n_rules + 1
         self.bundle = QTable(self.sets, self.counts, self.visits, self.slot, self.used)
+
+    def widen(self, k_max: int) -> None:
+        wider = np.zeros((*self.sets.shape[:2], k_max, self.sets.shape[3]))
+        wider[:, :, : self.sets.shape[2]] = self.sets
+        self.sets = wider
+        self.bundle = self.bundle._replace(sets=wider)
+
+    def mean_count(self) -> float:
+        # Every rule's sets: the taken rows, and {0} for each rule without one.
+        taken = int(self.used[0]) - 1
+        never = (self.slot.shape[0] - taken) * self.counts.shape[1]
+        return (int(self.counts[1 : 1 + taken].sum()) + never) / self.counts[1:].size
 
     def row(self, rule: int) -> int:
         return max(int(self.slot[rule]), 0)
@@ -183,7 +196,9 @@ def test_a_new_q_table_layout_learns_the_dense_tables_sets(
                          step_size="visits")  # fmt: skip
     dense = MOFQL(LineEnv(), config, seed=3, actions=[-0.1, 0.0, 0.1])
     slots = MOFQL(LineEnv(), config, seed=3, actions=[-0.1, 0.0, 0.1], q_table="slots")
-    assert dense.learn().steps == slots.learn().steps
+    learned = dense.learn(), slots.learn()
+    assert learned[0].steps == learned[1].steps
+    assert learned[0].mean_q_size == learned[1].mean_q_size
     n_rules, n_act = dense.rule_base.n_rules, dense.action_values.shape[0]
     for rule in range(n_rules):
         for a in range(n_act):

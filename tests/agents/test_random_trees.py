@@ -1,5 +1,6 @@
 """Random deterministic trees whose fronts are known by enumeration: the defaults, with nothing
-declared, find the whole front; the step size resolves from the table and the transitions."""
+declared, find the whole front; the step size resolves from the table and the transitions, and
+exact sets widen as they fill, up to a memory bound."""
 
 from __future__ import annotations
 
@@ -11,10 +12,17 @@ import pytest
 
 from mofql import MOFQL
 from mofql.agents.presets import default_preset, preset_config
-from mofql.agents.qtables import FUZZY_K_MAX, SET_MEMORY, auto_k_max, set_bytes
+from mofql.agents.qtables import (
+    FUZZY_K_MAX,
+    QTABLE_LAYOUTS,
+    SET_MEMORY,
+    set_bytes,
+    widened_k_max,
+)
 from mofql.cli import main
 from mofql.experiments.train import train_run
-from toy_envs import LineEnv, NoisyFork, RandomTree
+from mofql.kernels.layouts import q_row
+from toy_envs import FanTree, LineEnv, NoisyFork, RandomTree
 
 GAMMA = 0.99
 
@@ -78,27 +86,83 @@ def test_the_step_size_resolves_to_the_exact_backup_only_on_a_deterministic_cris
         front.alpha(0)
 
 
-def test_exact_sets_keep_every_vector_up_to_the_memory_bound(tmp_path: Path) -> None:
-    front = preset_config("front", gamma=GAMMA, steps=100)
+def test_exact_sets_widen_as_they_fill_and_keep_every_vector(tmp_path: Path) -> None:
+    # Every one of the fan's 64 leaves is on the front, and each root action's set must hold
+    # 32 vectors: the sets start with room for 30 and double as they fill (30, 60).
+    fan = FanTree(depth=6)
+    front = preset_config("front", gamma=GAMMA, steps=5_000)
     assert front.K_max == "auto"
-    tree = MOFQL(RandomTree(depth=7), front)
-    k = tree.resolved.K_max
-    rules, actions = tree.rule_base.n_rules, tree.action_values.shape[0]
-    # The largest K_max that fits, and what the agent allocated is what was counted.
-    assert set_bytes(rules, actions, k, 3) <= SET_MEMORY < set_bytes(rules, actions, k + 1, 3)
-    arrays = [tree.q_sets, *(a for a in tree.scratch if isinstance(a, np.ndarray)),
-              tree.scratch.work.floats, tree.scratch.work.ints]  # fmt: skip
-    grown = [a for a in arrays if a.size >= k]  # the ones that grow with K_max
-    assert sum(a.nbytes for a in grown) == set_bytes(rules, actions, k, 3)
-    assert auto_k_max(10**9, 4, 2, exact=True) == FUZZY_K_MAX  # never below the fuzzy default
-    # Approximate sets (noisy transitions, or a fuzzy table) keep the fuzzy default.
-    assert MOFQL(NoisyFork(), front).resolved.K_max == FUZZY_K_MAX
-    assert MOFQL(LineEnv(), front).resolved.K_max == FUZZY_K_MAX
-    assert MOFQL(RandomTree(), preset_config("front", K_max=12)).resolved.K_max == 12
-    # A saved model records what auto resolved to, and loads with it.
-    paths = tree.save(tmp_path / "model")
-    loaded = MOFQL.load(paths[0].with_suffix(""), env=RandomTree(depth=7))
-    assert loaded.resolved.K_max == k
+    agent = MOFQL(fan, front)
+    assert agent.sets_grow and agent.resolved.K_max == FUZZY_K_MAX
+    assert agent.table.name == "sparse"  # wider sets for the rows visited alone
+    agent.learn()
+    assert agent.resolved.K_max == 60
+    assert int(agent.counts.max()) == 32
+    evaluation = agent.evaluate()
+    assert evaluation.front_points == 64
+    found = np.unique(evaluation.returns, axis=0)
+    np.testing.assert_allclose(found, fan.front(GAMMA), rtol=0, atol=1e-9)
+    # What the agent allocated for the wider sets is what the memory bound counts.
+    rows, actions = agent.table.capacity, agent.action_values.shape[0]
+    arrays = [agent.table.bundle.sets, *(a for a in agent.scratch if isinstance(a, np.ndarray)),
+              agent.scratch.work.floats, agent.scratch.work.ints]  # fmt: skip
+    grown = [a for a in arrays if a.size >= 60]  # the ones that grow with K_max
+    assert sum(a.nbytes for a in grown) == set_bytes(rows, actions, 60, 2)
+    # A saved model records how far the sets grew and that they grow, and loads so.
+    paths = agent.save(tmp_path / "model")
+    loaded = MOFQL.load(paths[0].with_suffix(""), env=FanTree(depth=6))
+    assert loaded.resolved.K_max == 60 and loaded.sets_grow
+    np.testing.assert_array_equal(loaded.evaluate().returns, evaluation.returns)
+
+
+def test_sets_of_a_fixed_size_or_approximate_sets_never_widen() -> None:
+    # Cut to K_max where it is given, or where the sets are approximations (noisy transitions,
+    # a fuzzy table), which keep the fuzzy default.
+    fixed = MOFQL(FanTree(depth=6), preset_config("front", gamma=GAMMA, steps=2_000, K_max=12))
+    fixed.learn()
+    assert not fixed.sets_grow and fixed.resolved.K_max == 12 and int(fixed.counts.max()) == 12
+    for env in (NoisyFork(), LineEnv()):
+        agent = MOFQL(env, preset_config("front", steps=100))
+        assert not agent.sets_grow and agent.resolved.K_max == FUZZY_K_MAX
+
+
+def test_widening_doubles_k_max_while_the_sets_and_scratch_fit_in_the_memory_bound() -> None:
+    assert widened_k_max(30, 100, 2, 3) == 60
+    assert 30 < widened_k_max(30, 15_000, 4, 3) < 60  # type: ignore[operator]
+    # Where twice as many do not fit, the most that do; where one more does not, none.
+    for rows, actions in ((15_000, 4), (1, 2)):  # bound by the sets; by the update's scratch
+        k: int | None = 30
+        while (wider := widened_k_max(k, rows, actions, 3)) is not None:
+            assert k < wider <= 2 * k
+            k = wider
+        assert k is not None and 30 < k < 1000
+        assert set_bytes(rows, actions, k, 3) <= SET_MEMORY < set_bytes(rows, actions, k + 1, 3)
+    assert widened_k_max(30, 10**7, 4, 3) is None
+
+
+@pytest.mark.parametrize("layout", sorted(QTABLE_LAYOUTS))
+def test_a_widened_table_keeps_every_set(layout: str) -> None:
+    rng = np.random.default_rng(3)
+    table = QTABLE_LAYOUTS[layout](50, 3, 4, 2)
+    table.reserve(50)
+    bundle = table.bundle
+    for rule in range(0, 50, 7):  # some rules updated (given rows), the others never
+        row = q_row(bundle, rule, True)
+        bundle.counts[row] = rng.integers(1, 5, size=3)
+        bundle.sets[row] = rng.random((3, 4, 2))
+    before = {rule: table.sets[table.row(rule)].copy() for rule in range(50)}
+    counts = table.counts.copy()
+    mean = table.mean_count()
+    table.widen(9)
+    assert table.sets.shape[2] == 9
+    for rule in range(50):
+        widened = table.sets[table.row(rule)]
+        np.testing.assert_array_equal(widened[:, :4], before[rule])
+        assert not widened[:, 4:].any()
+    np.testing.assert_array_equal(table.counts, counts)
+    assert table.mean_count() == mean
+    with pytest.raises(ValueError, match="more than the 9 vectors"):
+        table.widen(9)
 
 
 def test_kmax_takes_auto_or_a_count_on_the_command_line(
@@ -110,6 +174,7 @@ def test_kmax_takes_auto_or_a_count_on_the_command_line(
     assert "--kmax: expected an integer, got 'many'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["train", "--help"])
-    assert "up to 64 MiB of sets and scratch, else 30) (paper: 30; front: auto)" in " ".join(
-        capsys.readouterr().out.split()
+    assert (
+        "doubling as they fill while sets and scratch fit in 64 MiB; else 30) (paper: 30; "
+        "front: auto)" in " ".join(capsys.readouterr().out.split())
     )

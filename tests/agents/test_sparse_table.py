@@ -70,7 +70,7 @@ def test_a_sparse_table_learns_the_dense_tables_sets_and_holds_the_updated_rules
     assert sparse.counts.shape[0] == len(updated) + 1
     np.testing.assert_array_equal(np.sort(sparse.table.stored()[0]), updated)
     assert np.all(sparse.counts[0] == 1) and not np.any(sparse.q_sets[0])
-    assert sparse.mean_q_size() == sparse.counts.sum() / sparse.counts.size
+    assert sparse.mean_q_size() == dense.mean_q_size()  # over every rule's sets, both
     np.testing.assert_array_equal(sparse.evaluate().returns, dense.evaluate().returns)
     # Saved and loaded, the same table and policies; the file keeps the rows in use.
     sparse.save(tmp_path / "model")
@@ -100,12 +100,14 @@ def test_damaged_sparse_arrays_are_refused() -> None:
         fresh.table.restore(missing, "model.npz")
 
 
-def test_auto_takes_the_sparse_layout_only_for_a_crisp_table_too_large_for_dense(
+def test_auto_takes_the_sparse_layout_only_for_a_crisp_table_too_large_for_dense_or_growing(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     assert auto_layout(1000, 4, 30, 3, crisp=True) == "dense"
+    assert auto_layout(1000, 4, 30, 3, crisp=True, grows=True) == "sparse"
     assert auto_layout(14**14, 4, 30, 3, crisp=True) == "sparse"
     assert auto_layout(14**14, 4, 30, 3, crisp=False) == "dense"  # fuzzy: refused as too large
+    assert auto_layout(1000, 4, 30, 3, crisp=False, grows=True) == "dense"
     tree = RandomTree(depth=4, branching=3, n_objectives=3, seed=2)
     assert MOFQL(tree, CONFIG).table.name == "dense"
     monkeypatch.setattr(qtables, "DENSE_MEMORY", 1000)

@@ -232,9 +232,10 @@ class MOFQLConfig(LearningConfig):
         H: number of global Q-functions (direction lines) of (21)-(22), >= 1. With more than
             two objectives the directions are the simplex lattice with H - 1 partitions.
         K_max: most Q-vectors kept per rule and action, >= 1, or "auto" (the front
-            preset's): every non-dominated vector on a crisp table with deterministic
-            transitions, up to the largest K_max (at most 1000) whose sets and update scratch
-            fit in 64 MiB; else 30 (:func:`mofql.agents.qtables.auto_k_max`).
+            preset's): 30, and on a crisp table with deterministic transitions every
+            non-dominated vector, the sets widening as they fill (K_max doubling while the
+            sets and the update's scratch fit in 64 MiB,
+            :func:`mofql.agents.qtables.widened_k_max`).
         step_size: as in :class:`LearningConfig`; "visits" (beyond the paper) gives each rule
             and action its own rate max(alpha_end, alpha_0 / max(1, n)^visit_power), n the sum
             of the firing strengths of its updates so far; 1/n for visit_power 1, a sample

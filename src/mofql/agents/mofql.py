@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -25,10 +26,11 @@ from mofql.agents.qtables import (
     auto_layout,
     make_q_table,
     scratch_shapes,
+    widened_k_max,
     workspace_rows,
 )
 from mofql.agents.readouts import READOUTS
-from mofql.agents.resolve import resolution, resolve
+from mofql.agents.resolve import resolution, resolve, sets_grow
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
@@ -65,8 +67,8 @@ class MOFQL(FuzzyAgent):
             environment (what a saved model records; :meth:`load` passes it).
         q_table: the Q-table's layout, a name of :data:`mofql.agents.qtables.QTABLE_LAYOUTS`
             (``"dense"``: a row per rule, the paper's table; ``"sparse"``: rows allocated as
-            rules are first updated), or ``"auto"``: dense unless a crisp table's sets would
-            take more than :data:`~mofql.agents.qtables.DENSE_MEMORY`
+            rules are first updated), or ``"auto"``: dense unless the table is crisp and its
+            sets grow or would take more than :data:`~mofql.agents.qtables.DENSE_MEMORY`
             (:func:`~mofql.agents.qtables.auto_layout`).
 
     Example:
@@ -103,13 +105,19 @@ class MOFQL(FuzzyAgent):
         #: or as ``recorded`` says (the resolution a saved model records; load passes it). The
         #: config itself is kept as given; save() records both.
         self.resolved = self._resolve(env, recorded)
+        #: Whether the sets widen as they fill (K_max "auto" where they are exact,
+        #: :func:`~mofql.agents.resolve.sets_grow`): ``resolved.K_max`` is then as far as
+        #: they have grown.
+        self.sets_grow = sets_grow(cfg, env, recorded, crisp=self.crisp_table())
+        self._can_widen = self.sets_grow
         self.n_objectives = n_obj
         self._no_reward = np.zeros(n_obj)
         rb = self.rule_base
         n_act = self.action_values.shape[0]
         k_max = int(self.resolved.K_max)
         if q_table == "auto":
-            q_table = auto_layout(rb.n_rules, n_act, k_max, n_obj, self.crisp_table())
+            q_table = auto_layout(rb.n_rules, n_act, k_max, n_obj, self.crisp_table(),
+                                  grows=self.sets_grow)  # fmt: skip
         #: The Q-table (:mod:`mofql.agents.qtables`); :attr:`q_sets`, :attr:`counts` and
         #: :attr:`visits` are its arrays, by row (for the dense layout the row is the rule).
         self.table = make_q_table(q_table, rb.n_rules, n_act, k_max, n_obj)
@@ -123,12 +131,21 @@ class MOFQL(FuzzyAgent):
                     f"{n_obj} objectives"
                 )
             self._fixed_ref[:] = cfg.selection_ref
-        # The targets of an update: the H lines, or (front targets) up to K_max vectors.
-        front = cfg.targets == "front"
+        self.scratch = self._new_scratch(k_max)
+        if cfg.selector == "direction-greedy":
+            self._draws_per_step += n_obj  # the episode's direction, drawn at its start
+        self._policies: list[FuzzyPolicy] | None = None
+        self._variants = self.step_variants()
+
+    def _new_scratch(self, k_max: int) -> MOFQLScratch:
+        # The update's scratch arrays for sets of k_max vectors. The targets of an update: the
+        # H lines, or (front targets) up to K_max vectors.
+        n_act, n_obj = self.action_values.shape[0], self.n_objectives
+        front = self.config.targets == "front"
         h = k_max if front else self.weights.shape[0]
         per_row = k_max if self.resolved.pairing == "literal" else 1
         shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj)
-        self.scratch = MOFQLScratch(
+        return MOFQLScratch(
             union=np.zeros(shapes["union"]),
             owner=np.zeros(shapes["owner"], dtype=np.int64),
             scores=np.zeros(n_act),
@@ -139,10 +156,23 @@ class MOFQL(FuzzyAgent):
             direction_angle=np.zeros(1),
             direction_weight=np.zeros((1, n_obj)),
         )
-        if cfg.selector == "direction-greedy":
-            self._draws_per_step += n_obj  # the episode's direction, drawn at its start
-        self._policies: list[FuzzyPolicy] | None = None
-        self._variants = self.step_variants()
+
+    def _widen_full_sets(self) -> None:
+        # A set holding K_max vectors may have been cut. Widened, its next update keeps them
+        # all: with exact sets an update replaces the set by the backup of its successors'.
+        k_max = int(self.resolved.K_max)
+        if int(self.counts.max()) < k_max:
+            return
+        wider = widened_k_max(k_max, self.table.capacity, self.action_values.shape[0],
+                              self.n_objectives)  # fmt: skip
+        if wider is None:  # the memory bound: from here the sets are cut to K_max
+            self._can_widen = False
+            return
+        self.table.widen(wider)
+        self.resolved = dataclasses.replace(self.resolved, K_max=wider)
+        self.scratch = self._new_scratch(wider)
+        self._state = self._make_state()
+        self._policies = None
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""
@@ -202,8 +232,9 @@ class MOFQL(FuzzyAgent):
     def _env_episode(self) -> tuple[Any, Any] | None:
         """The environment's compiled dynamics and the compiled episode over them, where the
         environment offers them and :attr:`compiled_episodes` allows it (else None)."""
-        # A table that grows needs Python between steps (reserve), which the loop never visits.
-        allowed = self.compiled_episodes and not self.table.grows
+        # A table or sets that grow need Python between steps (reserve, widen), which the
+        # compiled loop never visits.
+        allowed = self.compiled_episodes and not (self.table.grows or self.sets_grow)
         dynamics = compiled_dynamics(self.env) if allowed else None
         if dynamics is None:
             return None
@@ -273,12 +304,13 @@ class MOFQL(FuzzyAgent):
                 f"reward_space has {self.n_objectives}"
             )
         self._entries.mofql_step(x, reward, terminated, done, self._state)
+        if done and self._can_widen:
+            self._widen_full_sets()
 
     def mean_q_size(self) -> float:
-        """The mean number of non-dominated vectors over all Q-sets."""
-        # Recorded at every episode, so kept cheap: the integer sum over the count is numpy's
-        # mean to the bit (sums of integers below 2^53 are exact in any order).
-        return int(self.counts.sum()) / self.counts.size
+        """The mean number of non-dominated vectors over all Q-sets (every rule's, whatever
+        the layout)."""
+        return self.table.mean_count()
 
     def _on_learned(self) -> None:
         self._policies = None
@@ -433,8 +465,7 @@ class MOFQL(FuzzyAgent):
         self, env: gym.Env[Any, Any], recorded: Mapping[str, Any] | None = None
     ) -> MOFQLConfig:
         # The config resolved for ``env`` and this agent's rule base and actions.
-        table = (self.rule_base.n_rules, self.action_values.shape[0])
-        return resolve(self.config, env, recorded, crisp=self.crisp_table(), table=table)
+        return resolve(self.config, env, recorded, crisp=self.crisp_table())
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""
@@ -461,7 +492,7 @@ class MOFQL(FuzzyAgent):
         return self.table.arrays()
 
     def _extra_json(self) -> dict[str, Any]:
-        return {"resolved": resolution(self.resolved), "q_table": self.table.name}
+        return {"resolved": resolution(self.resolved, self.sets_grow), "q_table": self.table.name}
 
     @classmethod
     def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:

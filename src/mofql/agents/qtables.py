@@ -14,6 +14,10 @@ and the name a model file records).
   :data:`DENSE_MEMORY` holds, whose memory grows with the states visited alone.
 - ``auto`` (what MOFQL asks for by default): :func:`auto_layout`.
 
+Either layout can widen its sets (:meth:`QTableLayout.widen`): where K_max is "auto" and the
+sets are exact (a crisp table with deterministic transitions), MOFQL starts them at
+:data:`FUZZY_K_MAX` vectors and doubles K_max whenever a set fills (:func:`widened_k_max`).
+
 To add a layout: a module with its class, and its name here (docs/extending.md). Every layout
 runs the same compiled step, which is why the map is data and not a kernel of its own.
 """
@@ -38,22 +42,24 @@ __all__ = [
     "DenseQTable",
     "QTableLayout",
     "SparseQTable",
-    "auto_k_max",
     "auto_layout",
     "make_q_table",
     "scratch_shapes",
     "set_bytes",
+    "widened_k_max",
     "workspace_rows",
 ]
 
-#: K_max "auto" where the table is fuzzy or the transitions are noisy: a set is then a
-#: learned approximation, and 30 vectors cover the fronts benchmarked (docs/benchmarks.md).
+#: K_max "auto": where the table is fuzzy or the transitions are noisy a set is a learned
+#: approximation, and 30 vectors cover the fronts benchmarked (docs/benchmarks.md); where the
+#: sets are exact they start with room for 30 and widen as they fill (:func:`widened_k_max`).
 FUZZY_K_MAX = 30
 #: K_max "auto" on a crisp table with deterministic transitions: every non-dominated vector is
-#: kept (the sets are exact) up to the largest K_max, at most 1000, whose sets and update
-#: scratch (:func:`set_bytes`) fit in this many bytes.
+#: kept (the sets are exact), K_max doubling as sets fill, up to the largest K_max whose sets
+#: (of the rows allocated) and update scratch (:func:`set_bytes`) fit in this many bytes. The
+#: scratch, which grows as K_max squared times the actions, binds first: about 500 vectors for
+#: one action, 360 for two, 260 for four.
 SET_MEMORY = 64 * 2**20
-_CRISP_K_MAX_CAP = 1000
 
 
 class QTableLayout(Protocol):
@@ -65,6 +71,7 @@ class QTableLayout(Protocol):
     sets: FloatArray  # (rows, actions, K_max, objectives)
     counts: IntArray  # (rows, actions): how many vectors of each set are used
     visits: FloatArray  # (rows, actions): summed firing strengths of the updates
+    capacity: int  # the rows allocated (each K_max vectors of every action)
 
     def row(self, rule: int) -> int:
         """The row holding rule ``rule``'s sets (a row of the initial {0} if never updated)."""
@@ -91,6 +98,16 @@ class QTableLayout(Protocol):
         True when that replaced the arrays, whose new :attr:`bundle` the agent then takes."""
         ...
 
+    def widen(self, k_max: int) -> None:
+        """Replace the sets by arrays of room for ``k_max`` vectors (more than now), every set
+        kept as it is; the agent then takes the new :attr:`bundle`."""
+        ...
+
+    def mean_count(self) -> float:
+        """The mean number of vectors over the sets of every rule and action (a rule never
+        updated has {0}), the same for every layout holding the same sets."""
+        ...
+
 
 class DenseQTable:
     """A row per rule, allocated at once: rule l's sets are ``sets[l]``. Every set starts as
@@ -103,8 +120,24 @@ class DenseQTable:
         self.sets = np.zeros((n_rules, n_actions, k_max, n_objectives))
         self.counts = np.ones((n_rules, n_actions), dtype=np.int64)
         self.visits = np.zeros((n_rules, n_actions))
+        self._bind()
+
+    def _bind(self) -> None:
         self.bundle = QTable(self.sets, self.counts, self.visits, np.empty(0, dtype=np.int64),
                              np.zeros(1, dtype=np.int64))  # fmt: skip
+
+    @property
+    def capacity(self) -> int:
+        return int(self.sets.shape[0])
+
+    def widen(self, k_max: int) -> None:
+        self.sets = _widened(self.sets, k_max)
+        self._bind()
+
+    def mean_count(self) -> float:
+        # The integer sum over the count is numpy's mean to the bit (sums of integers below
+        # 2^53 are exact in any order).
+        return int(self.counts.sum()) / self.counts.size
 
     def row(self, rule: int) -> int:
         return int(rule)
@@ -132,6 +165,15 @@ class DenseQTable:
 
     def reserve(self, rows: int) -> bool:
         return False  # every rule has its row from the start
+
+
+def _widened(sets: FloatArray, k_max: int) -> FloatArray:
+    # The same sets in arrays of room for k_max vectors each.
+    if k_max <= sets.shape[2]:
+        raise ValueError(f"widen needs more than the {sets.shape[2]} vectors a set has room for")
+    out = np.zeros((*sets.shape[:2], k_max, sets.shape[3]))
+    out[:, :, : sets.shape[2]] = sets
+    return out
 
 
 #: A sparse table's rows at first, beside row 0 (the pool doubles as it fills).
@@ -166,7 +208,21 @@ class SparseQTable:
         slots = 1 << max(4, (2 * capacity - 1).bit_length())
         self._map = np.full(2 * slots, EMPTY, dtype=np.int64)
         store_pairs(self._map, rules, table_rows)
+        self._bind()
+
+    def _bind(self) -> None:
         self.bundle = QTable(self._sets, self._counts, self._visits, self._map, self._used)
+
+    def widen(self, k_max: int) -> None:
+        self._sets = _widened(self._sets, k_max)
+        self._set_shape = (self._set_shape[0], k_max, self._set_shape[2])
+        self._bind()
+
+    def mean_count(self) -> float:
+        # Python integers: a sparse table may have more than 2^63 sets.
+        sets = self.n_rules * self._set_shape[0]
+        never = (self.n_rules - int(self._used[1])) * self._set_shape[0]  # each {0}
+        return (int(self.counts[1:].sum()) + never) / sets
 
     def _keep(self, sets: FloatArray, counts: IntArray, visits: FloatArray) -> None:
         # The rows in use, written into the new arrays.
@@ -259,11 +315,14 @@ class SparseQTable:
 DENSE_MEMORY = 256 * 2**20
 
 
-def auto_layout(n_rules: int, n_actions: int, k_max: int, n_objectives: int, crisp: bool) -> str:
-    """The layout ``auto`` stands for: dense where its sets fit in :data:`DENSE_MEMORY` or the
-    table is fuzzy (where a state fires many rules and most rules are met), else sparse."""
+def auto_layout(
+    n_rules: int, n_actions: int, k_max: int, n_objectives: int, crisp: bool, grows: bool = False
+) -> str:
+    """The layout ``auto`` stands for: dense where the table is fuzzy (where a state fires many
+    rules and most rules are met), or where its sets fit in :data:`DENSE_MEMORY` and do not
+    grow; else sparse (the sets that grow then widen in the rows visited alone)."""
     dense = 8 * n_rules * n_actions * k_max * n_objectives
-    return "dense" if dense <= DENSE_MEMORY or not crisp else "sparse"
+    return "dense" if not crisp or (dense <= DENSE_MEMORY and not grows) else "sparse"
 
 
 #: The layouts by name: name -> a class taking (n_rules, n_actions, k_max, n_objectives).
@@ -299,20 +358,26 @@ def set_bytes(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> in
     return 8 * floats + workspace_bytes(workspace_rows(k_max, k_max, n_actions, True))
 
 
-def auto_k_max(n_rules: int, n_actions: int, n_objectives: int, exact: bool) -> int:
-    """K_max "auto": :data:`FUZZY_K_MAX` unless the sets are ``exact`` (a crisp table with
-    deterministic transitions), then the largest K_max up to 1000 whose :func:`set_bytes`
-    fit in :data:`SET_MEMORY` (never below :data:`FUZZY_K_MAX`)."""
-    if not exact:
-        return FUZZY_K_MAX
-    low, high = FUZZY_K_MAX, _CRISP_K_MAX_CAP
-    while low < high:  # the largest k in [low, high] that fits (set_bytes grows with k)
+def _largest_fitting(rows: int, n_actions: int, n_objectives: int, low: int, high: int) -> int:
+    # The largest k in [low, high] whose set_bytes fit in SET_MEMORY (low if none does);
+    # set_bytes grows with k.
+    while low < high:
         mid = (low + high + 1) // 2
-        if set_bytes(n_rules, n_actions, mid, n_objectives) <= SET_MEMORY:
+        if set_bytes(rows, n_actions, mid, n_objectives) <= SET_MEMORY:
             low = mid
         else:
             high = mid - 1
     return low
+
+
+def widened_k_max(k_max: int, rows: int, n_actions: int, n_objectives: int) -> int | None:
+    """The K_max that exact sets grow to from ``k_max`` when one fills: twice as many vectors,
+    or as many as fit (the sets of the ``rows`` allocated and the update's scratch in
+    :data:`SET_MEMORY`); None where no larger K_max fits (the sets are then cut to ``k_max``,
+    as any set is)."""
+    if set_bytes(rows, n_actions, k_max + 1, n_objectives) > SET_MEMORY:
+        return None
+    return _largest_fitting(rows, n_actions, n_objectives, k_max + 1, 2 * k_max)
 
 
 def make_q_table(

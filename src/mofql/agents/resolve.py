@@ -10,7 +10,7 @@ import gymnasium as gym
 
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.environment import has_fixed_start, is_deterministic
-from mofql.agents.qtables import auto_k_max
+from mofql.agents.qtables import FUZZY_K_MAX
 from mofql.agents.spaces import reward_dimension
 from mofql.options import AUTO, MOFQL_OPTIONS, EnvFacts, OptionError
 
@@ -32,14 +32,13 @@ def resolve(
     recorded: Mapping[str, Any] | None = None,
     *,
     crisp: bool = False,
-    table: tuple[int, int] | None = None,
 ) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
-    that is a crisp table where ``crisp``; ``table`` is its (rules, actions), which K_max
-    "auto" sizes the sets by, :func:`~mofql.agents.qtables.auto_k_max`), and the options
-    ``env`` cannot take refused (:class:`~mofql.options.OptionError` naming the field): rank
-    pairing beyond two objectives, the tracking readout without a fixed start and
-    deterministic transitions.
+    that is a crisp table where ``crisp``; K_max "auto" is
+    :data:`~mofql.agents.qtables.FUZZY_K_MAX`, where the sets start if they grow,
+    :func:`sets_grow`), and the options ``env`` cannot take refused
+    (:class:`~mofql.options.OptionError` naming the field): rank pairing beyond two
+    objectives, the tracking readout without a fixed start and deterministic transitions.
 
     ``recorded`` (what a saved model records, :func:`resolution`) gives the options' values
     instead: a loaded agent keeps the choices it was trained with, whatever a new look at the
@@ -65,13 +64,7 @@ def resolve(
         facts = env_facts(env, crisp=crisp)
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
-        k_max = config.K_max
-        exact = crisp and facts.deterministic
-        if k_max == AUTO:
-            if exact and table is None:  # exact sets are sized by the table they fill
-                raise ValueError("resolve needs table=(rules, actions) to size K_max 'auto' "
-                                 "on a crisp table")  # fmt: skip
-            k_max = auto_k_max(*(table or (1, 1)), facts.n_objectives, exact)
+        k_max = FUZZY_K_MAX if config.K_max == AUTO else config.K_max
     n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
     if values["pairing"] == "rank" and n_objectives != 2:
         raise OptionError(
@@ -92,7 +85,29 @@ def resolve(
     return dataclasses.replace(config, K_max=k_max, **values)
 
 
-def resolution(resolved: MOFQLConfig) -> dict[str, Any]:
-    """What a model records of its resolved config: the value of every option, and K_max."""
+def sets_grow(
+    config: MOFQLConfig,
+    env: gym.Env[Any, Any],
+    recorded: Mapping[str, Any] | None = None,
+    *,
+    crisp: bool = False,
+) -> bool:
+    """Whether the sets widen as they fill (K_max doubling from where :func:`resolve` starts
+    it, :func:`~mofql.agents.qtables.widened_k_max`): where K_max is "auto" and the sets are
+    exact, a crisp table (``crisp``) with deterministic transitions, so that they keep every
+    non-dominated vector; or as ``recorded`` (:func:`resolution`) says."""
+    if config.K_max != AUTO:
+        return False
+    if recorded is not None:
+        grows = recorded.get("K_max_grows", False)  # models before growing sets: fixed
+        if not isinstance(grows, bool):
+            raise ValueError(f"the recorded K_max_grows must be true or false, got {grows!r}")
+        return grows
+    return crisp and is_deterministic(env)
+
+
+def resolution(resolved: MOFQLConfig, grows: bool = False) -> dict[str, Any]:
+    """What a model records of its resolved config: the value of every option, K_max (as far
+    as it has grown) and whether it grows."""
     return {**{name: str(getattr(resolved, name)) for name in MOFQL_OPTIONS},
-            "K_max": int(resolved.K_max)}  # fmt: skip
+            "K_max": int(resolved.K_max), "K_max_grows": bool(grows)}  # fmt: skip

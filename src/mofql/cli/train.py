@@ -39,8 +39,8 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
         "K_max",
         count_or_auto,
         "Q-vectors kept per rule and action (auto: all the "
-        "non-dominated ones on a crisp deterministic table, up to 64 MiB of sets and scratch, "
-        "else 30)",
+        "non-dominated ones on a crisp deterministic table, the sets starting at 30 and "
+        "doubling as they fill while sets and scratch fit in 64 MiB; else 30)",
     ),
     ("--epochs", "epochs", positive_int, "budget in episodes"),
     ("--steps", "steps", positive_int, "budget in env steps, instead of --epochs"),

@@ -178,7 +178,8 @@ def observed_reference(returns: np.ndarray) -> np.ndarray:
 def _table_summary(agent: MOFQL) -> dict[str, Any]:
     table = agent.table
     return {"layout": table.name, "rows": int(table.counts.shape[0]),
-            "bytes": int(table.memory_bytes())}  # fmt: skip
+            "bytes": int(table.memory_bytes()), "K_max": int(agent.resolved.K_max),
+            "K_max_grows": agent.sets_grow}  # fmt: skip
 
 
 def _reference_rule(ref_given: list[float] | None, unbounded: list[int]) -> str:
@@ -346,8 +347,8 @@ def _write_results(
         "readout_seconds": readout,
         # Trying the environment for the properties it does not declare (when it was probed).
         "probe_seconds": probe_seconds(agent.env),
-        # The Q-table: its layout, the rows it holds and the memory its arrays take (a sparse
-        # table's grow with the states visited).
+        # The Q-table: its layout, the rows it holds, the memory its arrays take (a sparse
+        # table's grow with the states visited) and K_max (as far as growing sets went).
         "q_table": _table_summary(agent),
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
