@@ -270,3 +270,15 @@ class FanTree(RandomTree):
             level = (node + 1).bit_length() - 1
             self.rewards[node] = 2.0 ** (depth - 1 - level) * np.array([[0.0, 1.0], [1.0, 0.0]])
         self.reward_space = spaces.Box(0.0, 2.0 ** (depth - 1), shape=(2,))
+
+
+class LossyFork(NoisyFork):
+    """:class:`NoisyFork` with a fourth action that ends the episode with a loss, (-1, -1) plus
+    the cell's shift: whatever the draws, a policy that takes it is dominated by one that takes
+    action 0 instead."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.front = np.vstack([self.front, [-1.0, -1.0]])
+        self.action_space = spaces.Discrete(4)
+        self.reward_space = spaces.Box(-4.0, 5.0, shape=(2,))

@@ -150,8 +150,11 @@ def _td_error_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
 
 
 def _readout_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
-    # Tracking needs every reset to start the same episode and every step to be reproducible.
-    return "tracking" if facts.fixed_start and facts.deterministic else "angle"
+    # Tracking needs every reset to start the same episode; where the steps are noisy too, the
+    # tracked policies are measured by seeded episodes (and the angle ones beside them).
+    if not facts.fixed_start:
+        return "angle"
+    return "tracking" if facts.deterministic else "monte-carlo"
 
 
 def _step_size_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
@@ -237,9 +240,13 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "angle": "one fuzzy controller per extraction direction (Section 4.5)",
                 "tracking": "beyond the paper: follow every vector of the start state's G* "
                 "(fixed start, deterministic transitions)",
+                "monte-carlo": "beyond the paper: the tracking and angle policies, each the "
+                "mean of 20 seeded episodes, the distinct non-dominated ones kept (fixed "
+                "start, noisy transitions)",
             },
             auto=_readout_auto,
-            auto_doc="tracking with a fixed start and deterministic transitions, else angle",
+            auto_doc="with a fixed start: tracking on deterministic transitions, monte-carlo on "
+            "noisy ones; else angle",
         ),
     }
 )  # fmt: skip

@@ -164,7 +164,8 @@ def test_tracking_is_refused_where_it_does_not_apply() -> None:
     with pytest.raises(ValueError, match="readout 'tracking' needs an environment with a fixed"):
         MOFQL(LineEnv(), MOFQLConfig(H=2, readout="tracking"))
     assert MOFQL(LineEnv(), MOFQLConfig(H=2, readout="auto")).readout() == "angle"
-    with pytest.raises(ValueError, match="readout must be one of angle, tracking, auto"):
+    choices = "readout must be one of angle, tracking, monte-carlo, auto"
+    with pytest.raises(ValueError, match=choices):
         MOFQLConfig(readout="best")
 
 

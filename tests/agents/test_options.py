@@ -57,7 +57,7 @@ def test_the_python_side_implements_every_value() -> None:
         (EnvFacts(deterministic=True, fixed_start=False, n_objectives=2), "matched", "own",
          "angle"),
         (EnvFacts(deterministic=False, fixed_start=True, n_objectives=2), "rank", "blended",
-         "angle"),
+         "monte-carlo"),
         (EnvFacts(deterministic=False, fixed_start=False, n_objectives=3), "matched", "own",
          "angle"),
     ],
@@ -81,7 +81,7 @@ def test_resolve_gives_the_config_the_agent_runs() -> None:
     line = resolve(given, LineEnv())  # declares nothing; probed: random start, deterministic
     assert (line.pairing, line.td_error, line.readout) == ("matched", "own", "angle")
     fork = resolve(given, NoisyFork())  # probed: fixed start, noisy transitions
-    assert (fork.pairing, fork.td_error, fork.readout) == ("rank", "blended", "angle")
+    assert (fork.pairing, fork.td_error, fork.readout) == ("rank", "blended", "monte-carlo")
     agent = MOFQL(NoisyFork(), given)
     assert agent.config == given and agent.resolved == fork
     assert agent.step_variants().blended and agent.pairing() == "rank"

@@ -256,7 +256,8 @@ def test_a_new_readout_is_one_function_and_one_registration(first_readout: None)
 
 
 def test_a_readout_must_be_registered_to_be_named() -> None:
-    with pytest.raises(OptionError, match="readout must be one of angle, tracking, auto"):
+    choices = "readout must be one of angle, tracking, monte-carlo, auto"
+    with pytest.raises(OptionError, match=choices):
         MOFQLConfig(readout="first")
     with pytest.raises(ValueError, match="readout 'angle' exists already"):
         readouts.register("angle", "again", first_policy)

@@ -259,7 +259,7 @@ def test_what_the_caller_gives_wins_over_declaration_and_probe() -> None:
     assert is_deterministic(TreasureChain())
     auto = MOFQLConfig(pairing="auto", readout="auto")
     assert MOFQL(chain, auto).resolved.pairing == "rank"
-    assert MOFQL(chain, auto).resolved.readout == "angle"
+    assert MOFQL(chain, auto).resolved.readout == "monte-carlo"  # fixed start, now noisy
     with pytest.raises(ValueError, match="unknown environment property 'determinstic'"):
         give_properties(chain, determinstic=True)
     with pytest.raises(ValueError, match="fixed_start must be true or false, got 'yes'"):

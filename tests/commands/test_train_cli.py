@@ -7,12 +7,13 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from command_line import one_line, run_mofql
-from mofql import MOFQLConfig
+from mofql import MOFQL, MOFQLConfig
 from mofql.cli import main
 
 
@@ -148,7 +149,8 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     # Each "auto" says how it resolves.
     assert "geometric, constant, visits, auto; auto: constant on a crisp table with" in text
     assert "deterministic transitions, else visits (paper: geometric; front: auto)" in text
-    assert "auto: tracking with a fixed start and deterministic transitions, else angle" in text
+    assert "auto: with a fixed start: tracking on deterministic transitions, monte-carlo on " \
+        "noisy ones; else angle" in text  # fmt: skip
     assert "or on any Gymnasium / MO-Gymnasium environment given by --env" in text
 
 
@@ -157,7 +159,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     [
         (["--preset", "fast"], "unknown preset 'fast'; the presets are paper, front"),
         (["--epochs", "3", "--steps", "10"], "give --epochs or --steps, not both"),
-        (["--readout", "best"], "readout must be one of angle, tracking, auto"),
+        (["--readout", "best"], "readout must be one of angle, tracking, monte-carlo, auto"),
         (["--visit-power", "2"], "visit_power must lie in (0, 1]"),
         (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
         (["--td-error", "mean"], "td_error must be one of own, blended"),
@@ -209,7 +211,7 @@ def test_a_bad_env_property_is_one_line(tmp_path: Path, item: str, says: str) ->
 
 def test_the_curve_is_measured_40_times_over_the_budget_not_per_episode(tmp_path: Path) -> None:
     # Short episodes (one to five steps): a budget of 400 steps is about a hundred episodes,
-    # and the curve is still measured once per 10 steps, 40 times, not at every few episodes.
+    # and the curve is still due once per 10 steps, 40 times, not at every few episodes.
     from mofql.experiments.train import MEASUREMENTS, train_run
     from toy_envs import TreasureChain
 
@@ -217,20 +219,72 @@ def test_the_curve_is_measured_40_times_over_the_budget_not_per_episode(tmp_path
     summary = train_run(tmp_path / "steps", config, env=TreasureChain(), ref=[0.0, -10.0],
                         plots=False)  # fmt: skip
     assert summary["epochs"] > 2 * MEASUREMENTS
-    assert MEASUREMENTS - 1 <= summary["measurements"] <= MEASUREMENTS
+    due = summary["measurements"] + summary["measurements_skipped"]
+    assert MEASUREMENTS - 1 <= due <= MEASUREMENTS
     with open(tmp_path / "steps" / "history.csv") as fh:
         measured = [r for r in csv.DictReader(fh) if r["hypervolume"] != ""]
     assert len(measured) in (summary["measurements"], summary["measurements"] + 1)
     assert summary["measuring_seconds"] >= 0 and summary["readout_seconds"] >= 0
     parts = summary["training_seconds"] + summary["measuring_seconds"] + summary["readout_seconds"]
     assert parts <= summary["wall_seconds"]
-    # An episode budget: every epochs / 40 epochs (50 for the paper's 2000); a given period wins.
+    # An episode budget: every epochs / 40 epochs (50 for the paper's 2000); a given period wins,
+    # and is kept whatever the measurements cost.
     by_epochs = train_run(tmp_path / "epochs", MOFQLConfig(epochs=80, H=3, K_max=4),
                           env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
-    assert by_epochs["measurements"] == 40
+    assert by_epochs["measurements"] + by_epochs["measurements_skipped"] == 40
     given = train_run(tmp_path / "given", MOFQLConfig(epochs=80, H=3, K_max=4), eval_every=20,
                       env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
-    assert given["measurements"] == 4
+    assert given["measurements"] == 4 and given["measurements_skipped"] == 0
+
+
+def test_measuring_the_curve_takes_at_most_a_tenth_of_the_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Read-outs far slower than the training (as tracking a large front is): the default
+    # schedule skips those that would take measuring beyond a tenth of the time so far, once
+    # it has measured for a second.
+    import time
+
+    from mofql.experiments.train import (
+        MEASUREMENTS,
+        MEASURING_ALLOWANCE,
+        MEASURING_SHARE,
+        train_run,
+    )
+    from toy_envs import TreasureChain
+
+    evaluate = MOFQL.evaluate
+    cost = 0.3
+
+    def slow_evaluate(self: MOFQL, *args: Any, **kwargs: Any) -> Any:
+        time.sleep(cost)
+        return evaluate(self, *args, **kwargs)
+
+    config = MOFQLConfig(steps=400, H=3, K_max=4, gamma=0.9)
+    # A first run compiles (or loads) what a read-out runs, so that each costs about `cost`.
+    train_run(tmp_path / "warm", config, env=TreasureChain(), ref=[0.0, -10.0], plots=False)
+    monkeypatch.setattr(MOFQL, "evaluate", slow_evaluate)
+    summary = train_run(tmp_path / "run", config, env=TreasureChain(), ref=[0.0, -10.0],
+                        plots=False)  # fmt: skip
+    assert summary["measurements"] >= 1 and summary["measurements_skipped"] >= 1
+    assert summary["measurements"] + summary["measurements_skipped"] >= MEASUREMENTS - 1
+    # Each measurement after the first was taken only within the share or the allowance (the
+    # first is always): at most one measurement's time beyond them.
+    share = MEASURING_SHARE * summary["wall_seconds"]
+    assert summary["measuring_seconds"] <= max(share, MEASURING_ALLOWANCE) + cost
+    with open(tmp_path / "run" / "history.csv") as fh:
+        measured = [r for r in csv.DictReader(fh) if r["hypervolume"] != ""]
+    assert len(measured) in (summary["measurements"], summary["measurements"] + 1)
+    from mofql.cli.train import wall_text
+
+    said = wall_text(summary)
+    assert f"({summary['measurements']} read-outs, {summary['measurements_skipped']} skipped " \
+        "to keep measuring to a tenth of the time)" in said  # fmt: skip
+    assert "skipped" not in wall_text({**summary, "measurements_skipped": 0})
+    # With eval_every given, every measurement is taken, whatever it costs.
+    given = train_run(tmp_path / "given", MOFQLConfig(epochs=6, H=3, K_max=4), eval_every=2,
+                      env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip
+    assert given["measurements"] == 3 and given["measurements_skipped"] == 0
 
 
 def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
@@ -244,7 +298,7 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     env = TreasureChain()
     env.reward_space = spaces.Box(np.array([-np.inf, -1.0]), np.array([8.0, -1.0]))
     summary = train_run(tmp_path / "r", MOFQLConfig(epochs=80, H=3, K_max=4, gamma=0.9),
-                        env=env, plots=False)  # fmt: skip
+                        env=env, plots=False, eval_every=2)  # fmt: skip
     ref = np.array(summary["reference_point"])
     assert ref[1] == pytest.approx(-1.0 / (1 - 0.9))  # the bounded objective keeps its bound
     with open(tmp_path / "r" / "front.csv") as fh:

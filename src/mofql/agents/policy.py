@@ -13,7 +13,7 @@ import numpy as np
 
 from mofql._validation import BoolArray, FloatArray, IntArray, as_vector
 from mofql.agents.controller import FuzzyPolicy as FuzzyPolicy
-from mofql.agents.environment import has_fixed_start
+from mofql.agents.environment import has_fixed_start, is_deterministic
 from mofql.agents.rollout import Episode, rollout
 from mofql.agents.spaces import reward_dimension, reward_space
 from mofql.pareto import choose_directions, hypervolume, nondominated_mask
@@ -149,33 +149,41 @@ def evaluate_policies(
 ) -> Evaluation:
     """Evaluate policies by their discounted returns, without exploration.
 
-    Each policy runs from the environment's start; where the start is random (any environment
-    but the fixed-start reach-avoid game) its return is the mean over ``episodes`` episodes with
-    fixed evaluation seeds (default 5), the same for every policy. The environment is copied, so
-    evaluating never disturbs its random state.
+    Each policy runs from the environment's start; where the start is random or the
+    transitions are noisy (an environment that does not have, or is not found to have, a
+    fixed start and deterministic transitions) its return is the mean over ``episodes``
+    episodes with fixed evaluation seeds (default 5), the same for every policy. The
+    environment is copied, so evaluating never disturbs its random state.
 
     Args:
         env: the environment (not modified).
         policies: the policies to evaluate.
         gamma: the discount of the returns, in [0, 1].
         ref: hypervolume reference point; default :func:`default_reference`.
-        episodes: episodes per policy; default 1 for the fixed-start game, else 5.
+        episodes: episodes per policy; default 1 for a fixed start and deterministic
+            transitions (the reach-avoid game), else 5.
     """
     if not policies:
         raise ValueError("no policies to evaluate")
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
-    random_start = not has_fixed_start(env)
-    n_episodes = (5 if random_start else 1) if episodes is None else int(episodes)
-    if n_episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    varies = not (has_fixed_start(env) and is_deterministic(env))
+    n_episodes = (5 if varies else 1) if episodes is None else int(episodes)
     probe = copy.deepcopy(env)
-    seeds = [EVALUATION_SEED_BASE + k if random_start else None for k in range(n_episodes)]
+    seeds = evaluation_seeds(n_episodes) if varies else [None] * n_episodes
     rows = []
     for policy in policies:
         episode_returns = [run_policy(probe, policy, gamma, seed=seed).discounted for seed in seeds]
         rows.append(np.mean(episode_returns, axis=0))
     return scored(np.array(rows), env, gamma, ref, n_episodes, [p.label for p in policies])
+
+
+def evaluation_seeds(episodes: int) -> list[int]:
+    """The seeds of the resets of ``episodes`` evaluation episodes, the same for every policy
+    (common random numbers: policies that act alike get the same return)."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    return [EVALUATION_SEED_BASE + k for k in range(episodes)]
 
 
 def scored(

@@ -7,7 +7,10 @@ chooses). :data:`READOUTS` maps each name to its function:
 - ``angle``: the paper's global policies, one fuzzy controller per extraction direction
   (Section 4.5), each evaluated by rollouts (:func:`mofql.agents.policy.evaluate_policies`);
 - ``tracking``: one episode per vector of the start state's G*, following it
-  (:mod:`mofql.agents.tracking`).
+  (:mod:`mofql.agents.tracking`);
+- ``monte-carlo``: for noisy transitions, the tracking policies and the angle ones each
+  measured by the mean of seeded episodes, the distinct non-dominated ones kept
+  (:func:`mofql.agents.tracking.evaluate_monte_carlo`).
 
 To add a readout: write the function (in a module of its own), then :func:`register` it with
 a line of documentation, which names it in the options registry too.
@@ -22,7 +25,7 @@ from typing import Any
 import gymnasium as gym
 
 from mofql.agents.policy import Evaluation, TrainedAgent, evaluate_policies
-from mofql.agents.tracking import evaluate_tracking
+from mofql.agents.tracking import evaluate_monte_carlo, evaluate_tracking
 from mofql.options import MOFQL_OPTIONS
 
 #: readout(agent, env, *, ref, episodes) -> Evaluation; ``env`` is never None here.
@@ -46,8 +49,20 @@ def tracking_readout(
     return evaluate_tracking(agent, env, ref=ref)
 
 
+def monte_carlo_readout(
+    agent: TrainedAgent, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
+) -> Evaluation:
+    """The distinct non-dominated policies among the tracking and angle ones, by the mean of
+    ``episodes`` seeded episodes each (fixed start, noisy transitions)."""
+    return evaluate_monte_carlo(agent, env, ref=ref, episodes=episodes)
+
+
 #: The readouts by name (the values of the ``readout`` option).
-READOUTS: dict[str, Readout] = {"angle": angle_readout, "tracking": tracking_readout}
+READOUTS: dict[str, Readout] = {
+    "angle": angle_readout,
+    "tracking": tracking_readout,
+    "monte-carlo": monte_carlo_readout,
+}
 
 
 def register(name: str, doc: str, readout: Readout) -> None:
@@ -63,7 +78,7 @@ def register(name: str, doc: str, readout: Readout) -> None:
 
 def unregister(name: str) -> None:
     """Remove a readout added by :func:`register`."""
-    if name in ("angle", "tracking") or name not in READOUTS:
+    if name in ("angle", "tracking", "monte-carlo") or name not in READOUTS:
         raise ValueError(f"no added readout {name!r}")
     del READOUTS[name]
     option = MOFQL_OPTIONS["readout"]

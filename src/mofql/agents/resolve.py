@@ -82,6 +82,13 @@ def resolve(
             "readout 'tracking' needs an environment with a fixed start and deterministic "
             f"transitions (see mofql.agents.environment); use readout 'angle' or '{AUTO}'",
         )
+    if facts is not None and values["readout"] == "monte-carlo" and not facts.fixed_start:
+        raise OptionError(
+            "readout",
+            "readout 'monte-carlo' tracks the vectors of the start state's G* and needs an "
+            "environment with a fixed start (see mofql.agents.environment); use readout "
+            f"'angle' or '{AUTO}'",
+        )
     return dataclasses.replace(config, K_max=k_max, **values)
 
 

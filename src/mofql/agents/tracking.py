@@ -6,6 +6,11 @@ vector V at the start state and, at every step, takes the action whose Q-set hol
 nearest to V, then updates the target to what is left to collect: V <- (V - r) / gamma. This
 is meant for deterministic environments with crisp (tabular) states, where each state fires one
 rule; with fuzzy inputs the rule of largest firing strength stands for the state.
+
+Where the transitions are noisy, a tracked policy's return is a random variable, and a learned
+vector may promise what the environment does not keep: :func:`evaluate_monte_carlo` measures
+every candidate (each tracked vector, and the angle extraction's policies) by the mean of seeded
+episodes and keeps those whose mean is non-dominated, one per distinct return.
 """
 
 from __future__ import annotations
@@ -17,13 +22,24 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray, as_points
-from mofql.agents.policy import Evaluation, TrainedAgent, scored
+from mofql.agents.policy import (
+    Evaluation,
+    TrainedAgent,
+    evaluate_policies,
+    evaluation_seeds,
+    scored,
+)
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import env_action, observation_vector
-from mofql.pareto import choose_directions
+from mofql.pareto import choose_directions, nondominated_mask
 
 #: The longest episode a tracked policy is followed for.
 MAX_STEPS = 10_000
+#: Episodes per candidate policy of :func:`evaluate_monte_carlo` by default.
+MONTE_CARLO_EPISODES = 20
+#: The most rules for which :func:`evaluate_monte_carlo` adds the angle extraction's policies
+#: (global policies list an action per rule).
+ANGLE_CANDIDATE_RULES = 10_000_000
 
 
 def _dominant_rule(agent: TrainedAgent, obs: Any) -> int:
@@ -67,19 +83,26 @@ def track(
     env: gym.Env[Any, Any] | None = None,
     *,
     max_steps: int = MAX_STEPS,
+    seed: int | None = None,
 ) -> tuple[FloatArray, int]:
-    """Run one episode following ``target``; return its discounted return and its length."""
+    """Run one episode following ``target`` (the environment reset with ``seed``); return its
+    discounted return and its length."""
     goal = np.asarray(target, dtype=np.float64).reshape(-1)
     if goal.shape != (agent.n_objectives,) or not np.all(np.isfinite(goal)):
         raise ValueError(f"target must be {agent.n_objectives} finite values")
-    return _track_in(agent, goal, _copy(agent, env), max_steps)
+    return _track_in(agent, goal, _copy(agent, env), max_steps, seed)
 
 
 def _track_in(
-    agent: TrainedAgent, goal: FloatArray, probe: gym.Env[Any, Any], max_steps: int
+    agent: TrainedAgent,
+    goal: FloatArray,
+    probe: gym.Env[Any, Any],
+    max_steps: int,
+    seed: int | None = None,
 ) -> tuple[FloatArray, int]:
-    # One episode from probe.reset(); tracking applies to fixed-start deterministic
-    # environments, where every reset of the same copy starts the same episode.
+    # One episode from probe.reset(seed=seed): with a fixed start and deterministic
+    # transitions every reset of the same copy starts the same episode; with noisy ones the
+    # seed says which.
     gamma = float(agent.config.gamma)
     target = [goal]
 
@@ -92,7 +115,7 @@ def _track_in(
         if not done and gamma > 0:
             target[0] = (target[0] - reward) / gamma
 
-    episode = rollout(probe, act, gamma, max_steps=max_steps, observe=what_is_left)
+    episode = rollout(probe, act, gamma, seed=seed, max_steps=max_steps, observe=what_is_left)
     return episode.discounted, episode.steps
 
 
@@ -125,3 +148,44 @@ def evaluate_tracking(
     returns = np.array([_track_in(agent, g, probe, MAX_STEPS)[0] for g in goals])
     return scored(returns, agent.env if env is None else env, agent.config.gamma, ref, 1,
                   [target_label(g) for g in goals])  # fmt: skip
+
+
+def evaluate_monte_carlo(
+    agent: TrainedAgent,
+    env: gym.Env[Any, Any] | None = None,
+    *,
+    ref: Any = None,
+    episodes: int | None = None,
+) -> Evaluation:
+    """The distinct non-dominated policies among the candidates, by Monte-Carlo returns: for
+    an environment with a fixed start and noisy transitions.
+
+    The candidates are a tracking policy per vector of the start state's G* and the angle
+    extraction's global policies (up to :data:`ANGLE_CANDIDATE_RULES` rules). Each one's
+    return is the mean discounted return of ``episodes`` episodes (default
+    :data:`MONTE_CARLO_EPISODES`), episode k of every candidate reset with the same seed, so
+    that candidates acting alike get the same return. Kept: the candidates whose mean is
+    non-dominated, the first of each distinct return.
+    """
+    n = MONTE_CARLO_EPISODES if episodes is None else episodes
+    seeds = evaluation_seeds(n)
+    game = agent.env if env is None else env
+    gamma = float(agent.config.gamma)
+    probe = _copy(agent, env)
+    goals = _start_front_in(agent, probe)
+    rows = [
+        np.mean([_track_in(agent, g, probe, MAX_STEPS, seed)[0] for seed in seeds], axis=0)
+        for g in goals
+    ]
+    labels = [target_label(g) for g in goals]
+    if agent.rule_base.n_rules <= ANGLE_CANDIDATE_RULES:
+        angle = evaluate_policies(game, agent.global_policies(), gamma, ref=ref, episodes=n)
+        rows.extend(angle.returns)
+        labels.extend(angle.labels)
+    returns = np.array(rows)
+    _, first = np.unique(returns, axis=0, return_index=True)
+    keep = np.zeros(len(returns), dtype=bool)
+    keep[first] = True
+    keep &= nondominated_mask(returns)
+    kept = np.flatnonzero(keep)
+    return scored(returns[kept], game, gamma, ref, n, [labels[i] for i in kept])

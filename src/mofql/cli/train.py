@@ -92,8 +92,9 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         "--eval-every",
         type=positive_int,
         default=None,
-        help="epochs between HV measurements of the convergence curve (default: 40 "
-        "measurements over the budget, every epochs/40 epochs or steps/40 env steps; 0: at "
+        help="epochs between HV measurements of the convergence curve (default: up to 40 "
+        "measurements over the budget, every epochs/40 epochs or steps/40 env steps, one "
+        "skipped where measuring would take over a tenth of the run's time and over 1 s; 0: at "
         "the end only)",
     )
     train.add_argument(
@@ -260,6 +261,18 @@ def front_text(on_front: int, policies: int, points: int) -> str:
     return text
 
 
+def wall_text(summary: dict[str, Any]) -> str:
+    """The run's wall time and its split, from its summary.json."""
+    skipped = summary["measurements_skipped"]
+    kept_short = f", {skipped} skipped to keep measuring to a tenth of the time" if skipped else ""
+    return (
+        f"wall time {summary['wall_seconds']:.1f} s: {summary['training_seconds']:.1f} s "
+        f"training, {summary['measuring_seconds']:.1f} s measuring the convergence curve "
+        f"({summary['measurements']} read-outs{kept_short}), {summary['readout_seconds']:.1f} s "
+        "the final read-out"
+    )
+
+
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.experiments.train import train_run
 
@@ -287,12 +300,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         f"({summary['steps_per_second']:,.0f} steps/s; the first epoch, "
         f"{summary['first_epoch_seconds']:.1f} s, includes loading or compiling the kernels)"
     )
-    print(
-        f"wall time {summary['wall_seconds']:.1f} s: {summary['training_seconds']:.1f} s "
-        f"training, {summary['measuring_seconds']:.1f} s measuring the convergence curve "
-        f"({summary['measurements']} read-outs), {summary['readout_seconds']:.1f} s the final "
-        "read-out"
-    )
+    print(wall_text(summary))
     from mofql.files import read_json
 
     properties = read_json(Path(out) / "config.json").get("env_properties")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -126,9 +127,13 @@ def train_run(
             which rule gave each).
         eval_every: measure the global policies' hypervolume every this many epochs (and at
             the end), for the convergence curve; 0 measures at the end only; None (the
-            default) measures :data:`MEASUREMENTS` times, evenly over the budget: every
+            default) measures up to :data:`MEASUREMENTS` times, evenly over the budget: every
             epochs / 40 epochs (50 for the paper's 2000), or, with a budget of steps, at every
-            steps / 40 env steps, so that many short episodes do not mean many measurements.
+            steps / 40 env steps, so that many short episodes do not mean many measurements;
+            a measurement that would bring the time spent measuring above
+            :data:`MEASURING_SHARE` of the run's time so far (and above
+            :data:`MEASURING_ALLOWANCE` seconds) is skipped (summary.json counts them), so
+            that read-outs slower than the training do not multiply the wait.
         progress: show a progress bar.
         plots: draw the PNG figures (needs matplotlib).
         force: allow writing into a non-empty folder (removing an earlier run's files).
@@ -198,6 +203,21 @@ def _reference_rule(ref_given: list[float] | None, unbounded: list[int]) -> str:
 
 #: How many times a run measures its convergence curve by default, evenly over its budget.
 MEASUREMENTS = 40
+#: The most of a run's wall time the default schedule spends measuring the curve, beyond
+#: its first :data:`MEASURING_ALLOWANCE` seconds (short runs keep their whole curve).
+MEASURING_SHARE = 0.1
+MEASURING_ALLOWANCE = 1.0
+
+
+@dataclasses.dataclass
+class _Measuring:
+    """What measuring the convergence curve took: seconds in all, measurements taken, those
+    the default schedule skipped for :data:`MEASURING_SHARE`, and the last one's seconds."""
+
+    seconds: float = 0.0
+    taken: int = 0
+    skipped: int = 0
+    last: float = 0.0
 
 
 def _measurement_schedule(config: MOFQLConfig, eval_every: int | None) -> Any:
@@ -256,16 +276,26 @@ def _train_into(
     # The returns of each measurement; their hypervolumes are taken once the reference point is
     # known (with a reward unbounded below, only after the last measurement).
     curve: dict[int, np.ndarray] = {}
-    measuring = [0.0, 0]  # seconds spent measuring the curve, and how many measurements
+    measuring = _Measuring()
     due = _measurement_schedule(config, eval_every)
     scratch_ref = np.nan_to_num(ref)
 
     def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
-        if due(len(a.last_history), a.steps_trained):
-            t0 = time.perf_counter()
-            curve[epoch] = a.evaluate(ref=scratch_ref).returns
-            measuring[0] += time.perf_counter() - t0
-            measuring[1] += 1
+        if not due(len(a.last_history), a.steps_trained):
+            return
+        if eval_every is None and measuring.taken:
+            # Skipped if, costing what the last one did, it would take measuring beyond the
+            # share of the time so far (and beyond the allowance).
+            cost = measuring.last
+            share = MEASURING_SHARE * (time.perf_counter() - started + cost)
+            if measuring.seconds + cost > max(share, MEASURING_ALLOWANCE):
+                measuring.skipped += 1
+                return
+        t0 = time.perf_counter()
+        curve[epoch] = a.evaluate(ref=scratch_ref).returns
+        measuring.last = time.perf_counter() - t0
+        measuring.seconds += measuring.last
+        measuring.taken += 1
 
     started = time.perf_counter()
     try:
@@ -300,7 +330,7 @@ def _write_results(
     rows: list[dict[str, Any]],
     curve: dict[int, np.ndarray],
     started: float,
-    measuring: list[Any],
+    measuring: _Measuring,
     *,
     interrupted: bool = False,
 ) -> tuple[dict[str, Any], Evaluation, dict[int, float]]:
@@ -342,8 +372,10 @@ def _write_results(
         "training_seconds": float(sum(seconds)),
         "wall_seconds": wall,
         # The wall time's split: measuring the convergence curve, and the final read-out.
-        "measurements": int(measuring[1]),
-        "measuring_seconds": float(measuring[0]),
+        "measurements": measuring.taken,
+        # Measurements of the default schedule left out to keep within MEASURING_SHARE.
+        "measurements_skipped": measuring.skipped,
+        "measuring_seconds": measuring.seconds,
         "readout_seconds": readout,
         # Trying the environment for the properties it does not declare (when it was probed).
         "probe_seconds": probe_seconds(agent.env),
