@@ -287,6 +287,29 @@ def test_measuring_the_curve_takes_at_most_a_tenth_of_the_run(
     assert given["measurements"] == 3 and given["measurements_skipped"] == 0
 
 
+def test_the_curve_of_a_monte_carlo_readout_measures_fewer_episodes_than_the_final_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mofql.agents.presets import preset_config
+    from mofql.experiments.train import CURVE_MONTE_CARLO_EPISODES, train_run
+    from toy_envs import NoisyFork
+
+    evaluate = MOFQL.evaluate
+    asked: list[Any] = []
+
+    def recorded(self: MOFQL, *args: Any, **kwargs: Any) -> Any:
+        asked.append(kwargs.get("episodes"))
+        return evaluate(self, *args, **kwargs)
+
+    monkeypatch.setattr(MOFQL, "evaluate", recorded)
+    summary = train_run(tmp_path / "run", preset_config("front", gamma=0.9, steps=400),
+                        env=NoisyFork(), plots=False)  # fmt: skip
+    assert summary["readout"] == "monte-carlo"
+    curve, final = asked[: summary["measurements"]], asked[summary["measurements"] :]
+    assert curve and set(curve) == {CURVE_MONTE_CARLO_EPISODES}
+    assert final == [None]  # the readout's own 20
+
+
 def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     tmp_path: Path,
 ) -> None:

@@ -207,6 +207,9 @@ MEASUREMENTS = 40
 #: its first :data:`MEASURING_ALLOWANCE` seconds (short runs keep their whole curve).
 MEASURING_SHARE = 0.1
 MEASURING_ALLOWANCE = 1.0
+#: Episodes per candidate of the curve's measurements where the readout is monte-carlo (the
+#: final read-out takes the readout's own, 20).
+CURVE_MONTE_CARLO_EPISODES = 5
 
 
 @dataclasses.dataclass
@@ -278,6 +281,9 @@ def _train_into(
     curve: dict[int, np.ndarray] = {}
     measuring = _Measuring()
     due = _measurement_schedule(config, eval_every)
+    # The Monte-Carlo readout measures each candidate by seeded episodes: the curve, a view of
+    # progress, takes fewer than the final read-out.
+    curve_episodes = CURVE_MONTE_CARLO_EPISODES if agent.readout() == "monte-carlo" else None
     scratch_ref = np.nan_to_num(ref)
 
     def record(a: MOFQL, epoch: int, row: dict[str, Any]) -> None:
@@ -292,7 +298,7 @@ def _train_into(
                 measuring.skipped += 1
                 return
         t0 = time.perf_counter()
-        curve[epoch] = a.evaluate(ref=scratch_ref).returns
+        curve[epoch] = a.evaluate(ref=scratch_ref, episodes=curve_episodes).returns
         measuring.last = time.perf_counter() - t0
         measuring.seconds += measuring.last
         measuring.taken += 1
