@@ -139,3 +139,51 @@ def test_step_benchmark_phase_split_covers_every_phase(monkeypatch: pytest.Monke
     assert all(value >= 0.0 for value in split.values())
     assert set(shares) == {"cluster edges", "grouped pruning", "full merge"}
     assert sum(shares.values()) == pytest.approx(1.0)
+
+
+def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_suite
+
+    out = tmp_path / "suite.json"
+    envs = "deep-sea-treasure-concave-v0,four-room-v0"
+    argv = ["bench_suite.py", "--envs", envs, "--seeds", "1", "--scale", "0.001", "--out", str(out)]
+    monkeypatch.setattr(sys, "argv", argv)
+    bench_suite.main()
+    text = capsys.readouterr().out
+    assert "### deep-sea-treasure-concave-v0 (gamma 0.99, reference (0, -100): the lowest " \
+        "possible return; fixed start, deterministic, 10 known points)" in text  # fmt: skip
+    assert "### four-room-v0 (gamma 0.99" in text
+    rows = {(r["env"], r["method"]): r for r in json.loads(out.read_text())}
+    assert set(rows) == {(e, m) for e in envs.split(",") for m in bench_suite.METHODS}
+    dst = rows["deep-sea-treasure-concave-v0", "MOFQL defaults"]
+    assert dst["failed"] == 0 and len(dst["hv"]) == 1 and dst["reached"][0] >= 1
+    # PQL needs its own venv; weighted-sum FQL's dense table cannot hold four-room: each says so.
+    assert (
+        rows["four-room-v0", "PQL (MORL-Baselines)"]["note"] == "RuntimeError: not run: no --peer"
+    )
+    fql = rows["four-room-v0", "weighted-sum FQL"]
+    assert fql["failed"] == 1 and "would take" in fql["note"]
+    assert rows["four-room-v0", "MOFQL defaults"]["failed"] == 0
+
+
+def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_suite
+
+    def missing(env_id: str, **kwargs: object) -> None:
+        raise ValueError(f"environment {env_id!r} needs a package that is not installed")
+
+    monkeypatch.setattr(bench_suite, "make_env", missing)
+    assert bench_suite.suite_row("mo-lunar-lander-v3", 1, 0.001, None) == []
+    assert "not run: ValueError: environment 'mo-lunar-lander-v3' needs a package" in (
+        capsys.readouterr().out
+    )
+    monkeypatch.setattr(sys, "argv", ["bench_suite.py", "--envs", "no-such-env-v0"])
+    with pytest.raises(SystemExit):
+        bench_suite.main()
+    assert "unknown row(s) no-such-env-v0" in capsys.readouterr().err

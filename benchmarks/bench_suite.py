@@ -1,0 +1,264 @@
+"""The suite benchmark: every MO-Gymnasium environment that installs here without MuJoCo or
+images, and the reach-avoid game, each run as ``mofql train --env ID --gamma G`` runs it,
+against weighted-sum FQL and MORL-Baselines' Pareto Q-learning.
+
+    python benchmarks/bench_suite.py [--envs ID,...] [--seeds N] [--scale 1.0] [--peer PYTHON]
+                                     [--out results.json]
+
+MOFQL: the defaults alone (the preset the env declares or ``front``, the discount G the env is
+usually run at, nothing else given: the rule base, actions, K_max, readout and reference come
+from the spaces and from probing, as for a user's own env). Weighted-sum FQL: one
+epsilon-greedy FQL per MOFQL extraction direction (10 weights for two objectives, the simplex
+lattice beyond), each on the same default rule base, sharing MOFQL's env steps. PQL: the
+peer's Pareto Q-learning (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python;
+registered ids only) for MOFQL's env steps; where it cannot run, its first error line. Seeds:
+5, or 10 where the start or the transitions are random (probed), unless ``--seeds`` says.
+
+All methods of an env are scored on one reference point: the lowest possible return
+(reward_space.low / (1 - G)) where the rewards are bounded below, else a tenth of the observed
+range below every return any method read out. Per env and method it prints the seeds run and
+failed, the HV (mean, min to max), the HV ratio and the known points reached (within 1e-3 or
+beaten, where MO-Gymnasium lists a front), the cardinality, EUM (with ``--peer``), training
+steps/s and wall seconds. Nothing here asserts: it prints Markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from bench_baselines import FOUND_TOLERANCE, front_points, peer_call
+
+from mofql import FQL, MOFQL, FQLConfig, hypervolume
+from mofql.agents.environment import probe
+from mofql.agents.policy import bound_reference, evaluate_policies
+from mofql.agents.presets import default_preset, preset_config
+from mofql.agents.spaces import reward_dimension
+from mofql.envs import REACH_AVOID_ID, make_env
+from mofql.experiments.train import observed_reference, train_run
+
+#: The suite: a row name -> (env id, constructor keywords, the discount it is usually run at).
+SUITE: dict[str, tuple[str, dict[str, Any], float]] = {
+    "deep-sea-treasure-v0": ("deep-sea-treasure-v0", {}, 0.99),
+    "deep-sea-treasure-concave-v0": ("deep-sea-treasure-concave-v0", {}, 0.99),
+    "deep-sea-treasure-mirrored-v0": ("deep-sea-treasure-mirrored-v0", {}, 0.99),
+    "fruit-tree-v0 (depth 5)": ("fruit-tree-v0", {"depth": 5}, 0.99),
+    "fruit-tree-v0 (depth 6)": ("fruit-tree-v0", {}, 0.99),
+    "fruit-tree-v0 (depth 7)": ("fruit-tree-v0", {"depth": 7}, 0.99),
+    "resource-gathering-v0": ("resource-gathering-v0", {}, 0.99),
+    "four-room-v0": ("four-room-v0", {}, 0.99),
+    "breakable-bottles-v0": ("breakable-bottles-v0", {}, 0.99),
+    "fishwood-v0": ("fishwood-v0", {}, 0.99),
+    "minecart-v0": ("minecart-v0", {}, 0.98),
+    "minecart-deterministic-v0": ("minecart-deterministic-v0", {}, 0.98),
+    "mo-mountaincar-v0": ("mo-mountaincar-v0", {}, 0.99),
+    "mo-mountaincar-3d-v0": ("mo-mountaincar-3d-v0", {}, 0.99),
+    "mo-mountaincar-timemove-v0": ("mo-mountaincar-timemove-v0", {}, 0.99),
+    "mo-mountaincar-timespeed-v0": ("mo-mountaincar-timespeed-v0", {}, 0.99),
+    "mo-mountaincarcontinuous-v0": ("mo-mountaincarcontinuous-v0", {}, 0.99),
+    "water-reservoir-v0": ("water-reservoir-v0", {}, 0.9),
+    "mo-lunar-lander-v3": ("mo-lunar-lander-v3", {}, 0.99),
+    "mo-lunar-lander-continuous-v3": ("mo-lunar-lander-continuous-v3", {}, 0.99),
+    "reach-avoid (the game)": (REACH_AVOID_ID, {}, 0.8),
+}
+METHODS = ("MOFQL defaults", "weighted-sum FQL", "PQL (MORL-Baselines)")
+
+
+def first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"[:160]
+
+
+def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int,
+              scale: float) -> dict[str, Any]:  # fmt: skip
+    env = make_env(env_id, **kwargs)
+    preset = default_preset(env)
+    config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma)
+    if config.steps is not None:
+        config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma,
+                               steps=max(1, int(config.steps * scale)))  # fmt: skip
+    else:
+        config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma,
+                               epochs=max(1, int(config.epochs * scale)))  # fmt: skip
+    with tempfile.TemporaryDirectory() as out:
+        summary = train_run(Path(out) / "run", config, seed=seed, env=env, plots=False)
+        agent = MOFQL.load(Path(out) / "run" / "model", env=make_env(env_id, **kwargs))
+    returns = np.asarray(agent.evaluate().returns, dtype=float)
+    return {"returns": returns, "steps": summary["env_steps"], "rate": summary["steps_per_second"],
+            "wall": summary["wall_seconds"], "agent": agent}  # fmt: skip
+
+
+def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
+            weights: np.ndarray) -> dict[str, Any]:  # fmt: skip
+    started = time.perf_counter()
+    config = FQLConfig(gamma=gamma, selector="epsilon-greedy", epsilon=0.1, alpha_0=0.1,
+                       alpha_end=0.01, steps=max(1, steps // len(weights)))  # fmt: skip
+    policies, used, train = [], 0, 0.0
+    seeds = np.random.SeedSequence(seed).generate_state(len(weights))
+    for w, s in zip(weights, seeds, strict=True):
+        agent = FQL(make_env(env_id, **kwargs), config, seed=int(s), weights=w)
+        t0 = time.perf_counter()
+        agent.learn()
+        train += time.perf_counter() - t0
+        used += agent.steps_trained
+        policies.append(agent.greedy_policy())
+    evaluation = evaluate_policies(make_env(env_id, **kwargs), policies, gamma,
+                                   ref=np.zeros(len(weights[0])))  # fmt: skip
+    return {"returns": np.asarray(evaluation.returns, dtype=float), "steps": used,
+            "rate": used / train if train > 0 else None,
+            "wall": time.perf_counter() - started}  # fmt: skip
+
+
+def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
+            ref: np.ndarray, peer: str | None) -> dict[str, Any]:  # fmt: skip
+    if peer is None:
+        raise RuntimeError("not run: no --peer")
+    if kwargs:
+        raise RuntimeError("not run: the peer makes registered ids only")
+    started = time.perf_counter()
+    request = {"env": env_id, "gamma": gamma, "seed": seed, "ref": list(map(float, ref)),
+               "checkpoints": [steps], "epsilon_decay_steps": 100_000,
+               "final_epsilon": 0.1}  # fmt: skip
+    last = peer_call(peer, "train", request)["checkpoints"][-1]
+    return {"returns": np.array(last["front"], dtype=float).reshape(-1, len(ref)),
+            "steps": last["steps"], "rate": last["steps"] / max(last["seconds"], 1e-9),
+            "wall": time.perf_counter() - started}  # fmt: skip
+
+
+def known_front(env: Any, gamma: float) -> np.ndarray | None:
+    try:
+        return np.asarray(env.unwrapped.pareto_front(gamma=gamma), dtype=float)
+    except Exception:  # no listed front (an AttributeError, or the env's own refusal)
+        return None
+
+
+def reached(points: np.ndarray, truth: np.ndarray) -> int:
+    """Known points matched within the tolerance or beaten by a found point."""
+    if len(points) == 0:
+        return 0
+    return int(sum(np.any(np.all(points >= t - FOUND_TOLERANCE, axis=1)) for t in truth))
+
+
+def cells(row: dict[str, Any], hv: np.ndarray, true_hv: float | None,
+          truth: np.ndarray | None) -> list[str]:  # fmt: skip
+    """A method's row of the table."""
+    out = [row["method"], f"{row['seeds']} ({row['failed']})"]
+    if len(hv) == 0:
+        return [*out, "", "", "", "", "", "", "", row["note"]]
+    rates = [r for r in row["rate"] if r]
+    reached_text = ""
+    if truth is not None and row["reached"] is not None:
+        reached_text = ", ".join(f"{k}/{len(truth)}" for k in row["reached"])
+    return [
+        *out,
+        f"{hv.mean():.4g}",
+        f"{hv.min():.4g} to {hv.max():.4g}",
+        f"{100 * hv.mean() / true_hv:.2f} %" if true_hv else "",
+        reached_text,
+        f"{np.mean(row['cardinality']):.1f}",
+        f"{np.mean(rates):,.0f}" if rates else "",
+        f"{np.mean(row['wall']):.1f}",
+        row["note"],
+    ]
+
+
+def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> list[dict[str, Any]]:
+    env_id, kwargs, gamma = SUITE[name]
+    try:
+        env = make_env(env_id, **kwargs)
+    except Exception as exc:  # not installed here: one line, as mofql train says it
+        print(f"\n### {name}\n\nnot run: {first_line(exc)}\n", flush=True)
+        return []
+    found = probe(env)
+    varies = not (found["fixed_start"] and found["deterministic"])
+    n_seeds = seeds if seeds is not None else (10 if varies else 5)
+    n = reward_dimension(env)
+    bound = bound_reference(env, gamma)  # NaN where a reward has no lower bound
+    truth = known_front(env, gamma)
+    runs: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
+    for seed in range(n_seeds):
+        try:
+            mofql = run_mofql(env_id, kwargs, gamma, seed, scale)
+            runs[METHODS[0]].append(mofql)
+        except Exception as exc:
+            runs[METHODS[0]].append({"error": first_line(exc)})
+            continue
+        weights = mofql.pop("agent").extraction_directions()[1]
+        weights = weights / weights.sum(axis=1, keepdims=True)
+        for method in METHODS[1:]:
+            try:
+                if method == METHODS[1]:
+                    run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights)
+                else:
+                    run = run_pql(env_id, kwargs, gamma, seed, mofql["steps"],
+                                  np.nan_to_num(bound), peer)  # fmt: skip
+                runs[method].append(run)
+            except Exception as exc:
+                runs[method].append({"error": first_line(exc)})
+    every = [
+        r["returns"] for rs in runs.values() for r in rs if "returns" in r and len(r["returns"])
+    ]
+    if np.all(np.isfinite(bound)):
+        ref, rule = bound, "the lowest possible return"
+    elif every:
+        ref, rule = observed_reference(np.vstack(every)), "below every return read out"
+    else:
+        ref, rule = np.zeros(n), "none (nothing read out)"
+    true_hv = hypervolume(truth, ref) if truth is not None else None
+    kind = "random start or noisy transitions" if varies else "fixed start, deterministic"
+    known = f", {len(truth)} known points" if truth is not None else ""
+    where = ", ".join(f"{v:.4g}" for v in ref)
+    print(f"\n### {name} (gamma {gamma:g}, reference ({where}): {rule}; {kind}{known})\n")
+    print("| method | seeds (failed) | HV mean | HV min to max | HV ratio | known points reached "
+          "| cardinality | steps/s | wall s | note |")  # fmt: skip
+    print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+    rows = []
+    for method, rs in runs.items():
+        done = [r for r in rs if "returns" in r]
+        failed = [r["error"] for r in rs if "error" in r]
+        points = [front_points(r["returns"]) for r in done]
+        hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
+        row = {"env": name, "method": method, "seeds": len(rs), "failed": len(failed),
+               "hv": hv.tolist(), "cardinality": [len(p) for p in points],
+               "reached": [reached(p, truth) for p in points] if truth is not None else None,
+               "rate": [r["rate"] for r in done], "wall": [r["wall"] for r in done],
+               "note": failed[0] if failed else ""}  # fmt: skip
+        rows.append(row)
+        print("| " + " | ".join(cells(row, hv, true_hv, truth)) + " |", flush=True)
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", default=",".join(SUITE),
+                        help="comma-separated rows of: " + ", ".join(SUITE))  # fmt: skip
+    parser.add_argument("--seeds", type=int, default=None,
+                        help="seeds per env (5; 10 where starts or transitions vary)")  # fmt: skip
+    parser.add_argument("--scale", type=float, default=1.0,
+                        help="multiply every budget by this (a quick look: 0.05)")  # fmt: skip
+    parser.add_argument("--peer", default=None,
+                        help="python of the PQL venv (benchmarks/peers/setup_pql.sh)")  # fmt: skip
+    parser.add_argument("--out", type=Path, default=None, help="write every row as JSON here")
+    args = parser.parse_args()
+    chosen = [e.strip() for e in args.envs.split(",") if e.strip()]
+    unknown = [e for e in chosen if e not in SUITE]
+    if unknown:
+        parser.error(f"unknown row(s) {', '.join(unknown)}; choose from {', '.join(SUITE)}")
+    if (args.seeds is not None and args.seeds < 1) or not 0 < args.scale <= 1:
+        parser.error("--seeds must be >= 1 and --scale in (0, 1]")
+    warnings.simplefilter("ignore")
+    rows: list[dict[str, Any]] = []
+    for name in chosen:
+        rows += suite_row(name, args.seeds, args.scale, args.peer)
+    if args.out is not None:
+        args.out.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
