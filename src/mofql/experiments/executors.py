@@ -86,9 +86,18 @@ def check_scheduler(scheduler: str) -> None:
 def stop_pool(ex: cf.Executor, futures: dict[cf.Future[Any], Any]) -> None:
     """Stop at once: cancel what is queued, start nothing new, end the running runs (their
     folders are unfinished and a resumed sweep redoes them)."""
+    dask = not isinstance(ex, cf.ProcessPoolExecutor)
+    if dask:
+        # Dask's client logs its own cancelled fetches as errors with tracebacks, from its event
+        # loop's thread as soon as a future is cancelled: they are the cancellation asked for,
+        # so its loggers are quietened before the first cancel.
+        import logging
+
+        for name in ("distributed", "tornado.application"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
     for fut in futures:
         fut.cancel()
-    if isinstance(ex, cf.ProcessPoolExecutor):
+    if not dask:
         processes = list((getattr(ex, "_processes", None) or {}).values())
         ex.shutdown(wait=False, cancel_futures=True)
         for process in processes:
@@ -102,11 +111,5 @@ def stop_pool(ex: cf.Executor, futures: dict[cf.Future[Any], Any]) -> None:
         # futures before the client closes (else its event loop logs the closed connection of a
         # result still being fetched). A task already running on a worker cannot be stopped:
         # it may finish, and then counts on the resume.
-        # Dask's client logs its own cancelled fetches as errors with tracebacks: they are the
-        # cancellation asked for, so its loggers are quietened first.
-        import logging
-
-        for name in ("distributed", "tornado.application"):
-            logging.getLogger(name).setLevel(logging.CRITICAL)
         ex.shutdown(wait=False)
         cf.wait(list(futures), timeout=5)
