@@ -599,9 +599,9 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     ),
     (
         "agents/policy.py",
-        "Evaluation.same_as",
-        "            out[i] = first.setdefault(np.ascontiguousarray(row).tobytes(), i)",
-        "            out[i] = first.get(np.ascontiguousarray(row).tobytes(), i)",
+        "first_of_each",
+        "        out[i] = first.setdefault(np.ascontiguousarray(row + 0.0).tobytes(), i)",
+        "        out[i] = first.get(np.ascontiguousarray(row + 0.0).tobytes(), i)",
         "policies sharing a return are each named their own first, so the front counts them twice",
         False,
     ),
@@ -648,8 +648,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/tracking.py",
         "evaluate_monte_carlo",
-        "    keep &= nondominated_mask(returns)",
-        "    keep &= True",
+        "    kept = np.flatnonzero(first & nondominated_mask(returns))",
+        "    kept = np.flatnonzero(first)",
         "the Monte-Carlo readout keeps dominated candidates",
         False,
     ),

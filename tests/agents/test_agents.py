@@ -527,3 +527,7 @@ def test_policies_sharing_a_return_are_named_and_the_front_counts_its_points_onc
     nudged = returns.copy()
     nudged[2, 1] = np.nextafter(1.0, 2.0)
     assert Evaluation(nudged, on_front, 1.0, np.zeros(2), 1).same_as.tolist() == [0, 1, 2, 3, 1, 0]
+    # 0.0 and -0.0 are one value (a sum of negative rewards that are all zero is -0.0).
+    signed = returns.copy()
+    signed[5, 0] = -0.0
+    assert Evaluation(signed, on_front, 1.0, np.zeros(2), 1).same_as.tolist() == [0, 1, 0, 3, 1, 0]

@@ -83,14 +83,11 @@ class Evaluation:
 
     @property
     def same_as(self) -> IntArray:
-        """For each policy, the first policy whose return is the same vector (bit for bit):
-        itself for the first of its kind. Readouts may give several policies one return (two
-        directions choosing the same actions); the front's points are the distinct ones."""
-        first: dict[bytes, int] = {}
-        out = np.empty(self.returns.shape[0], dtype=np.int64)
-        for i, row in enumerate(self.returns):
-            out[i] = first.setdefault(np.ascontiguousarray(row).tobytes(), i)
-        return out
+        """For each policy, the first policy whose return is the same vector
+        (:func:`first_of_each`): itself for the first of its kind. Readouts may give several
+        policies one return (two directions choosing the same actions); the front's points are
+        the distinct ones."""
+        return first_of_each(self.returns)
 
     @property
     def front_points(self) -> int:
@@ -176,6 +173,17 @@ def evaluate_policies(
         episode_returns = [run_policy(probe, policy, gamma, seed=seed).discounted for seed in seeds]
         rows.append(np.mean(episode_returns, axis=0))
     return scored(np.array(rows), env, gamma, ref, n_episodes, [p.label for p in policies])
+
+
+def first_of_each(returns: FloatArray) -> IntArray:
+    """For each row of ``returns``, the index of the first row equal to it (every value the
+    same; 0.0 and -0.0 are one value): itself for the first of its kind."""
+    first: dict[bytes, int] = {}
+    out = np.empty(returns.shape[0], dtype=np.int64)
+    for i, row in enumerate(returns):
+        # Adding 0.0 turns -0.0 into 0.0, so that equal values have equal bytes.
+        out[i] = first.setdefault(np.ascontiguousarray(row + 0.0).tobytes(), i)
+    return out
 
 
 def evaluation_seeds(episodes: int) -> list[int]:

@@ -49,19 +49,11 @@ def tracking_readout(
     return evaluate_tracking(agent, env, ref=ref)
 
 
-def monte_carlo_readout(
-    agent: TrainedAgent, env: gym.Env[Any, Any], *, ref: Any = None, episodes: int | None = None
-) -> Evaluation:
-    """The distinct non-dominated policies among the tracking and angle ones, by the mean of
-    ``episodes`` seeded episodes each (fixed start, noisy transitions)."""
-    return evaluate_monte_carlo(agent, env, ref=ref, episodes=episodes)
-
-
 #: The readouts by name (the values of the ``readout`` option).
 READOUTS: dict[str, Readout] = {
     "angle": angle_readout,
     "tracking": tracking_readout,
-    "monte-carlo": monte_carlo_readout,
+    "monte-carlo": evaluate_monte_carlo,  # a readout's signature already
 }
 
 

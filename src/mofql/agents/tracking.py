@@ -27,6 +27,7 @@ from mofql.agents.policy import (
     TrainedAgent,
     evaluate_policies,
     evaluation_seeds,
+    first_of_each,
     scored,
 )
 from mofql.agents.rollout import rollout
@@ -183,9 +184,6 @@ def evaluate_monte_carlo(
         rows.extend(angle.returns)
         labels.extend(angle.labels)
     returns = np.array(rows)
-    _, first = np.unique(returns, axis=0, return_index=True)
-    keep = np.zeros(len(returns), dtype=bool)
-    keep[first] = True
-    keep &= nondominated_mask(returns)
-    kept = np.flatnonzero(keep)
+    first = first_of_each(returns) == np.arange(len(returns))
+    kept = np.flatnonzero(first & nondominated_mask(returns))
     return scored(returns[kept], game, gamma, ref, n, [labels[i] for i in kept])
