@@ -311,6 +311,11 @@ class SparseQTable:
         self._used[:] = (used, used - 1)
 
 
+def _set_floats(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> int:
+    # The values of a table's sets with a row per rule (Python integers: no overflow).
+    return n_rules * n_actions * k_max * n_objectives
+
+
 #: A dense table's sets may take at most this many bytes where the layout is ``auto``.
 DENSE_MEMORY = 256 * 2**20
 
@@ -321,7 +326,7 @@ def auto_layout(
     """The layout ``auto`` stands for: dense where the table is fuzzy (where a state fires many
     rules and most rules are met), or where its sets fit in :data:`DENSE_MEMORY` and do not
     grow; else sparse (the sets that grow then widen in the rows visited alone)."""
-    dense = 8 * n_rules * n_actions * k_max * n_objectives
+    dense = 8 * _set_floats(n_rules, n_actions, k_max, n_objectives)
     return "dense" if not crisp or (dense <= DENSE_MEMORY and not grows) else "sparse"
 
 
@@ -352,7 +357,7 @@ def workspace_rows(k_max: int, h: int, n_actions: int, front: bool) -> int:
 def set_bytes(n_rules: int, n_actions: int, k_max: int, n_objectives: int) -> int:
     """Bytes of a dense table's sets at ``k_max`` and of the update's scratch for front
     targets (:func:`scratch_shapes` and :func:`workspace_rows`, the largest part)."""
-    floats = n_rules * n_actions * k_max * n_objectives
+    floats = _set_floats(n_rules, n_actions, k_max, n_objectives)
     for shape in scratch_shapes(k_max, k_max, 1, n_actions, n_objectives).values():
         floats += int(np.prod(shape))
     return 8 * floats + workspace_bytes(workspace_rows(k_max, k_max, n_actions, True))
@@ -391,7 +396,7 @@ def make_q_table(
     try:
         table: QTableLayout = QTABLE_LAYOUTS[name](n_rules, n_actions, k_max, n_objectives)
     except MemoryError:
-        gib = 8 * n_rules * n_actions * k_max * n_objectives / 2**30
+        gib = 8 * _set_floats(n_rules, n_actions, k_max, n_objectives) / 2**30
         raise ValueError(
             f"the {name} Q-table of {n_rules:,} rules, {n_actions} actions and K_max {k_max} "
             f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, "
