@@ -279,9 +279,14 @@ def run_pql(setup: Setup, seed: int, peer: str, curve: list[int]) -> dict[str, A
                    last["steps"], last["seconds"], time.perf_counter() - started)  # fmt: skip
 
 
-def peer_call(peer: str, job: str, request: dict[str, Any]) -> dict[str, Any]:
-    result = subprocess.run([peer, str(PEER_WORKER), job], input=json.dumps(request),
-                            capture_output=True, text=True, check=False)  # fmt: skip
+def peer_call(peer: str, job: str, request: dict[str, Any],
+              timeout: float | None = None) -> dict[str, Any]:  # fmt: skip
+    try:
+        result = subprocess.run([peer, str(PEER_WORKER), job], input=json.dumps(request),
+                                capture_output=True, text=True, check=False,
+                                timeout=timeout)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        raise RuntimeError(f"the peer's {job} did not finish in {timeout:g} s") from None
     if result.returncode != 0:
         raise RuntimeError(f"the peer's {job} failed: {result.stderr.strip()[-2000:]}")
     return dict(json.loads(result.stdout))

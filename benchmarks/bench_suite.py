@@ -3,7 +3,7 @@ images, and the reach-avoid game, each run as ``mofql train --env ID --gamma G``
 against weighted-sum FQL and MORL-Baselines' Pareto Q-learning.
 
     python benchmarks/bench_suite.py [--envs ID,...] [--seeds N] [--scale 1.0] [--peer PYTHON]
-                                     [--out results.json]
+                                     [--peer-timeout 900] [--out results.json]
 
 MOFQL: the defaults alone (the preset the env declares or ``front``, the discount G the env is
 usually run at, nothing else given: the rule base, actions, K_max, readout and reference come
@@ -11,15 +11,19 @@ from the spaces and from probing, as for a user's own env). Weighted-sum FQL: on
 epsilon-greedy FQL per MOFQL extraction direction (10 weights for two objectives, the simplex
 lattice beyond), each on the same default rule base, sharing MOFQL's env steps. PQL: the
 peer's Pareto Q-learning (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python;
-registered ids only) for MOFQL's env steps; where it cannot run, its first error line. Seeds:
+registered ids only) for MOFQL's env steps, each run stopped after ``--peer-timeout`` seconds;
+where it cannot run, its first error line. Seeds:
 5, or 10 where the start or the transitions are random (probed), unless ``--seeds`` says.
 
-All methods of an env are scored on one reference point: the lowest possible return
-(reward_space.low / (1 - G)) where the rewards are bounded below, else a tenth of the observed
-range below every return any method read out. Per env and method it prints the seeds run and
+All methods of an env are scored on one reference point, the one ``mofql train`` would take:
+the lowest possible return (reward_space.low / (1 - G)) less the preset's ``ref_margin`` of
+each reward's range (1 % for the front preset, 0 for the game's paper preset) where the
+rewards are bounded below, else a tenth of the observed range below every return any method
+read out. EUM is MORL-Baselines' expected utility over its 100 equally spaced weights (needs
+``--peer``). Per env and method it prints the seeds run and
 failed, the HV (mean, min to max), the HV ratio and the known points reached (within 1e-3 or
-beaten, where MO-Gymnasium lists a front), the cardinality, EUM (with ``--peer``), training
-steps/s and wall seconds. Nothing here asserts: it prints Markdown.
+beaten, where MO-Gymnasium lists a front), the cardinality, the EUM, training steps/s and
+wall seconds. Nothing here asserts: it prints Markdown.
 """
 
 from __future__ import annotations
@@ -89,7 +93,9 @@ def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int,
     with tempfile.TemporaryDirectory() as out:
         summary = train_run(Path(out) / "run", config, seed=seed, env=env, plots=False)
         agent = MOFQL.load(Path(out) / "run" / "model", env=make_env(env_id, **kwargs))
-    returns = np.asarray(agent.evaluate().returns, dtype=float)
+    # The returns only: each env's one reference scores every method (suite_row).
+    ref = np.zeros(reward_dimension(agent.env))
+    returns = np.asarray(agent.evaluate(ref=ref).returns, dtype=float)
     return {"returns": returns, "steps": summary["env_steps"], "rate": summary["steps_per_second"],
             "wall": summary["wall_seconds"], "agent": agent}  # fmt: skip
 
@@ -116,7 +122,7 @@ def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
 
 
 def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
-            ref: np.ndarray, peer: str | None) -> dict[str, Any]:  # fmt: skip
+            ref: np.ndarray, peer: str | None, timeout: float) -> dict[str, Any]:  # fmt: skip
     if peer is None:
         raise RuntimeError("not run: no --peer")
     if kwargs:
@@ -125,7 +131,7 @@ def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
     request = {"env": env_id, "gamma": gamma, "seed": seed, "ref": list(map(float, ref)),
                "checkpoints": [steps], "epsilon_decay_steps": 100_000,
                "final_epsilon": 0.1}  # fmt: skip
-    last = peer_call(peer, "train", request)["checkpoints"][-1]
+    last = peer_call(peer, "train", request, timeout=timeout)["checkpoints"][-1]
     return {"returns": np.array(last["front"], dtype=float).reshape(-1, len(ref)),
             "steps": last["steps"], "rate": last["steps"] / max(last["seconds"], 1e-9),
             "wall": time.perf_counter() - started}  # fmt: skip
@@ -150,8 +156,9 @@ def cells(row: dict[str, Any], hv: np.ndarray, true_hv: float | None,
     """A method's row of the table."""
     out = [row["method"], f"{row['seeds']} ({row['failed']})"]
     if len(hv) == 0:
-        return [*out, "", "", "", "", "", "", "", row["note"]]
+        return [*out, "", "", "", "", "", "", "", "", row["note"]]
     rates = [r for r in row["rate"] if r]
+    eum = [e for e in row["eum"] if e is not None]
     reached_text = ""
     if truth is not None and row["reached"] is not None:
         reached_text = ", ".join(f"{k}/{len(truth)}" for k in row["reached"])
@@ -162,13 +169,23 @@ def cells(row: dict[str, Any], hv: np.ndarray, true_hv: float | None,
         f"{100 * hv.mean() / true_hv:.2f} %" if true_hv else "",
         reached_text,
         f"{np.mean(row['cardinality']):.1f}",
+        f"{np.mean(eum):.4g}" if eum else "",
         f"{np.mean(rates):,.0f}" if rates else "",
         f"{np.mean(row['wall']):.1f}",
         row["note"],
     ]
 
 
-def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> list[dict[str, Any]]:
+def eums(fronts: list[np.ndarray], peer: str | None, n: int) -> list[float | None]:
+    """MORL-Baselines' expected utility of each front (None without the peer)."""
+    if peer is None or not fronts:
+        return [None] * len(fronts)
+    answer = peer_call(peer, "metrics", {"fronts": [f.tolist() for f in fronts], "dim": n})
+    return list(answer["eum"])
+
+
+def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
+              peer_timeout: float) -> list[dict[str, Any]]:  # fmt: skip
     env_id, kwargs, gamma = SUITE[name]
     try:
         env = make_env(env_id, **kwargs)
@@ -179,7 +196,8 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> l
     varies = not (found["fixed_start"] and found["deterministic"])
     n_seeds = seeds if seeds is not None else (10 if varies else 5)
     n = reward_dimension(env)
-    bound = bound_reference(env, gamma)  # NaN where a reward has no lower bound
+    margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
+    bound = bound_reference(env, gamma, margin)  # NaN where a reward has no lower bound
     truth = known_front(env, gamma)
     runs: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
     for seed in range(n_seeds):
@@ -197,7 +215,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> l
                     run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights)
                 else:
                     run = run_pql(env_id, kwargs, gamma, seed, mofql["steps"],
-                                  np.nan_to_num(bound), peer)  # fmt: skip
+                                  np.nan_to_num(bound), peer, peer_timeout)  # fmt: skip
                 runs[method].append(run)
             except Exception as exc:
                 runs[method].append({"error": first_line(exc)})
@@ -205,7 +223,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> l
         r["returns"] for rs in runs.values() for r in rs if "returns" in r and len(r["returns"])
     ]
     if np.all(np.isfinite(bound)):
-        ref, rule = bound, "the lowest possible return"
+        ref, rule = bound, f"the lowest possible return less {margin:g} of the reward range"
     elif every:
         ref, rule = observed_reference(np.vstack(every)), "below every return read out"
     else:
@@ -213,11 +231,11 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> l
     true_hv = hypervolume(truth, ref) if truth is not None else None
     kind = "random start or noisy transitions" if varies else "fixed start, deterministic"
     known = f", {len(truth)} known points" if truth is not None else ""
-    where = ", ".join(f"{v:.4g}" for v in ref)
+    where = ", ".join(f"{v:.6g}" for v in ref)
     print(f"\n### {name} (gamma {gamma:g}, reference ({where}): {rule}; {kind}{known})\n")
     print("| method | seeds (failed) | HV mean | HV min to max | HV ratio | known points reached "
-          "| cardinality | steps/s | wall s | note |")  # fmt: skip
-    print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+          "| cardinality | EUM | steps/s | wall s | note |")  # fmt: skip
+    print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |")
     rows = []
     for method, rs in runs.items():
         done = [r for r in rs if "returns" in r]
@@ -226,6 +244,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None) -> l
         hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
         row = {"env": name, "method": method, "seeds": len(rs), "failed": len(failed),
                "hv": hv.tolist(), "cardinality": [len(p) for p in points],
+               "eum": eums(points, peer, n),
                "reached": [reached(p, truth) for p in points] if truth is not None else None,
                "rate": [r["rate"] for r in done], "wall": [r["wall"] for r in done],
                "note": failed[0] if failed else ""}  # fmt: skip
@@ -244,6 +263,8 @@ def main() -> None:
                         help="multiply every budget by this (a quick look: 0.05)")  # fmt: skip
     parser.add_argument("--peer", default=None,
                         help="python of the PQL venv (benchmarks/peers/setup_pql.sh)")  # fmt: skip
+    parser.add_argument("--peer-timeout", type=float, default=900.0,
+                        help="seconds each PQL run may take (default 900)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON here")
     args = parser.parse_args()
     chosen = [e.strip() for e in args.envs.split(",") if e.strip()]
@@ -255,7 +276,7 @@ def main() -> None:
     warnings.simplefilter("ignore")
     rows: list[dict[str, Any]] = []
     for name in chosen:
-        rows += suite_row(name, args.seeds, args.scale, args.peer)
+        rows += suite_row(name, args.seeds, args.scale, args.peer, args.peer_timeout)
     if args.out is not None:
         args.out.write_text(json.dumps(rows, indent=1) + "\n")
 

@@ -531,3 +531,39 @@ def test_policies_sharing_a_return_are_named_and_the_front_counts_its_points_onc
     signed = returns.copy()
     signed[5, 0] = -0.0
     assert Evaluation(signed, on_front, 1.0, np.zeros(2), 1).same_as.tolist() == [0, 1, 0, 3, 1, 0]
+
+
+def test_the_reference_margin_lies_a_share_of_each_reward_range_below_the_lowest_return() -> None:
+    from gymnasium import spaces
+
+    from mofql.agents.policy import bound_reference
+
+    env = ChoiceEnv()
+    # A zero range and an unbounded top each count as max(|low|, 1); no bottom gives NaN.
+    env.reward_space = spaces.Box(
+        np.array([-1.0, 0.0, 2.0, -np.inf]), np.array([-1.0, np.inf, 3.0, 1.0])
+    )
+    np.testing.assert_allclose(bound_reference(env, 0.5), [-2.0, 0.0, 4.0, np.nan])
+    np.testing.assert_allclose(bound_reference(env, 0.5, 0.1), [-2.1, -0.1, 3.9, np.nan])
+    env.reward_space = spaces.Box(np.array([-4.0, 0.0]), np.array([0.0, 1.0]))
+    np.testing.assert_allclose(bound_reference(env, 0.0, 0.5), [-6.0, -0.5])
+
+
+def test_the_front_presets_margin_counts_a_policy_with_none_of_an_objective() -> None:
+    from mofql.agents.presets import preset_config
+
+    config = preset_config("front", gamma=0.5, steps=300)
+    assert config.ref_margin == 0.01 and MOFQLConfig().ref_margin == 0.0  # paper: on the bound
+    agent = MOFQL(ChoiceEnv(), config, seed=0)
+    agent.learn()
+    evaluation = agent.evaluate()
+    np.testing.assert_allclose(evaluation.ref, [-0.01, -0.01])
+    assert sorted(map(tuple, evaluation.returns[evaluation.on_front])) == [
+        (0.0, 1.0), (0.4, 0.4), (1.0, 0.0)
+    ]  # fmt: skip
+    # Shifted by the margin: (1.01, 0.01), (0.41, 0.41), (0.01, 1.01), swept from the right.
+    assert evaluation.hypervolume == pytest.approx(1.01 * 0.01 + 0.41 * 0.40 + 0.01 * 0.60)
+    on_bound = agent.evaluate(ref=[0.0, 0.0])  # the paper's rule: only (0.4, 0.4) spans area
+    assert on_bound.hypervolume == pytest.approx(0.16)
+    with pytest.raises(ValueError, match="ref_margin must lie in"):
+        MOFQLConfig(ref_margin=-0.1)

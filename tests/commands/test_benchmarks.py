@@ -153,8 +153,9 @@ def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
     monkeypatch.setattr(sys, "argv", argv)
     bench_suite.main()
     text = capsys.readouterr().out
-    assert "### deep-sea-treasure-concave-v0 (gamma 0.99, reference (0, -100): the lowest " \
-        "possible return; fixed start, deterministic, 10 known points)" in text  # fmt: skip
+    assert "### deep-sea-treasure-concave-v0 (gamma 0.99, reference (-1.24, -100.01): the " \
+        "lowest possible return less 0.01 of the reward range; fixed start, deterministic, " \
+        "10 known points)" in text  # fmt: skip
     assert "### four-room-v0 (gamma 0.99" in text
     rows = {(r["env"], r["method"]): r for r in json.loads(out.read_text())}
     assert set(rows) == {(e, m) for e in envs.split(",") for m in bench_suite.METHODS}
@@ -179,7 +180,7 @@ def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
         raise ValueError(f"environment {env_id!r} needs a package that is not installed")
 
     monkeypatch.setattr(bench_suite, "make_env", missing)
-    assert bench_suite.suite_row("mo-lunar-lander-v3", 1, 0.001, None) == []
+    assert bench_suite.suite_row("mo-lunar-lander-v3", 1, 0.001, None, 1.0) == []
     assert "not run: ValueError: environment 'mo-lunar-lander-v3' needs a package" in (
         capsys.readouterr().out
     )

@@ -118,7 +118,11 @@ def test_presets_choose_the_rules_and_flags_override_them(
     recorded = json.loads((front / "config.json").read_text())["config"]
     expected = {**PRESETS["front"], "steps": 150, "epsilon": 0.2, "H": 3}
     assert {k: recorded[k] for k in expected} == expected
-    assert json.loads((front / "summary.json").read_text())["env_steps"] == 150
+    summary = json.loads((front / "summary.json").read_text())
+    assert summary["env_steps"] == 150
+    # The front preset's reference: 1 % of the game's reward range (2 v dt) below the bound.
+    assert summary["reference_point"] == pytest.approx([-2.51, -2.51])
+    assert summary["reference_rule"].endswith("less 0.01 of the reward's range (ref_margin)")
     # --epochs replaces the preset's step budget.
     episodes = tmp_path / "episodes"
     args = ["train", "--preset", "front", "--epochs", "2", "--H", "3", "--out", str(episodes),
@@ -162,6 +166,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
         (["--readout", "best"], "readout must be one of angle, tracking, monte-carlo, auto"),
         (["--visit-power", "2"], "visit_power must lie in (0, 1]"),
         (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
+        (["--ref-margin", "-1"], "ref_margin must lie in [0, inf), got -1.0"),
         (["--td-error", "mean"], "td_error must be one of own, blended"),
         (["--td-error", "blended", "--pairing", "row"], "'matched' or 'rank' or 'auto', not"),
     ],

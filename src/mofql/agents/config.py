@@ -155,6 +155,11 @@ class LearningConfig:
         epsilon_end: None keeps ``epsilon`` throughout; a rate in [0, 1] makes the exploration
             rate fall linearly from ``epsilon`` at the start of the budget (episodes or steps)
             to ``epsilon_end`` at its end (beyond the paper).
+        ref_margin: how far below the lowest possible return the default hypervolume
+            reference lies, as a share of each objective's reward range, >= 0
+            (:func:`mofql.agents.policy.bound_reference`). 0 (the paper's rule) puts the
+            reference on the lowest return, where a policy with the least of one objective adds
+            no volume; the front preset's 0.01 counts every policy (beyond the paper).
     """
 
     #: The agent's options (:mod:`mofql.options`), each checked against its field.
@@ -172,6 +177,7 @@ class LearningConfig:
     step_size: str = "geometric"
     steps: int | None = None
     epsilon_end: float | None = None
+    ref_margin: float = 0.0
 
     def __post_init__(self) -> None:
         _check_real("gamma", self.gamma, 0.0, 1.0)
@@ -183,6 +189,7 @@ class LearningConfig:
             option.check(getattr(self, option.field))
         _check_real("epsilon", self.epsilon, 0.0, 1.0)
         _check_epsilon_end(self.epsilon_end)
+        _check_real("ref_margin", self.ref_margin, 0.0, math.inf)
         _check_int("n_memberships", self.n_memberships, 1)
         _check_int("n_actions", self.n_actions, 1)
 

@@ -19,6 +19,7 @@ from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
     FuzzyPolicy,
+    default_reference,
     policy_angles,
 )
 from mofql.agents.qtables import (
@@ -481,10 +482,13 @@ class MOFQL(FuzzyAgent):
 
         The policies are those of the config's ``readout`` (:mod:`mofql.agents.readouts`):
         the global policies (angle), or one tracking run per vector of the start state's G*
-        (tracking; ``episodes`` is 1, the environment being deterministic).
+        (tracking; ``episodes`` is 1, the environment being deterministic). ``ref`` defaults
+        to :func:`~mofql.agents.policy.default_reference` with the config's ``ref_margin``.
         """
-        readout = READOUTS[self.readout(env)]
-        return readout(self, self.env if env is None else env, ref=ref, episodes=episodes)
+        game = self.env if env is None else env
+        if ref is None:
+            ref = default_reference(game, float(self.config.gamma), self.config.ref_margin)
+        return READOUTS[self.readout(env)](self, game, ref=ref, episodes=episodes)
 
     # ---- persistence --------------------------------------------------------------------
 

@@ -96,21 +96,33 @@ class Evaluation:
         return int(np.sum(self.on_front & (same == np.arange(same.shape[0]))))
 
 
-def bound_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
+def bound_reference(env: gym.Env[Any, Any], gamma: float, margin: float = 0.0) -> FloatArray:
     """The lowest possible discounted return of each objective, reward_space.low / (1 - gamma),
-    and NaN for an objective whose reward has no lower bound (for every one when gamma is 1)."""
+    less ``margin`` times the objective's reward range (high - low where that is finite and
+    positive, else max(|low|, 1)), so that with a margin above 0 a policy that collects the least
+    of an objective still spans a volume; NaN for an objective whose reward has no lower bound
+    (for every one when gamma is 1)."""
     space = reward_space(env)
-    low = np.full(reward_dimension(env), -np.inf) if space is None else (
+    n = reward_dimension(env)
+    low = np.full(n, -np.inf) if space is None else (
         np.asarray(space.low, dtype=np.float64).reshape(-1)
     )  # fmt: skip
     if gamma >= 1.0:
         return np.full(low.shape, np.nan)
-    return np.where(np.isfinite(low), low / (1.0 - gamma), np.nan)
+    high = np.full(n, np.inf) if space is None else (
+        np.asarray(space.high, dtype=np.float64).reshape(-1)
+    )  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        span = high - low
+    width = np.where(np.isfinite(span) & (span > 0), span, np.maximum(np.abs(low), 1.0))
+    bound = np.where(np.isfinite(low), low / (1.0 - gamma), np.nan)
+    return np.asarray(bound - margin * np.where(np.isfinite(low), width, 0.0), dtype=np.float64)
 
 
-def default_reference(env: gym.Env[Any, Any], gamma: float) -> FloatArray:
-    """The lowest possible discounted return, reward_space.low / (1 - gamma)."""
-    ref = None if reward_space(env) is None else bound_reference(env, gamma)
+def default_reference(env: gym.Env[Any, Any], gamma: float, margin: float = 0.0) -> FloatArray:
+    """The default hypervolume reference point, :func:`bound_reference` with ``margin``: the
+    lowest possible discounted return, reward_space.low / (1 - gamma), less the margin."""
+    ref = None if reward_space(env) is None else bound_reference(env, gamma, margin)
     if ref is None or not np.all(np.isfinite(ref)):
         raise ValueError(
             "no default hypervolume reference point: it is reward_space.low / (1 - gamma), which "

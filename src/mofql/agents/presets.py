@@ -47,6 +47,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         # Every non-dominated vector where the sets are exact (a crisp table, deterministic
         # transitions), up to a memory bound; 30 elsewhere.
         "K_max": "auto",
+        # The hypervolume reference 1 % of each reward's range below the lowest return, so
+        # that a policy with none of one objective (no gold, no treasure) still counts.
+        "ref_margin": 0.01,
         "steps": 200_000,
     },
 }

@@ -50,6 +50,13 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--epsilon-end", "epsilon_end", real, "the rate epsilon falls to over the budget"),
     *_option_flags("selector", "pairing", "td_error", "step_size"),
     ("--visit-power", "visit_power", real, "exponent p of the visits schedule, alpha0/n^p"),
+    (
+        "--ref-margin",
+        "ref_margin",
+        real,
+        "the default hypervolume reference's distance below the lowest possible return, "
+        "as a share of each reward's range (ignored with --ref)",
+    ),
     *_option_flags("targets", "extraction", "readout"),
 )
 #: The flag of each config field that has one.
@@ -121,7 +128,8 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
     train.add_argument(
         "--ref",
         default=None,
-        help="hypervolume reference point, e.g. --ref=-200,-200 (default: the lowest return)",
+        help="hypervolume reference point, e.g. --ref=-200,-200 (default: the lowest possible "
+        "return, less --ref-margin)",
     )
     train.add_argument(
         "--from",

@@ -121,10 +121,10 @@ def train_run(
         env: the environment; the default reach-avoid game if None.
         partitions, actions: passed to :class:`mofql.MOFQL` (needed for unbounded spaces).
         ref: the hypervolume reference point; default the lowest possible return,
-            reward_space.low / (1 - gamma), for each objective whose reward is bounded below
-            (and gamma < 1); for any other, a tenth of the observed returns' range below the
-            lowest return measured in the run (:func:`observed_reference`; summary.json says
-            which rule gave each).
+            reward_space.low / (1 - gamma), less the config's ``ref_margin`` of the reward's
+            range, for each objective whose reward is bounded below (and gamma < 1); for any
+            other, a tenth of the observed returns' range below the lowest return measured in
+            the run (:func:`observed_reference`; summary.json says which rule gave each).
         eval_every: measure the global policies' hypervolume every this many epochs (and at
             the end), for the convergence curve; 0 measures at the end only; None (the
             default) measures up to :data:`MEASUREMENTS` times, evenly over the budget: every
@@ -150,7 +150,8 @@ def train_run(
     game = ReachAvoidEnv() if env is None else env
     agent = MOFQL(game, config, seed=seed, partitions=partitions, actions=actions)
     if ref is None:
-        ref = bound_reference(game, config.gamma)  # NaN where the returns have no bound
+        # NaN where the returns have no bound
+        ref = bound_reference(game, config.gamma, config.ref_margin)
     else:
         ref = np.asarray(ref, dtype=np.float64)
         if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
@@ -187,10 +188,12 @@ def _table_summary(agent: MOFQL) -> dict[str, Any]:
             "K_max_grows": agent.sets_grow}  # fmt: skip
 
 
-def _reference_rule(ref_given: list[float] | None, unbounded: list[int]) -> str:
+def _reference_rule(ref_given: list[float] | None, unbounded: list[int], margin: float) -> str:
     if ref_given is not None:
         return "given"
     bound = "reward_space.low / (1 - gamma): the lowest possible return"
+    if margin > 0:
+        bound += f", less {margin:g} of the reward's range (ref_margin)"
     if not unbounded:
         return bound
     observed = (
@@ -367,7 +370,7 @@ def _write_results(
     summary: dict[str, Any] = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
-        "reference_rule": _reference_rule(ref_given, unbounded),
+        "reference_rule": _reference_rule(ref_given, unbounded, agent.config.ref_margin),
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
         # The distinct returns among them (several policies may share one).
