@@ -3,6 +3,7 @@ round trip, the rule base they get, and the agent learning through them."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -118,3 +119,21 @@ def test_an_observation_outside_its_space_is_refused_not_read_past_the_rules() -
     with pytest.raises(ValueError, match="returned 5 for observation dimension 0, a discrete "
                                          "input whose states are 0 to 2"):  # fmt: skip
         agent.learn()
+
+
+def test_a_count_in_a_multibinary_entry_is_read_as_a_flag_with_one_warning() -> None:
+    flat = FlatObservation(Observed(spaces.Dict({"cell": spaces.Discrete(3),
+                                                 "bits": spaces.MultiBinary(3)})))  # fmt: skip
+    # Gymnasium orders a Dict's keys: bits, then cell.
+    with pytest.warns(UserWarning, match=r"observation\['bits'\] = \[2, 0, 1\] is not 0 or 1"):
+        assert flat.observation({"cell": 1, "bits": [2, 0, 1]}).tolist() == [1, 0, 1, 1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # warned once: the next ones are only counted
+        assert flat.observation({"cell": 2, "bits": [0, 3, 0]}).tolist() == [0, 1, 0, 2]
+        assert flat.observation({"cell": 0, "bits": [1, 0, 1]}).tolist() == [1, 0, 1, 0]
+    assert flat.flags_coerced == 2
+    with pytest.raises(ValueError, match=r"observation\['bits'\] has 2 entries, its declared"):
+        flat.observation({"cell": 0, "bits": [1, 0]})
+    # Any other discrete part outside its space would index past the rules: refused.
+    with pytest.raises(ValueError, match=r"observation\['cell'\] is 3, outside its declared"):
+        flat.observation({"cell": 3, "bits": [0, 0, 0]})

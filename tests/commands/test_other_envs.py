@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -180,19 +182,18 @@ def test_an_env_whose_dependency_is_missing_is_one_line_with_the_pip_command(
     assert not (tmp_path / "x").exists()
 
 
-def test_breakable_bottles_is_read_until_it_breaks_its_own_observation_space(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    # Its Dict observation is read as 6 crisp dimensions (360 states); but its MultiBinary
-    # "bottles_dropped" counts bottles (2 and 3 occur), so training stops at the first such
-    # observation with one line saying so, instead of indexing past the rules.
-    with warnings.catch_warnings(), pytest.raises(SystemExit) as exit_info:
-        warnings.simplefilter("ignore")
-        main(["train", "--env", "breakable-bottles-v0", "--steps", "20000", "--gamma", "0.99",
-              "--out", str(tmp_path / "x"), "--quiet", "--no-plots"])  # fmt: skip
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err
-    assert "observation['bottles_dropped'] is [" in err
-    assert (
-        "outside its declared space MultiBinary(3): the environment breaks its observation" in err
-    )
+def test_breakable_bottles_trains_with_its_bottle_counts_read_as_flags(tmp_path: Path) -> None:
+    # Its Dict observation is read as 6 crisp dimensions (360 states); its MultiBinary
+    # "bottles_dropped" counts bottles (2 and 3 occur), which are read as the flag "nonzero"
+    # (the env's own rendering reads them so), with one warning and a count in summary.json.
+    # In a fresh process, so that the warning (once per process) is this run's.
+    result = subprocess.run(
+        [sys.executable, "-m", "mofql", "train", "--env", "breakable-bottles-v0", "--steps",
+         "5000", "--gamma", "0.99", "--out", str(tmp_path / "x"), "--quiet", "--no-plots"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    said = [line for line in result.stderr.splitlines() if "in a MultiBinary space" in line]
+    assert len(said) == 1 and "the environment's observation['bottles_dropped'] = [" in said[0]
+    summary = json.loads((tmp_path / "x" / "summary.json").read_text())
+    assert summary["observations_flags_coerced"] > 0 and summary["hypervolume"] > 0

@@ -5,7 +5,11 @@ environment whose observations are a Dict, a Tuple or a MultiBinary array, neste
 seen through :class:`FlatObservation`: its components laid end to end in the space's own order
 (a Dict's keys as Gymnasium orders them). Every discrete component becomes one crisp dimension
 counting from 0: a Discrete(n, start) its value minus ``start``, a MultiBinary each bit, a
-MultiDiscrete each entry minus its start, an integer Box each entry minus its low bound. When
+MultiDiscrete each entry minus its start, an integer Box each entry minus its low bound.
+A MultiBinary entry is a flag: an environment that writes a count into one (any value but 0
+and 1) has it read as the flag "nonzero", with one warning, and
+:attr:`FlatObservation.flags_coerced` counts such observations. Any other discrete part
+outside its space is refused by name, since it would index past the rules. When
 every component is discrete the observation space is a MultiDiscrete (so the grid is crisp,
 one rule per state, as for any integer space); a real-valued Box among them makes it a Box of
 float64, each discrete dimension spanning [0, n - 1].
@@ -16,6 +20,7 @@ Gymnasium's own ``flatten`` writes a Discrete as a one-hot vector, n inputs of w
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -27,6 +32,8 @@ from mofql._validation import FloatArray
 __all__ = ["FlatObservation", "flat_observations"]
 
 _COMPOSITE = (spaces.Dict, spaces.Tuple, spaces.MultiBinary)
+#: The MultiBinary components already warned of as holding counts.
+_WARNED: set[str] = set()
 
 
 def _parts(space: gym.Space[Any], where: str) -> list[tuple[float, float, bool]]:
@@ -54,14 +61,29 @@ def _parts(space: gym.Space[Any], where: str) -> list[tuple[float, float, bool]]
     )
 
 
-def _values(space: gym.Space[Any], obs: Any, out: list[float], where: str = "") -> None:
+def _values(space: gym.Space[Any], obs: Any, out: list[float], coerced: list[str],
+            where: str = "") -> None:  # fmt: skip
+    """Append the flat values of ``obs`` to ``out``; name in ``coerced`` each MultiBinary part
+    that held something other than 0 and 1 (read as nonzero flags)."""
     if isinstance(space, spaces.Dict):
         for key, sub in space.spaces.items():
-            _values(sub, obs[key], out, f"{where}[{key!r}]")
+            _values(sub, obs[key], out, coerced, f"{where}[{key!r}]")
         return
     if isinstance(space, spaces.Tuple):
         for i, (sub, part) in enumerate(zip(space.spaces, obs, strict=True)):
-            _values(sub, part, out, f"{where}[{i}]")
+            _values(sub, part, out, coerced, f"{where}[{i}]")
+        return
+    if isinstance(space, spaces.MultiBinary):
+        bits = np.asarray(obs).reshape(-1)
+        if bits.shape[0] != int(np.prod(space.shape)):
+            raise ValueError(
+                f"the environment's observation{where} has {bits.shape[0]} entries, its "
+                f"declared space {space} {int(np.prod(space.shape))}"
+            )
+        flags = bits != 0
+        if np.any(flags != bits):
+            coerced.append(f"observation{where} = {bits.tolist()}")
+        out.extend(flags.astype(np.float64).tolist())
         return
     # A discrete part outside its space would index past the rules: refuse it by name.
     discrete = not isinstance(space, spaces.Box) or np.issubdtype(space.dtype, np.integer)
@@ -78,16 +100,23 @@ def _values(space: gym.Space[Any], obs: Any, out: list[float], where: str = "") 
     elif isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.integer):
         low = np.asarray(space.low).reshape(-1)
         out.extend((np.asarray(obs).reshape(-1) - low).astype(np.float64).tolist())
-    else:  # MultiBinary, real Box
+    else:  # a real Box
         out.extend(np.asarray(obs, dtype=np.float64).reshape(-1).tolist())
 
 
 class FlatObservation(gym.ObservationWrapper[Any, Any, Any]):
-    """``env`` with its composite observations as one vector (see the module's docstring)."""
+    """``env`` with its composite observations as one vector (see the module's docstring).
+
+    Attributes:
+        flags_coerced: how many observations had a MultiBinary entry other than 0 and 1,
+            read as the flag "nonzero" (the first of each component warned of, once per
+            process).
+    """
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
         super().__init__(env)
         self._inner_space = env.observation_space
+        self.flags_coerced = 0
         parts = _parts(env.observation_space, "")
         if all(discrete for _, _, discrete in parts):
             self.observation_space = spaces.MultiDiscrete([int(h) + 1 for _, h, _ in parts])
@@ -99,7 +128,19 @@ class FlatObservation(gym.ObservationWrapper[Any, Any, Any]):
 
     def observation(self, observation: Any) -> FloatArray:
         out: list[float] = []
-        _values(self._inner_space, observation, out)
+        coerced: list[str] = []
+        _values(self._inner_space, observation, out, coerced)
+        if coerced:
+            where = coerced[0].split(" = ")[0]
+            if where not in _WARNED:  # once per process and component: copies share it
+                _WARNED.add(where)
+                warnings.warn(
+                    f"the environment's {coerced[0]} is not 0 or 1 in a MultiBinary space: "
+                    "mofql reads each nonzero entry as the flag 1 (summary.json counts such "
+                    "observations)",
+                    stacklevel=2,
+                )
+            self.flags_coerced += 1
         values = np.array(out, dtype=np.float64)
         if isinstance(self.observation_space, spaces.MultiDiscrete):
             return values.astype(np.int64)

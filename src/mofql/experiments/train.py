@@ -388,6 +388,8 @@ def _write_results(
         "readout_seconds": readout,
         # Trying the environment for the properties it does not declare (when it was probed).
         "probe_seconds": probe_seconds(agent.env),
+        # Observations whose MultiBinary entries held counts, read as flags (mofql.agents.flatten).
+        "observations_flags_coerced": int(getattr(agent.env, "flags_coerced", 0)),
         # The Q-table: its layout, the rows it holds, the memory its arrays take (a sparse
         # table's grow with the states visited) and K_max (as far as growing sets went).
         "q_table": _table_summary(agent),
