@@ -41,7 +41,8 @@ from bench_baselines import FOUND_TOLERANCE, front_points, peer_call
 
 from mofql import FQL, MOFQL, FQLConfig, hypervolume
 from mofql.agents.environment import probe
-from mofql.agents.policy import bound_reference, evaluate_policies
+from mofql.agents.flatten import flat_observations
+from mofql.agents.policy import bound_reference, evaluate_policies, evaluation_seeds
 from mofql.agents.presets import default_preset, preset_config
 from mofql.agents.spaces import reward_dimension
 from mofql.envs import REACH_AVOID_ID, make_env
@@ -100,11 +101,23 @@ def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int,
             "wall": summary["wall_seconds"], "agent": agent}  # fmt: skip
 
 
+def ws_config(gamma: float, steps: int, n_weights: int) -> FQLConfig:
+    """Weighted-sum FQL's schedule: epsilon-greedy at 0.1, alpha 0.1 falling to 0.01, each
+    weight an equal share of the steps."""
+    return FQLConfig(gamma=gamma, selector="epsilon-greedy", epsilon=0.1, alpha_0=0.1,
+                     alpha_end=0.01, steps=max(1, steps // n_weights))  # fmt: skip
+
+
 def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
-            weights: np.ndarray) -> dict[str, Any]:  # fmt: skip
+            weights: np.ndarray, episodes: int) -> dict[str, Any]:  # fmt: skip
     started = time.perf_counter()
-    config = FQLConfig(gamma=gamma, selector="epsilon-greedy", epsilon=0.1, alpha_0=0.1,
-                       alpha_end=0.01, steps=max(1, steps // len(weights)))  # fmt: skip
+    config = ws_config(gamma, steps, len(weights))
+    try:
+        FQL(make_env(env_id, **kwargs), config, seed=0, weights=weights[0])
+    except ValueError as exc:  # FQL's dense table does not fit: the same states, in a dict
+        if "would take" not in str(exc):
+            raise
+        return run_tabular(env_id, kwargs, config, seed, weights, episodes, started)
     policies, used, train = [], 0, 0.0
     seeds = np.random.SeedSequence(seed).generate_state(len(weights))
     for w, s in zip(weights, seeds, strict=True):
@@ -119,6 +132,62 @@ def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
     return {"returns": np.asarray(evaluation.returns, dtype=float), "steps": used,
             "rate": used / train if train > 0 else None,
             "wall": time.perf_counter() - started}  # fmt: skip
+
+
+def run_tabular(env_id: str, kwargs: dict[str, Any], config: FQLConfig, seed: int,
+                weights: np.ndarray, episodes: int, started: float) -> dict[str, Any]:  # fmt: skip
+    """Weighted-sum Q-learning on the crisp states FQL's rule base has (one rule per flat
+    observation), the table a dict filled on visit, with FQL's schedule: what weighted-sum FQL
+    is on a crisp table, for tables too large to allocate densely."""
+    seeds = np.random.SeedSequence(seed).generate_state(len(weights))
+    returns, used, train = [], 0, 0.0
+    for w, s in zip(weights, seeds, strict=True):
+        env = flat_observations(make_env(env_id, **kwargs))
+        n_act = int(env.action_space.n)
+        rng = np.random.default_rng(int(s))
+        q: dict[tuple[int, ...], np.ndarray] = {}
+
+        def row(obs: Any, q: dict[tuple[int, ...], np.ndarray] = q, n: int = n_act) -> np.ndarray:
+            key = tuple(np.asarray(obs).reshape(-1).tolist())
+            return q.setdefault(key, np.zeros(n))
+
+        t0, steps, epoch = time.perf_counter(), 0, 0
+        while steps < config.steps:
+            obs, _ = env.reset(seed=int(rng.integers(1 << 31)))
+            alpha = config.alpha_at(epoch, steps)
+            done = False
+            while not done and steps < config.steps:
+                values = row(obs)
+                if rng.random() < config.epsilon:
+                    action = int(rng.integers(n_act))
+                else:
+                    action = int(rng.choice(np.flatnonzero(values == values.max())))
+                obs, reward, terminated, truncated, _ = env.step(action)
+                target = float(w @ np.asarray(reward, dtype=float))
+                if not terminated:
+                    target += config.gamma * row(obs).max()
+                values[action] += alpha * (target - values[action])
+                steps += 1
+                done = terminated or truncated
+            epoch += 1
+        train += time.perf_counter() - t0
+        used += steps
+        mean = np.zeros(len(w))
+        for k in evaluation_seeds(episodes):
+            obs, _ = env.reset(seed=k)
+            done, discount, total = False, 1.0, np.zeros(len(w))
+            for _ in range(100_000):
+                values = row(obs)
+                obs, reward, terminated, truncated, _ = env.step(int(np.argmax(values)))
+                total += discount * np.asarray(reward, dtype=float)
+                discount *= config.gamma
+                if terminated or truncated:
+                    break
+            mean += total / episodes
+        returns.append(mean)
+    return {"returns": np.array(returns), "steps": used, "rate": used / train if train else None,
+            "wall": time.perf_counter() - started,
+            "note": "tabular: FQL's dense table does not fit"}  # fmt: skip
 
 
 def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
@@ -212,7 +281,8 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
         for method in METHODS[1:]:
             try:
                 if method == METHODS[1]:
-                    run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights)
+                    run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights,
+                                  1 if not varies else 5)  # fmt: skip
                 else:
                     run = run_pql(env_id, kwargs, gamma, seed, mofql["steps"],
                                   np.nan_to_num(bound), peer, peer_timeout)  # fmt: skip
@@ -240,6 +310,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     for method, rs in runs.items():
         done = [r for r in rs if "returns" in r]
         failed = [r["error"] for r in rs if "error" in r]
+        notes = failed + [r["note"] for r in done if "note" in r]
         points = [front_points(r["returns"]) for r in done]
         hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
         row = {"env": name, "method": method, "seeds": len(rs), "failed": len(failed),
@@ -247,7 +318,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
                "eum": eums(points, peer, n),
                "reached": [reached(p, truth) for p in points] if truth is not None else None,
                "rate": [r["rate"] for r in done], "wall": [r["wall"] for r in done],
-               "note": failed[0] if failed else ""}  # fmt: skip
+               "note": notes[0] if notes else ""}  # fmt: skip
         rows.append(row)
         print("| " + " | ".join(cells(row, hv, true_hv, truth)) + " |", flush=True)
     return rows

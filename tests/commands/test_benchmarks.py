@@ -161,12 +161,14 @@ def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
     assert set(rows) == {(e, m) for e in envs.split(",") for m in bench_suite.METHODS}
     dst = rows["deep-sea-treasure-concave-v0", "MOFQL defaults"]
     assert dst["failed"] == 0 and len(dst["hv"]) == 1 and dst["reached"][0] >= 1
-    # PQL needs its own venv; weighted-sum FQL's dense table cannot hold four-room: each says so.
+    # PQL needs its own venv; weighted-sum FQL's dense table cannot hold four-room, so the same
+    # crisp states are learned in a dict: each says so.
     assert (
         rows["four-room-v0", "PQL (MORL-Baselines)"]["note"] == "RuntimeError: not run: no --peer"
     )
     fql = rows["four-room-v0", "weighted-sum FQL"]
-    assert fql["failed"] == 1 and "would take" in fql["note"]
+    assert fql["failed"] == 0 and fql["note"] == "tabular: FQL's dense table does not fit"
+    assert len(fql["hv"]) == 1
     assert rows["four-room-v0", "MOFQL defaults"]["failed"] == 0
 
 
@@ -188,3 +190,24 @@ def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
     with pytest.raises(SystemExit):
         bench_suite.main()
     assert "unknown row(s) no-such-env-v0" in capsys.readouterr().err
+
+
+def test_the_suites_tabular_weighted_sum_learns_each_weights_best_choice(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import numpy as np
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_suite
+
+    from toy_envs import ChoiceEnv
+
+    monkeypatch.setattr(bench_suite, "make_env", lambda env_id, **kwargs: ChoiceEnv())
+    weights = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    config = bench_suite.ws_config(0.9, 3000, len(weights))
+    run = bench_suite.run_tabular("choice", {}, config, 0, weights, 1, 0.0)
+    # One decision: each weight's best action ((1, 0), (0, 1), and for equal weights the
+    # extremes' 0.5 beats (0.4, 0.4)'s 0.4).
+    assert run["returns"][:2].tolist() == [[1.0, 0.0], [0.0, 1.0]]
+    assert run["returns"][2].tolist() in ([1.0, 0.0], [0.0, 1.0])
+    assert run["steps"] == 3 * 1000
