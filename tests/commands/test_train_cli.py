@@ -286,6 +286,7 @@ def test_measuring_the_curve_takes_at_most_a_tenth_of_the_run(
     assert f"({summary['measurements']} read-outs, {summary['measurements_skipped']} skipped " \
         "to keep measuring to a tenth of the time)" in said  # fmt: skip
     assert "skipped" not in wall_text({**summary, "measurements_skipped": 0})
+    assert "(1 read-out)" in wall_text({**summary, "measurements": 1, "measurements_skipped": 0})
     # With eval_every given, every measurement is taken, whatever it costs.
     given = train_run(tmp_path / "given", MOFQLConfig(epochs=6, H=3, K_max=4), eval_every=2,
                       env=TreasureChain(), ref=[0.0, -10.0], plots=False)  # fmt: skip

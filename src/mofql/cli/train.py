@@ -273,10 +273,12 @@ def wall_text(summary: dict[str, Any]) -> str:
     """The run's wall time and its split, from its summary.json."""
     skipped = summary["measurements_skipped"]
     kept_short = f", {skipped} skipped to keep measuring to a tenth of the time" if skipped else ""
+    taken = summary["measurements"]
     return (
         f"wall time {summary['wall_seconds']:.1f} s: {summary['training_seconds']:.1f} s "
         f"training, {summary['measuring_seconds']:.1f} s measuring the convergence curve "
-        f"({summary['measurements']} read-outs{kept_short}), {summary['readout_seconds']:.1f} s "
+        f"({taken} read-out{'s' if taken != 1 else ''}{kept_short}), "
+        f"{summary['readout_seconds']:.1f} s "
         "the final read-out"
     )
 
