@@ -138,6 +138,69 @@ def objective_scaling(steps: int, repeats: int, max_objectives: int = 6) -> None
                   f"{median(rates):11,.0f}")  # fmt: skip
 
 
+class FuzzyWalk(gym.Env[np.ndarray, int]):
+    """A 2-D point pushed by 3 actions through [0, 1]^2, rewards a smooth function of the
+    point and action in ``n_objectives`` objectives, 50 steps an episode: a fuzzy table of
+    25 rules, 4 fired per step, whose sets fill with n-objective fronts."""
+
+    def __init__(self, n_objectives: int) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+        self.action_space = spaces.Discrete(3)
+        self.reward_space = spaces.Box(-1.0, 1.0, shape=(n_objectives,), dtype=np.float64)
+        self.phase = np.linspace(0.0, np.pi, n_objectives)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.x, self.t = self.np_random.uniform(0.0, 1.0, size=2), 0
+        return self.x.copy(), {}
+
+    def step(self, action: Any) -> Any:
+        a = int(action)
+        self.x = np.clip(self.x + 0.05 * np.array([a - 1.0, 1.0 - abs(a - 1.0) - 0.5]), 0, 1)
+        self.t += 1
+        reward = np.cos(self.phase + 3.0 * self.x[0] + a) * np.sin(2.0 + self.x[1])
+        return self.x.copy(), reward, False, self.t >= 50, {}
+
+
+def fuzzy_sets(steps: int, repeats: int) -> None:
+    """What a fuzzy table's sets cost by the number of objectives and K_max: the cut of one
+    fired rule's share of the front targets (a K_max set plus a front of 3 K_max vectors, its
+    non-dominated sums cut back to K_max by crowding), and a front-preset agent's env steps/s
+    on :class:`FuzzyWalk` (4 rules fired per step)."""
+    from mofql.agents.presets import preset_config
+    from mofql.pareto.crowding import prune_mask
+    from mofql.pareto.nd import nondominated_mask, set_add
+
+    rng = np.random.default_rng(0)
+
+    def front(n: int, k: int) -> np.ndarray:
+        points = np.sqrt(rng.dirichlet(np.ones(n), size=20 * k)) * rng.uniform(
+            0.95, 1.0, size=(20 * k, 1)
+        )
+        return points[nondominated_mask(points)][:k]
+
+    print("objectives  K_max  sums  non-dominated  cut (us)  agent env steps/s")
+    for n in (2, 3, 4, 5):
+        for k in (10, 15, 30):
+            sums = set_add(front(n, k), 0.25 * front(n, 3 * k))
+            kept = sums[nondominated_mask(sums)]
+            prune_mask(kept, k)  # compile
+            times = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                prune_mask(sums[nondominated_mask(sums)], k)
+                times.append(time.perf_counter() - t0)
+            config = preset_config("front", gamma=0.95, steps=steps, n_objectives=n, K_max=k)
+            agent = MOFQL(FuzzyWalk(n), config, seed=0)
+            agent.learn()  # compile, and fill the sets
+            rates = []
+            for _ in range(repeats):
+                history = agent.learn(steps=max(200, steps // 5))
+                rates.append(sum(history.steps) / sum(history.seconds))
+            print(f"{n:10d}  {k:5d}  {len(sums):4d}  {len(kept):13d}  "
+                  f"{1e6 * median(times):8.0f}  {median(rates):17,.0f}")  # fmt: skip
+
+
 def phase_split(
     agent: MOFQL, n_steps: int, repeats: int
 ) -> tuple[dict[str, float], dict[str, float]]:
@@ -304,6 +367,11 @@ def main() -> None:
         help="only the table of 2 to 6 objectives (both presets)",
     )
     parser.add_argument(
+        "--fuzzy-sets",
+        action="store_true",
+        help="only what a fuzzy table's sets cost by objectives and K_max",
+    )
+    parser.add_argument(
         "--episode",
         action="store_true",
         help="only the compiled episode against the Python loop, at H = 3 and 9 (with "
@@ -319,6 +387,9 @@ def main() -> None:
     epochs = 4 if args.quick else 10
     if args.objectives:
         objective_scaling(2000 if args.quick else 10_000, repeats)
+        return
+    if args.fuzzy_sets:
+        fuzzy_sets(1000 if args.quick else 3000, repeats)
         return
     if args.episode:
         print_episode_table(30 if args.quick else WARM_EPOCHS, epochs, repeats)

@@ -14,6 +14,7 @@ from mofql import MOFQL
 from mofql.agents.presets import default_preset, preset_config
 from mofql.agents.qtables import (
     FUZZY_K_MAX,
+    FUZZY_K_MAX_BY_OBJECTIVES,
     QTABLE_LAYOUTS,
     SET_MEMORY,
     set_bytes,
@@ -22,7 +23,7 @@ from mofql.agents.qtables import (
 from mofql.cli import main
 from mofql.experiments.train import train_run
 from mofql.kernels.layouts import q_row
-from toy_envs import FanTree, LineEnv, NoisyFork, RandomTree
+from toy_envs import FanTree, FixedPoint, LineEnv, NoisyFork, RandomTree
 
 GAMMA = 0.99
 
@@ -175,6 +176,26 @@ def test_kmax_takes_auto_or_a_count_on_the_command_line(
     with pytest.raises(SystemExit):
         main(["train", "--help"])
     assert (
-        "doubling as they fill while sets and scratch fit in 64 MiB; else 30) (paper: 30; "
-        "front: auto)" in " ".join(capsys.readouterr().out.split())
+        "doubling as they fill while sets and scratch fit in 64 MiB; 30 on other crisp tables; "
+        "on a fuzzy table by the objectives, 30 for 2, 15 for 3, 10 for 4 or more; the sets "
+        "take rules x actions x K_max x objectives x 8 bytes, as summary.json's q_table says) "
+        "(paper: 30; front: auto)" in " ".join(capsys.readouterr().out.split())
     )
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 6])
+def test_fuzzy_sets_get_smaller_as_the_objectives_grow(n: int) -> None:
+    # A fuzzy table sums every fired rule's front at each step and cuts it to K_max, at a cost
+    # that grows fast with the objectives; a crisp table fires one rule and keeps 30.
+    expected = {2: 30, 3: 15, 4: 10, 6: 10}[n]
+    assert FUZZY_K_MAX_BY_OBJECTIVES[min(n, 4)] == expected
+    fuzzy = MOFQL(
+        FixedPoint(reward=np.arange(1.0, n + 1)), preset_config("front", steps=10, n_objectives=n)
+    )
+    assert not fuzzy.sets_grow and fuzzy.resolved.K_max == expected
+    crisp = MOFQL(RandomTree(n_objectives=n, depth=2, seed=0),
+                  preset_config("front", steps=10, n_objectives=n))  # fmt: skip
+    assert crisp.resolved.K_max == FUZZY_K_MAX
+    given = MOFQL(FixedPoint(reward=np.arange(1.0, n + 1)),
+                  preset_config("front", steps=10, n_objectives=n, K_max=7))  # fmt: skip
+    assert given.resolved.K_max == 7

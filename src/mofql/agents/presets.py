@@ -45,7 +45,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         # Every learned trade-off read out where the environment allows it.
         "readout": "auto",
         # Every non-dominated vector where the sets are exact (a crisp table, deterministic
-        # transitions), up to a memory bound; 30 elsewhere.
+        # transitions), up to a memory bound; 30 on other crisp tables; on fuzzy tables
+        # fewer as the objectives grow (mofql.agents.qtables.auto_k_max).
         "K_max": "auto",
         # The hypervolume reference 1 % of each reward's range below the lowest return, so
         # that a policy with none of one objective (no gold, no treasure) still counts.

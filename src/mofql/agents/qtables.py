@@ -37,11 +37,13 @@ from mofql.pareto.workspace import workspace_bytes
 __all__ = [
     "DENSE_MEMORY",
     "FUZZY_K_MAX",
+    "FUZZY_K_MAX_BY_OBJECTIVES",
     "QTABLE_LAYOUTS",
     "SET_MEMORY",
     "DenseQTable",
     "QTableLayout",
     "SparseQTable",
+    "auto_k_max",
     "auto_layout",
     "make_q_table",
     "scratch_shapes",
@@ -50,10 +52,29 @@ __all__ = [
     "workspace_rows",
 ]
 
-#: K_max "auto": where the table is fuzzy or the transitions are noisy a set is a learned
+#: K_max "auto" on a crisp table: where the transitions are noisy a set is a learned
 #: approximation, and 30 vectors cover the fronts benchmarked (docs/benchmarks.md); where the
 #: sets are exact they start with room for 30 and widen as they fill (:func:`widened_k_max`).
+#: On a fuzzy table with two objectives, 30 too.
 FUZZY_K_MAX = 30
+#: K_max "auto" on a fuzzy table, by the number of objectives (the last entry holds for more).
+#: Each step sums the fired rules' fronts and cuts the sum back to K_max; the sum of a K_max
+#: set and a rule's front of up to |A| K_max vectors is cut by crowding, whose cost grows with
+#: K_max and much faster with the objectives (docs/performance.md, "Sets of more than two
+#: objectives"), so the sets get smaller as the objectives grow.
+FUZZY_K_MAX_BY_OBJECTIVES = {2: FUZZY_K_MAX, 3: 15, 4: 10}
+
+
+def auto_k_max(n_objectives: int, crisp: bool) -> int:
+    """K_max "auto" where the sets do not grow, and where growing sets start: on a crisp table
+    :data:`FUZZY_K_MAX` (one rule fires per step, so the set size costs little), on a fuzzy
+    table :data:`FUZZY_K_MAX_BY_OBJECTIVES`."""
+    if crisp:
+        return FUZZY_K_MAX
+    table = FUZZY_K_MAX_BY_OBJECTIVES
+    return table[min(max(n_objectives, min(table)), max(table))]
+
+
 #: K_max "auto" on a crisp table with deterministic transitions: every non-dominated vector is
 #: kept (the sets are exact), K_max doubling as sets fill, up to the largest K_max whose sets
 #: (of the rows allocated) and update scratch (:func:`set_bytes`) fit in this many bytes. The

@@ -10,7 +10,7 @@ import gymnasium as gym
 
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.environment import has_fixed_start, is_deterministic
-from mofql.agents.qtables import FUZZY_K_MAX
+from mofql.agents.qtables import auto_k_max
 from mofql.agents.spaces import reward_dimension
 from mofql.options import AUTO, MOFQL_OPTIONS, EnvFacts, OptionError
 
@@ -35,9 +35,9 @@ def resolve(
 ) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
     that is a crisp table where ``crisp``; K_max "auto" is
-    :data:`~mofql.agents.qtables.FUZZY_K_MAX`, where the sets start if they grow,
-    :func:`sets_grow`), and the options ``env`` cannot take refused
-    (:class:`~mofql.options.OptionError` naming the field): rank pairing beyond two
+    :func:`~mofql.agents.qtables.auto_k_max`, by the number of objectives on a fuzzy table,
+    where the sets start if they grow, :func:`sets_grow`), and the options ``env`` cannot
+    take refused (:class:`~mofql.options.OptionError` naming the field): rank pairing beyond two
     objectives, the tracking readout without a fixed start and deterministic transitions.
 
     ``recorded`` (what a saved model records, :func:`resolution`) gives the options' values
@@ -64,7 +64,7 @@ def resolve(
         facts = env_facts(env, crisp=crisp)
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
-        k_max = FUZZY_K_MAX if config.K_max == AUTO else config.K_max
+        k_max = config.K_max if config.K_max != AUTO else auto_k_max(facts.n_objectives, crisp)
     n_objectives = reward_dimension(env) if facts is None else facts.n_objectives
     if values["pairing"] == "rank" and n_objectives != 2:
         raise OptionError(

@@ -11,6 +11,7 @@ from typing import Any
 
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
+from mofql.agents.qtables import FUZZY_K_MAX_BY_OBJECTIVES
 from mofql.agents.spaces import reward_dimension
 from mofql.cli._args import count_or_auto, positive_int, real
 from mofql.options import MOFQL_OPTIONS, ArgumentNeededError, OptionError
@@ -40,7 +41,11 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
         count_or_auto,
         "Q-vectors kept per rule and action (auto: all the "
         "non-dominated ones on a crisp deterministic table, the sets starting at 30 and "
-        "doubling as they fill while sets and scratch fit in 64 MiB; else 30)",
+        "doubling as they fill while sets and scratch fit in 64 MiB; 30 on other crisp "
+        "tables; on a fuzzy table by the objectives, "
+        + ", ".join(f"{k} for {n}" for n, k in FUZZY_K_MAX_BY_OBJECTIVES.items())
+        + " or more; the sets take rules x actions x K_max x objectives x 8 bytes, as "
+        "summary.json's q_table says)",
     ),
     ("--epochs", "epochs", positive_int, "budget in episodes"),
     ("--steps", "steps", positive_int, "budget in env steps, instead of --epochs"),
