@@ -11,8 +11,8 @@ from the spaces and from probing, as for a user's own env). Weighted-sum FQL: on
 epsilon-greedy FQL per MOFQL extraction direction (10 weights for two objectives, the simplex
 lattice beyond), each on the same default rule base, sharing MOFQL's env steps. PQL: the
 peer's Pareto Q-learning (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python;
-registered ids only) for MOFQL's env steps, each run stopped after ``--peer-timeout`` seconds;
-where it cannot run, its first error line. Seeds:
+the env's keywords passed on) for MOFQL's env steps, each run stopped after
+``--peer-timeout`` seconds; where it cannot run, its first error line. Seeds:
 5, or 10 where the start or the transitions are random (probed), unless ``--seeds`` says.
 
 All methods of an env are scored on one reference point, the one ``mofql train`` would take:
@@ -194,12 +194,10 @@ def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
             ref: np.ndarray, peer: str | None, timeout: float) -> dict[str, Any]:  # fmt: skip
     if peer is None:
         raise RuntimeError("not run: no --peer")
-    if kwargs:
-        raise RuntimeError("not run: the peer makes registered ids only")
     started = time.perf_counter()
     request = {"env": env_id, "gamma": gamma, "seed": seed, "ref": list(map(float, ref)),
                "checkpoints": [steps], "epsilon_decay_steps": 100_000,
-               "final_epsilon": 0.1}  # fmt: skip
+               "final_epsilon": 0.1, "kwargs": kwargs}  # fmt: skip
     last = peer_call(peer, "train", request, timeout=timeout)["checkpoints"][-1]
     return {"returns": np.array(last["front"], dtype=float).reshape(-1, len(ref)),
             "steps": last["steps"], "rate": last["steps"] / max(last["seconds"], 1e-9),

@@ -2,12 +2,12 @@
 
 Two jobs, each reading one JSON request on stdin and writing one JSON answer on stdout:
 
-- ``train``: Pareto Q-learning on a Deep Sea Treasure map,
+- ``train``: Pareto Q-learning on a registered tabular env,
   ``{"env", "gamma", "seed", "ref", "checkpoints": [steps...], "epsilon_decay_steps",
-  "final_epsilon"}`` -> ``{"checkpoints": [{"steps", "seconds", "front"}]}``. At each
-  checkpoint the front is what PQL reads out (tracking every vector of its start state's
-  set, then the non-dominated ones); ``seconds`` is the training time so far, without those
-  read-outs.
+  "final_epsilon"}`` and optionally ``"kwargs"`` (the env's constructor keywords) ->
+  ``{"checkpoints": [{"steps", "seconds", "front"}]}``. At each checkpoint the front is what
+  PQL reads out (tracking every vector of its start state's set, then the non-dominated
+  ones); ``seconds`` is the training time so far, without those read-outs.
 - ``metrics``: MORL-Baselines' indicators of given fronts,
   ``{"fronts": [[...]], "ref", "dim"}`` -> ``{"eum": [...], "cardinality": [...]}``: expected
   utility over its 100 equally spaced weights, and the cardinality.
@@ -34,7 +34,8 @@ from morl_baselines.multi_policy.pareto_q_learning.pql import PQL  # noqa: E402
 
 
 def train(request):
-    env = mo_gymnasium.make(request["env"])
+    kwargs = request.get("kwargs", {})
+    env = mo_gymnasium.make(request["env"], **kwargs)
     ref = np.asarray(request["ref"], dtype=float)
     agent = PQL(
         env,
@@ -51,7 +52,9 @@ def train(request):
         started = time.perf_counter()
         agent.train(total_timesteps=steps, eval_env=env, ref_point=ref, action_eval="hypervolume")
         seconds += time.perf_counter() - started
-        front = filter_pareto_dominated(agent._eval_all_policies(mo_gymnasium.make(request["env"])))
+        front = filter_pareto_dominated(
+            agent._eval_all_policies(mo_gymnasium.make(request["env"], **kwargs))
+        )
         out.append(
             {"steps": steps, "seconds": seconds, "front": [list(map(float, p)) for p in front]}
         )
