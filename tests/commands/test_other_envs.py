@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -186,14 +184,14 @@ def test_breakable_bottles_trains_with_its_bottle_counts_read_as_flags(tmp_path:
     # Its Dict observation is read as 6 crisp dimensions (360 states); its MultiBinary
     # "bottles_dropped" counts bottles (2 and 3 occur), which are read as the flag "nonzero"
     # (the env's own rendering reads them so), with one warning and a count in summary.json.
-    # In a fresh process, so that the warning (once per process) is this run's.
-    result = subprocess.run(
-        [sys.executable, "-m", "mofql", "train", "--env", "breakable-bottles-v0", "--steps",
-         "5000", "--gamma", "0.99", "--out", str(tmp_path / "x"), "--quiet", "--no-plots"],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert result.returncode == 0, result.stderr
-    said = [line for line in result.stderr.splitlines() if "in a MultiBinary space" in line]
-    assert len(said) == 1 and "the environment's observation['bottles_dropped'] = [" in said[0]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = main(["train", "--env", "breakable-bottles-v0", "--steps", "5000", "--gamma",
+                     "0.99", "--out", str(tmp_path / "x"), "--quiet", "--no-plots"])  # fmt: skip
+    assert code == 0
+    # Warned once per process (tests/agents/test_flatten.py checks the warning itself): here
+    # at most once, whatever ran before in this process.
+    said = [str(w.message) for w in caught if "in a MultiBinary space" in str(w.message)]
+    assert len(said) <= 1
     summary = json.loads((tmp_path / "x" / "summary.json").read_text())
     assert summary["observations_flags_coerced"] > 0 and summary["hypervolume"] > 0
