@@ -120,8 +120,9 @@ def test_presets_choose_the_rules_and_flags_override_them(
     assert {k: recorded[k] for k in expected} == expected
     summary = json.loads((front / "summary.json").read_text())
     assert summary["env_steps"] == 150
-    # The front preset's reference: 1 % of the game's reward range (2 v dt) below the bound.
-    assert summary["reference_point"] == pytest.approx([-2.51, -2.51])
+    # The front preset's reference at its gamma 0.99: 1 % of the game's reward range (2 v dt)
+    # below the bound, -v dt / (1 - gamma).
+    assert summary["reference_point"] == pytest.approx([-50.01, -50.01])
     assert summary["reference_rule"].endswith("less 0.01 of the reward's range (ref_margin)")
     # --epochs replaces the preset's step budget.
     episodes = tmp_path / "episodes"
@@ -150,6 +151,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
     # The front preset's budget is its step count: its episode count is never used.
     assert "budget in episodes (paper: 2000; front: by --steps)" in text
     assert "instead of --epochs (paper: none; front: 200000)" in text
+    assert "discount factor (paper: 0.8; front: 0.99)" in text  # MORL's usual off the game
     # Each "auto" says how it resolves.
     assert "geometric, constant, visits, auto; auto: constant on a crisp table with" in text
     assert "deterministic transitions, else visits (paper: geometric; front: auto)" in text

@@ -23,6 +23,9 @@ from mofql.agents.environment import preferred_preset
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "front": {
+        # The discount most MORL work and libraries run these environments at (the paper's 0.8
+        # is its game's): long episodes with a goal at the end need it near 1.
+        "gamma": 0.99,
         # TD targets from the successor's whole front, each moving one vector (no phantom
         # mixtures of continuations): on deterministic transitions the nearest, by each rule's
         # own error; on noisy ones the vector of its rank along the front (a noisy set does not

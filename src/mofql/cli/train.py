@@ -86,7 +86,11 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         help="train MOFQL (the reach-avoid game, or any --env) and write a result folder",
         description="Train MOFQL on the paper's reach-avoid game (the paper's "
         "hyper-parameters) or on any Gymnasium / MO-Gymnasium environment given by --env "
-        "(the front preset), and write config, history, front, model, summary and plots.",
+        "(the front preset), and write config, history, front, model, summary and plots. "
+        "Each flag's help gives its value in both presets: the paper preset's are the "
+        "paper's (Section 5.1), the front preset's the discount MORL work runs these "
+        "environments at (0.99) and the rules benchmarked in docs/benchmarks.md; 'auto' "
+        "resolves from the spaces and from trying the environment, as config.json records.",
     )
     # Every hyper-parameter flag defaults to the preset's value, so each is stated once.
     train.add_argument(
