@@ -322,6 +322,53 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     return rows
 
 
+def method_cell(row: dict[str, Any], true_hv: float | None, n_truth: int | None) -> str:
+    """One method's summary: the mean HV (as a ratio of the known front's where there is one)
+    and in how many seeds every known point was reached."""
+    hv = np.asarray(row["hv"], dtype=float)
+    if len(hv) == 0:
+        return "failed: " + row["note"][:60] if row["note"] else ""
+    text = f"{100 * hv.mean() / true_hv:.1f} %" if true_hv else f"{hv.mean():.4g}"
+    if n_truth and row["reached"] is not None:
+        every = sum(k == n_truth for k in row["reached"])
+        text += f", all {n_truth} in {every}/{len(hv)}"
+    if row["failed"]:
+        text += f" ({row['failed']} failed)"
+    return text
+
+
+def summary(files: list[Path]) -> None:
+    """One line per env of the rows in ``files`` (written by ``--out``): HV or HV ratio and the
+    seeds that reached every known point, per method, and the training rates. The reference and
+    the known front are recomputed as the rows were scored (bounded rewards only; an env scored
+    on observed returns shows its HV)."""
+    rows: dict[str, dict[str, dict[str, Any]]] = {}
+    for path in files:
+        for row in json.loads(path.read_text()):
+            rows.setdefault(row["env"], {})[row["method"]] = row
+    print("| env | seeds | MOFQL defaults | weighted-sum FQL | PQL | steps/s MOFQL / FQL / PQL |")
+    print("| --- | ---: | --- | --- | --- | --- |")
+    for name, methods in rows.items():
+        env_id, kwargs, gamma = SUITE[name]
+        env = make_env(env_id, **kwargs)
+        n = reward_dimension(env)
+        margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
+        ref = bound_reference(env, gamma, margin)
+        truth = known_front(env, gamma)
+        true_hv = (
+            hypervolume(truth, ref) if truth is not None and np.all(np.isfinite(ref)) else None
+        )
+        n_truth = None if truth is None else len(truth)
+        cells = [method_cell(methods[m], true_hv, n_truth) if m in methods else "" for m in METHODS]
+        rates = []
+        for m in METHODS:
+            r = [v for v in methods.get(m, {}).get("rate", []) if v]
+            rates.append(f"{np.mean(r):,.0f}" if r else "-")
+        seeds = methods[METHODS[0]]["seeds"] if METHODS[0] in methods else 0
+        print(f"| {name} (gamma {gamma:g}) | {seeds} | " + " | ".join(cells)
+              + f" | {' / '.join(rates)} |")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", default=",".join(SUITE),
@@ -335,7 +382,13 @@ def main() -> None:
     parser.add_argument("--peer-timeout", type=float, default=900.0,
                         help="seconds each PQL run may take (default 900)")  # fmt: skip
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON here")
+    parser.add_argument("--summary", type=Path, nargs="+", default=None,
+                        help="print one line per env of these --out files instead")  # fmt: skip
     args = parser.parse_args()
+    if args.summary is not None:
+        warnings.simplefilter("ignore")
+        summary(args.summary)
+        return
     chosen = [e.strip() for e in args.envs.split(",") if e.strip()]
     unknown = [e for e in chosen if e not in SUITE]
     if unknown:

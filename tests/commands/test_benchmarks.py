@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("mo_gymnasium")
@@ -170,6 +171,19 @@ def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
     assert fql["failed"] == 0 and fql["note"] == "tabular: FQL's dense table does not fit"
     assert len(fql["hv"]) == 1
     assert rows["four-room-v0", "MOFQL defaults"]["failed"] == 0
+    # The summary: one line per env, the HV as a ratio of the known front's where there is one.
+    bench_suite.summary([out])
+    lines = capsys.readouterr().out.splitlines()
+    dst = next(line for line in lines if line.startswith("| deep-sea-treasure-concave-v0"))
+    from mofql import hypervolume
+    from mofql.envs import make_env
+
+    truth = make_env("deep-sea-treasure-concave-v0").unwrapped.pareto_front(gamma=0.99)
+    true_hv = hypervolume(np.asarray(truth, dtype=float), np.array([-1.24, -100.01]))
+    ratio = 100 * rows["deep-sea-treasure-concave-v0", "MOFQL defaults"]["hv"][0] / true_hv
+    assert dst.startswith(f"| deep-sea-treasure-concave-v0 (gamma 0.99) | 1 | {ratio:.1f} %, all ")
+    assert "failed: RuntimeError: not run: no --peer" in dst
+    assert any(line.startswith("| four-room-v0 (gamma 0.99) | 1 | ") for line in lines)
 
 
 def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
@@ -195,7 +209,6 @@ def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
 def test_the_suites_tabular_weighted_sum_learns_each_weights_best_choice(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import numpy as np
 
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import bench_suite
