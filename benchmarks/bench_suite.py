@@ -12,7 +12,9 @@ epsilon-greedy FQL per MOFQL extraction direction (10 weights for two objectives
 lattice beyond), each on the same default rule base, sharing MOFQL's env steps. PQL: the
 peer's Pareto Q-learning (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python;
 the env's keywords passed on) for MOFQL's env steps, each run stopped after
-``--peer-timeout`` seconds; where it cannot run, its first error line. Seeds:
+``--peer-timeout`` seconds, its policies scored as its own read-out tracks them (one episode
+each, or where the start or the transitions are random the mean of 20 seeded episodes, as
+mofql's Monte-Carlo read-out); where it cannot run, its first error line. Seeds:
 5, or 10 where the start or the transitions are random (probed), unless ``--seeds`` says.
 
 All methods of an env are scored on one reference point, the one ``mofql train`` would take:
@@ -191,13 +193,14 @@ def run_tabular(env_id: str, kwargs: dict[str, Any], config: FQLConfig, seed: in
 
 
 def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps: int,
-            ref: np.ndarray, peer: str | None, timeout: float) -> dict[str, Any]:  # fmt: skip
+            ref: np.ndarray, peer: str | None, timeout: float,
+            episodes: int) -> dict[str, Any]:  # fmt: skip
     if peer is None:
         raise RuntimeError("not run: no --peer")
     started = time.perf_counter()
     request = {"env": env_id, "gamma": gamma, "seed": seed, "ref": list(map(float, ref)),
                "checkpoints": [steps], "epsilon_decay_steps": 100_000,
-               "final_epsilon": 0.1, "kwargs": kwargs}  # fmt: skip
+               "final_epsilon": 0.1, "kwargs": kwargs, "episodes": episodes}  # fmt: skip
     last = peer_call(peer, "train", request, timeout=timeout)["checkpoints"][-1]
     return {"returns": np.array(last["front"], dtype=float).reshape(-1, len(ref)),
             "steps": last["steps"], "rate": last["steps"] / max(last["seconds"], 1e-9),
@@ -283,7 +286,8 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
                                   1 if not varies else 5)  # fmt: skip
                 else:
                     run = run_pql(env_id, kwargs, gamma, seed, mofql["steps"],
-                                  np.nan_to_num(bound), peer, peer_timeout)  # fmt: skip
+                                  np.nan_to_num(bound), peer, peer_timeout,
+                                  20 if varies else 1)  # fmt: skip
                 runs[method].append(run)
             except Exception as exc:
                 runs[method].append({"error": first_line(exc)})

@@ -4,7 +4,8 @@ Two jobs, each reading one JSON request on stdin and writing one JSON answer on 
 
 - ``train``: Pareto Q-learning on a registered tabular env,
   ``{"env", "gamma", "seed", "ref", "checkpoints": [steps...], "epsilon_decay_steps",
-  "final_epsilon"}`` and optionally ``"kwargs"`` (the env's constructor keywords) ->
+  "final_epsilon"}`` and optionally ``"kwargs"`` (the env's constructor keywords) and
+  ``"episodes"`` (tracking episodes averaged per vector, default 1) ->
   ``{"checkpoints": [{"steps", "seconds", "front"}]}``. At each checkpoint the front is what
   PQL reads out (tracking every vector of its start state's set, then the non-dominated
   ones); ``seconds`` is the training time so far, without those read-outs.
@@ -33,6 +34,24 @@ from morl_baselines.common.weights import equally_spaced_weights  # noqa: E402
 from morl_baselines.multi_policy.pareto_q_learning.pql import PQL  # noqa: E402
 
 
+def tracked_means(agent, request, kwargs):
+    """PQL's own read-out (one tracking episode per vector of the start state's set), or with
+    ``"episodes": E`` the mean of E such episodes per vector, the env reset with seeds 0 to
+    E - 1 first (as mofql's Monte-Carlo read-out measures its policies on noisy envs)."""
+    env = mo_gymnasium.make(request["env"], **kwargs)
+    episodes = int(request.get("episodes", 1))
+    if episodes == 1:
+        return agent._eval_all_policies(env)
+    means = []
+    for vec in agent.get_local_pcs(state=0):
+        total = 0.0
+        for k in range(episodes):
+            env.reset(seed=k)  # track_policy resets again, from this seeded generator
+            total = total + np.asarray(agent.track_policy(vec, env), dtype=float)
+        means.append(total / episodes)
+    return means
+
+
 def train(request):
     kwargs = request.get("kwargs", {})
     env = mo_gymnasium.make(request["env"], **kwargs)
@@ -52,9 +71,7 @@ def train(request):
         started = time.perf_counter()
         agent.train(total_timesteps=steps, eval_env=env, ref_point=ref, action_eval="hypervolume")
         seconds += time.perf_counter() - started
-        front = filter_pareto_dominated(
-            agent._eval_all_policies(mo_gymnasium.make(request["env"], **kwargs))
-        )
+        front = filter_pareto_dominated(tracked_means(agent, request, kwargs))
         out.append(
             {"steps": steps, "seconds": seconds, "front": [list(map(float, p)) for p in front]}
         )
