@@ -83,7 +83,7 @@ def test_mofql_train_names_the_flags_that_answer_each_refusal() -> None:
         assert "partitions=" not in train_message(refused.value)
     for space, says in [
         (spaces.Box(0.0, np.inf, (1,)), "give --actions as values, e.g. --actions 0,25,50,75,100"),
-        (spaces.Box(0.0, 1.0, (2,)), "has 2 values: give --actions; evenly spaced"),
+        (spaces.Box(0.0, 1.0, (5,)), "has 5 values: give --actions; a grid of values"),
     ]:
         with pytest.raises(ValueError) as refused:
             build_actions(space, 5)
@@ -123,10 +123,17 @@ def test_a_one_value_box_gets_evenly_spaced_or_given_actions() -> None:
     np.testing.assert_array_equal(build_actions(box, 5, [[0.1], [0.2]])[0], [[0.1], [0.2]])
 
 
-def test_a_box_of_several_values_needs_its_actions_given() -> None:
+def test_a_box_of_several_values_gets_a_grid_of_its_bounds_and_middles() -> None:
     box = spaces.Box(np.array([-1.0, 0.0]), np.array([1.0, 2.0]))
-    with pytest.raises(ValueError, match="evenly spaced values are made only for one-value"):
-        build_actions(box, 5)
+    grid, discrete = build_actions(box, 5)
+    assert not discrete and grid.flags.c_contiguous
+    assert grid.tolist() == [[-1.0, 0.0], [-1.0, 1.0], [-1.0, 2.0], [0.0, 0.0], [0.0, 1.0],
+                             [0.0, 2.0], [1.0, 0.0], [1.0, 1.0], [1.0, 2.0]]  # fmt: skip
+    assert build_actions(spaces.Box(-1.0, 1.0, (2, 2)), 5)[0].shape == (81, 4)
+    with pytest.raises(ValueError, match=r"has 5 values: give .*only for up to 4 \(3\^4"):
+        build_actions(spaces.Box(-1.0, 1.0, (5,)), 5)
+    with pytest.raises(ValueError, match="the action Box has an infinite bound"):
+        build_actions(spaces.Box(np.array([-1.0, 0.0]), np.array([1.0, np.inf])), 5)
     values, _ = build_actions(box, 5, [[0.0, 1.0], [1.0, 2.0]])
     assert values.shape == (2, 2) and values.flags.c_contiguous
 

@@ -144,6 +144,10 @@ def _checked(partitions: Sequence[Partition], n_inputs: int) -> list[Partition]:
     return parts
 
 
+#: The most values of a Box action that get a default grid (3 per value, 81 actions).
+MAX_GRID_ACTION_VALUES = 4
+
+
 def build_actions(
     action_space: gym.Space[Any], n_actions: int, actions: Any = None
 ) -> tuple[FloatArray, bool]:
@@ -151,8 +155,10 @@ def build_actions(
 
     Returns:
         (values, discrete): values of shape (|A|, d). A Box action space of one value gets
-        ``n_actions`` evenly spaced values from low to high, or the given ``actions`` (each
-        within the bounds); a Discrete space's actions are its indices, combined by vote.
+        ``n_actions`` evenly spaced values from low to high; of d values, up to
+        :data:`MAX_GRID_ACTION_VALUES`, the 3^d combinations of each value's low bound, middle
+        and high bound; or the given ``actions`` (each within the bounds). A Discrete space's
+        actions are its indices, combined by vote.
     """
     if isinstance(action_space, spaces.Discrete):
         if actions is not None:
@@ -179,17 +185,23 @@ def build_actions(
         if np.any(values < low) or np.any(values > high):
             raise ValueError(f"actions must lie within the action space bounds [{low}, {high}]")
         return np.ascontiguousarray(values), False
-    if d != 1:
+    if d > MAX_GRID_ACTION_VALUES:
         raise ArgumentNeededError(
             "actions", "set",
-            f"the action Box has {d} values: give {{arg}}; evenly spaced values are made only "
-            "for one-value actions", ACTIONS,
+            f"the action Box has {d} values: give {{arg}}; a grid of values is made only for "
+            f"up to {MAX_GRID_ACTION_VALUES} (3^{MAX_GRID_ACTION_VALUES} actions)", ACTIONS,
         )  # fmt: skip
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
         raise ArgumentNeededError(
             "actions", "values", "the action Box has an infinite bound: give {arg}", ACTIONS
         )
-    return np.linspace(low[0], high[0], n_actions).reshape(-1, 1), False
+    if d == 1:
+        return np.linspace(low[0], high[0], n_actions).reshape(-1, 1), False
+    # Several values: each at its low bound, middle and high bound, every combination (the
+    # first value varying slowest); n_actions per value would multiply to n_actions^d.
+    axes = [np.linspace(lo, hi, 3) for lo, hi in zip(low, high, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+    return np.ascontiguousarray(grid), False
 
 
 def reward_space(env: gym.Env[Any, Any]) -> Any:
