@@ -19,10 +19,10 @@ mofql's Monte-Carlo read-out); where it cannot run, its first error line. Seeds:
 
 All methods of an env are scored on one reference point, the one ``mofql train`` would take:
 the lowest possible return (reward_space.low / (1 - G)) less the preset's ``ref_margin`` of
-each reward's range (1 % for the front preset, 0 for the game's paper preset) where the
-rewards are bounded below, else a tenth of the observed range below every return any method
-read out. EUM is MORL-Baselines' expected utility over its 100 equally spaced weights (needs
-``--peer``). Per env and method it prints the seeds run and
+each reward's range (1 % for the front preset, 0 for the game's paper preset) for each
+objective whose reward is bounded below, and for any other a tenth of the observed range below
+every return any method read out. EUM is MORL-Baselines' expected utility over its 100
+equally spaced weights (needs ``--peer``). Per env and method it prints the seeds run and
 failed, the HV (mean, min to max), the HV ratio and the known points reached (within 1e-3 or
 beaten, where MO-Gymnasium lists a front), the cardinality, the EUM, training steps/s and
 wall seconds. Nothing here asserts: it prints Markdown.
@@ -129,8 +129,9 @@ def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
         train += time.perf_counter() - t0
         used += agent.steps_trained
         policies.append(agent.greedy_policy())
-    evaluation = evaluate_policies(make_env(env_id, **kwargs), policies, gamma,
-                                   ref=np.zeros(len(weights[0])))  # fmt: skip
+    # The policies read the observations as the agents did (composite ones flattened).
+    evaluation = evaluate_policies(flat_observations(make_env(env_id, **kwargs)), policies,
+                                   gamma, ref=np.zeros(len(weights[0])))  # fmt: skip
     return {"returns": np.asarray(evaluation.returns, dtype=float), "steps": used,
             "rate": used / train if train > 0 else None,
             "wall": time.perf_counter() - started}  # fmt: skip
@@ -294,10 +295,12 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     every = [
         r["returns"] for rs in runs.values() for r in rs if "returns" in r and len(r["returns"])
     ]
+    # As mofql train scores: the bound where the rewards have one, else below every return.
     if np.all(np.isfinite(bound)):
         ref, rule = bound, f"the lowest possible return less {margin:g} of the reward range"
     elif every:
-        ref, rule = observed_reference(np.vstack(every)), "below every return read out"
+        ref = np.where(np.isfinite(bound), bound, observed_reference(np.vstack(every)))
+        rule = "below every return read out where a reward is unbounded below, else the bound"
     else:
         ref, rule = np.zeros(n), "none (nothing read out)"
     true_hv = hypervolume(truth, ref) if truth is not None else None
