@@ -320,6 +320,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
         hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
         row = {"env": name, "method": method, "seeds": len(rs), "failed": len(failed),
                "hv": hv.tolist(), "cardinality": [len(p) for p in points],
+               "front": [p.tolist() for p in points],
                "eum": eums(points, peer, n),
                "reached": [reached(p, truth) for p in points] if truth is not None else None,
                "rate": [r["rate"] for r in done], "wall": [r["wall"] for r in done],
