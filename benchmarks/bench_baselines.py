@@ -288,7 +288,10 @@ def peer_call(peer: str, job: str, request: dict[str, Any],
     except subprocess.TimeoutExpired:
         raise RuntimeError(f"the peer's {job} did not finish in {timeout:g} s") from None
     if result.returncode != 0:
-        raise RuntimeError(f"the peer's {job} failed: {result.stderr.strip()[-2000:]}")
+        # The exception's own line first (a traceback's last), then the tail of the rest.
+        lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
+        last = lines[-1] if lines else "no message"
+        raise RuntimeError(f"the peer's {job} failed: {last}\n{result.stderr.strip()[-2000:]}")
     return dict(json.loads(result.stdout))
 
 
