@@ -12,9 +12,10 @@ epsilon-greedy FQL per MOFQL extraction direction (10 weights for two objectives
 lattice beyond), each on the same default rule base, sharing MOFQL's env steps. PQL: the
 peer's Pareto Q-learning (``benchmarks/peers/setup_pql.sh``; ``--peer`` names its python;
 the env's keywords passed on) for MOFQL's env steps, each run stopped after
-``--peer-timeout`` seconds, its policies scored as its own read-out tracks them (one episode
-each, or where the start or the transitions are random the mean of 20 seeded episodes, as
-mofql's Monte-Carlo read-out); where it cannot run, its first error line. Seeds:
+``--peer-timeout`` seconds, its policies those its own read-out tracks; where it cannot run,
+its first error line. Every method's policies are scored alike: by one episode where the env is
+deterministic with a fixed start, else by the mean of the same 20 seeded episodes each
+(``EPISODES``; a lucky episode or five can pass for a policy on resource-gathering). Seeds:
 5, or 10 where the start or the transitions are random (probed), unless ``--seeds`` says.
 
 All methods of an env are scored on one reference point, the one ``mofql train`` would take:
@@ -75,6 +76,9 @@ SUITE: dict[str, tuple[str, dict[str, Any], float]] = {
     "reach-avoid (the game)": (REACH_AVOID_ID, {}, 0.8),
 }
 METHODS = ("MOFQL defaults", "weighted-sum FQL", "PQL (MORL-Baselines)")
+#: Episodes per policy where the start or the transitions are random, for every method (as
+#: mofql's Monte-Carlo read-out measures its own): fewer let a lucky run pass for a policy.
+EPISODES = 20
 
 
 def first_line(exc: BaseException) -> str:
@@ -82,8 +86,8 @@ def first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"[:160]
 
 
-def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int,
-              scale: float) -> dict[str, Any]:  # fmt: skip
+def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, scale: float,
+              episodes: int) -> dict[str, Any]:  # fmt: skip
     env = make_env(env_id, **kwargs)
     preset = default_preset(env)
     config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma)
@@ -98,7 +102,7 @@ def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int,
         agent = MOFQL.load(Path(out) / "run" / "model", env=make_env(env_id, **kwargs))
     # The returns only: each env's one reference scores every method (suite_row).
     ref = np.zeros(reward_dimension(agent.env))
-    returns = np.asarray(agent.evaluate(ref=ref).returns, dtype=float)
+    returns = np.asarray(agent.evaluate(ref=ref, episodes=episodes).returns, dtype=float)
     return {"returns": returns, "steps": summary["env_steps"], "rate": summary["steps_per_second"],
             "wall": summary["wall_seconds"], "agent": agent}  # fmt: skip
 
@@ -131,7 +135,8 @@ def run_fql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
         policies.append(agent.greedy_policy())
     # The policies read the observations as the agents did (composite ones flattened).
     evaluation = evaluate_policies(flat_observations(make_env(env_id, **kwargs)), policies,
-                                   gamma, ref=np.zeros(len(weights[0])))  # fmt: skip
+                                   gamma, ref=np.zeros(len(weights[0])),
+                                   episodes=episodes)  # fmt: skip
     return {"returns": np.asarray(evaluation.returns, dtype=float), "steps": used,
             "rate": used / train if train > 0 else None,
             "wall": time.perf_counter() - started}  # fmt: skip
@@ -266,6 +271,9 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     found = probe(env)
     varies = not (found["fixed_start"] and found["deterministic"])
     n_seeds = seeds if seeds is not None else (10 if varies else 5)
+    # Every method's policies are scored alike: by one episode on a deterministic env with a
+    # fixed start, else by the mean of the same EPISODES seeded episodes.
+    episodes = EPISODES if varies else 1
     n = reward_dimension(env)
     margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
     bound = bound_reference(env, gamma, margin)  # NaN where a reward has no lower bound
@@ -273,7 +281,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     runs: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
     for seed in range(n_seeds):
         try:
-            mofql = run_mofql(env_id, kwargs, gamma, seed, scale)
+            mofql = run_mofql(env_id, kwargs, gamma, seed, scale, episodes)
             runs[METHODS[0]].append(mofql)
         except Exception as exc:
             runs[METHODS[0]].append({"error": first_line(exc)})
@@ -284,11 +292,11 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
             try:
                 if method == METHODS[1]:
                     run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights,
-                                  1 if not varies else 5)  # fmt: skip
+                                  episodes)  # fmt: skip
                 else:
                     run = run_pql(env_id, kwargs, gamma, seed, mofql["steps"],
                                   np.nan_to_num(bound), peer, peer_timeout,
-                                  20 if varies else 1)  # fmt: skip
+                                  episodes)  # fmt: skip
                 runs[method].append(run)
             except Exception as exc:
                 runs[method].append({"error": first_line(exc)})
