@@ -47,6 +47,8 @@ TESTS = [
     "tests/agents/test_tracking.py",
     "tests/agents/test_sparse_table.py",
     "tests/agents/test_options.py",
+    "tests/agents/test_flatten.py",
+    "tests/agents/test_spaces.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -659,6 +661,46 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "        np.mean([_track_in(agent, g, probe, MAX_STEPS, seed)[0] for seed in seeds], axis=0)",
         "        np.mean([_track_in(agent, g, probe, MAX_STEPS, None)[0] for seed in seeds], axis=0)",
         "the tracked candidates' episodes are not seeded (no common random numbers)",
+        False,
+    ),
+    (
+        "agents/policy.py",
+        "bound_reference",
+        "    width = np.where(np.isfinite(span) & (span > 0), span, np.maximum(np.abs(low), 1.0))",
+        "    width = np.where(np.isfinite(span), span, np.maximum(np.abs(low), 1.0))",
+        "a reward of no range gets no reference margin",
+        False,
+    ),
+    (
+        "agents/policy.py",
+        "bound_reference",
+        "    return np.asarray(bound - margin * np.where(np.isfinite(low), width, 0.0), dtype=np.float64)",
+        "    return np.asarray(bound + margin * np.where(np.isfinite(low), width, 0.0), dtype=np.float64)",
+        "the reference margin lies above the lowest return",
+        False,
+    ),
+    (
+        "agents/flatten.py",
+        "_values",
+        "        out.extend(flags.astype(np.float64).tolist())",
+        "        out.extend(bits.astype(np.float64).tolist())",
+        "a count in a MultiBinary entry is passed on as the count",
+        False,
+    ),
+    (
+        "agents/qtables.py",
+        "auto_k_max",
+        "    return table[min(max(n_objectives, min(table)), max(table))]",
+        "    return FUZZY_K_MAX",
+        "fuzzy sets keep 30 vectors whatever the objectives",
+        False,
+    ),
+    (
+        "agents/spaces.py",
+        "build_actions",
+        "    axes = [np.linspace(lo, hi, 3) for lo, hi in zip(low, high, strict=True)]",
+        "    axes = [np.linspace(lo, hi, 2) for lo, hi in zip(low, high, strict=True)]",
+        "a Box action of several values loses its middles",
         False,
     ),
 ]
