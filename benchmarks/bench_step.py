@@ -117,6 +117,17 @@ class ObjectiveGrid(gym.Env[int, int]):
         return self.s, reward, False, self.t >= 20, {}
 
 
+def filled_rate(agent: MOFQL, steps: int, repeats: int) -> float:
+    """Median env steps/s of ``agent`` over ``repeats`` runs of steps / 5 steps (at least
+    200), after a first run of ``steps`` that compiles and fills its sets."""
+    agent.learn()
+    rates = []
+    for _ in range(repeats):
+        history = agent.learn(steps=max(200, steps // 5))
+        rates.append(sum(history.steps) / sum(history.seconds))
+    return float(median(rates))
+
+
 def objective_scaling(steps: int, repeats: int, max_objectives: int = 6) -> None:
     """Env steps/s of both presets on :class:`ObjectiveGrid` with 2 to ``max_objectives``
     objectives, after ``steps`` steps of filling the sets, and the size of their direction
@@ -128,14 +139,10 @@ def objective_scaling(steps: int, repeats: int, max_objectives: int = 6) -> None
         for preset in ("paper", "front"):
             config = preset_config(preset, gamma=0.9, steps=steps, n_objectives=n)
             agent = MOFQL(ObjectiveGrid(n), config)
-            agent.learn()  # compile, and fill the sets
-            rates = []
-            for _ in range(repeats):
-                history = agent.learn(steps=max(200, steps // 5))
-                rates.append(sum(history.steps) / sum(history.seconds))
+            rate = filled_rate(agent, steps, repeats)
             print(f"{n:10d}  {preset:6s}  {len(agent.weights):7d}  "
                   f"{len(agent.extraction_directions()[1]):8d}  {agent.counts.mean():8.1f}  "
-                  f"{median(rates):11,.0f}")  # fmt: skip
+                  f"{rate:11,.0f}")  # fmt: skip
 
 
 class FuzzyWalk(gym.Env[np.ndarray, int]):
@@ -191,14 +198,9 @@ def fuzzy_sets(steps: int, repeats: int) -> None:
                 prune_mask(sums[nondominated_mask(sums)], k)
                 times.append(time.perf_counter() - t0)
             config = preset_config("front", gamma=0.95, steps=steps, n_objectives=n, K_max=k)
-            agent = MOFQL(FuzzyWalk(n), config, seed=0)
-            agent.learn()  # compile, and fill the sets
-            rates = []
-            for _ in range(repeats):
-                history = agent.learn(steps=max(200, steps // 5))
-                rates.append(sum(history.steps) / sum(history.seconds))
+            rate = filled_rate(MOFQL(FuzzyWalk(n), config, seed=0), steps, repeats)
             print(f"{n:10d}  {k:5d}  {len(sums):4d}  {len(kept):13d}  "
-                  f"{1e6 * median(times):8.0f}  {median(rates):17,.0f}")  # fmt: skip
+                  f"{1e6 * median(times):8.0f}  {rate:17,.0f}")  # fmt: skip
 
 
 def phase_split(
