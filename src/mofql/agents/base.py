@@ -23,6 +23,7 @@ from mofql.agents.persistence import (
     versions,
     write_model,
 )
+from mofql.agents.policy import default_reference
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import (
     agent_rule_base,
@@ -265,6 +266,13 @@ class FuzzyAgent:
         return {}
 
     # ---- training -----------------------------------------------------------------------
+
+    def _reference(self, env: gym.Env[Any, Any], ref: Any) -> Any:
+        """``ref``, or where it is None the default reference of ``env`` at the config's
+        discount and ``ref_margin`` (:func:`~mofql.agents.policy.default_reference`)."""
+        if ref is not None:
+            return ref
+        return default_reference(env, float(self.config.gamma), self.config.ref_margin)
 
     def learn(
         self,

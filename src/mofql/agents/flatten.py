@@ -61,10 +61,10 @@ def _parts(space: gym.Space[Any], where: str) -> list[tuple[float, float, bool]]
     )
 
 
-def _values(space: gym.Space[Any], obs: Any, out: list[float], coerced: list[str],
-            where: str = "") -> None:  # fmt: skip
-    """Append the flat values of ``obs`` to ``out``; name in ``coerced`` each MultiBinary part
-    that held something other than 0 and 1 (read as nonzero flags)."""
+def _values(space: gym.Space[Any], obs: Any, out: list[float],
+            coerced: list[tuple[str, list[Any]]], where: str = "") -> None:  # fmt: skip
+    """Append the flat values of ``obs`` to ``out``; add to ``coerced`` (where, values) of each
+    MultiBinary part that held something other than 0 and 1 (read as nonzero flags)."""
     if isinstance(space, spaces.Dict):
         for key, sub in space.spaces.items():
             _values(sub, obs[key], out, coerced, f"{where}[{key!r}]")
@@ -82,7 +82,7 @@ def _values(space: gym.Space[Any], obs: Any, out: list[float], coerced: list[str
             )
         flags = bits != 0
         if np.any(flags != bits):
-            coerced.append(f"observation{where} = {bits.tolist()}")
+            coerced.append((where, bits.tolist()))
         out.extend(flags.astype(np.float64).tolist())
         return
     # A discrete part outside its space would index past the rules: refuse it by name.
@@ -128,14 +128,15 @@ class FlatObservation(gym.ObservationWrapper[Any, Any, Any]):
 
     def observation(self, observation: Any) -> FloatArray:
         out: list[float] = []
-        coerced: list[str] = []
+        coerced: list[tuple[str, list[Any]]] = []
         _values(self._inner_space, observation, out, coerced)
         if coerced:
-            where = coerced[0].split(" = ")[0]
+            where, bits = coerced[0]
             if where not in _WARNED:  # once per process and component: copies share it
                 _WARNED.add(where)
                 warnings.warn(
-                    f"the environment's {coerced[0]} is not 0 or 1 in a MultiBinary space: "
+                    f"the environment's observation{where} = {bits} is not 0 or 1 in a "
+                    "MultiBinary space: "
                     "mofql reads each nonzero entry as the flag 1 (summary.json counts such "
                     "observations)",
                     stacklevel=2,

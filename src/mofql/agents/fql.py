@@ -14,7 +14,7 @@ import numpy as np
 from mofql._validation import FloatArray, as_points
 from mofql.agents.base import FuzzyAgent
 from mofql.agents.config import FQLConfig
-from mofql.agents.policy import Evaluation, FuzzyPolicy, default_reference, evaluate_policies
+from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
 from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
 from mofql.fuzzy.rulebases import RuleBaseKind
@@ -151,10 +151,9 @@ class FQL(FuzzyAgent):
     ) -> Evaluation:
         """The greedy policy's discounted return vector (and its one-point front); ``ref``
         defaults to :func:`~mofql.agents.policy.default_reference` with the config's margin."""
-        game, gamma = self.env if env is None else env, float(self.config.gamma)
-        if ref is None:
-            ref = default_reference(game, gamma, self.config.ref_margin)
-        return evaluate_policies(game, [self.greedy_policy()], gamma, ref=ref, episodes=episodes)
+        game = self.env if env is None else env
+        return evaluate_policies(game, [self.greedy_policy()], float(self.config.gamma),
+                                 ref=self._reference(game, ref), episodes=episodes)  # fmt: skip
 
     def _arrays(self) -> dict[str, np.ndarray]:
         out = {"q": self.q}

@@ -19,7 +19,6 @@ from mofql.agents.policy import (
     EXTRACTIONS,
     Evaluation,
     FuzzyPolicy,
-    default_reference,
     policy_angles,
 )
 from mofql.agents.qtables import (
@@ -486,8 +485,7 @@ class MOFQL(FuzzyAgent):
         to :func:`~mofql.agents.policy.default_reference` with the config's ``ref_margin``.
         """
         game = self.env if env is None else env
-        if ref is None:
-            ref = default_reference(game, float(self.config.gamma), self.config.ref_margin)
+        ref = self._reference(game, ref)
         return READOUTS[self.readout(env)](self, game, ref=ref, episodes=episodes)
 
     # ---- persistence --------------------------------------------------------------------
