@@ -42,6 +42,36 @@ settings.load_profile(
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Tests that compile the same variants of the learning step, by node id prefix (the first that
+#: matches wins), run in one pytest-xdist worker (``--dist loadgroup``): a variant costs seconds
+#: of compiling on an empty numba cache, and the kernels the variants of one kind share are
+#: then compiled once, not once per worker. "front": the front preset's variants (front
+#: targets, direction-greedy); "paper": the game's (angle targets, the paper's selectors);
+#: "n-objective": more than two objectives.
+COMPILE_GROUPS = {
+    "tests/agents/test_agents.py::test_a_loaded_model_keeps_what_auto_resolved_to": "front",
+    "tests/agents/test_agents.py": "paper",
+    "tests/golden/test_golden.py::test_the_golden_run[game/": "paper",
+    "tests/agents/test_rank_blended.py": "front",
+    "tests/agents/test_budgets_and_readout.py": "front",
+    "tests/agents/test_tracking.py": "front",
+    "tests/kernels/test_front_targets.py": "front",
+    "tests/agents/test_controllers.py::test_a_grid_world_policy_reads_and_exports": "front",
+    "tests/agents/test_episode.py::test_the_front_preset": "front",
+    "tests/commands/test_benchmarks.py::test_baseline_benchmark_prints_a_table_per_environment"
+    "[water-reservoir-v0]": "front",
+    "tests/agents/test_random_trees.py": "n-objective",
+    "tests/agents/test_constant_objective.py": "n-objective",
+}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        group = next((g for p, g in COMPILE_GROUPS.items() if item.nodeid.startswith(p)), None)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
+
 # ---- trained runs shared by the tests of every layer (once per process: under pytest-xdist, once
 # per worker). They are read, never changed: a test that damages or extends one copies it first.
 

@@ -9,6 +9,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+#: Exploration that draws every action uniformly (direction-greedy at epsilon 1, as tau 0 is
+#: for the hypervolume softmax) on the selector the front preset compiles: tests that check
+#: nothing of the selector take it, so that the suite compiles fewer variants of the step
+#: (each costs seconds on an empty numba cache; docs/performance.md).
+UNIFORM_FRONT: dict[str, Any] = {"selector": "direction-greedy", "epsilon": 1.0}
+
 
 class ChoiceEnv(gym.Env[int, int]):
     """One state, one decision: action a ends the episode with reward ``rewards[a]``."""

@@ -14,7 +14,7 @@ import pytest
 from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, ReachAvoidEnv, pareto, weighted_sum_fql
 from mofql.agents.policy import evaluate_policies
 from mofql.fuzzy import TriangularPartition
-from toy_envs import ChainEnv, ChoiceEnv, LineEnv, TreasureChain
+from toy_envs import UNIFORM_FRONT, ChainEnv, ChoiceEnv, LineEnv, TreasureChain
 
 # ---------------------------------------------------------------------------------------------
 # One learning step, computed by hand from (20)-(26) with the (separately tested) set primitives
@@ -285,6 +285,7 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert set(meta["versions"]) >= {"mofql", "numpy", "numba", "python", "machine"}
     assert meta["versions"]["numpy"] == np.__version__
     loaded = MOFQL.load(tmp_path / "model")  # the env is made again from the record
+    loaded.compiled_episodes = False
     np.testing.assert_array_equal(loaded.q_sets, agent.q_sets)
     # A run folder holding model.npz and model.json loads as its model.
     np.testing.assert_array_equal(MOFQL.load(tmp_path).q_sets, agent.q_sets)
@@ -299,7 +300,8 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
 
 def test_a_loaded_model_keeps_what_auto_resolved_to(tmp_path: Path) -> None:
     chain = TreasureChain()
-    config = MOFQLConfig(epochs=3, pairing="auto", td_error="auto", readout="auto", K_max=4)
+    config = MOFQLConfig(epochs=3, pairing="auto", td_error="auto", readout="auto", K_max=4,
+                         targets="front", **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(chain, config, seed=2)
     assert (agent.resolved.pairing, agent.resolved.readout) == ("matched", "tracking")
     agent.learn()

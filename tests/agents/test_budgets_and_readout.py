@@ -13,7 +13,14 @@ from mofql.agents.config import FQLConfig
 from mofql.agents.spaces import build_rule_base
 from mofql.experiments.train import train_run
 from mofql.fuzzy import CrispPartition, TriangularPartition
-from toy_envs import ChoiceEnv, FixedPoint, LineEnv, RewardSequence, TreasureChain
+from toy_envs import (
+    UNIFORM_FRONT,
+    ChoiceEnv,
+    FixedPoint,
+    LineEnv,
+    RewardSequence,
+    TreasureChain,
+)
 
 # ---- a budget of env steps ---------------------------------------------------------------
 
@@ -138,9 +145,9 @@ def test_visits_are_saved_and_fql_refuses_them(tmp_path: Path) -> None:
 
 
 def chain_agent(readout: str) -> MOFQL:
-    cfg = MOFQLConfig(gamma=0.9, tau=0.0, H=3, K_max=10, epochs=400, targets="front",
-                      step_size="constant", alpha_0=1.0, alpha_end=1.0,
-                      readout=readout)  # fmt: skip
+    cfg = MOFQLConfig(gamma=0.9, H=3, K_max=10, epochs=400, targets="front", pairing="matched",
+                      step_size="constant", alpha_0=1.0, alpha_end=1.0, readout=readout,
+                      **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(TreasureChain(), cfg, seed=0)
     agent.learn()
     return agent
@@ -170,8 +177,9 @@ def test_tracking_is_refused_where_it_does_not_apply() -> None:
 
 
 def test_a_run_folder_labels_its_front_by_the_readout(tmp_path: Path) -> None:
-    cfg = MOFQLConfig(gamma=0.9, tau=0.0, H=3, K_max=10, steps=600, targets="front",
-                      step_size="constant", alpha_0=1.0, alpha_end=1.0, readout="auto")  # fmt: skip
+    cfg = MOFQLConfig(gamma=0.9, H=3, K_max=10, steps=600, targets="front", pairing="matched",
+                      step_size="constant", alpha_0=1.0, alpha_end=1.0, readout="auto",
+                      **UNIFORM_FRONT)  # fmt: skip
     summary = train_run(tmp_path / "run", cfg, env=TreasureChain(), ref=[0.0, -10.0],
                         plots=False)  # fmt: skip
     assert summary["readout"] == "tracking" and summary["env_steps"] == 600
@@ -261,8 +269,9 @@ def test_epsilon_falls_linearly_over_the_budget() -> None:
 
 
 def test_the_step_explores_at_the_episode_rate() -> None:
+    # Front targets and matched pairing: the step variant the front preset compiles.
     cfg = MOFQLConfig(gamma=0.9, H=3, K_max=5, epochs=5, selector="direction-greedy",
-                      epsilon=0.8, epsilon_end=0.0)  # fmt: skip
+                      epsilon=0.8, epsilon_end=0.0, targets="front", pairing="matched")  # fmt: skip
     agent = MOFQL(TreasureChain(), cfg, seed=0)
     for epoch in range(5):
         agent.learn(1)

@@ -22,7 +22,7 @@ from mofql import MOFQL, MOFQLConfig
 from mofql.agents.presets import preset_config
 from mofql.fuzzy import TriangularPartition
 from mofql.kernels.update import PAIR_MATCHED, PAIR_RANK, paired_rows
-from toy_envs import FixedPoint, NoisyFork, TreasureChain
+from toy_envs import UNIFORM_FRONT, FixedPoint, NoisyFork, TreasureChain
 
 GAMMA = 0.9
 
@@ -69,8 +69,9 @@ def test_rank_pairing_pairs_each_target_with_the_vector_of_its_rank() -> None:
 
 
 def fork_start_set(pairing: str, seed: int) -> np.ndarray:
-    cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, targets="front", pairing=pairing,
-                      step_size="constant", alpha_0=0.1, alpha_end=0.1, epochs=3000)  # fmt: skip
+    cfg = MOFQLConfig(gamma=GAMMA, K_max=10, targets="front", pairing=pairing,
+                      step_size="constant", alpha_0=0.1, alpha_end=0.1, epochs=3000,
+                      **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(NoisyFork(), cfg, seed=seed)
     agent.learn()
     start = agent.q_set(0, 0)
@@ -99,7 +100,7 @@ def test_rank_pairing_keeps_a_noisy_set_spread_where_matched_pairing_collapses_i
 def fixed_point_sets(td_error: str, episodes: int) -> np.ndarray:
     cfg = MOFQLConfig(gamma=GAMMA, K_max=5, targets="front", pairing="matched",
                       td_error=td_error, step_size="constant", alpha_0=0.5, alpha_end=0.5,
-                      epochs=episodes)  # fmt: skip
+                      epochs=episodes, **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(FixedPoint(x=0.3, reward=(1.0, 2.0)), cfg, seed=0,
                   partitions=[TriangularPartition([0.0, 1.0])])  # fmt: skip
     agent.learn()
@@ -123,9 +124,10 @@ def test_blended_error_two_updates_by_hand() -> None:
 def test_blended_error_in_crisp_states_is_the_rules_own_bit_for_bit(pairing: str) -> None:
     sets = []
     for td_error in ("own", "blended"):
-        cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, H=3, epochs=300, targets="front",
+        cfg = MOFQLConfig(gamma=GAMMA, K_max=10, H=3, epochs=300, targets="front",
                           pairing=pairing, td_error=td_error, step_size="visits",
-                          visit_power=0.5, alpha_0=1.0, alpha_end=0.01)  # fmt: skip
+                          visit_power=0.5, alpha_0=1.0, alpha_end=0.01,
+                          **UNIFORM_FRONT)  # fmt: skip
         agent = MOFQL(TreasureChain(), cfg, seed=0)
         agent.learn()
         sets.append((agent.q_sets.copy(), agent.counts.copy(), agent.visits.copy()))
@@ -135,9 +137,9 @@ def test_blended_error_in_crisp_states_is_the_rules_own_bit_for_bit(pairing: str
 
 @pytest.mark.parametrize("td_error", ["own", "blended"])
 def test_rank_pairing_with_step_one_learns_the_exact_q_sets(td_error: str) -> None:
-    cfg = MOFQLConfig(gamma=GAMMA, tau=0.0, K_max=10, H=3, epochs=400, targets="front",
+    cfg = MOFQLConfig(gamma=GAMMA, K_max=10, H=3, epochs=400, targets="front",
                       pairing="rank", td_error=td_error, step_size="constant", alpha_0=1.0,
-                      alpha_end=1.0)  # fmt: skip
+                      alpha_end=1.0, **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(TreasureChain(), cfg, seed=0)
     agent.learn()
     for (cell, action), exact in TreasureChain().true_q_sets(GAMMA).items():
@@ -148,7 +150,7 @@ def test_rank_pairing_with_step_one_learns_the_exact_q_sets(td_error: str) -> No
 def line_fit(td_error: str) -> np.ndarray:
     cfg = MOFQLConfig(gamma=GAMMA, K_max=5, targets="front", pairing="matched",
                       td_error=td_error, step_size="constant", alpha_0=0.05, alpha_end=0.05,
-                      epochs=4000)  # fmt: skip
+                      epochs=4000, **UNIFORM_FRONT)  # fmt: skip
     agent = MOFQL(RandomPoint(), cfg, seed=0, partitions=[TriangularPartition([0.0, 1.0])])
     agent.learn()
     return np.vstack([agent.q_set(0, 0), agent.q_set(1, 0)])

@@ -47,6 +47,11 @@ def game_run(selector: str, pairing: str, k_max: int) -> dict[str, Any]:
     config = preset_config(default_preset(game), epochs=20, selector=selector, pairing=pairing,
                            K_max=k_max)  # fmt: skip
     agent = MOFQL(game, config, seed=0)
+    # The paper's own rules through the compiled episode, as mofql train runs them; the other
+    # selectors and pairings through the Python loop, whose compiled step per variant the agent
+    # tests compile anyway (the two loops learn the same, bit for bit: tests/agents/
+    # test_episode.py), so the suite compiles no episode for them.
+    agent.compiled_episodes = (selector, pairing) == ("hypervolume-softmax", "row")
     steps = sum(agent.learn().steps)
     hv = agent.evaluate().hypervolume
     return {"digest": digest(agent.q_sets, agent.counts), "hypervolume": hv, "steps": steps}
