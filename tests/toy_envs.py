@@ -288,3 +288,33 @@ class LossyFork(NoisyFork):
         self.front = np.vstack([self.front, [-1.0, -1.0]])
         self.action_space = spaces.Discrete(4)
         self.reward_space = spaces.Box(-4.0, 5.0, shape=(2,))
+
+
+class Tank(gym.Env[np.ndarray, np.ndarray]):
+    """A tank whose level (an unbounded Box) starts at a seeded value in [2, 8] and gains
+    ``inflow`` each step; the action (a Box of [0, inf), or of (-inf, inf) when ``signed``)
+    releases that much, never more than the level (``clip=False``: the release is the action,
+    unclipped, the level going below 0, so the step answers every value). Rewards: minus the
+    level above 10, minus the shortfall of the release against 5. Ten steps an episode."""
+
+    def __init__(self, clip: bool = True, signed: bool = False, inflow: float = 3.0) -> None:
+        self.clip, self.signed, self.inflow = clip, signed, inflow
+        self.observation_space = spaces.Box(0.0, np.inf, shape=(1,), dtype=np.float64)
+        self.action_space = spaces.Box(-np.inf if signed else 0.0, np.inf, shape=(1,),
+                                       dtype=np.float64)  # fmt: skip
+        self.reward_space = spaces.Box(-np.inf, 0.0, shape=(2,))
+        self.level, self.t = 0.0, 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.level, self.t = float(self.np_random.uniform(2.0, 8.0)), 0
+        return np.array([self.level]), {}
+
+    def step(self, action: Any) -> Any:
+        a = float(np.asarray(action).reshape(-1)[0])
+        if self.clip:
+            a = min(max(a, -self.level if self.signed else 0.0), self.level)
+        self.level = self.level + self.inflow - a
+        self.t += 1
+        reward = np.array([-max(self.level - 10.0, 0.0), -max(5.0 - a, 0.0)])
+        return np.array([self.level]), reward, False, self.t >= 10, {}

@@ -49,6 +49,7 @@ TESTS = [
     "tests/agents/test_options.py",
     "tests/agents/test_flatten.py",
     "tests/agents/test_spaces.py",
+    "tests/agents/test_ranges.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -701,6 +702,38 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "    axes = [np.linspace(lo, hi, 3) for lo, hi in zip(low, high, strict=True)]",
         "    axes = [np.linspace(lo, hi, 2) for lo, hi in zip(low, high, strict=True)]",
         "a Box action of several values loses its middles",
+        False,
+    ),
+    (
+        "agents/ranges.py",
+        "find_action_ranges",
+        "            ends[key] = end if key not in ends else (max if sign > 0 else min)(ends[key], end)",
+        "            ends[key] = end if key not in ends else (min if sign > 0 else max)(ends[key], end)",
+        "an action range ends at the state that clips soonest, not the latest",
+        False,
+    ),
+    (
+        "agents/ranges.py",
+        "_saturation",
+        "        if outcome(mid) == outcomes[last]:",
+        "        if outcome(mid) != outcomes[last]:",
+        "the bisection of an action's saturation goes the wrong way",
+        False,
+    ),
+    (
+        "agents/ranges.py",
+        "find_observation_ranges",
+        "        lo = float(low[i]) if np.isfinite(low[i]) else float(column.min())",
+        "        lo = float(column.min())",
+        "an observation range drops its finite bound for the lowest value seen",
+        False,
+    ),
+    (
+        "agents/ranges.py",
+        "find_action_ranges",
+        "        if end == bases[key]:  # never responded: no range to lay values over",
+        "        if False:  # never responded: no range to lay values over",
+        "an action the environment ignores gets an empty range",
         False,
     ),
 ]

@@ -424,9 +424,11 @@ def test_setup_validation() -> None:
             super().__init__()
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(1,))
 
-    with pytest.raises(ValueError, match="observation dimension 0 has an infinite bound"):
-        MOFQL(Unbounded())
-    MOFQL(Unbounded(), partitions=[TriangularPartition([-1.0, 0.0, 1.0])])  # explicit: fine
+    # An unbounded observation spans what random actions reach (agents/ranges.py), unless
+    # partitions are given.
+    assert list(MOFQL(Unbounded()).ranges.observation) == [0]
+    given = MOFQL(Unbounded(), partitions=[TriangularPartition([-1.0, 0.0, 1.0])])
+    assert not given.ranges.observation
     with pytest.raises(ValueError, match="got 2 partitions"):
         MOFQL(LineEnv(), partitions=[TriangularPartition([0.0, 1.0])] * 2)
     with pytest.raises(ValueError, match="actions must lie within"):

@@ -6,12 +6,14 @@ import json
 import warnings
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 import pytest
 
 from mofql.cli import main
 from mofql.experiments.specs import parse_actions, parse_partition
 from mofql.fuzzy import CrispPartition, TriangularPartition
+from toy_envs import Tank
 
 mo_gym = pytest.importorskip("mo_gymnasium")
 
@@ -123,18 +125,19 @@ def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
     for args, message in (
         (["--env", "no-such-env-v0"], "unknown environment"),
         (
-            ["--env", "water-reservoir-v0"],
-            "infinite bound (0.0, inf): give its membership centres explicitly (--partition "
-            "LOW:HIGH:N, e.g. 0:200:5 for 5 triangles on [0, 200])",
-        ),
-        (
-            ["--env", "water-reservoir-v0", "--partition", "0:200:5"],
-            "infinite bound: give --actions as values, e.g. --actions 0,25,50,75,100",
+            # An action Box unbounded above whose step answers every value: no range to find.
+            ["--env", "mofql-test-unclipped-tank-v0"],
+            "trying the environment found no value beyond which its step stops changing (up to "
+            "2^20 from the bound): give --actions as values, e.g. --actions 0,25,50,75,100",
         ),
         (["--ref", "a,b"], "--ref must be numbers"),
     ):
-        with pytest.raises(SystemExit) as exit_info:
-            main(["train", *args, "--epochs", "1", "--out", str(tmp_path / "x"), "--quiet"])
+        gymnasium.register("mofql-test-unclipped-tank-v0", entry_point=Tank, kwargs={"clip": False})
+        try:
+            with pytest.raises(SystemExit) as exit_info:
+                main(["train", *args, "--epochs", "1", "--out", str(tmp_path / "x"), "--quiet"])
+        finally:
+            gymnasium.registry.pop("mofql-test-unclipped-tank-v0")
         assert exit_info.value.code == 2
         assert message in capsys.readouterr().err
 
@@ -164,8 +167,6 @@ def _needs_box2d(**kwargs: object) -> None:
 def test_an_env_whose_dependency_is_missing_is_one_line_with_the_pip_command(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], entry: object, says: str
 ) -> None:
-    import gymnasium
-
     env_id = f"mofql-test-missing-{entry.__name__.strip('_')}-v0"  # type: ignore[attr-defined]
     gymnasium.register(env_id, entry_point=entry)  # type: ignore[arg-type]
     try:
@@ -195,3 +196,34 @@ def test_breakable_bottles_trains_with_its_bottle_counts_read_as_flags(tmp_path:
     assert len(said) <= 1
     summary = json.loads((tmp_path / "x" / "summary.json").read_text())
     assert summary["observations_flags_coerced"] > 0 and summary["hypervolume"] > 0
+
+
+def test_water_reservoir_trains_on_its_defaults_alone_its_ranges_found_by_trying_it(
+    tmp_path: Path,
+) -> None:
+    # Its observation (the level) and action (the release) are Boxes unbounded above, and its
+    # rewards unbounded below: ranges found by trying it, the reference from the returns.
+    out = tmp_path / "run"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        code = main(["train", "--env", "water-reservoir-v0", "--steps", "600", "--quiet",
+                     "--no-plots", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    found = summary["ranges_found"]
+    assert set(found) == {"seconds", "action", "observation"}
+    ((action_low, action_high),) = found["action"]["ranges"].values()
+    ((level_low, level_high),) = found["observation"]["ranges"].values()
+    # The finite bounds stay; the dam cannot release more than it holds, a few hundred units.
+    assert action_low == 0.0 and level_low == 0.0
+    assert 50.0 < action_high < 1000.0 and 50.0 < level_high < 10_000.0
+    config = json.loads((out / "config.json").read_text())
+    assert config["ranges_found"] == found
+    np.testing.assert_allclose(np.ravel(config["action_values"]),
+                               np.linspace(action_low, action_high, 5))  # fmt: skip
+    centres = config["rule_base"]["partitions"][0]["centres"]
+    assert (centres[0], centres[-1]) == (level_low, level_high)
+    assert np.isfinite(summary["hypervolume"]) and "observed" in summary["reference_rule"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["evaluate", str(out)]) == 0  # the model's own ranges, nothing tried again

@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from mofql._validation import FloatArray
+from mofql.agents import ranges
 from mofql.agents.flatten import flat_observations
 from mofql.agents.history import Callback, History
 from mofql.agents.persistence import (
@@ -26,6 +27,7 @@ from mofql.agents.persistence import (
 from mofql.agents.policy import default_reference
 from mofql.agents.rollout import rollout
 from mofql.agents.spaces import (
+    ACTIONS,
     agent_rule_base,
     build_actions,
     env_action,
@@ -37,6 +39,7 @@ from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
 from mofql.kernels.step import NOT_STARTED
+from mofql.options import ArgumentNeededError
 from mofql.signals import holding_signals
 
 UNIFORM_BUFFER = 4096
@@ -85,14 +88,34 @@ class FuzzyAgent:
         self.env = env
         self.config = config
         self.seed = int(seed)
-        self.rule_base = agent_rule_base(env.observation_space, config.n_memberships, partitions)
+        #: The ranges of unbounded Box dimensions found by trying the environment, where no
+        #: actions or partitions are given (agents/ranges.py); empty where none was needed.
+        self.ranges = ranges.FoundRanges()
+        trying = time.perf_counter()
+        if actions is None and ranges.unbounded_dimensions(env.action_space):
+            found = ranges.find_action_ranges(env)
+            if found is None:
+                raise ArgumentNeededError(
+                    "actions", "values",
+                    "the action Box has an infinite bound, and trying the environment found no "
+                    "value beyond which its step stops changing (up to "
+                    f"2^{ranges.MAX_DOUBLING} from the bound): give {{arg}}", ACTIONS,
+                )  # fmt: skip
+            self.ranges.action = found
+        self.action_values, self.discrete = build_actions(
+            env.action_space, config.n_actions, actions, self.ranges.action
+        )
+        if partitions is None and ranges.unbounded_dimensions(env.observation_space):
+            self.ranges.observation = ranges.find_observation_ranges(env, self._random_action)
+        if self.ranges.action or self.ranges.observation:
+            self.ranges.seconds = time.perf_counter() - trying
+        self.rule_base = agent_rule_base(
+            env.observation_space, config.n_memberships, partitions, self.ranges.observation
+        )
         # The crisp inputs, whose states each observation must respect.
         self._crisp = crisp_inputs(self.rule_base)
         # The compiled entry points for this rule base (cached on disk for mofql's own kinds).
         self._entries = entries_for(self.rule_base.grid)
-        self.action_values, self.discrete = build_actions(
-            env.action_space, config.n_actions, actions
-        )
         env_seed, rng_seed = np.random.SeedSequence(self.seed).generate_state(2)
         self.env_seed = int(env_seed)
         self.rng = np.random.default_rng(int(rng_seed))
@@ -123,6 +146,11 @@ class FuzzyAgent:
         self.epsilon = float(config.epsilon_at(0, 0))
         self.last_history = History()  # of the latest learn() call, as far as it got
         self._state: Any = None  # the compiled step's StepState: step_state()
+
+    def _random_action(self, rng: np.random.Generator) -> Any:
+        """One of the action set's actions drawn uniformly, as the environment takes it."""
+        values = self.action_values[rng.integers(len(self.action_values))]
+        return env_action(values, self.env.action_space, self.discrete)
 
     @property
     def alpha(self) -> float:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
 import gymnasium as gym
@@ -48,11 +48,12 @@ def agent_rule_base(
     observation_space: gym.Space[Any],
     n_memberships: int,
     partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None,
+    ranges: Mapping[int, Sequence[float]] | None = None,
 ) -> RuleBaseKind:
     """An agent's rule base: a given rule base kind (checked to have one input per observation
-    dimension), else :func:`build_rule_base` of the space and the partitions."""
+    dimension), else :func:`build_rule_base` of the space, the partitions and the ranges."""
     if not isinstance(partitions, RuleBaseKind):
-        return build_rule_base(observation_space, n_memberships, partitions)
+        return build_rule_base(observation_space, n_memberships, partitions, ranges)
     n_obs = (
         1
         if isinstance(observation_space, spaces.Discrete)
@@ -67,6 +68,7 @@ def build_rule_base(
     observation_space: gym.Space[Any],
     n_memberships: int,
     partitions: Sequence[Partition] | None = None,
+    ranges: Mapping[int, Sequence[float]] | None = None,
 ) -> RuleBase:
     """The rule base for an observation space.
 
@@ -76,8 +78,9 @@ def build_rule_base(
     :data:`CRISP_MAX_VALUES` values over the dimensions (a grid world: the triangles'
     interpolation between cells would only blur it). Any other Box gets
     ``n_memberships`` evenly spaced triangular functions per dimension, from its low to its high
-    bound. Given ``partitions`` (one per observation dimension) are used as they are, which is
-    required when a Box bound is infinite.
+    bound, or over ``ranges[i]`` (``[low, high]``) for a dimension i with an infinite bound
+    (:mod:`mofql.agents.ranges` finds them). Given ``partitions`` (one per observation
+    dimension) are used as they are.
     """
     if isinstance(observation_space, spaces.Discrete):
         if partitions is not None:
@@ -125,6 +128,8 @@ def build_rule_base(
     for i in range(n_inputs):
         low = float(observation_space.low[i])
         high = float(observation_space.high[i])
+        if ranges and i in ranges and not (math.isfinite(low) and math.isfinite(high)):
+            low, high = (float(v) for v in ranges[i])
         if not (math.isfinite(low) and math.isfinite(high)):
             raise ArgumentNeededError(
                 "partitions", "range",
@@ -149,7 +154,10 @@ MAX_GRID_ACTION_VALUES = 4
 
 
 def build_actions(
-    action_space: gym.Space[Any], n_actions: int, actions: Any = None
+    action_space: gym.Space[Any],
+    n_actions: int,
+    actions: Any = None,
+    ranges: Mapping[int, Sequence[float]] | None = None,
 ) -> tuple[FloatArray, bool]:
     """The discrete action set A and whether the space is Discrete.
 
@@ -157,8 +165,10 @@ def build_actions(
         (values, discrete): values of shape (|A|, d). A Box action space of one value gets
         ``n_actions`` evenly spaced values from low to high; of d values, up to
         :data:`MAX_GRID_ACTION_VALUES`, the 3^d combinations of each value's low bound, middle
-        and high bound; or the given ``actions`` (each within the bounds). A Discrete space's
-        actions are its indices, combined by vote.
+        and high bound; or the given ``actions`` (each within the bounds). A value with an
+        infinite bound takes ``ranges[i]`` (``[low, high]``) as its bounds where given
+        (:mod:`mofql.agents.ranges` finds them). A Discrete space's actions are its indices,
+        combined by vote.
     """
     if isinstance(action_space, spaces.Discrete):
         if actions is not None:
@@ -191,6 +201,9 @@ def build_actions(
             f"the action Box has {d} values: give {{arg}}; a grid of values is made only for "
             f"up to {MAX_GRID_ACTION_VALUES} (3^{MAX_GRID_ACTION_VALUES} actions)", ACTIONS,
         )  # fmt: skip
+    for i, (lo, hi) in (ranges or {}).items():
+        if not (np.isfinite(low[i]) and np.isfinite(high[i])):
+            low[i], high[i] = lo, hi
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
         raise ArgumentNeededError(
             "actions", "values", "the action Box has an infinite bound: give {arg}", ACTIONS

@@ -188,7 +188,9 @@ def _table_summary(agent: MOFQL) -> dict[str, Any]:
             "K_max_grows": agent.sets_grow}  # fmt: skip
 
 
-def _reference_rule(ref_given: list[float] | None, unbounded: list[int], margin: float) -> str:
+def _reference_rule(
+    ref_given: list[float] | None, unbounded: list[int], margin: float, n_objectives: int
+) -> str:
     if ref_given is not None:
         return "given"
     bound = "reward_space.low / (1 - gamma): the lowest possible return"
@@ -200,6 +202,8 @@ def _reference_rule(ref_given: list[float] | None, unbounded: list[int], margin:
         f"{OBSERVED_MARGIN:g} of the observed returns' range (1 where it is 0) below the lowest "
         "return measured in this run"
     )
+    if len(unbounded) == n_objectives:
+        return f"{observed}, the reward being unbounded below"
     names = ", ".join(str(k) for k in unbounded)
     return f"objective(s) {names}: {observed}, the reward being unbounded below; others: {bound}"
 
@@ -276,7 +280,8 @@ def _train_into(
          "action_values": None if agent.discrete else agent.action_values.tolist(),
          # Null for an objective whose reference is known only once the run has measured it.
          "ref": ref_given, "reference_point": [v if np.isfinite(v) else None for v in ref.tolist()],
-         "eval_every": eval_every, "env_properties": property_sources(game)},
+         "eval_every": eval_every, "env_properties": property_sources(game),
+         "ranges_found": agent.ranges.record()},
     )  # fmt: skip
 
     # The returns of each measurement; their hypervolumes are taken once the reference point is
@@ -370,7 +375,9 @@ def _write_results(
     summary: dict[str, Any] = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
-        "reference_rule": _reference_rule(ref_given, unbounded, agent.config.ref_margin),
+        "reference_rule": _reference_rule(
+            ref_given, unbounded, agent.config.ref_margin, agent.n_objectives
+        ),
         "policies": len(evaluation.returns),
         "policies_on_front": int(evaluation.on_front.sum()),
         # The distinct returns among them (several policies may share one).
@@ -388,6 +395,8 @@ def _write_results(
         "readout_seconds": readout,
         # Trying the environment for the properties it does not declare (when it was probed).
         "probe_seconds": probe_seconds(agent.env),
+        # Ranges of unbounded Box dimensions found by trying the environment (agents/ranges.py).
+        "ranges_found": agent.ranges.record(),
         # Observations whose MultiBinary entries held counts, read as flags (mofql.agents.flatten).
         "observations_flags_coerced": int(getattr(agent.env, "flags_coerced", 0)),
         # The Q-table: its layout, the rows it holds, the memory its arrays take (a sparse
