@@ -30,6 +30,15 @@ def test_an_action_range_ends_where_the_environment_clips_it() -> None:
     assert top <= high <= (top + 3 * 3.0) * (1 + 1 / 32)
 
 
+def test_an_action_range_is_the_highest_clipping_point_to_the_bisections_precision() -> None:
+    # No inflow: a release only lowers the level, so the highest level among the states tried is
+    # the highest start, where that state clips; bisection puts the end within 1/64 of the last
+    # doubling (which is shorter than the level) above it.
+    ((low, high),) = ranges.find_action_ranges(Tank(inflow=0.0)).values()
+    top = max(start_levels())
+    assert low == 0.0 and top <= high <= top * (1 + 1 / ranges.BISECTIONS)
+
+
 def test_a_two_sided_action_range_is_found_on_each_side() -> None:
     found = ranges.find_action_ranges(Tank(signed=True))
     assert found is not None
