@@ -185,10 +185,13 @@ def test_breakable_bottles_trains_with_its_bottle_counts_read_as_flags(tmp_path:
     # Its Dict observation is read as 6 crisp dimensions (360 states); its MultiBinary
     # "bottles_dropped" counts bottles (2 and 3 occur), which are read as the flag "nonzero"
     # (the env's own rendering reads them so), with one warning and a count in summary.json.
+    # The angle read-out: the default Monte-Carlo one would take most of the test's time
+    # measuring an unconverged run's many candidates, and nothing here depends on it.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         code = main(["train", "--env", "breakable-bottles-v0", "--steps", "5000", "--gamma",
-                     "0.99", "--out", str(tmp_path / "x"), "--quiet", "--no-plots"])  # fmt: skip
+                     "0.99", "--readout", "angle", "--out", str(tmp_path / "x"), "--quiet",
+                     "--no-plots"])  # fmt: skip
     assert code == 0
     # Warned once per process (tests/agents/test_flatten.py checks the warning itself): here
     # at most once, whatever ran before in this process.
