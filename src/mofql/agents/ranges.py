@@ -8,12 +8,13 @@ record says what was found and how (:class:`FoundRanges`, summary.json's ``range
 - **An action dimension** ends where the environment stops responding to it. From a few states
   (resets under :data:`PROBE_SEEDS`, then :data:`PROBE_STATE_STEPS` random steps from each),
   values at doubling distances from the finite bound (from 0 where both are infinite, each
-  side on its own) are tried on copies of the environment in that state, whose random streams
-  are the same copy's: the first value from which on every larger one gives the same step
-  (observation, reward, ends) is where the environment clips it. Bisection then narrows it to
-  1/:data:`BISECTIONS` of its last doubling. The range ends at the largest such value over the
-  states; an environment that responds to every value tried (up to 2^:data:`MAX_DOUBLING`
-  from the bound) has no range found, and the caller must give the actions.
+  side on its own) are tried on copies of the environment brought to that state by replaying
+  its reset and actions, so that every copy draws the same random numbers: the first value
+  from which on every larger one gives the same step (observation, reward, ends) is where the
+  environment clips it. Bisection then narrows it to 1/:data:`BISECTIONS` of its last
+  doubling. The range ends at the largest such value over the states; an environment that
+  responds to every value tried (up to 2^:data:`MAX_DOUBLING` from the bound), or to none, has
+  no range found, and the caller must give the actions.
 - **An observation dimension** spans the values it takes over :data:`PROBE_RANGE_STEPS`
   steps of actions drawn uniformly from the agent's action set, episode after episode; a finite
   bound is kept. Values beyond the range fire its end membership (the shoulders), so a
