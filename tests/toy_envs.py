@@ -299,7 +299,9 @@ class Tank(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(self, clip: bool = True, signed: bool = False, inflow: float = 3.0) -> None:
         self.clip, self.signed, self.inflow = clip, signed, inflow
-        self.observation_space = spaces.Box(0.0, np.inf, shape=(1,), dtype=np.float64)
+        # Unclipped, the level can go below 0.
+        self.observation_space = spaces.Box(0.0 if clip else -np.inf, np.inf, shape=(1,),
+                                            dtype=np.float64)  # fmt: skip
         self.action_space = spaces.Box(-np.inf if signed else 0.0, np.inf, shape=(1,),
                                        dtype=np.float64)  # fmt: skip
         self.reward_space = spaces.Box(-np.inf, 0.0, shape=(2,))

@@ -111,8 +111,10 @@ def test_presets_choose_the_rules_and_flags_override_them(
     recorded = json.loads((paper / "config.json").read_text())["config"]
     assert recorded == MOFQLConfig(epochs=2).to_dict()  # the game's default: the paper's rules
     front = tmp_path / "front"
+    # No convergence curve here and below (each of the game's tracking read-outs takes a
+    # second); the third run reads out by angle, which it does not check.
     args = ["train", "--preset", "front", "--steps", "150", "--epsilon", "0.2", "--H", "3",
-            "--out", str(front), "--quiet", "--no-plots"]  # fmt: skip
+            "--eval-every", "0", "--out", str(front), "--quiet", "--no-plots"]  # fmt: skip
     assert main(args) == 0
     assert "(preset front, readout tracking)" in capsys.readouterr().out
     recorded = json.loads((front / "config.json").read_text())["config"]
@@ -126,8 +128,8 @@ def test_presets_choose_the_rules_and_flags_override_them(
     assert summary["reference_rule"].endswith("less 0.01 of the reward's range (ref_margin)")
     # --epochs replaces the preset's step budget.
     episodes = tmp_path / "episodes"
-    args = ["train", "--preset", "front", "--epochs", "2", "--H", "3", "--out", str(episodes),
-            "--quiet", "--no-plots"]  # fmt: skip
+    args = ["train", "--preset", "front", "--epochs", "2", "--H", "3", "--readout", "angle",
+            "--eval-every", "0", "--out", str(episodes), "--quiet", "--no-plots"]  # fmt: skip
     assert main(args) == 0
     recorded = json.loads((episodes / "config.json").read_text())["config"]
     assert recorded["steps"] is None and recorded["epochs"] == 2
