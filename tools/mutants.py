@@ -707,8 +707,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/ranges.py",
         "find_action_ranges",
-        "            ends[key] = end if key not in ends else (max if sign > 0 else min)(ends[key], end)",
-        "            ends[key] = end if key not in ends else (min if sign > 0 else max)(ends[key], end)",
+        "            found[i][side] = (min if sign < 0 else max)(found[i][side], end)",
+        "            found[i][side] = (max if sign < 0 else min)(found[i][side], end)",
         "an action range ends at the state that clips soonest, not the latest",
         False,
     ),
@@ -731,7 +731,7 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "agents/ranges.py",
         "find_action_ranges",
-        "        if end == bases[key]:  # never responded: no range to lay values over",
+        "        if found[i][0 if sign < 0 else 1] == base:  # never responded: no range to lay values over",
         "        if False:  # never responded: no range to lay values over",
         "an action the environment ignores gets an empty range",
         False,

@@ -122,7 +122,7 @@ def test_action_specs() -> None:
 
 
 def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    for args, message in (
+    cases = (
         (["--env", "no-such-env-v0"], "unknown environment"),
         (
             # An action Box unbounded above whose step answers every value: no range to find.
@@ -131,15 +131,16 @@ def test_cli_env_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
             "2^20 from the bound): give --actions as values, e.g. --actions 0,25,50,75,100",
         ),
         (["--ref", "a,b"], "--ref must be numbers"),
-    ):
-        gymnasium.register("mofql-test-unclipped-tank-v0", entry_point=Tank, kwargs={"clip": False})
-        try:
+    )
+    gymnasium.register("mofql-test-unclipped-tank-v0", entry_point=Tank, kwargs={"clip": False})
+    try:
+        for args, message in cases:
             with pytest.raises(SystemExit) as exit_info:
                 main(["train", *args, "--epochs", "1", "--out", str(tmp_path / "x"), "--quiet"])
-        finally:
-            gymnasium.registry.pop("mofql-test-unclipped-tank-v0")
-        assert exit_info.value.code == 2
-        assert message in capsys.readouterr().err
+            assert exit_info.value.code == 2
+            assert message in capsys.readouterr().err
+    finally:
+        gymnasium.registry.pop("mofql-test-unclipped-tank-v0")
 
 
 def _needs_a_missing_module(**kwargs: object) -> None:

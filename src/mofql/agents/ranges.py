@@ -170,10 +170,16 @@ def find_action_ranges(env: gym.Env[Any, Any]) -> dict[int, list[float]] | None:
     rest = np.array([0.5 * (lo + hi) if np.isfinite(lo) and np.isfinite(hi)
                      else lo if np.isfinite(lo) else hi if np.isfinite(hi) else 0.0
                      for lo, hi in zip(low, high, strict=True)])  # fmt: skip
-    found = {i: [float(low[i]), float(high[i])] for i in dims}
     sides = {
         i: [s for s, b in ((-1.0, low[i]), (1.0, high[i])) if not np.isfinite(b)] for i in dims
     }
+    # Each unbounded side is searched from the finite bound across from it, or from 0; the
+    # range starts there (nothing found yet) and grows to each state's clipping point.
+    bases = {(i, sign): float(b) if np.isfinite(b := high[i] if sign < 0 else low[i]) else 0.0
+             for i in dims for sign in sides[i]}  # fmt: skip
+    found = {i: [float(low[i]), float(high[i])] for i in dims}
+    for (i, sign), base in bases.items():
+        found[i][0 if sign < 0 else 1] = base
     rng = np.random.default_rng(PROBE_SEEDS[0])
 
     def action(i: int, value: float) -> Any:
@@ -182,28 +188,22 @@ def find_action_ranges(env: gym.Env[Any, Any]) -> dict[int, list[float]] | None:
         return a.astype(space.dtype).reshape(space.shape)
 
     def draw() -> Any:
-        # A random action within what is found so far (the finite bounds, the ranges so far).
+        # A random action within the ranges found so far (every state tried before a draw
+        # has given each unbounded side its end).
         a = rest.copy()
         for i in dims:
-            lo = found[i][0] if np.isfinite(found[i][0]) else min(rest[i], found[i][1]) - 1.0
-            hi = found[i][1] if np.isfinite(found[i][1]) else max(rest[i], found[i][0]) + 1.0
-            a[i] = rng.uniform(lo, hi)
+            a[i] = rng.uniform(found[i][0], found[i][1])
         return a.astype(space.dtype).reshape(space.shape)
 
-    # Each unbounded side is searched from the finite bound across from it, or from 0.
-    bases = {(i, sign): float(b) if np.isfinite(b := high[i] if sign < 0 else low[i]) else 0.0
-             for i in dims for sign in sides[i]}  # fmt: skip
-    ends: dict[tuple[int, float], float] = {}
     for state in _probe_states(env, draw):
         for (i, sign), base in bases.items():
             end = _saturation(state, functools.partial(action, i), base, sign)
             if end is None:
                 return None
-            key = (i, sign)
-            ends[key] = end if key not in ends else (max if sign > 0 else min)(ends[key], end)
-            found[i][0 if sign < 0 else 1] = ends[key]
-    for key, end in ends.items():
-        if end == bases[key]:  # never responded: no range to lay values over
+            side = 0 if sign < 0 else 1
+            found[i][side] = (min if sign < 0 else max)(found[i][side], end)
+    for (i, sign), base in bases.items():
+        if found[i][0 if sign < 0 else 1] == base:  # never responded: no range to lay values over
             return None
     return found
 
