@@ -51,6 +51,9 @@ ROOT = Path(__file__).resolve().parents[1]
 COMPILE_GROUPS = {
     "tests/agents/test_agents.py::test_a_loaded_model_keeps_what_auto_resolved_to": "front",
     "tests/agents/test_agents.py": "paper",
+    "tests/agents/test_plug_points.py": "paper",
+    "tests/kernels/test_selectors.py::test_direction_greedy": "front",
+    "tests/kernels/test_selectors.py": "paper",
     "tests/golden/test_golden.py::test_the_golden_run[game/": "paper",
     "tests/agents/test_rank_blended.py": "front",
     "tests/agents/test_budgets_and_readout.py": "front",
@@ -62,6 +65,7 @@ COMPILE_GROUPS = {
     "[water-reservoir-v0]": "front",
     "tests/agents/test_random_trees.py": "n-objective",
     "tests/agents/test_constant_objective.py": "n-objective",
+    "tests/agents/test_sparse_table.py": "n-objective",
 }
 
 

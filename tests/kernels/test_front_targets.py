@@ -13,13 +13,14 @@ import pytest
 
 from mofql import MOFQL, MOFQLConfig
 from mofql.agents.tracking import evaluate_tracking
-from toy_envs import TreasureChain
+from toy_envs import UNIFORM_FRONT, TreasureChain
 
 GAMMA = 0.9
 
 
 def trained(**config: object) -> MOFQL:
-    given = {"gamma": GAMMA, "tau": 0.0, "K_max": 10, "H": 3, "epochs": 400,
+    """An agent trained exploring uniformly (what the checks below rely on)."""
+    given = {"gamma": GAMMA, **UNIFORM_FRONT, "K_max": 10, "H": 3, "epochs": 400,
              "step_size": "constant", **config}  # fmt: skip
     cfg = MOFQLConfig(**given)  # type: ignore[arg-type]
     agent = MOFQL(TreasureChain(), cfg, seed=0)

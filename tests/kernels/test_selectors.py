@@ -28,6 +28,9 @@ from toy_envs import ChoiceEnv
 
 SETS = [[(0.0, 9.0), (1.0, 8.0), (2.0, 7.0)], [(7.0, 5.5), (9.0, 5.0)], [(3.0, 3.0)], [(5.0, 6.0)]]
 HV = np.array([16.14, 29.69, 2.34, 21.24])  # by hand, in the module docstring
+#: Direction-greedy is tested with the front preset's targets and pairing (they do not change
+#: which action a rule takes), so that its tests compile the step variant the preset's do.
+FRONT = {"targets": "front", "pairing": "matched"}
 
 
 def agent_with_sets(selector: str, **config: object) -> MOFQL:
@@ -154,7 +157,7 @@ def test_direction_greedy_takes_the_actions_of_the_front_toward_its_direction() 
     # Each episode draws a direction; the rule takes the action owning the vector of G*_l
     # chosen for it. Over many episodes that is every action with a vector in G*_l (the
     # directions cover the quarter), never action 2, whose only vector is dominated.
-    picks = choices(agent_with_sets("direction-greedy", epsilon=0.0), 300)
+    picks = choices(agent_with_sets("direction-greedy", epsilon=0.0, **FRONT), 300)
     assert set(picks) == {0, 1, 3}
 
 
@@ -162,7 +165,7 @@ def test_direction_greedy_breaks_ties_between_actions_holding_the_chosen_vector(
     # At the start every action's set is {0}: all hold the chosen vector, and every action is
     # tried.
     env = ChoiceEnv(rewards=[(1.0, 0.0), (0.0, 1.0), (0.4, 0.4), (0.2, 0.2)])
-    agent = MOFQL(env, MOFQLConfig(selector="direction-greedy", epsilon=0.0), seed=0)
+    agent = MOFQL(env, MOFQLConfig(selector="direction-greedy", epsilon=0.0, **FRONT), seed=0)
     counts = np.bincount(choices(agent, 400), minlength=4)
     assert all(c > 60 for c in counts), counts
 
@@ -170,11 +173,11 @@ def test_direction_greedy_breaks_ties_between_actions_holding_the_chosen_vector(
 def test_direction_greedy_is_deterministic_for_a_seed() -> None:
     from mofql import ReachAvoidEnv
 
-    config = MOFQLConfig(selector="direction-greedy", epochs=6, H=3)
+    config = MOFQLConfig(selector="direction-greedy", epochs=6, H=3, **FRONT)
     runs = []
     for _ in range(2):
         agent = MOFQL(ReachAvoidEnv(max_steps=60), config, seed=5)
-        agent.compiled_episodes = False  # the step the other direction-greedy tests compile
+        agent.compiled_episodes = False  # the step the front preset's tests compile
         history = agent.learn()
         runs.append((agent.q_sets.copy(), agent.counts.copy(), np.array(history.returns)))
     for a, b in zip(runs[0], runs[1], strict=True):
