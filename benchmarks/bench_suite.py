@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from bench_baselines import FOUND_TOLERANCE, front_points, peer_call
 
-from mofql import FQL, MOFQL, FQLConfig, hypervolume
+from mofql import FQL, MOFQL, FQLConfig, MOFQLConfig, hypervolume
 from mofql.agents.environment import probe
 from mofql.agents.flatten import flat_observations
 from mofql.agents.policy import bound_reference, evaluate_policies, evaluation_seeds
@@ -87,16 +87,15 @@ def first_line(exc: BaseException) -> str:
 
 
 def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, scale: float,
-              episodes: int) -> dict[str, Any]:  # fmt: skip
+              episodes: int, changes: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
     env = make_env(env_id, **kwargs)
     preset = default_preset(env)
-    config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma)
+    given = {"n_objectives": reward_dimension(env), "gamma": gamma, **changes}
+    config = preset_config(preset, **given)
     if config.steps is not None:
-        config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma,
-                               steps=max(1, int(config.steps * scale)))  # fmt: skip
+        config = preset_config(preset, **given, steps=max(1, int(config.steps * scale)))
     else:
-        config = preset_config(preset, n_objectives=reward_dimension(env), gamma=gamma,
-                               epochs=max(1, int(config.epochs * scale)))  # fmt: skip
+        config = preset_config(preset, **given, epochs=max(1, int(config.epochs * scale)))
     with tempfile.TemporaryDirectory() as out:
         summary = train_run(Path(out) / "run", config, seed=seed, env=env, plots=False)
         agent = MOFQL.load(Path(out) / "run" / "model", env=make_env(env_id, **kwargs))
@@ -261,7 +260,8 @@ def eums(fronts: list[np.ndarray], peer: str | None, n: int) -> list[float | Non
 
 
 def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
-              peer_timeout: float) -> list[dict[str, Any]]:  # fmt: skip
+              peer_timeout: float, methods: tuple[str, ...] = METHODS,
+              changes: dict[str, Any] | None = None) -> list[dict[str, Any]]:  # fmt: skip
     env_id, kwargs, gamma = SUITE[name]
     try:
         env = make_env(env_id, **kwargs)
@@ -278,17 +278,17 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
     bound = bound_reference(env, gamma, margin)  # NaN where a reward has no lower bound
     truth = known_front(env, gamma)
-    runs: dict[str, list[dict[str, Any]]] = {m: [] for m in METHODS}
+    runs: dict[str, list[dict[str, Any]]] = {m: [] for m in methods}
     for seed in range(n_seeds):
         try:
-            mofql = run_mofql(env_id, kwargs, gamma, seed, scale, episodes)
+            mofql = run_mofql(env_id, kwargs, gamma, seed, scale, episodes, changes or {})
             runs[METHODS[0]].append(mofql)
         except Exception as exc:
             runs[METHODS[0]].append({"error": first_line(exc)})
             continue
         weights = mofql.pop("agent").extraction_directions()[1]
         weights = weights / weights.sum(axis=1, keepdims=True)
-        for method in METHODS[1:]:
+        for method in methods[1:]:
             try:
                 if method == METHODS[1]:
                     run = run_fql(env_id, kwargs, gamma, seed, mofql["steps"], weights,
@@ -326,6 +326,8 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
         notes = failed + [r["note"] for r in done if "note" in r]
         points = [front_points(r["returns"]) for r in done]
         hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
+        if changes and method == METHODS[0]:
+            method = "MOFQL, " + ", ".join(f"{k}={v}" for k, v in changes.items())
         row = {"env": name, "method": method, "seeds": len(rs), "failed": len(failed),
                "hv": hv.tolist(), "cardinality": [len(p) for p in points],
                "front": [p.tolist() for p in points],
@@ -400,7 +402,25 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="write every row as JSON here")
     parser.add_argument("--summary", type=Path, nargs="+", default=None,
                         help="print one line per env of these --out files instead")  # fmt: skip
+    parser.add_argument("--set", dest="changes", action="append", default=[],
+                        metavar="FIELD=VALUE",
+                        help="change a field of MOFQL's config (repeatable), e.g. "
+                        "pairing=assignment; the row is then no longer the defaults'")  # fmt: skip
+    parser.add_argument(
+        "--mofql-only",
+        action="store_true",
+        help="run MOFQL alone (to compare a --set against rows already run)",
+    )
     args = parser.parse_args()
+    changes = {}
+    for item in args.changes:
+        field, sep, value = item.partition("=")
+        if not sep or field not in MOFQLConfig.__dataclass_fields__:
+            parser.error(f"--set takes FIELD=VALUE with a field of MOFQLConfig, not {item!r}")
+        try:  # numbers, true/false, null and lists as JSON, anything else as a string
+            changes[field] = json.loads(value)
+        except ValueError:
+            changes[field] = value
     if args.summary is not None:
         warnings.simplefilter("ignore")
         summary(args.summary)
@@ -414,7 +434,9 @@ def main() -> None:
     warnings.simplefilter("ignore")
     rows: list[dict[str, Any]] = []
     for name in chosen:
-        rows += suite_row(name, args.seeds, args.scale, args.peer, args.peer_timeout)
+        methods = METHODS[:1] if args.mofql_only else METHODS
+        rows += suite_row(name, args.seeds, args.scale, args.peer, args.peer_timeout, methods,
+                          changes)  # fmt: skip
     if args.out is not None:
         args.out.write_text(json.dumps(rows, indent=1) + "\n")
 

@@ -185,14 +185,16 @@ class NoisyFork(gym.Env[int, int]):
     """Cell 0 leads (reward 0) to cell 1 or 2 at random, each with probability 1/2; there,
     action a ends the episode with reward ``front[a]`` (cell 1) or ``front[a] + (3, -3)``
     (cell 2, the same front moved along itself). So the start's TD targets jump between two
-    fronts, and the second lies wholly to one side of the first."""
+    fronts, and the second lies wholly to one side of the first. With ``n_objectives`` 3 the
+    front and the shift take a third objective, (0, 1, 2) and 3: the same picture in three."""
 
-    def __init__(self) -> None:
-        self.front = np.array([[0.0, 2.0], [1.0, 1.0], [2.0, 0.0]])
-        self.shift = np.array([3.0, -3.0])
+    def __init__(self, n_objectives: int = 2) -> None:
+        self.front = np.array([[0.0, 2.0, 0.0], [1.0, 1.0, 1.0], [2.0, 0.0, 2.0]])
+        self.shift = np.array([3.0, -3.0, 3.0])
+        self.front, self.shift = self.front[:, :n_objectives], self.shift[:n_objectives]
         self.observation_space = spaces.Discrete(3)
         self.action_space = spaces.Discrete(3)
-        self.reward_space = spaces.Box(-3.0, 5.0, shape=(2,))
+        self.reward_space = spaces.Box(-3.0, 5.0, shape=(n_objectives,))
         self.cell = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
@@ -203,7 +205,7 @@ class NoisyFork(gym.Env[int, int]):
     def step(self, action: int) -> Any:
         if self.cell == 0:
             self.cell = 1 + int(self.np_random.integers(2))
-            return self.cell, np.zeros(2), False, False, {}
+            return self.cell, np.zeros(len(self.shift)), False, False, {}
         reward = self.front[int(action)] + (self.shift if self.cell == 2 else 0.0)
         return self.cell, reward, True, False, {}
 

@@ -50,6 +50,7 @@ TESTS = [
     "tests/agents/test_flatten.py",
     "tests/agents/test_spaces.py",
     "tests/agents/test_ranges.py",
+    "tests/kernels/test_assignment.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -734,6 +735,46 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "        if found[i][0 if sign < 0 else 1] == base:  # never responded: no range to lay values over",
         "        if False:  # never responded: no range to lay values over",
         "an action the environment ignores gets an empty range",
+        False,
+    ),
+    (
+        "kernels/assignment.py",
+        "least_cost_assignment",
+        "                    if reduced < min_reduced[j]:",
+        "                    if reduced <= min_reduced[j]:",
+        "the assignment's path search takes the last of equal reduced costs",
+        False,
+    ),
+    (
+        "kernels/assignment.py",
+        "least_cost_assignment",
+        "                    u[row_of_col[j]] += delta",
+        "                    u[row_of_col[j]] -= delta",
+        "the assignment's row potentials move the wrong way",
+        False,
+    ),
+    (
+        "kernels/assignment.py",
+        "assigned_rows",
+        "    repeats = (h + c - 1) // c",
+        "    repeats = max(1, h // c)",
+        "a vector's share of the targets is rounded down",
+        False,
+    ),
+    (
+        "kernels/assignment.py",
+        "assigned_rows",
+        "        rows[j] = cols[j] // repeats",
+        "        rows[j] = cols[j] % c",
+        "a column is read as the wrong vector's copy",
+        False,
+    ),
+    (
+        "kernels/update.py",
+        "paired_rows",
+        "    if pairing == PAIR_ASSIGNMENT:",
+        "    if pairing == PAIR_MATCHED:",
+        "assignment pairing runs as matched pairing",
         False,
     ),
 ]

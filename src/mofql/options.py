@@ -204,6 +204,8 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "matched": "beyond the paper: each target moves the vector nearest it",
                 "rank": "beyond the paper (two objectives): each target moves the vector of "
                 "its rank along the front",
+                "assignment": "beyond the paper: each target moves one vector, the vectors "
+                "shared out among the targets at least summed squared distance",
             },
             auto=_pairing_auto,
             auto_doc="matched on deterministic transitions or beyond two objectives, else rank",

@@ -270,7 +270,10 @@ class MOFQLConfig(LearningConfig):
             "matched" (beyond the paper) moves, for each target, only the Q-vector nearest it,
             so that no candidate mixes two continuations; "rank" (beyond the paper, two
             objectives) moves, for each target, the Q-vector of the same relative rank along
-            the front, so that noisy targets do not pull a whole set onto one vector; "auto"
+            the front, so that noisy targets do not pull a whole set onto one vector;
+            "assignment" (beyond the paper) moves one Q-vector per target too, the vectors
+            shared out among the targets (each taking at most ceil(h / c) of the h) at the
+            least summed squared distance, the same aim for any number of objectives; "auto"
             (beyond the paper) is "matched" on an environment with deterministic transitions
             (mofql.envs) or more than two objectives and "rank" elsewhere.
         td_error: what each target is compared with: "own", the rule's own Q-vector (25) (the
@@ -318,7 +321,7 @@ class MOFQLConfig(LearningConfig):
         _check_int("H", self.H, 1)
         if self.K_max != AUTO:
             _check_int("K_max", self.K_max, 1)
-        one_per_target = ("matched", "rank", "auto")
+        one_per_target = ("matched", "rank", "assignment", "auto")
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise OptionError(
                 "td_error",

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mofql.kernels.assignment import assigned_rows
 from mofql.kernels.bundles import ALPHA
 from mofql.kernels.layouts import q_row
 from mofql.kernels.update2d import prune_row_front_2d, row_front_2d, store_kept_2d
@@ -38,10 +39,11 @@ PAIR_ROW = _PAIRING.code("row")  # q_i + alpha Phi (y_j - q_i): each vector with
 PAIR_LITERAL = _PAIRING.code("literal")  # q_i + alpha Phi (y_j - q_k) for every k, as (26)
 PAIR_MATCHED = _PAIRING.code("matched")  # q_i(j), the vector nearest y_j, moves: no mixing
 PAIR_RANK = _PAIRING.code("rank")  # as matched, q_i(j) of y_j's relative rank on the front
+PAIR_ASSIGNMENT = _PAIRING.code("assignment")  # as matched, the q_i(j) shared out at least cost
 PAIRING_CODES = _PAIRING.codes
 #: The pairings that pair each target with one vector of the set (the blended TD error needs
 #: one): :func:`paired_rows`.
-ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK)
+ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK, PAIR_ASSIGNMENT)
 
 # TD errors: what a target is compared with.
 _TD_ERROR = MOFQL_OPTIONS["td_error"]
@@ -80,9 +82,13 @@ def paired_rows(q, c, y, pairing, rows):
     the targets are ranked by objective 1 (equal values by their order) and the target of rank
     r of h >= 2 moves row round(r (c - 1) / (h - 1)), halves rounded up: the vectors keep
     their order along the front, however noisy the targets; a lone target (h = 1, e.g. past
-    a terminal state) moves the row nearest it.
+    a terminal state) moves the row nearest it. Assignment: each row takes at most
+    ceil(h / c) targets, at least summed squared distance (:func:`assigned_rows`).
     """
     h = y.shape[0]
+    if pairing == PAIR_ASSIGNMENT:
+        assigned_rows(q, c, y, rows)
+        return
     if pairing == PAIR_RANK and h >= 2:
         order = np.argsort(y[:, 0], kind="mergesort")
         for r in range(h):
