@@ -285,18 +285,19 @@ def test_bad_rules_arguments_are_one_line(game_run: Path, args: list[str], says:
 
 
 def test_rules_and_export_commands(game_run: Path, tmp_path: Path) -> None:
+    # Through the module entry point once; the other checks in this process.
     proc = run_cli("rules", str(game_run), "--angle", "45", "--visited")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("Policy 45.00 deg: ") and "| rule | if | then |" in proc.stdout
-    proc = run_cli("export", str(game_run), "--policy", "2", "--format", "json",
-                   "--out", str(tmp_path / "p.json"))  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    done = run_mofql("export", str(game_run), "--policy", "2", "--format", "json",
+                     "--out", str(tmp_path / "p.json"))  # fmt: skip
+    assert done.returncode == 0, done.stderr
     assert load_controller(tmp_path / "p.json").label == "10.00 deg"  # 0 to 45 in 5s
-    proc = run_cli("export", str(game_run), "--format", "xml")
-    assert proc.returncode == 2
-    assert "--format must be one of json, python, fll, fis, fcl" in proc.stderr
-    proc = run_cli("rules", str(tmp_path))
-    assert proc.returncode == 2 and "not a run folder" in proc.stderr
+    done = run_mofql("export", str(game_run), "--format", "xml")
+    assert done.returncode == 2
+    assert "--format must be one of json, python, fll, fis, fcl" in done.stderr
+    done = run_mofql("rules", str(tmp_path))
+    assert done.returncode == 2 and "not a run folder" in done.stderr
 
 
 def test_the_control_surface_is_the_controllers_output(game_agent: MOFQL) -> None:

@@ -378,12 +378,13 @@ def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
     assert hidden.returncode == 2 and "needs Dask" in one_line(hidden.stderr)
     assert not out.exists()  # refused before anything was written
     pytest.importorskip("distributed")
-    bad = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler", "notaurl")
+    # Bad arguments need no process of their own.
+    bad = run_mofql("sweep", str(sweep), "--out", str(out), "--scheduler", "notaurl")
     assert bad.returncode == 2 and "not a scheduler address" in one_line(bad.stderr)
     assert not out.exists()
     for timeout in ("0", "nan", "inf"):
-        refused = run_cli("sweep", str(sweep), "--out", str(out), "--scheduler",
-                          "tcp://127.0.0.1:1", "--scheduler-timeout", timeout)  # fmt: skip
+        refused = run_mofql("sweep", str(sweep), "--out", str(out), "--scheduler",
+                            "tcp://127.0.0.1:1", "--scheduler-timeout", timeout)  # fmt: skip
         assert refused.returncode == 2
         assert "--scheduler-timeout must be a number of seconds > 0" in one_line(refused.stderr)
     # Dask retries an address that does not answer (a scheduler may be starting) until the
