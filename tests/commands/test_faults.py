@@ -270,9 +270,10 @@ def test_sweep_interrupted_stops_at_once_and_resumes(
     out = tmp_path / "out"
     args = ("sweep", str(sweep), "--out", str(out), "--workers", "2", "--quiet")
     check_interrupted_sweep(start_cli(*args), out, sig, status)
-    resumed = run_cli(*args)
-    assert resumed.returncode == 0, resumed.stderr
-    assert set(summary_statuses(out).values()) == {"done"}
+    if sig == signal.SIGINT:  # the resume does not depend on the signal: checked once
+        resumed = run_cli(*args)
+        assert resumed.returncode == 0, resumed.stderr
+        assert set(summary_statuses(out).values()) == {"done"}
 
 
 def test_a_terminal_ctrl_c_reaches_the_workers_too(tmp_path: Path) -> None:

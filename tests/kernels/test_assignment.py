@@ -44,6 +44,11 @@ def test_the_assignment_is_one_to_one_at_the_enumerated_least_cost(cost: np.ndar
     assert cost[np.arange(h), cols].sum() == pytest.approx(best, rel=1e-12, abs=1e-9)
 
 
+def test_more_rows_than_columns_are_refused() -> None:
+    with pytest.raises(ValueError, match="at least as many columns as rows"):
+        solved(np.zeros((3, 2)))
+
+
 def test_ties_go_to_the_lower_column() -> None:
     assert solved(np.zeros((1, 4))).tolist() == [0]
     assert solved(np.zeros((3, 3))).tolist() == [0, 1, 2]

@@ -28,6 +28,8 @@ def least_cost_assignment(cost, col_of_row):
     deterministic function of ``cost`` (on ties, lower columns are preferred).
     """
     h, m = cost.shape
+    if h > m:  # no such assignment: the search below would never end
+        raise ValueError("an assignment needs at least as many columns as rows")
     # Index 0 of the column arrays is the virtual column a new row starts from.
     u = np.zeros(h + 1)  # row potentials (row i at i + 1)
     v = np.zeros(m + 1)  # column potentials
