@@ -771,10 +771,10 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     ),
     (
         "kernels/update.py",
-        "paired_rows",
-        "    if pairing == PAIR_ASSIGNMENT:",
-        "    if pairing == PAIR_MATCHED:",
-        "assignment pairing runs as matched pairing",
+        "_rows_path",
+        "    return _assigned_rows if variants.pairing == PAIR_ASSIGNMENT else _nearest_or_ranked_rows",
+        "    return _assigned_rows if variants.pairing == PAIR_MATCHED else _nearest_or_ranked_rows",
+        "assignment pairing runs as matched pairing, and matched as assignment",
         False,
     ),
 ]

@@ -12,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mofql import MOFQL, MOFQLConfig
-from mofql.kernels.assignment import least_cost_assignment
+from mofql.kernels.assignment import assigned_rows, least_cost_assignment
 from mofql.kernels.update import PAIR_ASSIGNMENT, PAIR_MATCHED, paired_rows
 from toy_envs import UNIFORM_FRONT, NoisyFork
 
@@ -56,8 +56,12 @@ def test_ties_go_to_the_lower_column() -> None:
 
 
 def rows_for(q: np.ndarray, y: np.ndarray, pairing: int = PAIR_ASSIGNMENT) -> list[int]:
+    """The rows of ``q`` the targets ``y`` move, by assignment or (PAIR_MATCHED) nearest."""
     rows = np.full(len(y), -1, dtype=np.int64)
-    paired_rows(q, len(q), y, pairing, rows)
+    if pairing == PAIR_ASSIGNMENT:
+        assigned_rows(q, len(q), y, rows)
+    else:
+        paired_rows(q, len(q), y, pairing, rows)
     return rows.tolist()
 
 

@@ -147,11 +147,12 @@ def test_matched_pairing_moves_the_lower_of_two_equally_near_vectors() -> None:
     # The target (1, 1) is as near (0, 2) as (2, 0): the lower row moves, the other stays out.
     q = np.array([[0.0, 2.0], [2.0, 0.0]])
     candidates = np.zeros((1, 2))
-    m = update.pair_candidates(q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
-                               update.PAIR_MATCHED, candidates)  # fmt: skip
+    matched = StepVariants(pairing=update.PAIR_MATCHED)
+    m = update.pair_candidates(matched, q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
+                               candidates)  # fmt: skip
     assert m == 1
     np.testing.assert_array_equal(candidates[0], [0.5, 1.5])  # (0, 2) + 0.5 ((1, 1) - (0, 2))
     q = q[::-1].copy()
-    update.pair_candidates(q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
-                           update.PAIR_MATCHED, candidates)  # fmt: skip
+    update.pair_candidates(matched, q, 2, np.zeros(2), 1.0, 0.5, np.array([[1.0, 1.0]]),
+                           candidates)  # fmt: skip
     np.testing.assert_array_equal(candidates[0], [1.5, 0.5])

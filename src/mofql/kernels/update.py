@@ -82,13 +82,10 @@ def paired_rows(q, c, y, pairing, rows):
     the targets are ranked by objective 1 (equal values by their order) and the target of rank
     r of h >= 2 moves row round(r (c - 1) / (h - 1)), halves rounded up: the vectors keep
     their order along the front, however noisy the targets; a lone target (h = 1, e.g. past
-    a terminal state) moves the row nearest it. Assignment: each row takes at most
-    ceil(h / c) targets, at least summed squared distance (:func:`assigned_rows`).
+    a terminal state) moves the row nearest it. (Assignment pairing's rows are
+    :func:`~mofql.kernels.assignment.assigned_rows`; :data:`target_rows` chooses.)
     """
     h = y.shape[0]
-    if pairing == PAIR_ASSIGNMENT:
-        assigned_rows(q, c, y, rows)
-        return
     if pairing == PAIR_RANK and h >= 2:
         order = np.argsort(y[:, 0], kind="mergesort")
         for r in range(h):
@@ -99,9 +96,30 @@ def paired_rows(q, c, y, pairing, rows):
 
 
 @njit(cache=True, error_model="numpy")
-def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
-    """The TD candidates of the set ``q[:c]`` by the pairing rule ``pairing`` (a code of
-    :data:`PAIRING_CODES`), target by target, into ``candidates``; returns their count."""
+def _nearest_or_ranked_rows(variants, q, c, y, rows):
+    paired_rows(q, c, y, variants.pairing, rows)
+
+
+@njit(cache=True, error_model="numpy")
+def _assigned_rows(variants, q, c, y, rows):
+    assigned_rows(q, c, y, rows)
+
+
+def _rows_path(variants: StepVariants) -> object:
+    return _assigned_rows if variants.pairing == PAIR_ASSIGNMENT else _nearest_or_ranked_rows
+
+
+#: target_rows(variants, q, c, y, rows): for the one-per-target pairings, the row of ``q[:c]``
+#: each target ``y[j]`` moves, into ``rows[j]``; a choice by the variants, so that the
+#: assignment solver is compiled only into the steps that pair by assignment.
+target_rows = by_variants("target_rows", _rows_path)
+
+
+@njit(cache=True, error_model="numpy")
+def pair_candidates(variants, q, c, reward, gamma, step, q_star, candidates):
+    """The TD candidates of the set ``q[:c]`` by the pairing rule ``variants.pairing`` (a code
+    of :data:`PAIRING_CODES`), target by target, into ``candidates``; returns their count."""
+    pairing = variants.pairing
     h, n = q_star.shape
     m = 0
     if pairing in ONE_PER_TARGET:
@@ -111,7 +129,7 @@ def pair_candidates(q, c, reward, gamma, step, q_star, pairing, candidates):
             for d in range(n):
                 candidates[j, d] = reward[d] + gamma * q_star[j, d]
         rows = np.empty(h, dtype=np.int64)
-        paired_rows(q, c, candidates[:h], pairing, rows)
+        target_rows(variants, q, c, candidates[:h], rows)
         for j in range(h):
             i = rows[j]
             for d in range(n):
@@ -242,7 +260,7 @@ def _update_fast_2d(variants, s, c, reward, step, q_star, params, candidates, wo
 def _update_general(variants, s, c, reward, step, q_star, params, candidates, work):
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
-    m = pair_candidates(s, c, reward, params.gamma, step, q_star, variants.pairing, candidates)
+    m = pair_candidates(variants, s, c, reward, params.gamma, step, q_star, candidates)
     return store_pruned(variants, candidates, m, params.k_max, s, work)
 
 
@@ -315,7 +333,7 @@ def _update_blended(variants, q, firing, reward, q_star, params, candidates, wor
         table_rows[e] = row
         action = choice[e]
         steps[e] = rule_step(q, row, action, strength[e], params)
-        paired_rows(q.sets[row, action], q.counts[row, action], error, variants.pairing, rows[e])
+        target_rows(variants, q.sets[row, action], q.counts[row, action], error, rows[e])
     for e in range(count):
         s = q.sets[table_rows[e], choice[e]]
         for j in range(h):
