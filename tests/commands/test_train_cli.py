@@ -172,7 +172,7 @@ def test_the_help_gives_each_presets_value_and_budget(capsys: pytest.CaptureFixt
         (["--alpha0", "0"], "alpha_0 (--alpha0) must lie in (0, 1]"),
         (["--ref-margin", "-1"], "ref_margin must lie in [0, inf), got -1.0"),
         (["--td-error", "mean"], "td_error must be one of own, blended"),
-        (["--td-error", "blended", "--pairing", "row"], "'matched' or 'rank' or 'auto', not"),
+        (["--td-error", "blended", "--pairing", "row"], "'rank' or 'assignment' or 'auto', not"),
     ],
 )
 def test_bad_preset_arguments_exit_with_one_line(args: list[str], message: str) -> None:
