@@ -66,7 +66,7 @@ COMPILE_GROUPS = {
     "tests/agents/test_random_trees.py": "n-objective",
     "tests/agents/test_constant_objective.py": "n-objective",
     "tests/agents/test_sparse_table.py": "n-objective",
-    "tests/kernels/test_assignment.py::test_assignment_pairing": "n-objective",
+    "tests/kernels/test_assignment.py::test_assignment_pairing": "front",
 }
 
 

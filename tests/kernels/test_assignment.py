@@ -1,6 +1,7 @@
 """Assignment pairing (beyond the paper; docs/paper-notes.md): the least-cost assignment against
-enumeration, the pairing's capacity and tie rules, and a noisy fork of three objectives where
-matched pairing pulls a set onto one vector and assignment pairing keeps its shape."""
+enumeration, the pairing's capacity and tie rules, and a noisy fork where
+matched pairing pulls a set onto one vector and assignment pairing keeps its shape (two
+objectives by default, three in the slow suite)."""
 
 from __future__ import annotations
 
@@ -104,26 +105,29 @@ def test_against_matched_pairing() -> None:
     assert np.bincount(rows_for(q[2:], far), minlength=2).max() == 2
 
 
-def fork_start_set(pairing: str, seed: int) -> np.ndarray:
+def fork_start_set(pairing: str, n_objectives: int) -> np.ndarray:
     cfg = MOFQLConfig(gamma=0.9, K_max=10, targets="front", pairing=pairing,
                       step_size="constant", alpha_0=0.1, alpha_end=0.1, epochs=3000,
                       **UNIFORM_FRONT)  # fmt: skip
-    agent = MOFQL(NoisyFork(n_objectives=3), cfg, seed=seed)
+    agent = MOFQL(NoisyFork(n_objectives), cfg, seed=0)
     agent.learn()
     start = agent.q_set(0, 0)
     return start[np.argsort(start[:, 0])]
 
 
-def test_assignment_pairing_keeps_a_noisy_three_objective_set_spread() -> None:
-    fork = NoisyFork(n_objectives=3)
+# Two objectives in the default suite; three (the step's n-objective path, a compile of its own
+# of some 15 s on an empty cache) with -m slow. The kernel tests above are in three objectives.
+@pytest.mark.parametrize("n_objectives", [2, pytest.param(3, marks=pytest.mark.slow)])
+def test_assignment_pairing_keeps_a_noisy_set_spread(n_objectives: int) -> None:
+    fork = NoisyFork(n_objectives)
     # Both cells' targets are the same front moved along itself, so the least-cost sharing
     # pairs the vector at each place of the set with the target at the same place, in either
     # cell: the set keeps the front's shape exactly (docs/paper-notes.md says why).
-    spread = fork_start_set("assignment", seed=0)
+    spread = fork_start_set("assignment", n_objectives)
     assert len(spread) == 3
     np.testing.assert_allclose(np.diff(spread, axis=0), 0.9 * np.diff(fork.front, axis=0),
                                atol=1e-9)  # fmt: skip
     # Matched pairing: every target of the cell whose front lies beyond is nearest the set's
     # last vector, which they pull alone; the set shrinks to a step's share of the front.
-    matched = fork_start_set("matched", seed=0)
+    matched = fork_start_set("matched", n_objectives)
     assert np.ptp(matched[:, 0]) < 0.3 * 0.9 * np.ptp(fork.front[:, 0]), matched
