@@ -23,6 +23,7 @@ import argparse
 import ast
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -870,17 +871,27 @@ def run_mutant(k: int, timeout: float) -> tuple[str, float]:
             "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache"),
         }
         t0 = time.perf_counter()
+        # pytest in a process group of its own: on a timeout or Ctrl-C the whole group goes,
+        # its xdist workers too (a mutant that makes a kernel loop forever would otherwise
+        # leave them running).
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
+            cwd=copy, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True,
+        )  # fmt: skip
         try:
-            proc = subprocess.run(
-                [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
-                cwd=copy, env=env, capture_output=True, text=True, timeout=timeout,
-            )  # fmt: skip
+            stdout, _ = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
             return "killed (timeout)", time.perf_counter() - t0
+        except BaseException:
+            os.killpg(proc.pid, signal.SIGKILL)
+            raise
         seconds = time.perf_counter() - t0
         if proc.returncode == 0:
             return "SURVIVED", seconds
-        failed = [line for line in proc.stdout.splitlines() if line.startswith("FAILED")]
+        failed = [line for line in stdout.splitlines() if line.startswith("FAILED")]
         return ("killed: " + failed[0][7:].split(" - ")[0]) if failed else "killed", seconds
 
 
