@@ -63,6 +63,7 @@ COMPILE_GROUPS = {
     "tests/agents/test_episode.py::test_the_front_preset": "front",
     "tests/commands/test_benchmarks.py::test_baseline_benchmark_prints_a_table_per_environment"
     "[water-reservoir-v0]": "front",
+    "tests/commands/test_benchmarks.py::test_the_suite_benchmark_runs_mofql_alone": "front",
     "tests/agents/test_random_trees.py": "n-objective",
     "tests/agents/test_constant_objective.py": "n-objective",
     "tests/agents/test_sparse_table.py": "n-objective",

@@ -224,3 +224,25 @@ def test_the_suites_tabular_weighted_sum_learns_each_weights_best_choice(
     assert run["returns"][:2].tolist() == [[1.0, 0.0], [0.0, 1.0]]
     assert run["returns"][2].tolist() in ([1.0, 0.0], [0.0, 1.0])
     assert run["steps"] == 3 * 1000
+
+
+def test_the_suite_benchmark_runs_mofql_alone_with_a_changed_option(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_suite
+
+    for bad in ("pairing", "no_such_field=1"):
+        monkeypatch.setattr(sys, "argv", ["bench_suite.py", "--set", bad])
+        with pytest.raises(SystemExit):
+            bench_suite.main()
+        assert "--set takes FIELD=VALUE with a field of MOFQLConfig" in capsys.readouterr().err
+    out = tmp_path / "suite.json"
+    argv = ["bench_suite.py", "--envs", "deep-sea-treasure-concave-v0", "--seeds", "1",
+            "--scale", "0.001", "--mofql-only", "--set", "K_max=5", "--set", "ref_margin=0.02",
+            "--out", str(out)]  # fmt: skip
+    monkeypatch.setattr(sys, "argv", argv)
+    bench_suite.main()
+    (row,) = json.loads(out.read_text())
+    assert row["method"] == "MOFQL, K_max=5, ref_margin=0.02" and row["failed"] == 0
+    assert "| MOFQL, K_max=5, ref_margin=0.02 | 1 (0) |" in capsys.readouterr().out
