@@ -253,6 +253,10 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
     }
 )  # fmt: skip
 
+#: The pairings that pair each TD target with one vector of the set (the blended TD error needs
+#: such a pairing): named here once, for the config's check and the update kernels' codes.
+ONE_PER_TARGET_PAIRINGS = ("matched", "rank", "assignment")
+
 #: Single-objective FQL's options.
 FQL_OPTIONS: dict[str, Option] = dict(
     {

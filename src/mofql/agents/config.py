@@ -7,7 +7,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any, ClassVar, Self
 
-from mofql.options import AUTO, FQL_OPTIONS, MOFQL_OPTIONS, Option, OptionError
+from mofql.options import (
+    AUTO,
+    FQL_OPTIONS,
+    MOFQL_OPTIONS,
+    ONE_PER_TARGET_PAIRINGS,
+    Option,
+    OptionError,
+)
 
 # The names each option takes come from the options registry (mofql.options).
 SELECTORS = MOFQL_OPTIONS["selector"].choices
@@ -321,7 +328,7 @@ class MOFQLConfig(LearningConfig):
         _check_int("H", self.H, 1)
         if self.K_max != AUTO:
             _check_int("K_max", self.K_max, 1)
-        one_per_target = ("matched", "rank", "assignment", "auto")
+        one_per_target = (*ONE_PER_TARGET_PAIRINGS, AUTO)
         if self.td_error == "blended" and self.pairing not in one_per_target:
             raise OptionError(
                 "td_error",

@@ -25,7 +25,7 @@ from mofql.kernels.bundles import ALPHA
 from mofql.kernels.layouts import q_row
 from mofql.kernels.update2d import prune_row_front_2d, row_front_2d, store_kept_2d
 from mofql.kernels.variants import StepVariants, by_variants
-from mofql.options import MOFQL_OPTIONS
+from mofql.options import MOFQL_OPTIONS, ONE_PER_TARGET_PAIRINGS
 from mofql.pareto import workspace as ws
 from mofql.pareto.crowding import prune_mask
 from mofql.pareto.front2d import nondominated_sorted_2d, sorted_front_xy
@@ -41,9 +41,9 @@ PAIR_MATCHED = _PAIRING.code("matched")  # q_i(j), the vector nearest y_j, moves
 PAIR_RANK = _PAIRING.code("rank")  # as matched, q_i(j) of y_j's relative rank on the front
 PAIR_ASSIGNMENT = _PAIRING.code("assignment")  # as matched, the q_i(j) shared out at least cost
 PAIRING_CODES = _PAIRING.codes
-#: The pairings that pair each target with one vector of the set (the blended TD error needs
-#: one): :func:`paired_rows`.
-ONE_PER_TARGET = (PAIR_MATCHED, PAIR_RANK, PAIR_ASSIGNMENT)
+#: The codes of the pairings that pair each target with one vector of the set (the blended TD
+#: error needs one): :data:`target_rows`.
+ONE_PER_TARGET = tuple(_PAIRING.code(name) for name in ONE_PER_TARGET_PAIRINGS)
 
 # TD errors: what a target is compared with.
 _TD_ERROR = MOFQL_OPTIONS["td_error"]
