@@ -85,6 +85,9 @@ def test_ranges_are_found_alike_every_time_and_leave_the_callers_environment_alo
         two.ranges.observation,
     )
     assert env.level == level and env.np_random.bit_generator.state == state
+    # Its spaces keep their infinite bounds: the ranges found are the agent's, not the env's.
+    assert env.action_space.high[0] == np.inf and env.observation_space.high[0] == np.inf
+    assert one.ranges.action and one.ranges.observation
 
 
 def test_given_partitions_and_actions_are_used_as_they_are() -> None:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,6 +83,19 @@ def unbounded_dimensions(space: gym.Space[Any]) -> list[int]:
     low = np.asarray(space.low, dtype=np.float64).reshape(-1)
     high = np.asarray(space.high, dtype=np.float64).reshape(-1)
     return [i for i in range(low.size) if not (np.isfinite(low[i]) and np.isfinite(high[i]))]
+
+
+def bounds_with_ranges(
+    low: Any, high: Any, found: Mapping[int, Sequence[float]] | None
+) -> tuple[FloatArray, FloatArray]:
+    """Copies of the bounds ``low`` and ``high`` (flattened), with ``found[i]`` (``[low, high]``)
+    in place of dimension i's where either of its bounds is infinite."""
+    lo = np.array(low, dtype=np.float64).reshape(-1)
+    hi = np.array(high, dtype=np.float64).reshape(-1)
+    for i, (a, b) in (found or {}).items():
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
+            lo[i], hi[i] = a, b
+    return lo, hi
 
 
 def _outcome(result: tuple[Any, ...]) -> tuple[bytes, ...]:

@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mofql._validation import FloatArray
+from mofql.agents.ranges import bounds_with_ranges
 from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.options import ArgumentNeededError
@@ -125,11 +126,9 @@ def build_rule_base(
     if partitions is not None:
         return RuleBase(_checked(partitions, n_inputs))
     built: list[Partition] = []
+    lows, highs = bounds_with_ranges(observation_space.low, observation_space.high, ranges)
     for i in range(n_inputs):
-        low = float(observation_space.low[i])
-        high = float(observation_space.high[i])
-        if ranges and i in ranges and not (math.isfinite(low) and math.isfinite(high)):
-            low, high = (float(v) for v in ranges[i])
+        low, high = float(lows[i]), float(highs[i])
         if not (math.isfinite(low) and math.isfinite(high)):
             raise ArgumentNeededError(
                 "partitions", "range",
@@ -201,9 +200,7 @@ def build_actions(
             f"the action Box has {d} values: give {{arg}}; a grid of values is made only for "
             f"up to {MAX_GRID_ACTION_VALUES} (3^{MAX_GRID_ACTION_VALUES} actions)", ACTIONS,
         )  # fmt: skip
-    for i, (lo, hi) in (ranges or {}).items():
-        if not (np.isfinite(low[i]) and np.isfinite(high[i])):
-            low[i], high[i] = lo, hi
+    low, high = bounds_with_ranges(low, high, ranges)
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
         raise ArgumentNeededError(
             "actions", "values", "the action Box has an infinite bound: give {arg}", ACTIONS
