@@ -127,7 +127,7 @@ def test_the_two_objective_front_targets_are_the_general_kernels(seed: int) -> N
         results = []
         for kernel in (front_targets_general, front_targets_2d):
             agent.scratch.q_star[:] = np.nan
-            m = kernel(rules, agent.q_table, index, strength, count, k_max, agent.scratch)
+            m = kernel(rules, agent.q_table, index, strength, count, agent.params(), agent.scratch)
             results.append(agent.scratch.q_star[:m].copy())
         general, fast = results
         assert 1 <= len(general) <= k_max

@@ -54,8 +54,44 @@ def test_a_kernel_chosen_by_the_rules_compiles_only_the_chosen_implementation() 
     assert len(_run.signatures) == 2
 
 
+@njit
+def _spread(rules, *args):
+    return 0.0
+
+
+_spreading = by_variants("spreading", lambda r: _spread)
+
+
+@njit
+def _run_spreading(rules, x):
+    return _spreading(rules, x)
+
+
+def test_a_chosen_function_with_star_args_is_refused_by_name() -> None:
+    # numba would hand such a function its arguments as one tuple.
+    with pytest.raises(Exception, match="spreading: the chosen _spread takes \\*args"):
+        _run_spreading(StepVariants(), 1.0)
+
+
+@njit
+def _first(x, y):
+    return x
+
+
+_first_of = by_variants("first_of", lambda r: _first, pass_variants=False)
+
+
+@njit
+def _run_first(rules, x, y):
+    return _first_of(rules, x, y)
+
+
+def test_a_kernel_chosen_without_the_variants_gets_the_other_arguments() -> None:
+    assert _run_first(StepVariants(), 2.5, 4.0) == 2.5
+
+
 def test_the_kernel_refuses_a_call_from_python() -> None:
-    with pytest.raises(TypeError, match="combine runs inside compiled code only"):
+    with pytest.raises(NotImplementedError, match="<intrinsic combine> is not usable"):
         _combine(StepVariants(), 1.0, 2.0)
 
 

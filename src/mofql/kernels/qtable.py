@@ -17,7 +17,7 @@ from numba import njit
 from mofql.kernels.layouts import q_row
 from mofql.kernels.update import nd_pruned
 from mofql.kernels.update2d import store_kept_2d
-from mofql.kernels.variants import by_variants
+from mofql.kernels.variants import StepVariants, by_variants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
@@ -86,19 +86,16 @@ def rule_global_set_nd(q, rule, union, owner):
 
 
 @njit(cache=True, error_model="numpy")
-def _rule_global_set_2d(variants, q, rule, union, owner):
+def _rule_global_set_2d(q, rule, union, owner):
     return rule_global_set_2d(q, rule)
-
-
-@njit(cache=True, error_model="numpy")
-def _rule_global_set_nd(variants, q, rule, union, owner):
-    return rule_global_set_nd(q, rule, union, owner)
 
 
 #: rule_global_set(variants, q, rule, union, owner): G*_l of (20) and the action owning each
 #: vector, for compiled code (:func:`global_set` from Python).
 rule_global_set = by_variants(
-    "rule_global_set", lambda r: _rule_global_set_2d if r.two_objectives else _rule_global_set_nd
+    "rule_global_set",
+    lambda r: _rule_global_set_2d if r.two_objectives else rule_global_set_nd,
+    pass_variants=False,
 )
 
 
@@ -131,6 +128,7 @@ def _global_q_star_2d(variants, q, index, strength, count, params, scratch):
         for j in range(q_star.shape[0]):
             q_star[j, 0] += strength[e] * fx[chosen[j]]
             q_star[j, 1] += strength[e] * fy[chosen[j]]
+    return q_star.shape[0]
 
 
 @njit(cache=True, error_model="numpy")
@@ -143,10 +141,11 @@ def _global_q_star_nd(variants, q, index, strength, count, params, scratch):
         for j in range(q_star.shape[0]):
             for d in range(q_star.shape[1]):
                 q_star[j, d] += strength[e] * front[chosen[j], d]
+    return q_star.shape[0]
 
 
 #: global_q_star(variants, q, index, strength, count, params, scratch): the H global Q-functions
-#: (22) at a state, into ``scratch.q_star``: the sum over the fired rules (``index``,
+#: (22) at a state, into ``scratch.q_star`` (returns H): the sum over the fired rules (``index``,
 #: ``strength``, ``count``) of Phi_l G*_l,theta_j, the vector of G*_l chosen for line j by
 #: (21) (the sorted two-objective sweep, or the n-objective choice).
 global_q_star = by_variants(
@@ -162,16 +161,18 @@ TARGET_CODES = MOFQL_OPTIONS["targets"].codes
 
 
 @njit(cache=True, error_model="numpy")
-def front_targets_general(variants, q, index, strength, count, k_max, scratch):
-    """:func:`front_targets` by the general set kernels (any number of objectives)."""
+def front_targets_general(variants, q, index, strength, count, params, scratch):
+    """:func:`front_targets_2d`'s targets by the general set kernels (any number of
+    objectives)."""
+    k_max = params.k_max
     out = scratch.q_star
     total = np.zeros((1, out.shape[1]))
     for e in range(count):
-        front, _ = rule_global_set(variants, q, index[e], scratch.union, scratch.owner)
+        front, _ = rule_global_set(variants.for_sets, q, index[e], scratch.union, scratch.owner)
         weighted = strength[e] * front
         points = set_add(total, weighted) if e > 0 else weighted
         # variants.for_targets carries the default pruning, crowding (docs/paper-notes.md).
-        total = nd_pruned(variants, points, points.shape[0], k_max)
+        total = nd_pruned(variants.for_pruning, points, points.shape[0], k_max)
     m = total.shape[0]
     for i in range(m):  # not a slice copy (numba's shape-error message)
         for d in range(out.shape[1]):
@@ -180,8 +181,9 @@ def front_targets_general(variants, q, index, strength, count, k_max, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
-    """:func:`front_targets` for two objectives in the scratch workspace, without allocating:
+def front_targets_2d(variants, q, index, strength, count, params, scratch):
+    """The whole-front targets of :data:`next_targets` for two objectives, in the scratch
+    workspace without allocating:
     the same sums (row i of the total plus the weighted row j of G*_l, as V ⊕ W forms them),
     the same non-dominated set, ascending in objective 1, and the same crowding pruning, so
     the same rows as :func:`front_targets_general` (tests/kernels/test_front_targets.py). Each
@@ -189,6 +191,7 @@ def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
 
     The workspace must hold k_max x |A| k_max rows (the total's rows times the largest G*_l).
     """
+    k_max = params.k_max
     out = scratch.q_star
     work = scratch.work
     sets = q.sets
@@ -230,15 +233,20 @@ def front_targets_2d(variants, q, index, strength, count, k_max, scratch):
     return m
 
 
-#: front_targets(variants, q, index, strength, count, k_max, scratch): the successor's whole front
-#: as the targets' Q-parts, into ``scratch.q_star``; returns how many rows it wrote.
+def _next_targets_path(variants: StepVariants) -> object:
+    if variants.targets == TARGETS_FRONT:
+        return front_targets_2d if variants.two_objectives else front_targets_general
+    return _global_q_star_2d if variants.two_objectives else _global_q_star_nd
+
+
+#: next_targets(variants, q, index, strength, count, params, scratch): the TD targets' Q-parts
+#: at a (non-terminal) next state by the targets rule (:data:`TARGET_CODES`), into
+#: ``scratch.q_star``; returns how many rows they take.
 #:
-#: One fired rule (a crisp state): its G*_l of (20), cut to ``k_max`` by crowding. Several: the
-#: firing-weighted sum of their fronts, sum_l Phi_l G*_l as a set (every choice of one vector
-#: per rule), taken rule by rule and cut back to ND and ``k_max`` after each, so that it stays
-#: at most ``k_max`` vectors. With one rule of strength 1 the targets are G*_l exactly (Pareto
-#: Q-learning's backup).
-front_targets = by_variants(
-    "front_targets",
-    lambda r: front_targets_2d if r.two_objectives else front_targets_general,
-)
+#: Angle targets: the H global Q-functions (22) of :data:`global_q_star`. Whole-front targets
+#: (docs/paper-notes.md): with one fired rule (a crisp state) its G*_l of (20), cut to
+#: ``k_max`` by crowding; with several, the firing-weighted sum of their fronts, sum_l Phi_l
+#: G*_l as a set (every choice of one vector per rule), taken rule by rule and cut back to ND
+#: and ``k_max`` after each, so that it stays at most ``k_max`` vectors. With one rule of
+#: strength 1 the targets are G*_l exactly (Pareto Q-learning's backup).
+next_targets = by_variants("next_targets", _next_targets_path)

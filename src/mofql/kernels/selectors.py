@@ -18,8 +18,8 @@ from numba import njit
 
 from mofql.kernels.bundles import EPSILON
 from mofql.kernels.layouts import q_row
-from mofql.kernels.qtable import rule_global_set, rule_union
-from mofql.kernels.variants import by_variants
+from mofql.kernels.qtable import rule_global_set_nd, rule_union
+from mofql.kernels.variants import StepVariants, by_variants
 from mofql.options import FQL_OPTIONS, MOFQL_OPTIONS
 from mofql.pareto import workspace as ws
 from mofql.pareto.directions import choose_by_weights
@@ -170,9 +170,8 @@ def rule_cardinalities(q, rule, union, owner, n_actions, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _not_run(variants, *args):
-    """The stand-in for a rule's kernel in a step whose rules never call it."""
-    return 0
+def _no_direction(variants, params, draws, scratch):
+    """The other rules' stand-in for :func:`_draw_direction`: they draw no direction."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -196,7 +195,7 @@ def _draw_direction(variants, params, draws, scratch):
 #: direction-greedy rule (the other rules draw none, and do not compile it).
 draw_direction = by_variants(
     "draw_direction",
-    lambda r: _draw_direction if r.selector == DIRECTION_GREEDY else _not_run,
+    lambda r: _draw_direction if r.selector == DIRECTION_GREEDY else _no_direction,
 )
 
 
@@ -225,8 +224,10 @@ def _holder_choice(q, rule, vx, vy, v, scratch, draws):
     return argmax_random_tie(scores, n_act, draws)
 
 
-@njit(cache=True, error_model="numpy")
-def _direction_choice_2d(variants, q, rule, scratch, draws):
+# The direction choices are inlined into their one caller each: a kernel of its own would be one
+# more library that numba optimises and emits with everything it calls.
+@njit(cache=True, error_model="numpy", inline="always")
+def _direction_choice_2d(q, rule, scratch, draws):
     # G*_l sorted in the scratch's workspace, and the sorted direction choice (the full scan's
     # choice: tests/kernels/test_pareto.py), without allocating.
     work = scratch.work
@@ -237,20 +238,11 @@ def _direction_choice_2d(variants, q, rule, scratch, draws):
     return _holder_choice(q, rule, front.x[row], front.y[row], front.x, scratch, draws)
 
 
-@njit(cache=True, error_model="numpy")
-def _direction_choice_nd(variants, q, rule, scratch, draws):
-    front, _ = rule_global_set(variants, q, rule, scratch.union, scratch.owner)
+@njit(cache=True, error_model="numpy", inline="always")
+def _direction_choice_nd(q, rule, scratch, draws):
+    front, _ = rule_global_set_nd(q, rule, scratch.union, scratch.owner)
     v = front[choose_by_weights(front, scratch.direction_weight)[0]]
     return _holder_choice(q, rule, 0.0, 0.0, v, scratch, draws)
-
-
-#: direction_choice(variants, q, rule, scratch, draws): the action owning the vector of G*_l
-#: chosen for the episode's direction by (21); among actions whose sets hold that very vector,
-#: a uniform one.
-direction_choice = by_variants(
-    "direction_choice",
-    lambda r: _direction_choice_2d if r.two_objectives else _direction_choice_nd,
-)
 
 
 @njit(cache=True, error_model="numpy")
@@ -325,33 +317,62 @@ def _select_cardinality(variants, q, firing, count, params, draws, scratch):
         choice[e] = epsilon_greedy(scores, n_act, params.rates[EPSILON], draws)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _explored(params, n_act, draws):
+    """With probability epsilon a uniform action, else -1 (follow the direction)."""
+    if next_uniform(draws) < params.rates[EPSILON]:
+        return min(int(next_uniform(draws) * n_act), n_act - 1)
+    return -1
+
+
+# The direction-greedy rule (21), one kernel per number of objectives: a uniform action with
+# probability epsilon, else the action owning the vector of G*_l chosen for the episode's
+# direction (among actions whose sets hold that very vector, a uniform one).
+
+
 @njit(cache=True, error_model="numpy")
-def _select_direction_greedy(variants, q, firing, count, params, draws, scratch):
-    """A uniform action with probability epsilon, else :func:`direction_choice`."""
+def _select_direction_greedy_2d(variants, q, firing, count, params, draws, scratch):
     index = firing.index
     choice = firing.choice
     n_act = q.counts.shape[1]
     for e in range(count):
-        if next_uniform(draws) < params.rates[EPSILON]:
-            choice[e] = min(int(next_uniform(draws) * n_act), n_act - 1)
-        else:
-            choice[e] = direction_choice(variants, q, index[e], scratch, draws)
+        a = _explored(params, n_act, draws)
+        choice[e] = a if a >= 0 else _direction_choice_2d(q, index[e], scratch, draws)
 
 
-#: Each selection rule's kernel, by its code.
+@njit(cache=True, error_model="numpy")
+def _select_direction_greedy_nd(variants, q, firing, count, params, draws, scratch):
+    index = firing.index
+    choice = firing.choice
+    n_act = q.counts.shape[1]
+    for e in range(count):
+        a = _explored(params, n_act, draws)
+        choice[e] = a if a >= 0 else _direction_choice_nd(q, index[e], scratch, draws)
+
+
+#: Each selection rule's kernel, by its code (the direction-greedy rule's: with two objectives
+#: and beyond).
 SELECTION_KERNELS = {
     HV_SOFTMAX: _select_hypervolume,
     EPSILON_HV: _select_hypervolume,
     CARDINALITY: _select_cardinality,
     PARETO: _select_cardinality,
-    DIRECTION_GREEDY: _select_direction_greedy,
+    DIRECTION_GREEDY: (_select_direction_greedy_2d, _select_direction_greedy_nd),
 }
+
+
+def _selection_kernel(variants: StepVariants) -> object:
+    kernel = SELECTION_KERNELS[variants.selector]
+    if isinstance(kernel, tuple):
+        return kernel[0] if variants.two_objectives else kernel[1]
+    return kernel
+
 
 #: select_actions(variants, q, firing, count, params, draws, scratch): choose an action for each
 #: of the first ``count`` rules of ``firing.index``, into ``firing.choice``, by the selection
 #: rule ``variants.selector`` (a code of :data:`SELECTOR_CODES`, fixed when the step is compiled:
 #: only that rule's kernel of :data:`SELECTION_KERNELS` is compiled).
-select_actions = by_variants("select_actions", lambda r: SELECTION_KERNELS[r.selector])
+select_actions = by_variants("select_actions", _selection_kernel)
 
 
 @njit(cache=True, error_model="numpy")

@@ -18,10 +18,9 @@ from numba import njit
 from mofql.fuzzy.kernels import blend, vote
 from mofql.fuzzy.rulebases import fire_rules
 from mofql.kernels.bundles import ALPHA
-from mofql.kernels.qtable import TARGETS_FRONT, front_targets, global_q_star
+from mofql.kernels.qtable import TARGETS_FRONT, next_targets
 from mofql.kernels.selectors import draw_direction, fql_select, select_actions
 from mofql.kernels.update import update_blended, update_rule
-from mofql.kernels.variants import by_variants
 
 
 def not_yet_compiled(kernel: object) -> bool:
@@ -64,33 +63,12 @@ def advance(firing, n_next):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
-def _angle_targets(variants, q, firing, n_next, terminated, params, scratch):
-    """The H global Q-functions (22) at the next state (all 0 past a terminal one)."""
-    if terminated:
-        scratch.q_star[:, :] = 0.0
-    else:
-        global_q_star(variants, q, firing.next_index, firing.next_strength, n_next, params, scratch)
-    return scratch.q_star.shape[0]
-
-
-@njit(cache=True, error_model="numpy")
-def _front_targets(variants, q, firing, n_next, terminated, params, scratch):
-    """The next state's whole front, cut to K_max (past a terminal one: the one target
-    r + gamma 0)."""
-    if terminated:
-        scratch.q_star[:, :] = 0.0
-        return 1
-    return front_targets(variants, q, firing.next_index, firing.next_strength, n_next,
-                         params.k_max, scratch)  # fmt: skip
-
-
-#: next_targets(variants, q, firing, n_next, terminated, params, scratch): the TD targets'
-#: Q-parts at the next state by the rules' targets (:data:`~mofql.kernels.qtable.TARGET_CODES`),
-#: into ``scratch.q_star``; returns how many rows they take.
-next_targets = by_variants(
-    "next_targets", lambda r: _front_targets if r.targets == TARGETS_FRONT else _angle_targets
-)
+@njit(cache=True, error_model="numpy", inline="always")
+def terminal_targets(whole_front, q_star):
+    """The targets' Q-parts past a terminal state, all 0 (r + gamma 0): one row for the
+    whole-front targets, the H rows of the angle targets."""
+    q_star[:, :] = 0.0
+    return 1 if whole_front else q_star.shape[0]
 
 
 #: ``firing.count[0]`` before an episode's first state: no rule has fired yet, so the next
@@ -130,8 +108,11 @@ def mofql_step(x_next, reward, terminated, done, state):
     if firing.count[0] == NOT_STARTED:
         draw_direction(variants.for_selection, params, state.draws, scratch)
     else:
-        n_targets = next_targets(variants.for_targets, q, firing, n_next, terminated, params,
-                                 scratch)  # fmt: skip
+        if terminated:
+            n_targets = terminal_targets(variants.targets == TARGETS_FRONT, scratch.q_star)
+        else:
+            n_targets = next_targets(variants.for_targets, q, firing.next_index,
+                                     firing.next_strength, n_next, params, scratch)  # fmt: skip
         targets = scratch.q_star[:n_targets]
         if variants.blended:
             update_blended(variants.for_update, q, firing, reward, targets, params, candidates,

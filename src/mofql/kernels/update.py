@@ -87,7 +87,10 @@ def paired_rows(q, c, y, pairing, rows):
     """
     h = y.shape[0]
     if pairing == PAIR_RANK and h >= 2:
-        order = np.argsort(y[:, 0], kind="mergesort")
+        keys = np.empty(h)  # contiguous, as the other sorts' keys: one compiled sort
+        for j in range(h):
+            keys[j] = y[j, 0]
+        order = np.argsort(keys, kind="mergesort")
         for r in range(h):
             rows[order[r]] = (2 * r * (c - 1) + (h - 1)) // (2 * (h - 1))
         return
@@ -152,22 +155,20 @@ def pair_candidates(variants, q, c, reward, gamma, step, q_star, candidates):
 
 
 @njit(cache=True, error_model="numpy")
-def _keep_crowding_2d(variants, front, k_max):
+def _keep_crowding_2d(front, k_max):
     keep = np.empty(front.shape[0], dtype=np.bool_)
     prune_sorted_2d(front, front.shape[0], k_max, keep)
     return keep
 
 
-@njit(cache=True, error_model="numpy")
-def _keep_crowding_nd(variants, front, k_max):
-    return prune_mask(front, k_max)
-
-
 #: keep_mask(variants, front, k_max): which rows of a non-dominated ``front`` the pruning rule
 #: keeps, at most ``k_max`` (a two-objective front is sorted by objective 1). PRUNE_CROWDING
-#: is the only rule so far: the sorted two-objective pruning, or the n-objective one.
+#: is the only rule so far: the sorted two-objective pruning, or the n-objective one
+#: (:func:`~mofql.pareto.crowding.prune_mask`).
 keep_mask = by_variants(
-    "keep_mask", lambda r: _keep_crowding_2d if r.two_objectives else _keep_crowding_nd
+    "keep_mask",
+    lambda r: _keep_crowding_2d if r.two_objectives else prune_mask,
+    pass_variants=False,
 )
 
 
@@ -192,7 +193,9 @@ candidates_front = by_variants(
 )
 
 
-@njit(cache=True, error_model="numpy")
+# Inlined: a kernel of its own would be one more library that numba optimises and emits
+# with everything it calls, for two calls.
+@njit(cache=True, error_model="numpy", inline="always")
 def nd_pruned(variants, points, m, k_max):
     """ND of the first ``m`` rows of ``points`` cut to ``k_max`` by the rules' pruning (sorted
     by objective 1 with two objectives, in the input's order beyond): new arrays."""
@@ -200,7 +203,10 @@ def nd_pruned(variants, points, m, k_max):
     return front[keep_mask(variants, front, k_max)]
 
 
-@njit(cache=True, error_model="numpy")
+# The two stores are inlined into the update paths that call them (a kernel of its own would
+# be one more library that numba optimises and emits with everything it calls);
+# :data:`store_pruned` chooses between them for the blended update.
+@njit(cache=True, error_model="numpy", inline="always")
 def _store_pruned_2d(variants, candidates, m, k_max, s, work):
     # The candidates as one run of the workspace's merge sort (an insertion sort: they come
     # nearly in order), swept for ND and pruned there: the rows nd_pruned gives.
@@ -220,23 +226,26 @@ def _store_pruned_2d(variants, candidates, m, k_max, s, work):
     return kept
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _store_pruned_general(variants, candidates, m, k_max, s, work):
-    kept = nd_pruned(variants, candidates, m, k_max)
+    kept = nd_pruned(variants.for_pruning, candidates, m, k_max)
     for i in range(kept.shape[0]):  # not a slice copy (numba's shape-error message)
         for d in range(kept.shape[1]):
             s[i, d] = kept[i, d]
     return kept.shape[0]
 
 
-def _store_path(variants: StepVariants) -> object:
+def _stores_in_work(variants: StepVariants) -> bool:
     # The workspace holds one candidate per target (not literal pairing's c^2 H).
-    in_work = (
+    return (
         variants.two_objectives
         and variants.pruning == PRUNE_CROWDING
         and variants.pairing in ONE_PER_TARGET
     )
-    return _store_pruned_2d if in_work else _store_pruned_general
+
+
+def _store_path(variants: StepVariants) -> object:
+    return _store_pruned_2d if _stores_in_work(variants) else _store_pruned_general
 
 
 #: store_pruned(variants, candidates, m, k_max, s, work): :func:`nd_pruned` of the first ``m``
@@ -261,7 +270,15 @@ def _update_general(variants, s, c, reward, step, q_star, params, candidates, wo
     """The general path: every candidate of the pairing rule, ND, the pruning rule's mask;
     returns the kept count."""
     m = pair_candidates(variants, s, c, reward, params.gamma, step, q_star, candidates)
-    return store_pruned(variants, candidates, m, params.k_max, s, work)
+    return _store_pruned_general(variants, candidates, m, params.k_max, s, work)
+
+
+@njit(cache=True, error_model="numpy")
+def _update_general_in_work(variants, s, c, reward, step, q_star, params, candidates, work):
+    """The general path with two objectives and one candidate per target, stored through the
+    workspace (:func:`_store_pruned_2d`); returns the kept count."""
+    m = pair_candidates(variants, s, c, reward, params.gamma, step, q_star, candidates)
+    return _store_pruned_2d(variants, candidates, m, params.k_max, s, work)
 
 
 def _update_path(variants: StepVariants) -> object:
@@ -271,7 +288,9 @@ def _update_path(variants: StepVariants) -> object:
         and variants.pairing == PAIR_ROW
         and variants.pruning == PRUNE_CROWDING
     )
-    return _update_fast_2d if fast else _update_general
+    if fast:
+        return _update_fast_2d
+    return _update_general_in_work if _stores_in_work(variants) else _update_general
 
 
 update_set = by_variants("update_set", _update_path)
@@ -291,7 +310,9 @@ def rule_step(q, row, action, phi, params):
     return step
 
 
-@njit(cache=True, error_model="numpy")
+# Inlined into the step: a few lines around :data:`update_set`, which as a kernel of its own
+# would be one more library that numba optimises and emits with everything it calls.
+@njit(cache=True, error_model="numpy", inline="always")
 def update_rule(variants, q, rule, action, phi, reward, q_star, params, candidates, work):
     """TD update (25)-(26) of q(rule, action) with firing strength ``phi``, then ND and pruning
     to K_max (``q`` a :class:`~mofql.kernels.bundles.QTable`), by the ``variants``' pairing and

@@ -23,17 +23,19 @@ that runs which differ elsewhere share its compiled code.
 from __future__ import annotations
 
 import functools
+import inspect
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from numba import types
+from numba.core.errors import TypingError
+from numba.core.typing.templates import signature
 from numba.extending import (
     NativeValue,
     box,
     intrinsic,
     models,
-    overload,
     overload_attribute,
     register_model,
     typeof_impl,
@@ -126,6 +128,8 @@ PARTS = {
     "for_selection": ("selector", "two_objectives"),
     "for_targets": ("targets", "two_objectives"),
     "for_update": ("pairing", "pruning", "two_objectives", "blended"),
+    "for_pruning": ("pruning", "two_objectives"),
+    "for_sets": ("two_objectives",),
 }
 
 
@@ -153,25 +157,49 @@ for _name, _kept in PARTS.items():
     _part(_name, _kept)
 
 
-def by_variants(name: str, choose: Callable[[StepVariants], Any]) -> Callable[..., Any]:
-    """A kernel ``name(variants, *args)`` that runs ``choose(variants)(variants, *args)``,
-    ``choose`` picking a compiled function by the variants when the caller is compiled.
+def _parameters(function: Any) -> list[inspect.Parameter]:
+    return list(inspect.signature(function.py_func).parameters.values())
 
-    Only the chosen function is compiled; the caller stays cacheable. The kernel can be called
-    from compiled code only.
+
+def by_variants(
+    name: str, choose: Callable[[StepVariants], Any], *, pass_variants: bool = True
+) -> Callable[..., Any]:
+    """A kernel ``name(variants, *args)`` that calls ``choose(variants)``, a compiled
+    function picked by the variants when the caller is compiled: as ``chosen(variants, *args)``,
+    or with ``pass_variants=False`` as ``chosen(*args)`` (a kernel that needs no variants is
+    chosen as it is, without a wrapper to take them).
+
+    Only the chosen function is compiled, as the kernel it is (numba's cache keeps it for the
+    next process and for every caller with the same variants); the call adds no function of its
+    own, and the caller stays cacheable. The kernel can be called from compiled code only.
     """
 
-    def kernel(variants: Any, *args: Any) -> Any:
-        raise TypeError(f"{name} runs inside compiled code only (a kernel chosen by the variants)")
-
-    kernel.__name__ = kernel.__qualname__ = name
-
-    # Not strict: the chosen function itself is the implementation (its own parameter names,
-    # not the stub's *args), so no wrapper is compiled around it.
-    @overload(kernel, strict=False, jit_options={"error_model": "numpy"})
-    def _chosen(variants: Any, *args: Any) -> Any:
+    def kernel(typingctx, variants, *args):
         if not isinstance(variants, StepVariantsType):
             return None
-        return choose(variants.variants).py_func
+        chosen = choose(variants.variants)
+        if any(p.kind is p.VAR_POSITIONAL for p in _parameters(chosen)):
+            # numba would pass the extra arguments as one tuple.
+            raise TypeError(f"{name}: the chosen {chosen.py_func.__name__} takes *args")
+        passed = (variants, *args) if pass_variants else args
+        chosen_type = typingctx.resolve_value_type(chosen)
+        target = typingctx.resolve_function_type(chosen_type, passed, {})
+        if target is None:
+            raise TypingError(f"{name}: {chosen.py_func.__name__} does not take {passed}")
 
-    return kernel
+        def codegen(context, builder, sig, llargs):
+            values = [builder.extract_value(llargs[1], i) for i in range(len(args))]
+            if pass_variants:
+                values.insert(0, llargs[0])
+            values = [
+                context.cast(builder, v, t, want)
+                for v, t, want in zip(values, passed, target.args, strict=True)
+            ]
+            return context.get_function(chosen_type, target)(builder, values)
+
+        return signature(target.return_type, variants, types.StarArgTuple.from_types(args)), codegen
+
+    # The name numba's messages give the kernel ("<intrinsic NAME> is not usable in
+    # pure-python" when called from Python).
+    kernel.__name__ = kernel.__qualname__ = name
+    return intrinsic(kernel)

@@ -69,9 +69,15 @@ def column_order(points, k):
     numba's stable ``np.argsort``, or from RADIX_MIN rows a radix sort giving the same order
     for values without NaN, infinities included (2 to 3.5 times faster on the 1,000 to 3,000
     rows of an n-objective front target's sum)."""
-    if points.shape[0] >= RADIX_MIN:
+    m = points.shape[0]
+    if m >= RADIX_MIN:
         return _radix_order(points, k)
-    return np.argsort(points[:, k], kind="mergesort")
+    # The column copied out, so that the sort is compiled for the contiguous keys the
+    # hypervolume sweeps sort too (a column view is another array type: a second compile).
+    keys = np.empty(m)
+    for i in range(m):
+        keys[i] = points[i, k]
+    return np.argsort(keys, kind="mergesort")
 
 
 @njit(cache=True, error_model="numpy")

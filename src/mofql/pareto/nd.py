@@ -151,7 +151,7 @@ def nondominated_mask(points):
         # covers (y_i, z_i): a staircase of the kept rows' (y, z) answers that.
         sy = np.empty(m)
         sz = np.empty(m)
-        size = 0
+        size = np.int64(0)  # typed int64 from the start: no second compile for a literal 0
         for t in range(m):
             i = order[t]
             grown = _staircase_insert(sy, sz, size, points[i, 1], points[i, 2])
@@ -272,7 +272,7 @@ def _hv3d_above(points, ref):
     order = np.argsort(keys, kind="mergesort")
     sx = np.empty(m)
     sy = np.empty(m)
-    size = 0
+    size = np.int64(0)  # typed int64 from the start: no second compile for a literal 0
     volume = 0.0
     for t in range(m):
         i = order[t]
