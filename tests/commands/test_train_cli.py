@@ -356,7 +356,9 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     [
         ("0", "at least 2 actions"),
         ("1", "at least 2 actions"),
-        ("0.2", "at least 2 actions"),
+        ("0.2", "one item is the count K of evenly spaced actions, a whole number >= 2"),
+        ("2.5", "one item is the count K of evenly spaced actions, a whole number >= 2"),
+        ("1e9", "one item is the count K of evenly spaced actions, a whole number >= 2"),
         ("1,,2", "has an empty item"),
         ("0.1,", "has an empty item"),
         ("0.1,0.2,0.1", "repeats 0.1"),
@@ -368,6 +370,46 @@ def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
     assert proc.returncode == 2
     line = one_line(proc.stderr)
     assert says in line and line.endswith("(see 'mofql train --help')"), line
+
+
+@pytest.mark.parametrize(
+    ("partition", "says"),
+    [
+        ("3;", "--partition '3;' has an empty item"),
+        ("3;;3", "--partition '3;;3' has an empty item"),
+        (" ", "--partition is empty"),
+        ("0:10:1", "one set ignores LOW and HIGH; give N >= 2, or N alone for one set"),
+    ],
+)
+def test_partitions_with_empty_items_or_idle_bounds_are_refused(partition: str, says: str) -> None:
+    proc = run_mofql("train", "--epochs", "1", "--partition", partition, "--quiet")
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert says in line and line.endswith("(see 'mofql train --help')"), line
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["train", "--epochs", "1"],
+        ["sweep", "configs/smoke.toml"],
+        ["report", "sweep-folder"],
+        ["archive", "sweep-folder"],
+        ["export", "run-folder", "--format", "json"],
+        ["plot-policy", "run-folder"],
+    ],
+)
+@pytest.mark.parametrize("out", ["", "  "])
+def test_an_empty_out_is_refused_by_every_command(command: list[str], out: str) -> None:
+    def written() -> list[Path]:
+        return sorted(Path("runs").glob("*")) + sorted(Path(".").glob("*.png"))
+
+    before = written()
+    proc = run_mofql(*command, "--out", out)
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert "argument --out: expected a path, got an empty one" in line, line
+    assert written() == before  # nothing went to a default folder instead
 
 
 def test_a_run_folder_repeats_its_run_byte_for_byte(tmp_path: Path) -> None:

@@ -35,6 +35,14 @@ def positive_int(text: str) -> int:
     return value
 
 
+def path(text: str) -> str:
+    """A file or folder name, refused when empty (an empty ``--out`` would mean the current
+    folder, or a default, without saying so)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty one")
+    return text
+
+
 def count_or_auto(text: str) -> int | str:
     """An integer, or "auto" (a value the config resolves)."""
     return "auto" if text == "auto" else positive_int(text)

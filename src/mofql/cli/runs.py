@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from mofql.cli._args import positive_int, real
+from mofql.cli._args import path, positive_int, real
 
 
 def policy_flags(command: argparse.ArgumentParser, policy_help: str) -> Any:
@@ -58,14 +58,18 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
     from mofql.export import FORMATS
 
     export.add_argument("--format", required=True, help="one of: " + ", ".join(FORMATS))
-    export.add_argument("--out", default=None, help="the file to write (default: stdout)")
+    export.add_argument(
+        "--out", type=path, default=None, help="the file to write (default: stdout)"
+    )
     plot_policy.add_argument("--x", default=None, help="the input across (default the first)")
     plot_policy.add_argument("--y", default=None, help="the input up (default the second)")
     plot_policy.add_argument(
         "--at", action="append", default=[], metavar="INPUT=VALUE",
         help="the value of an input not drawn (default its middle centre; repeatable)",
     )  # fmt: skip
-    plot_policy.add_argument("--out", default=None, help="the PNG (default RUN/policy-K.png)")
+    plot_policy.add_argument(
+        "--out", type=path, default=None, help="the PNG (default RUN/policy-K.png)"
+    )
     return [evaluate, rules, export, plot_policy]
 
 

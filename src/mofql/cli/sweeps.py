@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from mofql.cli._args import positive_int, real
+from mofql.cli._args import path, positive_int, real
 
 
 def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
@@ -18,7 +18,7 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         "command again finishes only what is missing.",
     )
     sweep.add_argument("config", help="the sweep file (TOML), e.g. configs/smoke.toml")
-    sweep.add_argument("--out", required=True, help="the sweep folder")
+    sweep.add_argument("--out", type=path, required=True, help="the sweep folder")
     sweep.add_argument(
         "--workers", type=positive_int, default=None, help="local processes (default: all cores)"
     )
@@ -37,7 +37,10 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
     )
     report.add_argument("sweep", help="a folder written by 'mofql sweep' or 'mofql archive'")
     report.add_argument(
-        "--out", default=None, help="where report.md and figures/ go (default: the sweep folder)"
+        "--out",
+        type=path,
+        default=None,
+        help="where report.md and figures/ go (default: the sweep folder)",
     )
 
     archive = sub.add_parser(
@@ -49,7 +52,9 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         "figures draw. Archiving again into the same folder merges.",
     )
     archive.add_argument("sweep", help="a folder written by 'mofql sweep'")
-    archive.add_argument("--out", required=True, help="the archive folder (new, or an archive)")
+    archive.add_argument(
+        "--out", type=path, required=True, help="the archive folder (new, or an archive)"
+    )
 
     return [sweep, report, archive]
 

@@ -13,7 +13,7 @@ from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
 from mofql.agents.qtables import FUZZY_K_MAX_BY_OBJECTIVES
 from mofql.agents.spaces import reward_dimension
-from mofql.cli._args import count_or_auto, positive_int, real
+from mofql.cli._args import count_or_auto, path, positive_int, real
 from mofql.options import MOFQL_OPTIONS, ArgumentNeededError, OptionError
 
 
@@ -147,7 +147,9 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
         metavar="CONFIG",
         help="repeat the run a config.json (or its folder) records; other flags change it",
     )
-    train.add_argument("--out", default=None, help="result folder (default runs/<date>-seed<S>)")
+    train.add_argument(
+        "--out", type=path, default=None, help="result folder (default runs/<date>-seed<S>)"
+    )
     train.add_argument("--force", action="store_true", help="write into a non-empty folder")
     train.add_argument("--no-plots", action="store_true", help="do not draw the PNG figures")
     train.add_argument("--quiet", action="store_true", help="no progress bar")

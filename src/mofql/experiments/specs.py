@@ -58,7 +58,13 @@ def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partit
             "--partition needs a one-dimensional Box or MultiDiscrete observation space"
         )
     n = len(low_bounds)
-    items = [s.strip() for s in spec.split(";") if s.strip()]
+    items = [s.strip() for s in spec.split(";")]
+    if not spec.strip():
+        raise ValueError("--partition is empty")
+    if any(not item for item in items):
+        raise ValueError(
+            f"--partition {spec!r} has an empty item (one per dimension, ';'-separated)"
+        )
     if len(items) == 1:
         items = items * n
     if len(items) != n:
@@ -85,6 +91,10 @@ def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partit
         elif len(fields) == 3:
             lo, hi = _number(fields[0], what), _number(fields[1], what)
             count = _count(fields[2], what)
+            if count == 1:
+                # One set covers the whole line with membership 1: the bounds would do nothing.
+                raise ValueError(f"{what}: one set ignores LOW and HIGH; give N >= 2, or N "
+                                 "alone for one set")  # fmt: skip
         else:
             raise ValueError(f"{what}: expected N, LOW:HIGH:N or crisp")
         try:
@@ -105,6 +115,17 @@ def parse_actions(spec: str, action_space: gym.Space[Any]) -> np.ndarray:
         raise ValueError("--actions is empty")
     if any(not item for item in items):
         raise ValueError(f"--actions {spec!r} has an empty item")
+    if len(items) == 1:
+        try:
+            number = float(items[0])
+        except ValueError:
+            number = math.nan
+        if not items[0].isdigit() and math.isfinite(number):
+            # One value is read as a count K: a value alone would be a controller of one action.
+            raise ValueError(
+                f"--actions {spec!r}: one item is the count K of evenly spaced actions, a whole "
+                "number >= 2 (or list two or more values, V1,V2,...)"
+            )
     if len(items) == 1 and items[0].isdigit():
         count = int(items[0])
         if count < 2:
