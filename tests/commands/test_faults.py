@@ -21,9 +21,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from command_line import one_line, run_mofql
+from mofql import MOFQL
 from mofql.files import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -446,6 +448,57 @@ def test_a_garbage_model_npz_is_one_line_without_numpys_advice(
     line = one_line(proc.stderr)
     assert "model.npz is truncated or not a mofql model file" in line
     assert "allow_pickle" not in line
+
+
+def damage_array(run: Path, tmp_path: Path, name: str, edit: Callable[[np.ndarray], Any]) -> Path:
+    """A copy of ``run`` whose model.npz has array ``name`` replaced by ``edit(array)``."""
+    copy = tmp_path / "damaged"
+    shutil.copytree(run, copy)
+    with np.load(copy / "model.npz", allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays[name] = edit(arrays[name].copy())
+    np.savez(copy / "model.npz", allow_pickle=False, **arrays)
+    return copy
+
+
+def _set(array: np.ndarray, index: Any, value: Any) -> np.ndarray:
+    array[index] = value
+    return array
+
+
+@pytest.mark.parametrize(
+    ("name", "edit", "says"),
+    [
+        ("counts", lambda a: _set(a, (0, 0), 999), "array 'counts' has values from 1 to 999"),
+        ("counts", lambda a: _set(a, (3, 1), -2), "array 'counts' has values from -2"),
+        ("counts", lambda a: a.astype(np.float64), "array 'counts' holds float64, not integers"),
+        ("q_sets", lambda a: _set(a, (0, 0, 0, 0), np.nan), "'q_sets' holds a vector that is not"),
+        ("q_sets", lambda a: a.astype(np.int64), "array 'q_sets' holds int64, not floats"),
+        ("visits", lambda a: _set(a, (0, 0), -1.0), "'visits' has a negative or non-finite"),
+        ("action_values", lambda a: _set(a, (0, 0), np.inf), "array 'action_values' must be"),
+        ("action_values", lambda a: a[:1], "array 'action_values' must be"),
+    ],
+)
+@pytest.mark.parametrize("command", [["evaluate"], ["rules"], ["export", "--format", "json"]])
+def test_a_damaged_model_array_is_one_line_naming_the_file_and_array(
+    trained: Path,
+    tmp_path: Path,
+    name: str,
+    edit: Callable[[np.ndarray], Any],
+    says: str,
+    command: list[str],
+) -> None:
+    copy = damage_array(trained, tmp_path, name, edit)
+    proc = run_cli(command[0], str(copy), *command[1:])
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert f"{copy / 'model.npz'}: " in line and says in line, line
+
+
+def test_a_damaged_model_array_is_refused_by_the_python_api(trained: Path, tmp_path: Path) -> None:
+    copy = damage_array(trained, tmp_path, "counts", lambda a: _set(a, (0, 0), 999))
+    with pytest.raises(ValueError, match="array 'counts' has values from 1 to 999"):
+        MOFQL.load(copy)
 
 
 # ---- file modes and the package's entry points --------------------------------------------------

@@ -18,6 +18,7 @@ from mofql.agents.persistence import (
     MODEL_FORMAT,
     MODEL_FORMAT_VERSION,
     env_record,
+    model_paths,
     read_model,
     reading,
     recorded_env,
@@ -45,6 +46,27 @@ from mofql.signals import holding_signals
 UNIFORM_BUFFER = 4096
 # Shown on the progress bar when the learning step has not been compiled in this process yet.
 FIRST_USE_NOTE = "compiling the learning step: up to a few minutes on the first run after install"
+
+
+def _check_action_values(npz_path: Path, meta: dict[str, Any], arrays: dict[str, Any]) -> None:
+    """A continuous controller's action values must be a finite (actions, values) table of
+    floats; refused naming the file that holds them (the agent would otherwise refuse them as
+    an argument, and the message would point at model.json)."""
+    if meta.get("discrete_actions", True):
+        return
+    values = arrays.get("action_values")
+    if values is None:
+        raise ValueError(f"{npz_path}: array 'action_values' is missing")
+    if (
+        values.ndim != 2
+        or values.shape[0] < 2
+        or not np.issubdtype(values.dtype, np.floating)
+        or not np.isfinite(values).all()
+    ):
+        raise ValueError(
+            f"{npz_path}: array 'action_values' must be a finite table of floats, one row "
+            f"per action (two or more), got {values.dtype} of shape {values.shape}"
+        )
 
 
 class FuzzyAgent:
@@ -498,6 +520,8 @@ class FuzzyAgent:
             env: the environment; by default made again from the recorded id and arguments.
         """
         meta, arrays = read_model(path, cls.kind)
+        npz_path = model_paths(path)[0]
+        _check_action_values(npz_path, meta, arrays)
         with reading(path):
             agent = cls(
                 recorded_env(meta, env),
@@ -507,7 +531,7 @@ class FuzzyAgent:
                 actions=None if meta["discrete_actions"] else arrays["action_values"],
                 **cls._load_arguments(meta, arrays),
             )
-            agent._restore_arrays(arrays, path)
+            agent._restore_arrays(arrays, npz_path)
             agent._restore_common(meta, arrays)
         return agent
 

@@ -164,7 +164,10 @@ class FQL(FuzzyAgent):
     def _restore_arrays(self, arrays: dict[str, np.ndarray], path: str | Path) -> None:
         if "q" not in arrays or arrays["q"].shape != self.q.shape:
             raise ValueError(f"{path}: array 'q' is missing or has the wrong shape")
-        self.q[...] = arrays["q"]
+        q = arrays["q"]
+        if not np.issubdtype(q.dtype, np.floating) or not np.isfinite(q).all():
+            raise ValueError(f"{path}: array 'q' must hold finite floats")
+        self.q[...] = q
 
     @classmethod
     def _load_arguments(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:

@@ -130,6 +130,34 @@ class QTableLayout(Protocol):
         ...
 
 
+def check_set_arrays(where: str | Path, sets: Any, counts: Any, visits: Any | None) -> None:
+    """Refuse a model's Q-set arrays that no training writes, naming the file and the array:
+    sets not of floats, counts not of integers or outside [1, K_max] (every set holds at
+    least its initial vector), a vector in use that is not finite, visits negative or not
+    finite. Learning from such a table, or reading it out, would index outside the sets or
+    compare NaNs."""
+    if not np.issubdtype(sets.dtype, np.floating):
+        raise ValueError(f"{where}: array 'q_sets' holds {sets.dtype}, not floats")
+    if not np.issubdtype(counts.dtype, np.integer):
+        raise ValueError(f"{where}: array 'counts' holds {counts.dtype}, not integers")
+    k_max = sets.shape[2]
+    if counts.size and (int(counts.min()) < 1 or int(counts.max()) > k_max):
+        raise ValueError(
+            f"{where}: array 'counts' has values from {int(counts.min())} to "
+            f"{int(counts.max())}; a set holds 1 to {k_max} vectors"
+        )
+    in_use = np.arange(k_max) < counts[..., None]
+    if not np.isfinite(sets[in_use]).all():
+        raise ValueError(f"{where}: array 'q_sets' holds a vector that is not finite")
+    if visits is not None:
+        if not np.issubdtype(visits.dtype, np.floating) and not np.issubdtype(
+            visits.dtype, np.integer
+        ):
+            raise ValueError(f"{where}: array 'visits' holds {visits.dtype}, not numbers")
+        if not (np.isfinite(visits).all() and (visits >= 0).all()):
+            raise ValueError(f"{where}: array 'visits' has a negative or non-finite value")
+
+
 class DenseQTable:
     """A row per rule, allocated at once: rule l's sets are ``sets[l]``. Every set starts as
     {0} (one zero vector)."""
@@ -173,12 +201,13 @@ class DenseQTable:
         for name, mine in (("q_sets", self.sets), ("counts", self.counts)):
             if name not in arrays or arrays[name].shape != mine.shape:
                 raise ValueError(f"{path}: array {name!r} is missing or has the wrong shape")
+        visits = arrays.get("visits")  # older models have none: no visits counted
+        if visits is not None and visits.shape != self.visits.shape:
+            raise ValueError(f"{path}: array 'visits' has the wrong shape")
+        check_set_arrays(path, arrays["q_sets"], arrays["counts"], visits)
         self.sets[...] = arrays["q_sets"]
         self.counts[...] = arrays["counts"]
-        visits = arrays.get("visits")  # older models have none: no visits counted
         if visits is not None:
-            if visits.shape != self.visits.shape:
-                raise ValueError(f"{path}: array 'visits' has the wrong shape")
             self.visits[...] = visits
 
     def memory_bytes(self) -> int:
@@ -326,6 +355,7 @@ class SparseQTable:
             or (rules.shape[0] and not 0 <= int(rules.min()) <= int(rules.max()) < self.n_rules)
         ):
             raise ValueError(f"{path}: the sparse Q-table's arrays do not fit together")
+        check_set_arrays(path, sets, counts, visits)
         self._allocate(max(1 + FIRST_ROWS, used), rules.astype(np.int64),
                        table_rows.astype(np.int64))  # fmt: skip
         self._keep(sets, counts, visits)
