@@ -6,8 +6,12 @@ import csv
 import io
 import json
 import os
+import socket
+import sys
 import tempfile
-from collections.abc import Sequence
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -87,3 +91,81 @@ def read_json(path: str | Path) -> Any:
         return json.loads(p.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p} is not valid JSON ({exc})") from None
+
+
+#: The lock file a command holds in the folder it writes (:func:`folder_lock`).
+LOCK_NAME = ".mofql-lock"
+
+
+class FolderBusyError(ValueError):
+    """Another process holds the folder's lock: the folder is being written."""
+
+
+def _try_lock(fd: int) -> bool:
+    # An advisory lock of the whole file, released by the OS when the holder exits, however
+    # it exits (kill -9 included): a lock file left behind by a killed command is free.
+    if sys.platform == "win32":
+        import msvcrt
+
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _owner_text(path: Path) -> str:
+    try:
+        owner = json.loads(path.read_text())
+        started = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(float(owner["started"])))
+        return (f"'{owner['command']}' (pid {owner['pid']} on {owner['host']}, started "
+                f"{started})")  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError):
+        return "another mofql command"
+
+
+@contextmanager
+def folder_lock(folder: str | Path, command: str) -> Iterator[Path]:
+    """Hold ``folder``'s lock (created with the folder where missing) while the block runs:
+    one writer per folder. The lock file names its owner (command, pid, host, start time);
+    a second writer gets :class:`FolderBusyError` naming it. The file is removed on release;
+    one left by a killed command is taken over (its lock died with it)."""
+    path = Path(folder)
+    path.mkdir(parents=True, exist_ok=True)
+    lock = path / LOCK_NAME
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        if not _try_lock(fd):
+            os.close(fd)
+            raise FolderBusyError(
+                f"{path} is being written by {_owner_text(lock)}: wait for it to finish or "
+                "stop it, or choose another --out"
+            )
+        # The file may have been removed (and made again) by its last owner between the open
+        # and the lock: then this lock is on a name no one else sees, so take it again.
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        owner = {"command": command, "pid": os.getpid(), "host": socket.gethostname(),
+                 "started": time.time()}  # fmt: skip
+        os.ftruncate(fd, 0)
+        os.write(fd, (json.dumps(owner) + "\n").encode())
+        yield lock
+    finally:
+        # Removed while still held, so that no one locks the old file after it.
+        try:
+            lock.unlink(missing_ok=True)
+        finally:
+            os.close(fd)

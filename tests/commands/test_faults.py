@@ -26,7 +26,7 @@ import pytest
 
 from command_line import one_line, run_mofql
 from mofql import MOFQL
-from mofql.files import write_json
+from mofql.files import LOCK_NAME, write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -398,6 +398,69 @@ def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
     assert away.returncode == 1
     assert "cannot reach the Dask scheduler tcp://127.0.0.1:1" in one_line(away.stderr)
     assert time.monotonic() - sent < 9  # the given timeout, not the default
+
+
+# ---- one writer per folder ---------------------------------------------------------------------
+
+
+def test_a_second_train_into_a_folder_being_written_is_refused_naming_the_first(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "run"
+    first = start_cli("train", "--epochs", "100000", "--eval-every", "0", "--no-plots",
+                      "--seed", "1", "--out", str(out))  # fmt: skip
+    try:
+        read_bar_until(first, r"\b([2-9]|\d{2,})/100000", timeout=240)
+        assert (out / LOCK_NAME).is_file()
+        second = run_cli("train", "--epochs", "1", "--no-plots", "--quiet", "--force",
+                         "--seed", "2", "--out", str(out))  # fmt: skip
+        assert second.returncode == 2
+        line = one_line(second.stderr)
+        assert f"{out} is being written by 'mofql train' (pid {first.pid} on " in line, line
+        # The refused command wrote nothing: the folder is the first run's alone.
+        assert json.loads((out / "config.json").read_text())["seed"] == 1
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=60)
+    assert first.returncode == 130
+    assert not (out / LOCK_NAME).exists()  # released with the run
+    # A lock left by a killed command holds nothing: the next command takes the folder over.
+    (out / LOCK_NAME).write_text('{"command": "mofql train", "pid": 1}')
+    again = run_mofql("train", "--epochs", "1", "--no-plots", "--quiet", "--force",
+                      "--out", str(out))  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert not (out / LOCK_NAME).exists()
+
+
+def test_a_killed_train_leaves_its_folder_free(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = start_cli("train", "--epochs", "100000", "--eval-every", "0", "--no-plots",
+                     "--out", str(out))  # fmt: skip
+    read_bar_until(proc, r"\b([1-9]|\d{2,})/100000", timeout=240)
+    proc.kill()
+    proc.communicate(timeout=60)
+    done = run_mofql("train", "--epochs", "1", "--no-plots", "--quiet", "--force",
+                     "--out", str(out))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+
+
+def test_a_second_sweep_into_a_sweep_folder_being_written_is_refused(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    first = start_cli("sweep", "configs/smoke.toml", "--out", str(out), "--workers", "1")
+    try:
+        wait_for(lambda: (out / "plan.json").is_file(), 240, "the first sweep's plan")
+        second = run_cli("sweep", "configs/smoke.toml", "--out", str(out), "--workers", "1")
+        assert second.returncode == 2
+        line = one_line(second.stderr)
+        assert f"{out} is being written by 'mofql sweep' (pid {first.pid} on " in line, line
+        _, err = first.communicate(timeout=600)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert first.returncode == 0, err
+    with open(out / "summary.csv") as fh:
+        assert {row["status"] for row in csv.DictReader(fh)} == {"done"}
+    assert not (out / LOCK_NAME).exists()
 
 
 # ---- damaged files ---------------------------------------------------------------------------

@@ -52,7 +52,14 @@ from mofql.experiments.executors import (
     stop_pool,
 )
 from mofql.experiments.executors import SweepError as SweepError
-from mofql.files import read_json, remove_stale_temporaries, write_csv, write_json
+from mofql.files import (
+    LOCK_NAME,
+    folder_lock,
+    read_json,
+    remove_stale_temporaries,
+    write_csv,
+    write_json,
+)
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
@@ -274,7 +281,7 @@ def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
     plan_path = out / "plan.json"
     if out.exists() and not out.is_dir():
         raise SweepError(f"{out} exists and is not a folder")
-    if out.is_dir() and not plan_path.exists() and any(out.iterdir()):
+    if out.is_dir() and not plan_path.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
         raise SweepError(
             f"{out} is not empty and is not a sweep folder (it has no plan.json): choose another "
             "--out"
@@ -359,7 +366,25 @@ def run_sweep(
         check_scheduler(scheduler)
     plan = load_sweep(sweep_file)
     folder = Path(out)
-    runs_dir = _prepare(folder, plan, Path(sweep_file))
+    if folder.exists() and not folder.is_dir():
+        raise SweepError(f"{folder} exists and is not a folder")
+    # One writer per sweep folder: a second sweep there is refused while this one runs.
+    with folder_lock(folder, "mofql sweep"):
+        return _run_locked(folder, plan, Path(sweep_file), workers, scheduler,
+                           scheduler_timeout, progress, on_result)  # fmt: skip
+
+
+def _run_locked(
+    folder: Path,
+    plan: dict[str, Any],
+    sweep_file: Path,
+    workers: int | None,
+    scheduler: str | None,
+    scheduler_timeout: float,
+    progress: bool,
+    on_result: Callable[[dict[str, Any]], None] | None,
+) -> dict[str, Any]:
+    runs_dir = _prepare(folder, plan, sweep_file)
     rows = finished_rows(folder, plan)
     todo = [spec for spec in plan["runs"] if spec["run"] not in rows]
     write_summary(folder, plan, rows)

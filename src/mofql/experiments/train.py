@@ -27,7 +27,14 @@ from mofql.agents.environment import probe_seconds, property_sources
 from mofql.agents.persistence import env_record
 from mofql.agents.policy import bound_reference, run_policy, scored
 from mofql.envs import ReachAvoidEnv
-from mofql.files import read_json, remove_stale_temporaries, write_csv, write_json
+from mofql.files import (
+    LOCK_NAME,
+    folder_lock,
+    read_json,
+    remove_stale_temporaries,
+    write_csv,
+    write_json,
+)
 from mofql.pareto import hypervolume, nondominated_mask
 
 RUN_FILES = ("config.json", "history.csv", "front.csv", "model.npz", "model.json", "summary.json")
@@ -50,7 +57,7 @@ def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{path} exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()):
+    if path.is_dir() and any(p.name != LOCK_NAME for p in path.iterdir()):
         if not force:
             old = _interrupted_run(path)
             if old is not None:
@@ -157,15 +164,19 @@ def train_run(
         if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
             raise ValueError(f"the reference point needs {agent.n_objectives} finite values")
     created = not Path(out).exists()
-    folder = prepare_out_dir(out, force=force)
-    try:
-        return _train_into(
-            folder, agent, game, ref, ref_given, eval_every, progress, plots, preset, created
-        )
-    except OSError:
-        # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
-        _remove_run_files(folder, created)
-        raise
+    if not created and not Path(out).is_dir():
+        raise ValueError(f"{out} exists and is not a folder")
+    # One writer per folder: a second command writing here is refused while this one runs.
+    with folder_lock(out, "mofql train"):
+        folder = prepare_out_dir(out, force=force)
+        try:
+            return _train_into(
+                folder, agent, game, ref, ref_given, eval_every, progress, plots, preset, created
+            )
+        except OSError:
+            # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
+            _remove_run_files(folder, created)
+            raise
 
 
 #: How far below the lowest observed return the observed reference lies, as a share of the
@@ -255,6 +266,8 @@ def _remove_run_files(folder: Path, created: bool) -> None:
         with contextlib.suppress(OSError):
             (folder / name).unlink(missing_ok=True)
     if created:
+        with contextlib.suppress(OSError):
+            (folder / LOCK_NAME).unlink(missing_ok=True)  # the run ends here: nothing to guard
         with contextlib.suppress(OSError):
             folder.rmdir()
 
