@@ -157,6 +157,60 @@ def test_train_interrupted_before_its_first_epoch_leaves_nothing(
     assert [p.name for p in kept.iterdir()] == ["notes.txt"]
 
 
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+
+
+def test_force_interrupted_before_its_first_epoch_keeps_the_run_it_was_replacing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mofql.agents import MOFQL
+    from mofql.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "--epochs", "2", "--out", str(out), "--quiet"]) == 0
+    before = _files(out)
+    assert "model.npz" in before and "trajectories.png" in before
+
+    def interrupted(self: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(MOFQL, "learn", interrupted)
+    assert main(["train", "--epochs", "5", "--seed", "3", "--out", str(out), "--quiet",
+                 "--force"]) == 130  # fmt: skip
+    assert _files(out) == before and sorted(p.name for p in out.iterdir()) == sorted(before)
+
+    def failing(self: object, **kwargs: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(MOFQL, "learn", failing)
+    assert main(["train", "--epochs", "5", "--seed", "3", "--out", str(out), "--quiet",
+                 "--force"]) == 1  # fmt: skip
+    assert _files(out) == before
+
+
+def test_force_killed_before_its_results_loses_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert run_mofql("train", "--epochs", "2", "--out", str(out), "--quiet").returncode == 0
+    before = _files(out)
+    proc = start_cli("train", "--epochs", "100000", "--eval-every", "0", "--no-plots",
+                     "--seed", "5", "--out", str(out), "--force")  # fmt: skip
+    read_bar_until(proc, r"\b([1-9]|\d{2,})/100000", timeout=240)
+    proc.kill()
+    proc.communicate(timeout=60)
+    # The run being replaced is set aside whole, not deleted.
+    assert _files(out / ".replaced-run") == before
+    again = run_mofql("train", "--epochs", "1", "--out", str(out), "--quiet")
+    assert again.returncode == 2
+    assert "holds a run that --force was replacing when it was stopped" in one_line(again.stderr)
+    done = run_mofql("train", "--epochs", "1", "--no-plots", "--seed", "6", "--out", str(out),
+                     "--quiet", "--force")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert not (out / ".replaced-run").exists()
+    assert json.loads((out / "config.json").read_text())["seed"] == 6
+    assert not (out / "trajectories.png").exists()  # the old run's figures went with it
+
+
 def test_a_signal_during_an_epochs_bookkeeping_waits_for_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -14,6 +14,8 @@ import contextlib
 import copy
 import dataclasses
 import math
+import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -59,6 +61,12 @@ def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
         raise ValueError(f"{path} exists and is not a folder")
     if path.is_dir() and any(p.name != LOCK_NAME for p in path.iterdir()):
         if not force:
+            if (path / REPLACED).is_dir() and not (path / "summary.json").exists():
+                raise ValueError(
+                    f"{path} holds a run that --force was replacing when it was stopped (the "
+                    f"earlier run is in {REPLACED}): pass --force to start again, or choose "
+                    "another --out"
+                )
             old = _interrupted_run(path)
             if old is not None:
                 raise ValueError(
@@ -68,14 +76,48 @@ def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
             raise ValueError(
                 f"{path} is not empty: choose another --out, or pass --force to overwrite"
             )
-        # The run's files, and the figures later commands drew from its model
-        # (plot-policy, evaluate --sweep-angles), which would show another run's policies.
-        derived = [p.name for p in path.glob("policy-*.png")] + ["sweep-angles.png"]
-        for name in (*RUN_FILES, *PLOT_FILES, *derived):
-            (path / name).unlink(missing_ok=True)
-            remove_stale_temporaries(path / name)
+        _set_aside_previous_run(path)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+#: Where ``--force`` keeps the previous run's files until the new run has results of its own.
+REPLACED = ".replaced-run"
+
+
+def _set_aside_previous_run(path: Path) -> None:
+    # The run's files, and the figures later commands drew from its model (plot-policy,
+    # evaluate --sweep-angles), which would show another run's policies, move aside: the new
+    # run drops them once it has written results, and puts them back if it ends with none.
+    aside = path / REPLACED
+    if aside.is_dir():
+        # A replacement that was killed: it kept nothing unless it wrote a summary.
+        if (path / "summary.json").exists():
+            shutil.rmtree(aside)
+        else:
+            _restore_previous_run(path)
+    aside.mkdir()
+    derived = [p.name for p in path.glob("policy-*.png")] + ["sweep-angles.png"]
+    for name in (*RUN_FILES, *PLOT_FILES, *derived):
+        remove_stale_temporaries(path / name)
+        if (path / name).exists():
+            os.replace(path / name, aside / name)
+
+
+def _restore_previous_run(path: Path) -> None:
+    """Put back the run that ``--force`` set aside (the new run kept nothing)."""
+    aside = path / REPLACED
+    if not aside.is_dir():
+        return
+    for name in (*RUN_FILES, *PLOT_FILES):
+        (path / name).unlink(missing_ok=True)
+    for file in aside.iterdir():
+        os.replace(file, path / file.name)
+    aside.rmdir()
+
+
+def _drop_previous_run(path: Path) -> None:
+    shutil.rmtree(path / REPLACED, ignore_errors=True)
 
 
 def policy_paths(env: gym.Env[Any, Any], agent: MOFQL) -> list[np.ndarray]:
@@ -170,13 +212,24 @@ def train_run(
     with folder_lock(out, "mofql train"):
         folder = prepare_out_dir(out, force=force)
         try:
-            return _train_into(
+            summary = _train_into(
                 folder, agent, game, ref, ref_given, eval_every, progress, plots, preset, created
             )
         except OSError:
-            # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
+            # A write failed (a full or read-only disk): leave nothing that blocks the rerun,
+            # and the run --force was replacing as it was.
             _remove_run_files(folder, created)
+            _restore_previous_run(folder)
             raise
+        except KeyboardInterrupt:
+            # Interrupted before its first epoch the new run keeps nothing: the old one stays.
+            if (folder / "summary.json").exists():
+                _drop_previous_run(folder)
+            else:
+                _restore_previous_run(folder)
+            raise
+        _drop_previous_run(folder)
+        return summary
 
 
 #: How far below the lowest observed return the observed reference lies, as a share of the
