@@ -165,6 +165,14 @@ def test_sweep_on_a_dask_cluster(tmp_path: Path) -> None:
     assert read_summary(tmp_path / "local") == read_summary(tmp_path / "dask")
 
 
+#: A grid of 100 x 100 points and 11 seeds: more runs than one sweep takes.
+_TOO_BIG = (
+    "[sweep]\nseeds = 11\n[grid]\n"
+    f"tau = [{', '.join(str(0.001 * i) for i in range(1, 101))}]\n"
+    f"H = [{', '.join(str(i) for i in range(1, 101))}]\n"
+)
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
@@ -177,6 +185,8 @@ def test_sweep_on_a_dask_cluster(tmp_path: Path) -> None:
         ("[extras]\n", "unknown table"),
         ("this is = = not toml", "not valid TOML"),
         ('[grid]\nK_max = [5, "auto"]\n', "a sweep's K_max must be a number"),
+        ("[grid]\ntau = [0.5, 1.0, 0.5]\n", "\\[grid\\] tau repeats 0.5"),
+        (_TOO_BIG, "the sweep has 110,000 runs \\(100 x 100 grid points, 11 seed\\(s\\)\\)"),
     ],
 )
 def test_bad_sweep_files_fail_before_any_run(tmp_path: Path, text: str, message: str) -> None:

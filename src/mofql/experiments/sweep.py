@@ -62,6 +62,9 @@ from mofql.files import (
 )
 
 SWEEP_KEYS = {"seeds", "root_seed", "eval_every"}
+#: The most runs one sweep file may describe: its plan, summary and folder listing are read
+#: whole, and at this size expanding the grid already takes seconds.
+MAX_RUNS = 100_000
 CONFIG_FIELDS = {f.name for f in fields(MOFQLConfig)}
 # The MOFQLConfig fields of the first plans. A field added since enters a run's digest only when
 # it differs from its default, so that a new option whose default keeps the old behaviour leaves
@@ -163,6 +166,17 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     for k, values in grid.items():
         if not isinstance(values, list) or not values:
             raise SweepError(f"{p}: [grid] {k} must be a non-empty list, got {values!r}")
+        repeated = [v for i, v in enumerate(values) if v in values[:i]]
+        if repeated:
+            # A repeated value would name the same runs twice; one of them would be dropped.
+            raise SweepError(f"{p}: [grid] {k} repeats {repeated[0]!r}")
+    n_runs = (math.prod(len(v) for v in grid.values()) + len(extras)) * n_seeds
+    if n_runs > MAX_RUNS:
+        raise SweepError(
+            f"{p}: the sweep has {n_runs:,} runs ({' x '.join(str(len(v)) for v in grid.values())}"
+            f" grid points{f' and {len(extras)} extras' if extras else ''}, {n_seeds} seed(s)); "
+            f"one sweep runs at most {MAX_RUNS:,}: split it into several sweep files"
+        )
     combos: list[dict[str, Any]] = []
     names = list(grid)
     for values in itertools.product(*(grid[k] for k in names)):
