@@ -542,6 +542,7 @@ def damage(run: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None]) ->
         (lambda m: m.pop("config"), "the entry 'config' is missing"),
         (lambda m: m["env"]["kwargs"].update(wind=3), "unexpected keyword argument 'wind'"),
         (lambda m: m["config"].update(H=0), "H must be >= 1"),
+        (lambda m: m["config"].update(n_policies=10**9), "n_policies must be at most 10,000"),
     ],
 )
 def test_a_damaged_model_json_is_one_line_naming_it(

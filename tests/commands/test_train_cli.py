@@ -373,6 +373,28 @@ def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
 
 
 @pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        (["--H", "100000000"], "H 100,000,000 gives 100,000,000 direction lines with 2 objectives"),
+        (["--H", "10001"], "at most 10,000 are allowed"),
+        (["--kmax", str(2**70)], "would take 10,995,116,277,760,000.0 GiB: fewer rules"),
+        (["--kmax", "1000000000000"], "would take 9,313,225.7 GiB"),
+        (["--actions", "100000000"], "100,000,000 actions and K_max 30 would take"),
+        (["--kmax", "100000", "--pairing", "literal"], "the update's scratch for K_max 100,000"),
+    ],
+)
+def test_sizes_beyond_memory_or_time_are_refused_naming_the_flag(
+    flags: list[str], says: str
+) -> None:
+    # Each of these allocated until MemoryError, hung before the first epoch, or said only
+    # numpy's "Maximum allowed dimension exceeded".
+    proc = run_mofql("train", "--epochs", "1", *flags, "--quiet")
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert says in line and line.endswith("(see 'mofql train --help')"), line
+
+
+@pytest.mark.parametrize(
     ("partition", "says"),
     [
         ("3;", "--partition '3;' has an empty item"),

@@ -37,11 +37,17 @@ def _check_real(name: str, value: Any, low: float, high: float, *, open_low: boo
         raise OptionError(name, f"{name} must lie in {bracket}{low:g}, {upper}, got {value!r}")
 
 
-def _check_int(name: str, value: Any, low: int) -> None:
+def _check_int(name: str, value: Any, low: int, high: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
         raise OptionError(name, f"{name} must be an integer, got {value!r}")
     if value < low:
         raise OptionError(name, f"{name} must be >= {low}, got {value}")
+    if high is not None and value > high:
+        raise OptionError(name, f"{name} must be at most {high:,}, got {value:,}")
+
+
+#: The most policies a readout extracts (each is rolled out to be scored).
+MAX_POLICIES = 10_000
 
 
 def _check_learning_rates(alpha_0: Any, alpha_end: Any) -> None:
@@ -298,7 +304,8 @@ class MOFQLConfig(LearningConfig):
             else angle).
         selection_ref: a fixed reference point for the selection hypervolumes; None derives one
             per rule from its Q-sets (docs/paper-notes.md, the reference point of (18)-(19)).
-        n_policies: number of global policies extracted (two objectives), >= 1.
+        n_policies: number of global policies extracted (two objectives), 1 to
+            :data:`MAX_POLICIES`.
         policy_angle_max: policies are extracted at angles evenly spaced over
             [0, policy_angle_max] radians; None means pi/4 for the reach-avoid game (the paper's
             0 to 45 degrees) and pi/2 elsewhere.
@@ -343,7 +350,7 @@ class MOFQLConfig(LearningConfig):
                 )
             for i, v in enumerate(self.selection_ref):
                 _check_real(f"selection_ref[{i}]", v, -math.inf, math.inf)
-        _check_int("n_policies", self.n_policies, 1)
+        _check_int("n_policies", self.n_policies, 1, MAX_POLICIES)
         if self.policy_angle_max is not None:
             _check_real("policy_angle_max", self.policy_angle_max, 0.0, math.pi / 2)
         _check_int("policy_partitions", self.policy_partitions, 1)

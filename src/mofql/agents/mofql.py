@@ -42,7 +42,13 @@ from mofql.kernels.qtable import global_set, nearest_action
 from mofql.kernels.variants import StepVariants
 from mofql.options import MOFQL_OPTIONS
 from mofql.pareto import direction_angles, simplex_lattice, unit_vectors
-from mofql.pareto.workspace import new_workspace
+from mofql.pareto.workspace import new_workspace, workspace_bytes
+
+#: The most direction lines (H for two objectives, the simplex lattice's points beyond) a
+#: MOFQL agent takes.
+MAX_LINES = 10_000
+#: The most bytes the update's scratch arrays and workspace may take.
+SCRATCH_MEMORY = 4 * 2**30
 
 
 class MOFQL(FuzzyAgent):
@@ -122,6 +128,7 @@ class MOFQL(FuzzyAgent):
         #: :attr:`visits` are its arrays, by row (for the dense layout the row is the rule).
         self.table = make_q_table(q_table, rb.n_rules, n_act, k_max, n_obj)
         self._entries = entries_for(rb.grid, self.q_table)
+        self._check_line_count(cfg.H)
         self.angles, self.weights = self._directions(cfg.H)
         self._fixed_ref = np.zeros(n_obj)
         if cfg.selection_ref is not None:
@@ -145,6 +152,15 @@ class MOFQL(FuzzyAgent):
         h = k_max if front else self.weights.shape[0]
         per_row = k_max if self.resolved.pairing == "literal" else 1
         shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj)
+        rows = workspace_rows(k_max, h, n_act, front)
+        needed = 8 * sum(math.prod(shape) for shape in shapes.values()) + workspace_bytes(rows)
+        if needed > SCRATCH_MEMORY:
+            raise ValueError(
+                f"the update's scratch for K_max {k_max:,}, {h:,} targets per update and "
+                f"{n_act:,} actions would take {needed / 2**30:,.1f} GiB (at most "
+                f"{SCRATCH_MEMORY / 2**30:g} GiB): a smaller K_max (--kmax) or H (--H), or "
+                "fewer actions (--actions), make it fit"
+            )
         return MOFQLScratch(
             union=np.zeros(shapes["union"]),
             owner=np.zeros(shapes["owner"], dtype=np.int64),
@@ -173,6 +189,18 @@ class MOFQL(FuzzyAgent):
         self.scratch = self._new_scratch(wider)
         self._state = self._make_state()
         self._policies = None
+
+    def _check_line_count(self, H: int) -> None:
+        # Every step computes a global Q-function per line, and a readout a policy per line:
+        # the count is checked before the lattice of lines is built.
+        n = self.n_objectives
+        lines = H if n <= 2 or H == 1 else math.comb(H - 1 + n - 1, n - 1)
+        if lines > MAX_LINES:
+            raise ValueError(
+                f"H {H:,} gives {lines:,} direction lines with {n} objectives; at most "
+                f"{MAX_LINES:,} are allowed (each step computes a global Q-function per line): "
+                "choose a smaller H (--H)"
+            )
 
     def _directions(self, H: int) -> tuple[FloatArray, FloatArray]:
         """The H lines of (21): angles for two objectives, simplex weights beyond."""

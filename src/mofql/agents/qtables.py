@@ -444,13 +444,17 @@ def make_q_table(
         raise ValueError(
             f"unknown Q-table layout {name!r}; the layouts are {', '.join(QTABLE_LAYOUTS)}"
         )
+    gib = 8 * _set_floats(n_rules, n_actions, k_max, n_objectives) / 2**30
+    too_large = ValueError(
+        f"the {name} Q-table of {n_rules:,} rules, {n_actions:,} actions and K_max {k_max:,} "
+        f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, --partition) "
+        "or a smaller K_max (--kmax) make it fit"
+    )
+    # Beyond any address space (numpy would say only "Maximum allowed dimension exceeded").
+    if gib > 2**33:
+        raise too_large
     try:
         table: QTableLayout = QTABLE_LAYOUTS[name](n_rules, n_actions, k_max, n_objectives)
     except MemoryError:
-        gib = 8 * _set_floats(n_rules, n_actions, k_max, n_objectives) / 2**30
-        raise ValueError(
-            f"the {name} Q-table of {n_rules:,} rules, {n_actions} actions and K_max {k_max} "
-            f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, "
-            "--partition) or a smaller K_max (--kmax) make it fit"
-        ) from None
+        raise too_large from None
     return table

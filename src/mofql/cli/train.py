@@ -34,7 +34,13 @@ def _option_flags(*fields: str) -> tuple[tuple[str, str, Any, str], ...]:
 CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
     ("--gamma", "gamma", real, "discount factor"),
     ("--tau", "tau", real, "softmax inverse temperature"),
-    ("--H", "H", positive_int, "global Q-functions"),
+    (
+        "--H",
+        "H",
+        positive_int,
+        "global Q-functions (direction lines: H with two objectives, the simplex lattice of "
+        "H - 1 divisions beyond; at most 10,000 lines)",
+    ),
     (
         "--kmax",
         "K_max",
@@ -45,7 +51,7 @@ CONFIG_FLAGS: tuple[tuple[str, str, Any, str], ...] = (
         "tables; on a fuzzy table by the objectives, "
         + ", ".join(f"{k} for {n}" for n, k in FUZZY_K_MAX_BY_OBJECTIVES.items())
         + " or more; the sets take rules x actions x K_max x objectives x 8 bytes, as "
-        "summary.json's q_table says)",
+        "summary.json's q_table says; the update's scratch may take at most 4 GiB)",
     ),
     ("--epochs", "epochs", positive_int, "budget in episodes"),
     ("--steps", "steps", positive_int, "budget in env steps, instead of --epochs"),
