@@ -454,6 +454,31 @@ def test_scheduler_errors_are_one_line(tmp_path: Path) -> None:
     assert time.monotonic() - sent < 9  # the given timeout, not the default
 
 
+def _console_script() -> str:
+    script = Path(sys.executable).parent / "mofql"
+    if not script.is_file():
+        pytest.skip("the mofql console script is not installed beside this Python")
+    return str(script)
+
+
+@pytest.mark.parametrize("command", [["train", "--epochs", "1"], ["rules", "runs/none"], []])
+def test_ctrl_c_while_the_command_is_still_importing_is_one_line(
+    tmp_path: Path, command: list[str]
+) -> None:
+    # numba's import made to take 3 s: the signal lands while Python imports the package.
+    proc = subprocess.Popen(
+        [_console_script(), *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, preexec_fn=_as_at_a_terminal, cwd=tmp_path,
+        env=faulty(MOFQL_SLOW_IMPORT="numba:3"),
+    )  # fmt: skip
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert one_line(err) == "mofql: interrupted while starting; nothing was done"
+    assert list(tmp_path.iterdir()) == []
+
+
 # ---- one writer per folder ---------------------------------------------------------------------
 
 

@@ -8,6 +8,8 @@ worker process it spawns, which inherit the environment). It reads:
   files for writing fail, as on a read-only file system; ``ENOSPC`` makes ``os.fsync`` of such a
   file fail, as a full disk does when the data reaches it.
 - ``MOFQL_HIDE="module,..."``: importing these modules fails, as if they were not installed.
+- ``MOFQL_SLOW_IMPORT="module:SECONDS"``: importing that module first waits SECONDS, so that a
+  signal can be sent while a command is still importing.
 """
 
 from __future__ import annotations
@@ -74,7 +76,22 @@ class _Hidden(importlib.abc.MetaPathFinder):
         return None
 
 
+class _Slow(importlib.abc.MetaPathFinder):
+    def __init__(self, name: str, seconds: float) -> None:
+        self.name, self.seconds = name, seconds
+
+    def find_spec(self, fullname, path=None, target=None):  # type: ignore[no-untyped-def]
+        if fullname == self.name:
+            import time
+
+            time.sleep(self.seconds)
+        return None
+
+
 if os.environ.get("MOFQL_FAULT"):
     _install_fault(os.environ["MOFQL_FAULT"])
 if os.environ.get("MOFQL_HIDE"):
     sys.meta_path.insert(0, _Hidden(set(os.environ["MOFQL_HIDE"].split(","))))
+if os.environ.get("MOFQL_SLOW_IMPORT"):
+    _name, _seconds = os.environ["MOFQL_SLOW_IMPORT"].split(":")
+    sys.meta_path.insert(0, _Slow(_name, float(_seconds)))
