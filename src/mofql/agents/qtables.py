@@ -450,11 +450,13 @@ def make_q_table(
         f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, --partition) "
         "or a smaller K_max (--kmax) make it fit"
     )
-    # Beyond any address space (numpy would say only "Maximum allowed dimension exceeded").
-    if gib > 2**33:
-        raise too_large
     try:
         table: QTableLayout = QTABLE_LAYOUTS[name](n_rules, n_actions, k_max, n_objectives)
     except MemoryError:
         raise too_large from None
+    except ValueError as exc:
+        # numpy's words for a shape beyond any address space, which name no flag.
+        if "Maximum allowed dimension" in str(exc) or "array is too big" in str(exc):
+            raise too_large from None
+        raise
     return table
