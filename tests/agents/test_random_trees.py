@@ -178,8 +178,9 @@ def test_kmax_takes_auto_or_a_count_on_the_command_line(
     assert (
         "doubling as they fill while sets and scratch fit in 64 MiB; 30 on other crisp tables; "
         "on a fuzzy table by the objectives, 30 for 2, 15 for 3, 10 for 4 or more; the sets "
-        "take rules x actions x K_max x objectives x 8 bytes, as summary.json's q_table says) "
-        "(paper: 30; front: auto)" in " ".join(capsys.readouterr().out.split())
+        "take rules x actions x K_max x objectives x 8 bytes, as summary.json's q_table says; "
+        "the update's scratch may take at most 4 GiB) (paper: 30; front: auto)"
+        in " ".join(capsys.readouterr().out.split())
     )
 
 
