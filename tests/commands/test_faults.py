@@ -568,6 +568,8 @@ def damage(run: Path, tmp_path: Path, edit: Callable[[dict[str, Any]], None]) ->
         (lambda m: m["env"]["kwargs"].update(wind=3), "unexpected keyword argument 'wind'"),
         (lambda m: m["config"].update(H=0), "H must be >= 1"),
         (lambda m: m["config"].update(n_policies=10**9), "n_policies must be at most 10,000"),
+        (lambda m: m.update(epochs_trained=-3), "epochs_trained must be a whole number >= 0"),
+        (lambda m: m.update(steps_trained=1.5), "steps_trained must be a whole number >= 0"),
     ],
 )
 def test_a_damaged_model_json_is_one_line_naming_it(

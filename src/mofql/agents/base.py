@@ -541,8 +541,12 @@ class FuzzyAgent:
         return {}
 
     def _restore_common(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        for name in ("epochs_trained", "steps_trained"):
+            value = meta.get(name, 0)  # older models have no steps_trained: 0
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
         self.epochs_trained = int(meta["epochs_trained"])
-        self.steps_trained = int(meta.get("steps_trained", 0))  # older models: 0
+        self.steps_trained = int(meta.get("steps_trained", 0))
         self._env_seeded = bool(meta.get("env_seeded", self.epochs_trained > 0))
         self.rng.bit_generator.state = meta["rng_state"]
         uniforms = arrays.get("uniforms")
