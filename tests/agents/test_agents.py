@@ -439,8 +439,8 @@ def test_setup_validation() -> None:
         MOFQL(LineEnv(), seed=-1)
     with pytest.raises(ValueError, match="reward_space"):
         MOFQL(__import__("gymnasium").make("CartPole-v1"))
-    with pytest.raises(ValueError, match="give FQL weights"):
-        FQL(LineEnv(), FQLConfig(epochs=1)).learn()
+    with pytest.raises(ValueError, match="reward has 2 values: give FQL weights"):
+        FQL(LineEnv(), FQLConfig(epochs=1))  # at construction, not at the first step
 
 
 def test_default_reference_needs_gamma_below_one() -> None:

@@ -70,6 +70,14 @@ class FQL(FuzzyAgent):
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
                 )
             self.weights = w
+        else:
+            space = reward_space(env)
+            if space is not None and int(np.prod(space.shape)) != 1:
+                # Refused here, as the command line refuses it, not at the first step.
+                raise ValueError(
+                    f"the environment's reward has {int(np.prod(space.shape))} values: give "
+                    "FQL weights to scalarise it"
+                )
         n_rules, n_actions = self.rule_base.n_rules, self.action_values.shape[0]
         try:
             self.q = np.zeros((n_rules, n_actions))
