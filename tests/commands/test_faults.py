@@ -640,6 +640,21 @@ def test_a_damaged_model_array_is_one_line_naming_the_file_and_array(
     assert f"{copy / 'model.npz'}: " in line and says in line, line
 
 
+def test_evaluate_reads_a_run_without_its_summary_as_rules_and_export_do(
+    trained: Path, tmp_path: Path
+) -> None:
+    copy = tmp_path / "unfinished"
+    shutil.copytree(trained, copy)
+    whole = run_mofql("evaluate", str(copy))
+    (copy / "summary.json").unlink()  # as a kill -9 before the results leaves the folder
+    bare = run_mofql("evaluate", str(copy))
+    assert bare.returncode == 0, bare.stderr
+    assert "note: the folder has no summary.json" in bare.stdout
+    # The game's paper preset records the default reference: the same front, the same HV.
+    hv = [line for line in whole.stdout.splitlines() if line.startswith("hypervolume")]
+    assert hv and hv[0] in bare.stdout
+
+
 def test_a_damaged_model_array_is_refused_by_the_python_api(trained: Path, tmp_path: Path) -> None:
     copy = damage_array(trained, tmp_path, "counts", lambda a: _set(a, (0, 0), 999))
     with pytest.raises(ValueError, match="array 'counts' has values from 1 to 999"):

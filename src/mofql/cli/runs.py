@@ -99,6 +99,9 @@ def run_evaluate(args: argparse.Namespace, parser: argparse.ArgumentParser) -> i
         print(f"{i:6d}  {label:{width}s}  {values}  {'yes' if on else 'no'}{shared}")
     ref = ", ".join(f"{v:g}" for v in result["reference_point"])
     print(f"hypervolume {result['hypervolume']:.6g} (reference ({ref}))")
+    if not result["summary"]:
+        print("note: the folder has no summary.json (the run did not finish writing its "
+              "results): the reference point is the default one")  # fmt: skip
     if result["interrupted"]:
         print(f"note: the run was interrupted after {result['epochs']} epochs")
     recorded = result["recorded_hypervolume"]

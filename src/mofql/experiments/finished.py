@@ -12,6 +12,7 @@ import numpy as np
 
 from mofql.agents import MOFQL, MOFQLConfig
 from mofql.agents.environment import give_properties
+from mofql.agents.policy import default_reference
 from mofql.envs import ReachAvoidEnv
 from mofql.files import read_json
 
@@ -33,10 +34,16 @@ def evaluate_run(
     from mofql.agents.policy import evaluate_policies
 
     path = Path(folder)
-    summary = read_json(path / "summary.json")
     agent = MOFQL.load(path / "model")
-    ref = summary["reference_point"]
     gamma = float(agent.config.gamma)
+    # A run killed before its results were written (or a model saved from Python) has no
+    # summary: the default reference point then scores it, as 'rules' and 'export' need none.
+    summary: dict[str, Any] = {}
+    if (path / "summary.json").exists():
+        summary = read_json(path / "summary.json")
+        ref = summary["reference_point"]
+    else:
+        ref = default_reference(agent.env, gamma, agent.config.ref_margin)
     plot = None
     if choice is not None:
         evaluation = evaluate_policies(agent.env, [chosen_policy(agent, **choice)], gamma, ref=ref)
@@ -72,6 +79,7 @@ def evaluate_run(
         "interrupted": bool(summary.get("interrupted", False)),
         "epochs": summary.get("epochs"),
         "readout_of_run": choice is None and sweep_angles is None,
+        "summary": bool(summary),
         "plot": plot,
     }
 
