@@ -50,6 +50,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: "n-objective": more than two objectives.
 COMPILE_GROUPS = {
     "tests/agents/test_agents.py::test_a_loaded_model_keeps_what_auto_resolved_to": "front",
+    # Rank pairing's update, which the rank tests compile there.
+    "tests/agents/test_agents.py::test_past_a_terminal_state": "front",
     "tests/agents/test_agents.py": "paper",
     "tests/agents/test_plug_points.py": "paper",
     "tests/kernels/test_selectors.py::test_direction_greedy": "front",

@@ -101,6 +101,23 @@ def test_terminal_step_bootstraps_nothing() -> None:
     np.testing.assert_array_equal(agent.q_set(0, a), [[0.5, 1.0]])
 
 
+def test_past_a_terminal_state_every_line_targets_the_reward_alone() -> None:
+    # The H lines' global Q-functions are all 0 past a terminal state, so there are H targets
+    # r, not one: rank pairing gives each of them a vector of its own rank, and every vector
+    # of the set moves halfway to r (alpha 0.5); one target would move the nearest alone.
+    config = MOFQLConfig(alpha_0=0.5, alpha_end=0.5, H=3, K_max=4, pairing="rank")
+    agent = MOFQL(ChoiceEnv(), config)
+    front = np.array([[0.0, 3.0], [1.0, 2.0], [2.0, 0.0]])
+    for a in range(agent.counts.shape[1]):
+        agent.q_sets[0, a, :3] = front
+        agent.counts[0, a] = 3
+    agent.alpha = 0.5
+    a = agent.begin_episode(0)
+    reward = np.array([1.0, 1.0])
+    assert agent.learn_step(0, reward, True) is None
+    np.testing.assert_array_equal(agent.q_set(0, a), front + 0.5 * (reward - front))
+
+
 def test_a_loop_of_ones_own_learns_as_learn_does() -> None:
     # begin_episode and learn_step, driven by hand through the environment, give the Q-sets
     # that learn() gives for the same episodes at the same rates and draws.
