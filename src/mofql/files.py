@@ -11,7 +11,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -131,13 +131,22 @@ def _owner_text(path: Path) -> str:
         return "another mofql command"
 
 
+def holds_files(folder: str | Path) -> bool:
+    """Whether ``folder`` holds anything besides its lock file."""
+    return any(p.name != LOCK_NAME for p in Path(folder).iterdir())
+
+
 @contextmanager
 def folder_lock(folder: str | Path, command: str) -> Iterator[Path]:
-    """Hold ``folder``'s lock (created with the folder where missing) while the block runs:
-    one writer per folder. The lock file names its owner (command, pid, host, start time);
-    a second writer gets :class:`FolderBusyError` naming it. The file is removed on release;
-    one left by a killed command is taken over (its lock died with it)."""
+    """Hold ``folder``'s lock while the block runs: one writer per folder. The folder is
+    created where missing, and removed again on release if it is then empty. The lock file
+    names its owner (command, pid, host, start time); a second writer gets
+    :class:`FolderBusyError` naming it. The file is removed on release; one left by a killed
+    command is taken over (its lock died with it)."""
     path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{path} exists and is not a folder")
+    created = not path.exists()
     path.mkdir(parents=True, exist_ok=True)
     lock = path / LOCK_NAME
     while True:
@@ -169,3 +178,7 @@ def folder_lock(folder: str | Path, command: str) -> Iterator[Path]:
             lock.unlink(missing_ok=True)
         finally:
             os.close(fd)
+        if created:
+            with suppress(OSError):  # (a folder written since, or gone already, stays as it is)
+                if not any(path.iterdir()):
+                    path.rmdir()  # nothing was written: the folder goes as it came

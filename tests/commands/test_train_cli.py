@@ -434,6 +434,16 @@ def test_an_empty_out_is_refused_by_every_command(command: list[str], out: str) 
     assert written() == before  # nothing went to a default folder instead
 
 
+@pytest.mark.parametrize("command", [["train", "--epochs", "1"], ["sweep", "configs/smoke.toml"]])
+def test_an_out_that_is_a_file_is_refused_and_kept(command: list[str], tmp_path: Path) -> None:
+    out = tmp_path / "notes.txt"
+    out.write_text("mine")
+    proc = run_mofql(*command, "--out", str(out), "--quiet")
+    assert proc.returncode == 2
+    assert f"{out} exists and is not a folder" in one_line(proc.stderr)
+    assert out.read_text() == "mine"
+
+
 def test_a_run_folder_repeats_its_run_byte_for_byte(tmp_path: Path) -> None:
     first = tmp_path / "first"
     proc = run_mofql("train", "--epochs", "4", "--partition", "3", "--actions", "0.3,-0.3",

@@ -53,8 +53,8 @@ from mofql.experiments.executors import (
 )
 from mofql.experiments.executors import SweepError as SweepError
 from mofql.files import (
-    LOCK_NAME,
     folder_lock,
+    holds_files,
     read_json,
     remove_stale_temporaries,
     write_csv,
@@ -292,15 +292,12 @@ def _row(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 def _prepare(out: Path, plan: dict[str, Any], sweep_file: Path) -> Path:
-    plan_path = out / "plan.json"
-    if out.exists() and not out.is_dir():
-        raise SweepError(f"{out} exists and is not a folder")
-    if out.is_dir() and not plan_path.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
+    plan_path = out / "plan.json"  # out is a folder: its lock (files.folder_lock) is held
+    if not plan_path.exists() and holds_files(out):
         raise SweepError(
             f"{out} is not empty and is not a sweep folder (it has no plan.json): choose another "
             "--out"
         )
-    out.mkdir(parents=True, exist_ok=True)
     if plan_path.exists():
         old = read_json(plan_path)
         if old.get("digest") != plan["digest"]:
@@ -380,8 +377,6 @@ def run_sweep(
         check_scheduler(scheduler)
     plan = load_sweep(sweep_file)
     folder = Path(out)
-    if folder.exists() and not folder.is_dir():
-        raise SweepError(f"{folder} exists and is not a folder")
     # One writer per sweep folder: a second sweep there is refused while this one runs.
     with folder_lock(folder, "mofql sweep"):
         return _run_locked(folder, plan, Path(sweep_file), workers, scheduler,

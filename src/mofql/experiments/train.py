@@ -30,8 +30,8 @@ from mofql.agents.persistence import env_record
 from mofql.agents.policy import bound_reference, run_policy, scored
 from mofql.envs import ReachAvoidEnv
 from mofql.files import (
-    LOCK_NAME,
     folder_lock,
+    holds_files,
     read_json,
     remove_stale_temporaries,
     write_csv,
@@ -53,13 +53,12 @@ def _interrupted_run(path: Path) -> dict[str, Any] | None:
 
 
 def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
-    """Create the run folder; refuse to mix a new run into an old one unless ``force``, which
-    removes what an earlier run wrote there (its files, figures and temporary files; nothing
-    else) so that the folder shows this run alone."""
+    """Ready the run folder, whose lock (:func:`~mofql.files.folder_lock`) is held and made
+    it: refuse to mix a new run into an old one unless ``force``, which sets aside what an
+    earlier run wrote there (its files, figures and temporary files; nothing else) so that
+    the folder shows this run alone."""
     path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"{path} exists and is not a folder")
-    if path.is_dir() and any(p.name != LOCK_NAME for p in path.iterdir()):
+    if holds_files(path):
         if not force:
             if (path / REPLACED).is_dir() and not (path / "summary.json").exists():
                 raise ValueError(
@@ -77,7 +76,6 @@ def prepare_out_dir(out: str | Path, *, force: bool = False) -> Path:
                 f"{path} is not empty: choose another --out, or pass --force to overwrite"
             )
         _set_aside_previous_run(path)
-    path.mkdir(parents=True, exist_ok=True)
     return path
 
 
@@ -90,12 +88,7 @@ def _set_aside_previous_run(path: Path) -> None:
     # evaluate --sweep-angles), which would show another run's policies, move aside: the new
     # run drops them once it has written results, and puts them back if it ends with none.
     aside = path / REPLACED
-    if aside.is_dir():
-        # A replacement that was killed: it kept nothing unless it wrote a summary.
-        if (path / "summary.json").exists():
-            shutil.rmtree(aside)
-        else:
-            _restore_previous_run(path)
+    _settle_previous_run(path)  # one a killed replacement left here
     aside.mkdir()
     derived = [p.name for p in path.glob("policy-*.png")] + ["sweep-angles.png"]
     for name in (*RUN_FILES, *PLOT_FILES, *derived):
@@ -104,20 +97,20 @@ def _set_aside_previous_run(path: Path) -> None:
             os.replace(path / name, aside / name)
 
 
-def _restore_previous_run(path: Path) -> None:
-    """Put back the run that ``--force`` set aside (the new run kept nothing)."""
+def _settle_previous_run(path: Path) -> None:
+    """The run that ``--force`` set aside goes once the new run has results of its own (a
+    summary, finished or interrupted), and is put back where the new run kept nothing."""
     aside = path / REPLACED
     if not aside.is_dir():
+        return
+    if (path / "summary.json").exists():
+        shutil.rmtree(aside, ignore_errors=True)
         return
     for name in (*RUN_FILES, *PLOT_FILES):
         (path / name).unlink(missing_ok=True)
     for file in aside.iterdir():
         os.replace(file, path / file.name)
     aside.rmdir()
-
-
-def _drop_previous_run(path: Path) -> None:
-    shutil.rmtree(path / REPLACED, ignore_errors=True)
 
 
 def policy_paths(env: gym.Env[Any, Any], agent: MOFQL) -> list[np.ndarray]:
@@ -205,31 +198,20 @@ def train_run(
         ref = np.asarray(ref, dtype=np.float64)
         if ref.shape != (agent.n_objectives,) or not np.all(np.isfinite(ref)):
             raise ValueError(f"the reference point needs {agent.n_objectives} finite values")
-    created = not Path(out).exists()
-    if not created and not Path(out).is_dir():
-        raise ValueError(f"{out} exists and is not a folder")
-    # One writer per folder: a second command writing here is refused while this one runs.
+    # One writer per folder: a second command writing here is refused while this one runs
+    # (and a folder the lock made, left empty, goes with it).
     with folder_lock(out, "mofql train"):
         folder = prepare_out_dir(out, force=force)
         try:
-            summary = _train_into(
-                folder, agent, game, ref, ref_given, eval_every, progress, plots, preset, created
+            return _train_into(
+                folder, agent, game, ref, ref_given, eval_every, progress, plots, preset
             )
         except OSError:
-            # A write failed (a full or read-only disk): leave nothing that blocks the rerun,
-            # and the run --force was replacing as it was.
-            _remove_run_files(folder, created)
-            _restore_previous_run(folder)
+            # A write failed (a full or read-only disk): leave nothing that blocks the rerun.
+            _remove_run_files(folder)
             raise
-        except KeyboardInterrupt:
-            # Interrupted before its first epoch the new run keeps nothing: the old one stays.
-            if (folder / "summary.json").exists():
-                _drop_previous_run(folder)
-            else:
-                _restore_previous_run(folder)
-            raise
-        _drop_previous_run(folder)
-        return summary
+        finally:
+            _settle_previous_run(folder)
 
 
 #: How far below the lowest observed return the observed reference lies, as a share of the
@@ -313,16 +295,12 @@ def _measurement_schedule(config: MOFQLConfig, eval_every: int | None) -> Any:
     return by_steps
 
 
-def _remove_run_files(folder: Path, created: bool) -> None:
-    """Remove what this run wrote into ``folder`` (and the folder, if the run created it)."""
+def _remove_run_files(folder: Path) -> None:
+    """Remove what this run wrote into ``folder`` (the folder itself, if the run made it and it
+    is left empty, goes with the folder's lock)."""
     for name in (*RUN_FILES, *PLOT_FILES):
         with contextlib.suppress(OSError):
             (folder / name).unlink(missing_ok=True)
-    if created:
-        with contextlib.suppress(OSError):
-            (folder / LOCK_NAME).unlink(missing_ok=True)  # the run ends here: nothing to guard
-        with contextlib.suppress(OSError):
-            folder.rmdir()
 
 
 def _train_into(
@@ -335,7 +313,6 @@ def _train_into(
     progress: bool,
     plots: bool,
     preset: str | None,
-    created: bool,
 ) -> dict[str, Any]:
     config = agent.config
     seed = agent.seed
@@ -384,7 +361,7 @@ def _train_into(
         # Every epoch the agent finished, also one whose callback the interruption cut off.
         rows = agent.last_history.rows()
         if not rows:
-            _remove_run_files(folder, created)
+            _remove_run_files(folder)
             raise type(exc)(
                 "interrupted before the first epoch finished: nothing was kept"
             ) from None
