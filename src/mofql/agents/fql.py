@@ -60,24 +60,21 @@ class FQL(FuzzyAgent):
             raise ValueError(f"config must be an FQLConfig, got {type(cfg).__name__}")
         super().__init__(env, cfg, seed=seed, partitions=partitions, actions=actions)
         self.weights: FloatArray | None = None
+        space = reward_space(env)
         if weights is not None:
             w = np.asarray(weights, dtype=np.float64).reshape(-1)
             if not np.all(np.isfinite(w)) or w.size == 0:
                 raise ValueError(f"weights must be a non-empty finite vector, got {weights!r}")
-            space = reward_space(env)
             if space is not None and tuple(space.shape) != (w.size,):
                 raise ValueError(
                     f"weights has {w.size} entries; the reward has shape {tuple(space.shape)}"
                 )
             self.weights = w
-        else:
-            space = reward_space(env)
-            if space is not None and int(np.prod(space.shape)) != 1:
-                # Refused here, as the command line refuses it, not at the first step.
-                raise ValueError(
-                    f"the environment's reward has {int(np.prod(space.shape))} values: give "
-                    "FQL weights to scalarise it"
-                )
+        elif space is not None and (n_values := int(np.prod(space.shape))) != 1:
+            # Refused here, as the command line refuses it, not at the first step.
+            raise ValueError(
+                f"the environment's reward has {n_values} values: give FQL weights to scalarise it"
+            )
         n_rules, n_actions = self.rule_base.n_rules, self.action_values.shape[0]
         try:
             self.q = np.zeros((n_rules, n_actions))

@@ -12,7 +12,7 @@ import numpy as np
 
 from mofql.agents import MOFQL, MOFQLConfig
 from mofql.agents.environment import give_properties
-from mofql.agents.policy import default_reference
+from mofql.agents.policy import default_reference, evaluate_policies
 from mofql.envs import ReachAvoidEnv
 from mofql.files import read_json
 
@@ -31,8 +31,6 @@ def evaluate_run(
         sweep_angles: evaluate this many trade-offs evenly spaced from 0 to 90 degrees (two
             objectives), and plot their returns beside the run's front (``sweep-angles.png``).
     """
-    from mofql.agents.policy import evaluate_policies
-
     path = Path(folder)
     agent = MOFQL.load(path / "model")
     gamma = float(agent.config.gamma)
