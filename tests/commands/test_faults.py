@@ -634,7 +634,8 @@ def test_a_damaged_model_array_is_one_line_naming_the_file_and_array(
     command: list[str],
 ) -> None:
     copy = damage_array(trained, tmp_path, name, edit)
-    proc = run_cli(command[0], str(copy), *command[1:])
+    # In this process (the command's own main): 24 cases, each a second as a subprocess.
+    proc = run_mofql(command[0], str(copy), *command[1:])
     assert proc.returncode == 2
     line = one_line(proc.stderr)
     assert f"{copy / 'model.npz'}: " in line and says in line, line

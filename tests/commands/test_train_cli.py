@@ -351,6 +351,15 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     assert len(curve) == 40 and curve[-1] == summary["hypervolume"]
 
 
+def train_refusal(*flags: str) -> str:
+    """The one line ``mofql train --epochs 1 FLAGS`` is refused with (exit 2, the help named)."""
+    proc = run_mofql("train", "--epochs", "1", *flags, "--quiet")
+    assert proc.returncode == 2
+    line = one_line(proc.stderr)
+    assert line.endswith("(see 'mofql train --help')"), line
+    return line
+
+
 @pytest.mark.parametrize(
     ("actions", "says"),
     [
@@ -366,10 +375,7 @@ def test_an_objective_unbounded_below_gets_a_reference_below_every_return_seen(
     ],
 )
 def test_degenerate_action_sets_are_refused(actions: str, says: str) -> None:
-    proc = run_mofql("train", "--epochs", "1", "--actions", actions, "--quiet")
-    assert proc.returncode == 2
-    line = one_line(proc.stderr)
-    assert says in line and line.endswith("(see 'mofql train --help')"), line
+    assert says in train_refusal("--actions", actions)
 
 
 @pytest.mark.parametrize(
@@ -388,10 +394,7 @@ def test_sizes_beyond_memory_or_time_are_refused_naming_the_flag(
 ) -> None:
     # Each of these allocated until MemoryError, hung before the first epoch, or said only
     # numpy's "Maximum allowed dimension exceeded".
-    proc = run_mofql("train", "--epochs", "1", *flags, "--quiet")
-    assert proc.returncode == 2
-    line = one_line(proc.stderr)
-    assert says in line and line.endswith("(see 'mofql train --help')"), line
+    assert says in train_refusal(*flags)
 
 
 @pytest.mark.parametrize(
@@ -404,10 +407,7 @@ def test_sizes_beyond_memory_or_time_are_refused_naming_the_flag(
     ],
 )
 def test_partitions_with_empty_items_or_idle_bounds_are_refused(partition: str, says: str) -> None:
-    proc = run_mofql("train", "--epochs", "1", "--partition", partition, "--quiet")
-    assert proc.returncode == 2
-    line = one_line(proc.stderr)
-    assert says in line and line.endswith("(see 'mofql train --help')"), line
+    assert says in train_refusal("--partition", partition)
 
 
 @pytest.mark.parametrize(
