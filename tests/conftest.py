@@ -60,6 +60,7 @@ COMPILE_GROUPS = {
     "tests/agents/test_rank_blended.py": "front",
     "tests/agents/test_budgets_and_readout.py": "front",
     "tests/agents/test_tracking.py": "front",
+    "tests/agents/test_placed.py": "front",
     "tests/kernels/test_front_targets.py": "front",
     "tests/agents/test_controllers.py::test_a_grid_world_policy_reads_and_exports": "front",
     "tests/agents/test_episode.py::test_the_front_preset": "front",

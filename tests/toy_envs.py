@@ -322,3 +322,41 @@ class Tank(gym.Env[np.ndarray, np.ndarray]):
         self.t += 1
         reward = np.array([-max(self.level - 10.0, 0.0), -max(5.0 - a, 0.0)])
         return np.array([self.level]), reward, False, self.t >= 10, {}
+
+
+class TwoGoals(gym.Env[np.ndarray, int]):
+    """A point on a lattice of step 0.1 in [0, 1]^dims, observed as a continuous Box, starting
+    at the middle; action 2i moves it 0.1 down axis i, 2i + 1 up. Axis 0 reaching 1 ends the
+    episode with reward (1, 0); axis 0 reaching 0 (in one dimension) or axis 1 reaching 1 (in
+    two) ends it with (0, 1); every other step pays (0, 0). The nearest goal is five steps
+    away, so with discount gamma the front is {(gamma^4, 0), (0, gamma^4)}."""
+
+    def __init__(self, dims: int = 1, max_steps: int = 30) -> None:
+        self.dims = dims
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(dims,), dtype=np.float64)
+        self.action_space = spaces.Discrete(2 * dims)
+        self.reward_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+        self.reward_dim = 2
+        self.fixed_start = True
+        self.deterministic = True
+        self.max_steps = max_steps
+        self.cell = np.full(dims, 5)
+        self.t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self.cell = np.full(self.dims, 5)
+        self.t = 0
+        return self.cell / 10.0, {}
+
+    def step(self, action: int) -> Any:
+        axis, up = divmod(int(action), 2)
+        self.cell[axis] = min(max(self.cell[axis] + (1 if up else -1), 0), 10)
+        self.t += 1
+        reward = np.zeros(2)
+        if self.cell[0] == 10:
+            reward[0] = 1.0
+        elif (self.dims == 1 and self.cell[0] == 0) or (self.dims > 1 and self.cell[1] == 10):
+            reward[1] = 1.0
+        done = bool(reward.any())
+        return self.cell / 10.0, reward, done, self.t >= self.max_steps and not done, {}

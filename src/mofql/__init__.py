@@ -28,6 +28,7 @@ try:
     )
     from mofql.envs import REACH_AVOID_ID, ReachAvoidEnv, register_envs
     from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
+    from mofql.fuzzy.placed import Placed, PlacedRules
     from mofql.pareto import (
         choose_by_angle,
         choose_by_weights,
@@ -63,6 +64,8 @@ __all__ = [
     "FuzzyPolicy",
     "History",
     "MOFQLConfig",
+    "Placed",
+    "PlacedRules",
     "ReachAvoidEnv",
     "RuleBase",
     "TriangularPartition",

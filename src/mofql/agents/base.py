@@ -37,6 +37,7 @@ from mofql.agents.spaces import (
     reward_vector,
 )
 from mofql.fuzzy import Partition, RuleBase, crisp_inputs
+from mofql.fuzzy.placed import Placed
 from mofql.fuzzy.rulebases import RuleBaseKind, rule_base_from_dict
 from mofql.kernels.bundles import ALPHA, EPSILON, Draws, Firing
 from mofql.kernels.entries import entries_for
@@ -96,7 +97,7 @@ class FuzzyAgent:
         config: Any,
         *,
         seed: int = 0,
-        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
+        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | Placed | None = None,
         actions: Any = None,
     ) -> None:
         if not isinstance(env, gym.Env):
@@ -125,7 +126,9 @@ class FuzzyAgent:
         self.action_values, self.discrete = build_actions(
             env.action_space, config.n_actions, actions, self.ranges.action
         )
-        if partitions is None and ranges.unbounded_dimensions(env.observation_space):
+        if (partitions is None or isinstance(partitions, Placed)) and ranges.unbounded_dimensions(
+            env.observation_space
+        ):
             self.ranges.observation = ranges.find_observation_ranges(env, self._random_action)
         if self.ranges.action or self.ranges.observation:
             self.ranges.seconds = time.perf_counter() - trying

@@ -17,6 +17,7 @@ from mofql.agents.config import FQLConfig
 from mofql.agents.policy import Evaluation, FuzzyPolicy, evaluate_policies
 from mofql.agents.spaces import reward_space
 from mofql.fuzzy import Partition, RuleBase
+from mofql.fuzzy.placed import Placed
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import step as kernels
 from mofql.kernels.bundles import FQLParams
@@ -52,7 +53,7 @@ class FQL(FuzzyAgent):
         *,
         seed: int = 0,
         weights: Any = None,
-        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
+        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | Placed | None = None,
         actions: Any = None,
     ) -> None:
         cfg = FQLConfig() if config is None else config

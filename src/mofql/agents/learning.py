@@ -8,6 +8,7 @@ import time
 from typing import TYPE_CHECKING
 
 from mofql.agents.history import Callback, History
+from mofql.fuzzy.placed import placing
 from mofql.signals import holding_signals
 
 if TYPE_CHECKING:
@@ -78,11 +79,12 @@ def run_epochs(
                     agent._env_seeded = True
                 x = agent._vector(obs)
                 limit = budget - used if by_steps else -1
-                if compiled is not None:
-                    steps_run, ret, disc = compiled(x, out, limit)
-                else:
-                    agent._begin(x)
-                    steps_run, ret, disc = agent._python_episode(obs, limit)
+                with placing(agent.rule_base):  # learning alone places rules
+                    if compiled is not None:
+                        steps_run, ret, disc = compiled(x, out, limit)
+                    else:
+                        agent._begin(x)
+                        steps_run, ret, disc = agent._python_episode(obs, limit)
                 seconds = time.perf_counter() - t0
                 # An epoch is recorded whole or not at all: a signal landing here waits
                 # for the end of the block.

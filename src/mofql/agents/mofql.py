@@ -31,6 +31,7 @@ from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve, sets_grow
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
+from mofql.fuzzy.placed import Placed
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import episode
 from mofql.kernels import step as kernels
@@ -63,8 +64,11 @@ class MOFQL(FuzzyAgent):
             contract) and a Box or Discrete observation space.
         config: hyper-parameters; the paper's by default.
         seed: the one seed of everything random (exploration and the environment's resets).
-        partitions: one partition per observation dimension, or a whole rule base; by default
-            ``config.n_memberships`` triangular functions over each Box dimension's bounds.
+        partitions: one partition per observation dimension, a whole rule base, or
+            :class:`~mofql.fuzzy.placed.Placed` (rules placed where the agent goes); by default
+            ``config.n_memberships`` triangular functions over each Box dimension's bounds, or
+            placed rules where that grid would have more than
+            :data:`~mofql.agents.spaces.PLACED_BEYOND` rules.
         actions: the action set for a Box action space, shape (|A|, d) or (|A|,); by default
             ``config.n_actions`` values evenly spaced over a one-value Box.
         recorded: the options' values to run with instead of resolving "auto" from the
@@ -95,7 +99,7 @@ class MOFQL(FuzzyAgent):
         config: MOFQLConfig | None = None,
         *,
         seed: int = 0,
-        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None = None,
+        partitions: Sequence[Partition] | RuleBase | RuleBaseKind | Placed | None = None,
         actions: Any = None,
         recorded: Mapping[str, Any] | None = None,
         q_table: str = "auto",

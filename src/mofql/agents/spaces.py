@@ -13,6 +13,7 @@ from gymnasium import spaces
 from mofql._validation import FloatArray
 from mofql.agents.ranges import bounds_with_ranges
 from mofql.fuzzy import CrispPartition, Partition, RuleBase, TriangularPartition
+from mofql.fuzzy.placed import Placed
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.options import ArgumentNeededError
 
@@ -26,6 +27,18 @@ ACTIONS = "the action set explicitly (actions=...)"
 CRISP_MAX_RULES = 2**62
 #: The most values all its dimensions may have together (each value is a crisp set, kept).
 CRISP_MAX_VALUES = 1_000_000
+
+
+#: The most rules of a default grid of triangles: beyond, an observation gets rules placed where
+#: the agent goes (:mod:`mofql.fuzzy.placed`), whose firing is bounded (docs/paper-notes.md).
+PLACED_BEYOND = 10_000
+
+
+def placed_by_default(grid: RuleBase) -> bool:
+    """Whether a default grid is too large: more than :data:`PLACED_BEYOND` rules, some input
+    continuous (a table of crisp states stays a table, sparse where it is large)."""
+    continuous = any(isinstance(p, TriangularPartition) for p in grid.partitions)
+    return continuous and grid.n_rules > PLACED_BEYOND
 
 
 def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
@@ -48,13 +61,22 @@ def crisp_sizes(space: gym.Space[Any]) -> list[int] | None:
 def agent_rule_base(
     observation_space: gym.Space[Any],
     n_memberships: int,
-    partitions: Sequence[Partition] | RuleBase | RuleBaseKind | None,
+    partitions: Sequence[Partition] | RuleBase | RuleBaseKind | Placed | None,
     ranges: Mapping[int, Sequence[float]] | None = None,
 ) -> RuleBaseKind:
     """An agent's rule base: a given rule base kind (checked to have one input per observation
-    dimension), else :func:`build_rule_base` of the space, the partitions and the ranges."""
+    dimension); rules placed where the agent goes over the space's ranges, where ``partitions``
+    is a :class:`~mofql.fuzzy.placed.Placed` request, or where none is given and the grid of
+    triangles would have more than :data:`PLACED_BEYOND` rules; else :func:`build_rule_base` of
+    the space, the partitions and the ranges."""
+    if isinstance(partitions, Placed):
+        # The grid of two triangles per input gives the ranges (bounds, or the ones found).
+        return partitions.over(build_rule_base(observation_space, 2, None, ranges))
     if not isinstance(partitions, RuleBaseKind):
-        return build_rule_base(observation_space, n_memberships, partitions, ranges)
+        grid = build_rule_base(observation_space, n_memberships, partitions, ranges)
+        if partitions is None and placed_by_default(grid):
+            return Placed().over(grid)
+        return grid
     n_obs = (
         1
         if isinstance(observation_space, spaces.Discrete)

@@ -12,8 +12,9 @@ from typing import Any
 from mofql.agents.config import MOFQLConfig
 from mofql.agents.presets import PRESETS, default_preset, preset_config
 from mofql.agents.qtables import FUZZY_K_MAX_BY_OBJECTIVES
-from mofql.agents.spaces import reward_dimension
+from mofql.agents.spaces import PLACED_BEYOND, reward_dimension
 from mofql.cli._args import count_or_auto, path, positive_int, real, reference_point
+from mofql.fuzzy.placed import DEFAULT_FIRED, DEFAULT_MAX_RULES, DEFAULT_RADIUS
 from mofql.options import MOFQL_OPTIONS, ArgumentNeededError, OptionError
 
 
@@ -135,7 +136,11 @@ def add_commands(sub: Any) -> list[argparse.ArgumentParser]:
     train.add_argument(
         "--partition",
         default=None,
-        help="per observation dimension, ';'-separated: N, LOW:HIGH:N or crisp (one item: all)",
+        help="per observation dimension, ';'-separated: N, LOW:HIGH:N or crisp (one item: all); "
+        "or placed[:RADIUS[:FIRED[:MAX_RULES]]]: rules placed where the agent goes (defaults "
+        f"{DEFAULT_RADIUS:g}, {DEFAULT_FIRED}, {DEFAULT_MAX_RULES}). Default: crisp sets for a "
+        "table of integer states, else 5 triangles per dimension, or placed rules where those "
+        f"would make over {PLACED_BEYOND:,} rules",
     )
     train.add_argument(
         "--actions", default=None, help="K evenly spaced values, or a list V1,V2,... (Box actions)"

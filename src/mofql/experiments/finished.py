@@ -128,7 +128,7 @@ def read_run_record(path: str | Path, env: gym.Env[Any, Any] | None = None) -> d
     or wrong.
     """
     from mofql.envs import REACH_AVOID_ID, make_env
-    from mofql.fuzzy import RuleBase
+    from mofql.fuzzy.rulebases import rule_base_from_dict
 
     p = Path(path)
     if p.is_dir():
@@ -144,7 +144,7 @@ def read_run_record(path: str | Path, env: gym.Env[Any, Any] | None = None) -> d
         )
     try:
         config = MOFQLConfig.from_dict(record["config"])
-        rule_base = RuleBase.from_dict(record["rule_base"])
+        rule_base = rule_base_from_dict(record["rule_base"])
         values = record.get("action_values")
         actions = None if values is None else np.asarray(values, dtype=np.float64)
         env_entry = record.get("env")

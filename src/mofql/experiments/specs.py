@@ -5,7 +5,10 @@ all of them:
 
 - ``N``: N evenly spaced triangular functions between the dimension's bounds;
 - ``LOW:HIGH:N``: N evenly spaced triangular functions between LOW and HIGH;
-- ``crisp``: one crisp set per integer state, for a dimension whose bounds are 0 and n - 1.
+- ``crisp``: one crisp set per integer state, for a dimension whose bounds are 0 and n - 1;
+
+or, as the whole spec, ``placed[:RADIUS[:FIRED[:MAX_RULES]]]``: rules placed where the agent
+goes (:class:`mofql.fuzzy.placed.Placed`, whose defaults fill what is left out).
 
 Action spec, for a one-value Box action space: ``K`` evenly spaced values between the bounds,
 or an explicit list ``V1,V2,...``.
@@ -21,6 +24,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mofql.fuzzy import CrispPartition, Partition, TriangularPartition
+from mofql.fuzzy.placed import Placed
 
 
 def _count(text: str, what: str) -> int:
@@ -43,10 +47,14 @@ def _number(text: str, what: str) -> float:
     return v
 
 
-def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partition] | None:
+def parse_partition(
+    spec: str, observation_space: gym.Space[Any]
+) -> list[Partition] | Placed | None:
     """Partitions for a one-dimensional Box or MultiDiscrete observation space (a composite
-    one as the agent reads it, :mod:`mofql.agents.flatten`) from a spec (see the module
-    docstring)."""
+    one as the agent reads it, :mod:`mofql.agents.flatten`) from a spec, or the request for
+    placed rules (see the module docstring)."""
+    if spec.strip().lower().split(":")[0] == "placed":
+        return _placed(spec.strip())
     if isinstance(observation_space, spaces.MultiDiscrete) and observation_space.nvec.ndim == 1:
         start = np.asarray(getattr(observation_space, "start", 0), dtype=np.float64)
         low_bounds = np.broadcast_to(start, observation_space.nvec.shape)
@@ -102,6 +110,24 @@ def parse_partition(spec: str, observation_space: gym.Space[Any]) -> list[Partit
         except ValueError as exc:
             raise ValueError(f"{what}: {exc}") from None
     return parts
+
+
+def _placed(spec: str) -> Placed:
+    fields = spec.split(":")[1:]
+    if len(fields) > 3:
+        raise ValueError(f"--partition {spec!r}: expected placed[:RADIUS[:FIRED[:MAX_RULES]]]")
+    what = f"--partition {spec!r}"
+    values: dict[str, Any] = {}
+    if fields:
+        values["radius"] = _number(fields[0], f"{what} RADIUS")
+    if len(fields) > 1:
+        values["fired"] = _count(fields[1], f"{what} FIRED")
+    if len(fields) > 2:
+        values["max_rules"] = _count(fields[2], f"{what} MAX_RULES")
+    try:
+        return Placed(**values)
+    except ValueError as exc:
+        raise ValueError(f"{what}: {exc}") from None
 
 
 def parse_actions(spec: str, action_space: gym.Space[Any]) -> np.ndarray:

@@ -40,6 +40,7 @@ from mofql.experiments.run_folder import (
     settle_previous_run,
 )
 from mofql.files import folder_lock, read_json, write_csv, write_json
+from mofql.fuzzy.placed import PlacedRules
 from mofql.pareto import hypervolume, nondominated_mask
 
 
@@ -227,6 +228,16 @@ def _table_summary(agent: MOFQL) -> dict[str, Any]:
     return {"layout": table.name, "rows": int(table.counts.shape[0]),
             "bytes": int(table.memory_bytes()), "K_max": int(agent.resolved.K_max),
             "K_max_grows": agent.sets_grow}  # fmt: skip
+
+
+def _rules_summary(agent: MOFQL) -> dict[str, Any]:
+    rb = agent.rule_base
+    kind = rb.kind if isinstance(rb, PlacedRules) else rb.to_dict().get("kind", "grid")
+    out: dict[str, Any] = {"kind": kind, "rules": int(rb.n_rules), "fired_at_most": rb.max_fired}
+    if isinstance(rb, PlacedRules):
+        # How many of the pool's rules learning placed; a full pool places no more.
+        out.update(placed=rb.placed, radius=rb.radius, full=rb.placed == rb.max_rules)
+    return out
 
 
 def _reference_rule(
@@ -442,6 +453,8 @@ def _write_results(
         # The Q-table: its layout, the rows it holds, the memory its arrays take (a sparse
         # table's grow with the states visited) and K_max (as far as growing sets went).
         "q_table": _table_summary(agent),
+        # The rule base: its kind, its rules (a placed one's pool) and the most one state fires.
+        "rule_base": _rules_summary(agent),
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
         "steps_per_second": _rate(steps, seconds),
