@@ -18,6 +18,7 @@ import numpy as np
 from mofql._validation import BoolArray, FloatArray
 from mofql.agents.controller import CONTROLLER_FORMAT, FuzzyPolicy, identifier
 from mofql.fuzzy import CrispPartition
+from mofql.fuzzy.placed import PlacedRules
 
 #: The controller is the policy object itself (one class, two names).
 Controller = FuzzyPolicy
@@ -48,6 +49,10 @@ def rule_table(
     words, consequent, whether training visited it, and the non-dominated Q-vectors of the
     action it takes. ``where`` keeps the rules whose input ``name`` is term ``term``."""
     filters: dict[int, int] = {}
+    rb = controller.rule_base
+    placed = isinstance(rb, PlacedRules)
+    if placed and where:
+        raise ValueError("rules placed where the agent went have centres, not terms: no --where")
     for name, term in (where or {}).items():
         if name not in controller.input_names:
             raise ValueError(
@@ -62,10 +67,13 @@ def rule_table(
         filters[i] = controller.term_names[i].index(term)
     visited = visited_rules(agent)
     rows = []
-    for rule in range(controller.rule_base.n_rules):
-        terms = controller.rule_grid().mf_indices(rule)
-        if any(terms[i] != j for i, j in filters.items()):
-            continue
+    # A pool of placed rules lists the rules placed so far (the others never fire).
+    n_rules = rb.placed if isinstance(rb, PlacedRules) else rb.n_rules
+    for rule in range(n_rules):
+        if filters:
+            terms = controller.rule_grid().mf_indices(rule)
+            if any(terms[i] != j for i, j in filters.items()):
+                continue
         if visited_only and not visited[rule]:
             continue
         action = int(controller.rule_actions[rule])

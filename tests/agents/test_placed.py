@@ -177,6 +177,15 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     assert again.returncode == 0, again.stderr
     repeat = MOFQL.load(tmp_path / "again")
     np.testing.assert_array_equal(repeat.q_sets, agent.q_sets)
+    # The rule table lists the rules placed, each by its centre.
+    table = run_mofql("rules", str(out))
+    assert table.returncode == 0, table.stderr
+    lines = [line for line in table.stdout.splitlines() if line.startswith("| ") and "near" in line]
+    assert len(lines) == agent.rule_base.placed
+    centre = agent.rule_base.centres[1]
+    assert f"| 1 | x0 near {centre[0]:.4g} and x1 near {centre[1]:.4g} |" in table.stdout
+    where = run_mofql("rules", str(out), "--where", "x0=T1")
+    assert where.returncode == 2 and "centres, not terms" in where.stderr
     refused = run_mofql("export", str(out), "--format", "fll")
     assert refused.returncode != 0
     assert "needs a grid rule base" in refused.stderr and "PlacedRules" in refused.stderr

@@ -26,6 +26,7 @@ import numpy as np
 from mofql._validation import FloatArray, IntArray, check_format
 from mofql.agents.spaces import env_action, observation_vector
 from mofql.fuzzy import CrispPartition, RuleBase, crisp_inputs, partition_from_dict
+from mofql.fuzzy.placed import PlacedRules
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels.entries import entries_for
 
@@ -187,7 +188,14 @@ class FuzzyPolicy:
         return self.rule_base
 
     def antecedent(self, rule: int) -> str:
-        """Rule ``rule``'s IF part in words, e.g. ``x0 is T1 and x1 is T3``."""
+        """Rule ``rule``'s IF part in words, e.g. ``x0 is T1 and x1 is T3`` (for a rule placed
+        where the agent went, its centre: ``x0 near 0.25 and x1 near -1.5``)."""
+        if isinstance(self.rule_base, PlacedRules):
+            centre = self.rule_base.centres[rule]
+            return " and ".join(
+                f"{name} near {value:.4g}"
+                for name, value in zip(self.input_names, centre, strict=True)
+            )
         terms = self.rule_grid("a rule in words").mf_indices(rule)
         return " and ".join(
             f"{name} is {self.term_names[i][j]}"

@@ -148,6 +148,7 @@ def _chosen_controller(args: argparse.Namespace) -> tuple[Any, Any, Any]:
 
 def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from mofql.controllers import format_rule_table, rule_table
+    from mofql.fuzzy.placed import PlacedRules
 
     try:
         if args.format not in ("markdown", "csv"):
@@ -163,7 +164,11 @@ def run_rules(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     if args.format == "markdown":
-        print(f"Policy {controller.label}: {len(rows)} of {controller.rule_base.n_rules} rules")
+        rb = controller.rule_base
+        listed = (
+            f"{rb.placed} rules placed" if isinstance(rb, PlacedRules) else f"{rb.n_rules} rules"
+        )
+        print(f"Policy {controller.label}: {len(rows)} of {listed}")
         if agent.readout() == "tracking":
             print(f"({TRACKING_NOTE})")
         print()
