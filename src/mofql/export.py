@@ -33,6 +33,7 @@ from mofql.controllers import Controller
 from mofql.files import atomic_write_text, read_json
 from mofql.fuzzy import CrispPartition, RuleBase
 from mofql.fuzzy import kernels as fuzzy_kernels
+from mofql.fuzzy.placed import PlacedRules, fire_placed
 from mofql.kernels import step
 
 FORMATS = ("json", "python", "fll", "fis", "fcl")
@@ -150,6 +151,57 @@ def output(x):
 '''
 
 
+PLACED_PYTHON_TEMPLATE = '''"""A fuzzy controller learned by mofql{label}; it needs numpy alone.
+
+    from {module} import output
+    output([x0, x1, ...])  # the action (for a vote: the action index)
+
+Inputs: {inputs}. Outputs: {outputs}.
+
+Its rules were placed where the agent went: each input vector fires its FIRED nearest rules
+(in units of the inputs' ranges) with normalised Gaussian strengths. The functions below are
+mofql's own firing and output (2), the code its agents run compiled.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+PlacedGrid = namedtuple(
+    "PlacedGrid",
+    ["low", "scale", "centres", "count", "radius2", "spread", "fired", "placing", "u"],
+)
+# The inputs' lows and 1 / (high - low), the rules' centres in those units, the squared radius,
+# 1 / (2 radius^2) and how many rules fire; it places no rule (placing 0).
+CENTRES = np.array({centres}, dtype=float)
+GRID = PlacedGrid(
+    np.array({low}, dtype=float), np.array({scale}, dtype=float), CENTRES,
+    np.array([len(CENTRES)], dtype=np.int64), {radius2!r}, {spread!r}, {fired},
+    np.zeros(1, dtype=np.int64), np.zeros(CENTRES.shape[1]),
+)
+# Rule r's consequent is ACTIONS[RULE_ACTIONS[r]].
+RULE_ACTIONS = np.array({rule_actions}, dtype=np.int64)
+ACTIONS = np.array({actions}, dtype=float)
+DISCRETE = {discrete}
+
+
+{kernels}
+
+def output(x):
+    """The controller's output at the input vector x."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if x.shape != (CENTRES.shape[1],):
+        raise ValueError(f"expected {{CENTRES.shape[1]}} inputs, got {{x.shape}}")
+    index = np.empty(GRID.fired, dtype=np.int64)
+    strength = np.empty(GRID.fired)
+    count = fire_placed(GRID, x, index, strength)
+    out = np.empty(ACTIONS.shape[1])
+    controller_output(strength, count, RULE_ACTIONS[index[:count]], ACTIONS, DISCRETE, out)
+    return out
+'''
+
+
 def _plain_source(kernel: Any) -> str:
     """A compiled kernel's Python source without its decorators."""
     lines = inspect.getsource(kernel.py_func).splitlines()
@@ -162,6 +214,8 @@ def to_python(controller: Controller, module: str = "controller") -> str:
     """A standalone Python module (numpy only) whose ``output(x)`` is the controller's: the
     source of mofql's firing and output kernels, run as plain Python over the controller's
     tables."""
+    if isinstance(controller.rule_base, PlacedRules):
+        return _placed_python(controller, controller.rule_base, module)
     rb = controller.rule_grid("a python export")
     kernels = (fuzzy_kernels.fire, fuzzy_kernels.blend, fuzzy_kernels.vote,
                step.controller_output)  # fmt: skip
@@ -178,6 +232,27 @@ def to_python(controller: Controller, module: str = "controller") -> str:
         strides=repr(rb.strides.tolist()),
         max_fired=rb.max_fired,
         rule_actions=repr([int(a) for a in controller.rule_actions]),
+        actions=repr(controller.action_values.tolist()),
+        discrete=repr(controller.discrete),
+        kernels="\n\n".join(_plain_source(k) for k in kernels),
+    )
+
+
+def _placed_python(controller: Controller, rb: PlacedRules, module: str) -> str:
+    grid = rb.grid
+    kernels = (fire_placed, fuzzy_kernels.blend, fuzzy_kernels.vote, step.controller_output)
+    return PLACED_PYTHON_TEMPLATE.format(
+        label=f" ({controller.label})" if controller.label else "",
+        module=module,
+        inputs=", ".join(controller.input_names),
+        outputs=", ".join(controller.output_names),
+        centres=repr(grid.centres[: rb.placed].tolist()),
+        low=repr(grid.low.tolist()),
+        scale=repr(grid.scale.tolist()),
+        radius2=float(grid.radius2),
+        spread=float(grid.spread),
+        fired=int(grid.fired),
+        rule_actions=repr([int(a) for a in controller.rule_actions[: rb.placed]]),
         actions=repr(controller.action_values.tolist()),
         discrete=repr(controller.discrete),
         kernels="\n\n".join(_plain_source(k) for k in kernels),

@@ -3,6 +3,7 @@ while learning, the defaults by observation size, learning, saving and the comma
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
@@ -186,6 +187,20 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     assert f"| 1 | x0 near {centre[0]:.4g} and x1 near {centre[1]:.4g} |" in table.stdout
     where = run_mofql("rules", str(out), "--where", "x0=T1")
     assert where.returncode == 2 and "centres, not terms" in where.stderr
+    # The Python export runs mofql's own placed firing: the same output at every state.
+    exported = tmp_path / "placed_controller.py"
+    assert (
+        run_mofql("export", str(out), "--format", "python", "--out", str(exported)).returncode == 0
+    )
+    spec = importlib.util.spec_from_file_location("placed_controller", exported)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    policy = agent.global_policies()[0]
+    rng = np.random.default_rng(5)
+    low, high = agent.rule_base.low, agent.rule_base.high
+    for x in low + rng.random((300, 2)) * (high - low):
+        np.testing.assert_array_equal(module.output(x), policy.output(x))
     refused = run_mofql("export", str(out), "--format", "fll")
     assert refused.returncode != 0
     assert "needs a grid rule base" in refused.stderr and "PlacedRules" in refused.stderr
