@@ -104,13 +104,36 @@ def to_fll(controller: Controller) -> str:
     return "\n".join(lines) + "\n"
 
 
-PYTHON_TEMPLATE = '''"""A fuzzy controller learned by mofql{label}; it needs numpy alone.
+# The parts of the Python export that both kinds of rule base share: the module's head (its
+# own words follow), then the consequents, the kernels and the output's first lines, then its
+# last lines; each kind fills the tables and the firing between them.
+_PY_HEAD = '''"""A fuzzy controller learned by mofql{label}; it needs numpy alone.
 
     from {module} import output
     output([x0, x1, ...])  # the action (for a vote: the action index)
 
 Inputs: {inputs}. Outputs: {outputs}.
+'''
+_PY_CONSEQUENTS = '''# Rule r's consequent is ACTIONS[RULE_ACTIONS[r]].
+RULE_ACTIONS = np.array({rule_actions}, dtype=np.int64)
+ACTIONS = np.array({actions}, dtype=float)
+DISCRETE = {discrete}
 
+
+{kernels}
+
+def output(x):
+    """The controller's output at the input vector x."""
+    x = np.asarray(x, dtype=float).reshape(-1)
+'''
+_PY_OUTPUT = """    out = np.empty(ACTIONS.shape[1])
+    controller_output(strength, count, RULE_ACTIONS[index[:count]], ACTIONS, DISCRETE, out)
+    return out
+"""
+
+PYTHON_TEMPLATE = (
+    _PY_HEAD
+    + '''
 The functions below are mofql's own firing (3) and output (2), the code its agents run compiled.
 """
 
@@ -125,18 +148,9 @@ OFFSETS = np.array({offsets}, dtype=np.int64)
 KINDS = np.array({kinds}, dtype=np.int64)
 STRIDES = np.array({strides}, dtype=np.int64)
 MAX_FIRED = {max_fired}
-# Rule r's consequent is ACTIONS[RULE_ACTIONS[r]].
-RULE_ACTIONS = np.array({rule_actions}, dtype=np.int64)
-ACTIONS = np.array({actions}, dtype=float)
-DISCRETE = {discrete}
-
-
-{kernels}
-
-def output(x):
-    """The controller's output at the input vector x."""
-    x = np.asarray(x, dtype=float).reshape(-1)
-    if x.shape != (len(KINDS),):
+'''
+    + _PY_CONSEQUENTS
+    + """    if x.shape != (len(KINDS),):
         raise ValueError(f"expected {{len(KINDS)}} inputs, got {{x.shape}}")
     for i in range(len(KINDS)):
         size = OFFSETS[i + 1] - OFFSETS[i]
@@ -145,19 +159,13 @@ def output(x):
     index = np.empty(MAX_FIRED, dtype=np.int64)
     strength = np.empty(MAX_FIRED)
     count = fire(x, CENTRES, OFFSETS, KINDS, STRIDES, index, strength)
-    out = np.empty(ACTIONS.shape[1])
-    controller_output(strength, count, RULE_ACTIONS[index[:count]], ACTIONS, DISCRETE, out)
-    return out
-'''
+"""
+    + _PY_OUTPUT
+)
 
-
-PLACED_PYTHON_TEMPLATE = '''"""A fuzzy controller learned by mofql{label}; it needs numpy alone.
-
-    from {module} import output
-    output([x0, x1, ...])  # the action (for a vote: the action index)
-
-Inputs: {inputs}. Outputs: {outputs}.
-
+PLACED_PYTHON_TEMPLATE = (
+    _PY_HEAD
+    + '''
 Its rules were placed where the agent went: each input vector fires its FIRED nearest rules
 (in units of the inputs' ranges) with normalised Gaussian strengths. The functions below are
 mofql's own firing and output (2), the code its agents run compiled.
@@ -180,26 +188,16 @@ GRID = PlacedGrid(
     np.array([len(CENTRES)], dtype=np.int64), {radius2!r}, {spread!r}, {fired},
     np.zeros(1, dtype=np.int64), np.zeros(CENTRES.shape[1]),
 )
-# Rule r's consequent is ACTIONS[RULE_ACTIONS[r]].
-RULE_ACTIONS = np.array({rule_actions}, dtype=np.int64)
-ACTIONS = np.array({actions}, dtype=float)
-DISCRETE = {discrete}
-
-
-{kernels}
-
-def output(x):
-    """The controller's output at the input vector x."""
-    x = np.asarray(x, dtype=float).reshape(-1)
-    if x.shape != (CENTRES.shape[1],):
+'''
+    + _PY_CONSEQUENTS
+    + """    if x.shape != (CENTRES.shape[1],):
         raise ValueError(f"expected {{CENTRES.shape[1]}} inputs, got {{x.shape}}")
     index = np.empty(GRID.fired, dtype=np.int64)
     strength = np.empty(GRID.fired)
     count = fire_placed(GRID, x, index, strength)
-    out = np.empty(ACTIONS.shape[1])
-    controller_output(strength, count, RULE_ACTIONS[index[:count]], ACTIONS, DISCRETE, out)
-    return out
-'''
+"""
+    + _PY_OUTPUT
+)
 
 
 def _plain_source(kernel: Any) -> str:
