@@ -83,6 +83,7 @@ def test_bad_requests_and_specs_are_refused_by_name() -> None:
         ({"fired": 0}, "fired must be an integer >= 1"),
         ({"max_rules": 2.5}, "max_rules must be an integer >= 1"),
         ({"fired": 8, "max_rules": 4}, "fired (8) must be at most max_rules (4)"),
+        ({"max_rules": 10**12}, "max_rules must be at most 100,000,000"),
     ):
         with pytest.raises(ValueError, match=None) as err:
             Placed(**kwargs)

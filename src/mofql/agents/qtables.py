@@ -447,7 +447,8 @@ def make_q_table(
     gib = 8 * _set_floats(n_rules, n_actions, k_max, n_objectives) / 2**30
     too_large = ValueError(
         f"the {name} Q-table of {n_rules:,} rules, {n_actions:,} actions and K_max {k_max:,} "
-        f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, --partition) "
+        f"would take {gib:,.1f} GiB: fewer rules (fewer memberships per input, or a smaller "
+        "pool of placed rules: --partition) "
         "or a smaller K_max (--kmax) make it fit"
     )
     try:

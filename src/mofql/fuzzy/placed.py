@@ -37,12 +37,21 @@ from mofql._validation import FloatArray, IntArray
 from mofql.fuzzy import CrispPartition, RuleBase, TriangularPartition
 from mofql.fuzzy.rulebases import RULE_BASE_KINDS, compiled_firing
 
-__all__ = ["DEFAULT_FIRED", "DEFAULT_MAX_RULES", "DEFAULT_RADIUS", "Placed", "PlacedRules"]
+__all__ = [
+    "DEFAULT_FIRED",
+    "DEFAULT_MAX_RULES",
+    "DEFAULT_RADIUS",
+    "MAX_RULES",
+    "Placed",
+    "PlacedRules",
+]
 
 #: The defaults of :class:`Placed` (docs/paper-notes.md says how they were chosen).
 DEFAULT_RADIUS = 0.1
 DEFAULT_FIRED = 4
 DEFAULT_MAX_RULES = 10_000
+#: The largest pool asked for (its table, a row of sets per rule, is checked against memory too).
+MAX_RULES = 100_000_000
 
 #: The compiled description: the inputs' ``low`` and ``scale`` (1 / (high - low)), the pool of
 #: ``centres`` (max_rules x inputs, in range units) and how many are placed (``count``, one
@@ -136,6 +145,8 @@ class Placed:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if self.max_rules > MAX_RULES:
+            raise ValueError(f"max_rules must be at most {MAX_RULES:,}, got {self.max_rules:,}")
         if self.fired > self.max_rules:
             raise ValueError(f"fired ({self.fired}) must be at most max_rules ({self.max_rules})")
 
