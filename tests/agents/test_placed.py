@@ -205,3 +205,39 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     refused = run_mofql("export", str(out), "--format", "fll")
     assert refused.returncode != 0
     assert "needs a grid rule base" in refused.stderr and "PlacedRules" in refused.stderr
+
+
+def test_a_run_on_placed_rules_resumes_from_its_checkpoint_bit_for_bit(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The checkpoint carries the rules placed so far: without them the resumed run would fire
+    # other rules from the first step on.
+    from mofql.experiments import checkpoint
+    from mofql.experiments.train import resume_run, train_run
+
+    config = preset_config("front", n_objectives=2, gamma=0.9, epochs=120, steps=None)
+    placed = Placed(radius=0.05, max_rules=200)
+    train_run(tmp_path / "straight", config, env=TwoGoals(2), partitions=placed, eval_every=40,
+              plots=False)  # fmt: skip
+    real_save = checkpoint.save
+
+    def save_then_stop(*args: Any) -> None:
+        real_save(*args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint, "save", save_then_stop)
+    stopped = tmp_path / "stopped"
+    with pytest.raises(KeyboardInterrupt):
+        train_run(stopped, config, env=TwoGoals(2), partitions=placed, eval_every=40,
+                  plots=False, checkpoint_every=5)  # fmt: skip
+    monkeypatch.setattr(checkpoint, "save", real_save)
+    at_stop = MOFQL.load(stopped / checkpoint.CHECKPOINT_NAME, env=TwoGoals(2))
+    assert at_stop.rule_base.placed > 1
+    resume_run(stopped, env=TwoGoals(2), plots=False)
+    straight = MOFQL.load(tmp_path / "straight", env=TwoGoals(2))
+    resumed = MOFQL.load(stopped, env=TwoGoals(2))
+    assert resumed.rule_base.placed > at_stop.rule_base.placed
+    np.testing.assert_array_equal(resumed.rule_base.centres, straight.rule_base.centres)
+    np.testing.assert_array_equal(resumed.q_sets, straight.q_sets)
+    np.testing.assert_array_equal(resumed.counts, straight.counts)
+    assert (stopped / "front.csv").read_text() == (tmp_path / "straight" / "front.csv").read_text()
