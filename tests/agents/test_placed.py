@@ -16,7 +16,9 @@ from command_line import run_mofql
 from mofql import MOFQL
 from mofql.agents.presets import preset_config
 from mofql.agents.spaces import PLACED_BEYOND, agent_rule_base
+from mofql.controllers import Controller
 from mofql.experiments.specs import parse_partition
+from mofql.export import load_controller
 from mofql.fuzzy import RuleBase
 from mofql.fuzzy.placed import Placed, PlacedRules, fire_placed
 from mofql.fuzzy.rulebases import rule_base_from_dict
@@ -202,6 +204,14 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     low, high = agent.rule_base.low, agent.rule_base.high
     for x in low + rng.random((300, 2)) * (high - low):
         np.testing.assert_array_equal(module.output(x), policy.output(x))
+    # The JSON schema carries the centres and how they fire: read back, the same outputs.
+    as_json = tmp_path / "placed_controller.json"
+    assert run_mofql("export", str(out), "--format", "json", "--out", str(as_json)).returncode == 0
+    controller = load_controller(as_json)
+    assert isinstance(controller.rule_base, PlacedRules)
+    assert controller.rule_base.placed == agent.rule_base.placed
+    for x in low + rng.random((300, 2)) * (high - low):
+        np.testing.assert_array_equal(controller.output(x), policy.output(x))
     refused = run_mofql("export", str(out), "--format", "fll")
     assert refused.returncode != 0
     assert "needs a grid rule base" in refused.stderr and "PlacedRules" in refused.stderr
@@ -241,3 +251,22 @@ def test_a_run_on_placed_rules_resumes_from_its_checkpoint_bit_for_bit(
     np.testing.assert_array_equal(resumed.q_sets, straight.q_sets)
     np.testing.assert_array_equal(resumed.counts, straight.counts)
     assert (stopped / "front.csv").read_text() == (tmp_path / "straight" / "front.csv").read_text()
+
+
+def test_a_damaged_placed_controller_file_is_refused_saying_what_is_wrong(tmp_path: Path) -> None:
+    rules = PlacedRules([0, 0], [1, 1], centres=[[0.5, 0.5], [0.9, 0.1]])
+    good = Controller(rules, np.array([1, 0] + [0] * (rules.n_rules - 2)), np.eye(2), True)
+    data = good.to_dict()
+    assert data["rules"] == [{"action": 1}, {"action": 0}] and len(data["placed"]["centres"]) == 2
+    for edit, words in (
+        (lambda d: d["rules"].pop(), "2 rules are placed but 1 have actions"),
+        (lambda d: d["placed"].pop("centres"), "the controller has no entry 'centres'"),
+        (lambda d: d["placed"].update(radius=0), "radius must be a number in (0, 1]"),
+    ):
+        damaged = json.loads(json.dumps(data))
+        edit(damaged)
+        path = tmp_path / "c.json"
+        path.write_text(json.dumps(damaged))
+        with pytest.raises(ValueError) as err:
+            load_controller(path)
+        assert words in str(err.value) and str(path) in str(err.value)

@@ -216,6 +216,8 @@ class FuzzyPolicy:
 
     def to_dict(self) -> dict[str, Any]:
         """The whole controller as JSON-ready data (the schema of docs/controllers.md)."""
+        if isinstance(self.rule_base, PlacedRules):
+            return self._placed_dict(self.rule_base)
         rb = self.rule_grid("the controller schema")
         return {
             "format": CONTROLLER_FORMAT,
@@ -236,11 +238,46 @@ class FuzzyPolicy:
             ],
         }
 
+    def _placed_dict(self, rb: PlacedRules) -> dict[str, Any]:
+        # Rules placed where the agent went: their centres (in units of the inputs' ranges)
+        # and how they fire, and the actions of the rules placed (the pool's others never fire).
+        placed = rb.to_dict()
+        return {
+            "format": CONTROLLER_FORMAT,
+            "format_version": CONTROLLER_FORMAT_VERSION,
+            "label": self.label,
+            "inputs": [{"name": name} for name in self.input_names],
+            "outputs": list(self.output_names),
+            "discrete": self.discrete,
+            "actions": self.action_values.tolist(),
+            "placed": {k: placed[k] for k in ("low", "high", "radius", "fired", "centres")},
+            "rules": [{"action": int(a)} for a in self.rule_actions[: rb.placed]],
+        }
+
+    @classmethod
+    def _from_placed_dict(cls, data: Any) -> FuzzyPolicy:
+        spec = data["placed"]
+        centres = np.asarray(spec["centres"], dtype=np.float64)
+        rules = data["rules"]
+        if len(rules) != len(centres):
+            raise ValueError(f"{len(centres)} rules are placed but {len(rules)} have actions")
+        rb = PlacedRules(spec["low"], spec["high"], spec["radius"], spec["fired"],
+                         max(len(centres), int(spec["fired"])), centres=centres)  # fmt: skip
+        actions = np.zeros(rb.n_rules, dtype=np.int64)
+        actions[: len(rules)] = [int(rule["action"]) for rule in rules]
+        return cls(
+            rb, actions, np.asarray(data["actions"], dtype=np.float64), bool(data["discrete"]),
+            str(data.get("label", "")), input_names=tuple(str(i["name"]) for i in data["inputs"]),
+            output_names=tuple(str(o) for o in data["outputs"]),
+        )  # fmt: skip
+
     @classmethod
     def from_dict(cls, data: Any) -> FuzzyPolicy:
         """Inverse of :meth:`to_dict`; raises ValueError saying what is wrong."""
         check_format(data, CONTROLLER_FORMAT, CONTROLLER_FORMAT_VERSION, "controller")
         try:
+            if "placed" in data:
+                return cls._from_placed_dict(data)
             inputs = data["inputs"]
             rule_base = RuleBase([partition_from_dict(i["partition"]) for i in inputs])
             actions = np.zeros(rule_base.n_rules, dtype=np.int64)
