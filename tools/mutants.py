@@ -52,6 +52,7 @@ TESTS = [
     "tests/agents/test_spaces.py",
     "tests/agents/test_ranges.py",
     "tests/kernels/test_assignment.py",
+    "tests/agents/test_placed.py",
 ]
 
 # (file, scope, original text, mutated text, what the mistake is, known equivalent?). The
@@ -469,8 +470,8 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
     (
         "options.py",
         "_td_error_auto",
-        'return "blended" if config["pairing"] == "rank" else "own"',
-        'return "own"',
+        '    if pairing == "rank" or (not facts.crisp and pairing in ONE_PER_TARGET_PAIRINGS):',
+        "    if False:",
         "td_error auto never blends",
         False,
     ),
@@ -776,6 +777,38 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "    return _assigned_rows if variants.pairing == PAIR_ASSIGNMENT else _nearest_or_ranked_rows",
         "    return _assigned_rows if variants.pairing == PAIR_MATCHED else _nearest_or_ranked_rows",
         "assignment pairing runs as matched pairing, and matched as assignment",
+        False,
+    ),
+    (
+        "options.py",
+        "_td_error_auto",
+        '    if pairing == "rank" or (not facts.crisp and pairing in ONE_PER_TARGET_PAIRINGS):',
+        '    if pairing == "rank" or pairing in ONE_PER_TARGET_PAIRINGS:',
+        "td_error auto blends on crisp tables too",
+        False,
+    ),
+    (
+        "options.py",
+        "_td_error_auto",
+        '    if pairing == "rank" or (not facts.crisp and pairing in ONE_PER_TARGET_PAIRINGS):',
+        '    if pairing == "rank":',
+        "td_error auto blends with rank pairing alone, not on a fuzzy table's matched pairing",
+        False,
+    ),
+    (
+        "fuzzy/placed.py",
+        "fire_placed",
+        "        while pos > 0 and strength[pos - 1] > s:",
+        "        while pos > 0 and strength[pos - 1] >= s:",
+        "placed rules at equal distances fire in reverse rule order",
+        False,
+    ),
+    (
+        "fuzzy/placed.py",
+        "fire_placed",
+        "    if grid.placing[0] != 0 and placed < centres.shape[0] and strength[0] > grid.radius2:",
+        "    if placed < centres.shape[0] and strength[0] > grid.radius2:",
+        "reading a policy out places rules as learning does",
         False,
     ),
 ]

@@ -144,9 +144,15 @@ def _pairing_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
 
 
 def _td_error_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
-    # Blended where the pairing is rank pairing (the noisy transitions above); each rule's own
-    # error elsewhere, as the front preset was benchmarked on deterministic transitions.
-    return "blended" if config["pairing"] == "rank" else "own"
+    # Blended with rank pairing (the noisy transitions above), and on a fuzzy table wherever the
+    # pairing gives each target one vector: each rule's own error makes its vector the mean of
+    # the targets over its whole support, and the mountain cars learned more with the blended
+    # one (docs/benchmarks.md). Elsewhere each rule's own error: on a crisp table the two are
+    # the same (one rule fires, with strength 1).
+    pairing = config["pairing"]
+    if pairing == "rank" or (not facts.crisp and pairing in ONE_PER_TARGET_PAIRINGS):
+        return "blended"
+    return "own"
 
 
 def _readout_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
@@ -218,7 +224,8 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "firing strength",
             },
             auto=_td_error_auto,
-            auto_doc="blended with rank pairing, else own",
+            auto_doc="blended with rank pairing, and on a fuzzy table with matched or "
+            "assignment pairing; else own",
         ),
         "pruning": Option(
             "pruning", None, "how a Q-set is cut to K_max",

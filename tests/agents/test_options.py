@@ -52,14 +52,20 @@ def test_the_python_side_implements_every_value() -> None:
 @pytest.mark.parametrize(
     ("facts", "pairing", "td_error", "readout"),
     [
-        (EnvFacts(deterministic=True, fixed_start=True, n_objectives=2), "matched", "own",
+        (EnvFacts(deterministic=True, fixed_start=True, n_objectives=2, crisp=True), "matched",
+         "own", "tracking"),
+        (EnvFacts(deterministic=True, fixed_start=True, n_objectives=2), "matched", "blended",
          "tracking"),
-        (EnvFacts(deterministic=True, fixed_start=False, n_objectives=2), "matched", "own",
+        (EnvFacts(deterministic=True, fixed_start=False, n_objectives=2), "matched", "blended",
          "angle"),
         (EnvFacts(deterministic=False, fixed_start=True, n_objectives=2), "rank", "blended",
          "monte-carlo"),
-        (EnvFacts(deterministic=False, fixed_start=False, n_objectives=3), "matched", "own",
+        (EnvFacts(deterministic=False, fixed_start=True, n_objectives=2, crisp=True), "rank",
+         "blended", "monte-carlo"),
+        (EnvFacts(deterministic=False, fixed_start=False, n_objectives=3), "matched", "blended",
          "angle"),
+        (EnvFacts(deterministic=False, fixed_start=False, n_objectives=3, crisp=True), "matched",
+         "own", "angle"),
     ],
 )  # fmt: skip
 def test_auto_resolves_from_what_is_known_of_the_environment(
@@ -69,17 +75,19 @@ def test_auto_resolves_from_what_is_known_of_the_environment(
     for name in values:  # in the registry's order, as resolve() does
         values[name] = MOFQL_OPTIONS[name].resolve(values[name], facts, values)
     assert values == {"pairing": pairing, "td_error": td_error, "readout": readout}
-    # A value that is not "auto" is kept as given.
+    # A value that is not "auto" is kept as given; a pairing of many vectors per target keeps
+    # each rule's own error (the blended one needs one vector per target).
     assert MOFQL_OPTIONS["pairing"].resolve("row", facts, values) == "row"
+    assert MOFQL_OPTIONS["td_error"].resolve(AUTO, facts, {"pairing": "row"}) == "own"
 
 
 def test_resolve_gives_the_config_the_agent_runs() -> None:
     given = MOFQLConfig(pairing=AUTO, td_error=AUTO, readout=AUTO, gamma=0.5)
-    chain = resolve(given, TreasureChain())  # fixed start, deterministic
+    chain = resolve(given, TreasureChain(), crisp=True)  # fixed start, deterministic
     assert (chain.pairing, chain.td_error, chain.readout) == ("matched", "own", "tracking")
     assert chain.gamma == 0.5 and given.pairing == AUTO  # the rest as given, the given kept
     line = resolve(given, LineEnv())  # declares nothing; probed: random start, deterministic
-    assert (line.pairing, line.td_error, line.readout) == ("matched", "own", "angle")
+    assert (line.pairing, line.td_error, line.readout) == ("matched", "blended", "angle")
     fork = resolve(given, NoisyFork())  # probed: fixed start, noisy transitions
     assert (fork.pairing, fork.td_error, fork.readout) == ("rank", "blended", "monte-carlo")
     agent = MOFQL(NoisyFork(), given)

@@ -22,7 +22,7 @@ from mofql import MOFQL, MOFQLConfig
 from mofql.agents.presets import preset_config
 from mofql.fuzzy import TriangularPartition
 from mofql.kernels.update import PAIR_MATCHED, PAIR_RANK, paired_rows
-from toy_envs import UNIFORM_FRONT, FixedPoint, NoisyFork, TreasureChain
+from toy_envs import UNIFORM_FRONT, ChoiceEnv, FixedPoint, NoisyFork, TreasureChain
 
 GAMMA = 0.9
 
@@ -183,20 +183,24 @@ def test_the_front_preset_pairs_by_the_environment() -> None:
         agent = MOFQL(env, cfg, **kw)
         return agent.pairing(), agent.td_error()
 
-    # On deterministic transitions (TreasureChain declares them) the nearest vector by each
-    # rule's own error; where the successor is random the vector of the target's rank by the
-    # blended error; beyond two objectives (no rank order) the nearest, by the own error.
+    # On deterministic transitions (TreasureChain declares them) the nearest vector, by each
+    # rule's own error on a crisp table and by the blended error on a fuzzy one; where the
+    # successor is random the vector of the target's rank by the blended error; beyond two
+    # objectives (no rank order) the nearest, by the same errors as on deterministic ones.
     assert resolved(TreasureChain(), two) == ("matched", "own")
     assert resolved(NoisyFork(), two) == ("rank", "blended")
     three = FixedPoint(reward=(1.0, 2.0, 3.0))
     line = {"partitions": [TriangularPartition([0.0, 1.0])]}
+    assert resolved(three, two, **line) == ("matched", "blended")
     assert resolved(three, MOFQLConfig(pairing="auto", td_error="auto"), **line) == (
         "matched",
-        "own",
+        "blended",
     )
     for n in (3, 6):
         many = preset_config("front", n_objectives=n)
-        assert (many.pairing, many.td_error) == ("matched", "own")
+        assert (many.pairing, many.td_error) == ("matched", "auto")
+        crisp = ChoiceEnv(rewards=np.eye(n))  # one state: a crisp table
+        assert resolved(crisp, many) == ("matched", "own")
     # Row pairing has no one vector per target: "auto" is the own error.
     assert resolved(NoisyFork(), MOFQLConfig(td_error="auto")) == ("row", "own")
 

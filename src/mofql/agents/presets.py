@@ -75,9 +75,10 @@ OBJECTIVE_DEFAULTS: dict[str, dict[int, dict[str, Any]]] = {
     "front": {
         2: {},
         # Rank pairing needs the order of a two-objective front; beyond two, each target
-        # moves the vector nearest it, by that rule's own error (as benchmarked).
-        3: {"H": 2, "pairing": "matched", "td_error": "own"},
-        4: {"H": 2, "policy_partitions": 2, "pairing": "matched", "td_error": "own"},
+        # moves the vector nearest it, by the blended error on a fuzzy table and each rule's
+        # own error on a crisp one (td_error "auto"; docs/benchmarks.md).
+        3: {"H": 2, "pairing": "matched"},
+        4: {"H": 2, "policy_partitions": 2, "pairing": "matched"},
     },
 }
 
