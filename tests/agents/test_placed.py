@@ -143,10 +143,13 @@ def test_placed_rules_find_the_two_goals_at_least_as_well_as_the_grid(dims: int)
 
 def test_learning_places_rules_and_reading_out_does_not(tmp_path: Path) -> None:
     config = preset_config("front", n_objectives=2, gamma=0.9, steps=800)
-    agent = MOFQL(TwoGoals(2), config, seed=3, partitions=Placed(radius=0.05, max_rules=60))
+    agent = MOFQL(TwoGoals(2), config, seed=3, partitions=Placed(radius=0.05, max_rules=200))
     agent.learn()
     placed = agent.rule_base.placed
-    assert 1 < placed <= 60
+    assert 1 < placed < 200
+    # The history's mean set size is over the rules placed, not the pool's empty rows.
+    assert agent.mean_q_size() == agent.counts[:placed].mean() > agent.counts.mean()
+    assert agent.last_history.mean_q_size[-1] == agent.mean_q_size()
     agent.evaluate()
     agent.global_policies()[0].output(np.array([0.93, 0.07]))
     assert agent.rule_base.placed == placed

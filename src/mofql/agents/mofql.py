@@ -31,7 +31,7 @@ from mofql.agents.readouts import READOUTS
 from mofql.agents.resolve import resolution, resolve, sets_grow
 from mofql.agents.spaces import reward_dimension
 from mofql.fuzzy import Partition, RuleBase
-from mofql.fuzzy.placed import Placed
+from mofql.fuzzy.placed import Placed, PlacedRules
 from mofql.fuzzy.rulebases import RuleBaseKind
 from mofql.kernels import episode
 from mofql.kernels import step as kernels
@@ -339,7 +339,11 @@ class MOFQL(FuzzyAgent):
 
     def mean_q_size(self) -> float:
         """The mean number of non-dominated vectors over all Q-sets (every rule's, whatever
-        the layout)."""
+        the layout; of a pool of placed rules, the rules placed so far)."""
+        rb = self.rule_base
+        if isinstance(rb, PlacedRules):
+            counts = np.asarray(self.table.counts)[self.table.rows()[: rb.placed]]
+            return int(counts.sum()) / counts.size
         return self.table.mean_count()
 
     def _on_learned(self) -> None:
