@@ -64,6 +64,7 @@ def test_a_rule_is_placed_only_beyond_the_radius_and_only_while_placing() -> Non
     assert rules.placed == 1
     index, strength = _placing_fire(rules, [9.0, 9.0])  # 0.4 away: a rule of its own
     assert rules.placed == 2 and np.allclose(rules.centres[1], [9.0, 9.0])
+    np.testing.assert_array_equal(rules.centre(1), rules.centres[1])
     assert index.tolist() == [1, 0] and strength[0] > 0.99
     np.testing.assert_array_equal(rules.fire([9.0, 9.0])[0], [1, 0])
 

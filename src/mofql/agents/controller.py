@@ -191,7 +191,7 @@ class FuzzyPolicy:
         """Rule ``rule``'s IF part in words, e.g. ``x0 is T1 and x1 is T3`` (for a rule placed
         where the agent went, its centre: ``x0 near 0.25 and x1 near -1.5``)."""
         if isinstance(self.rule_base, PlacedRules):
-            centre = self.rule_base.centres[rule]
+            centre = self.rule_base.centre(rule)
             return " and ".join(
                 f"{name} near {value:.4g}"
                 for name, value in zip(self.input_names, centre, strict=True)

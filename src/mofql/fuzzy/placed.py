@@ -236,9 +236,15 @@ class PlacedRules:
     @property
     def centres(self) -> FloatArray:
         """The placed rules' centres, in the inputs' own units (a copy)."""
-        width = self.high - self.low
-        centres: FloatArray = self.low + self.grid.centres[: self.placed] * width
-        return centres
+        return self._in_units(self.grid.centres[: self.placed])
+
+    def centre(self, rule: int) -> FloatArray:
+        """Rule ``rule``'s centre, in the inputs' own units (without the others')."""
+        return self._in_units(self.grid.centres[rule])
+
+    def _in_units(self, points: FloatArray) -> FloatArray:
+        converted: FloatArray = self.low + points * (self.high - self.low)
+        return converted
 
     @contextlib.contextmanager
     def placing(self) -> Iterator[None]:
