@@ -27,16 +27,44 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert len(commands) == 2, "the quick start is exactly two commands"
 
 
-def test_readme_examples_are_doctests_that_pass(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Every example of the README is a doctest: it runs and prints what the README shows."""
-    monkeypatch.chdir(tmp_path)  # the examples write files (agent.save)
+#: The pages whose examples are doctests: the README and every docs page with a ``pycon`` block.
+DOC_PAGES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def _doctest_pages() -> list[Path]:
+    return [page for page in DOC_PAGES if "```pycon\n" in page.read_text()]
+
+
+def test_readme_is_one_screen_of_plain_text() -> None:
     text = README.read_text()
-    assert "```python" not in text, "examples are written as doctests (```pycon)"
-    assert len(re.findall(r"```pycon\n", text)) >= 3
-    result = doctest.testfile(
-        str(README), module_relative=False, optionflags=doctest.NORMALIZE_WHITESPACE, verbose=False
-    )
-    assert result.attempted >= 20
-    assert result.failed == 0
+    assert len(text.splitlines()) <= 150
+    assert "```pycon\n" in text, "the README shows the API in a doctest"
+
+
+def test_examples_are_doctests_that_pass(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every example of the README and the docs is a doctest: it runs and prints what the page
+    shows."""
+    monkeypatch.chdir(tmp_path)  # the examples write files (agent.save)
+    pages = _doctest_pages()
+    assert len(pages) >= 4
+    attempted = 0
+    for page in pages:
+        text = page.read_text()
+        assert "```python" not in text, f"{page.name}: examples are written as doctests (```pycon)"
+        result = doctest.testfile(
+            str(page), module_relative=False, optionflags=doctest.NORMALIZE_WHITESPACE,
+            verbose=False,
+        )  # fmt: skip
+        assert result.failed == 0, page
+        attempted += result.attempted
+    assert attempted >= 30
+
+
+def test_the_api_reference_renders_every_public_name() -> None:
+    import mofql
+
+    pages = "".join(page.read_text() for page in (ROOT / "docs" / "api").glob("*.md"))
+    rendered = set(re.findall(r"^::: mofql\.(\w+)$", pages, flags=re.M))
+    public = set(mofql.__all__) - {"__version__"}
+    assert public - rendered == set(), "public names missing from docs/api"
+    assert rendered - public == set(), "docs/api renders names mofql does not export"

@@ -245,9 +245,10 @@ class LearningConfig:
 class MOFQLConfig(LearningConfig):
     """Hyper-parameters of MOFQL (Algorithm 1, Sections 4 and 5.1). Defaults are the paper's.
 
+    ``gamma``, ``alpha_0``, ``alpha_end``, ``epochs``, ``epsilon``, ``epsilon_end``,
+    ``n_memberships``, ``n_actions`` and ``steps`` are as in :class:`LearningConfig`.
+
     Attributes:
-        gamma, alpha_0, alpha_end, epochs, epsilon, epsilon_end, n_memberships, n_actions,
-            steps: as in :class:`LearningConfig`.
         tau: inverse temperature of the hypervolume softmax (18), >= 0; 0 is uniform.
         H: number of global Q-functions (direction lines) of (21)-(22), >= 1. With more than
             two objectives the directions are the simplex lattice with H - 1 partitions.

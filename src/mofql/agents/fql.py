@@ -39,7 +39,8 @@ class FQL(FuzzyAgent):
         config: hyper-parameters.
         seed: the one seed of everything random.
         weights: scalarisation weights, one per objective; None for a scalar reward.
-        partitions, actions: as for :class:`mofql.MOFQL`.
+        partitions: as for :class:`mofql.MOFQL`.
+        actions: as for :class:`mofql.MOFQL`.
     """
 
     kind = "FQL"

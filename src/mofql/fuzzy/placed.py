@@ -175,9 +175,12 @@ class PlacedRules:
     """Rules placed where the agent goes (the module docstring says how).
 
     Args:
-        low, high: each input's range (high > low where finite; an input of one value, high
-            equal to low, is read as 0).
-        radius, fired, max_rules: as in :class:`Placed`.
+        low: each input's lowest value.
+        high: each input's highest value (above ``low`` where finite; an input of one value,
+            ``high`` equal to ``low``, is read as 0).
+        radius: as in :class:`Placed`.
+        fired: as in :class:`Placed`.
+        max_rules: as in :class:`Placed`.
         centres: the rules placed so far, in range units (a loaded model's); default one rule
             at the middle of the ranges.
     """
