@@ -68,3 +68,25 @@ def test_the_api_reference_renders_every_public_name() -> None:
     public = set(mofql.__all__) - {"__version__"}
     assert public - rendered == set(), "public names missing from docs/api"
     assert rendered - public == set(), "docs/api renders names mofql does not export"
+
+
+def test_the_docstrings_examples_are_doctests_that_pass() -> None:
+    """The examples of the docstrings (which the API reference renders) run and print what
+    they show."""
+    import importlib
+    import pkgutil
+
+    import mofql
+
+    attempted = 0
+    for info in pkgutil.walk_packages(mofql.__path__, "mofql."):
+        if info.name.endswith(".__main__"):  # runs the command line when imported
+            continue
+        module = importlib.import_module(info.name)
+        source = Path(module.__file__ or "").read_text() if module.__file__ else ""
+        if ">>>" not in source:
+            continue
+        result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+        assert result.failed == 0, info.name
+        attempted += result.attempted
+    assert attempted >= 10

@@ -79,7 +79,7 @@ class MOFQL(FuzzyAgent):
             sets grow or would take more than :data:`~mofql.agents.qtables.DENSE_MEMORY`
             (:func:`~mofql.agents.qtables.auto_layout`).
 
-    Example:
+    Examples:
         >>> import mofql
         >>> env = mofql.ReachAvoidEnv()
         >>> agent = mofql.MOFQL(env, mofql.MOFQLConfig(epochs=2), seed=0)

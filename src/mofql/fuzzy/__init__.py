@@ -5,7 +5,7 @@ Inputs are partitioned by :class:`TriangularPartition` (continuous inputs) or
 partitions: rule ``l`` fires with the normalised product of its memberships (3), and the
 controller's output is the firing-weighted sum of the rules' output parameters (2).
 
-Example:
+Examples:
     >>> rb = RuleBase([TriangularPartition.from_range(0.0, 1.0, 3)] * 2)
     >>> idx, phi = rb.fire([0.25, 1.0])
     >>> idx.tolist(), phi.tolist()

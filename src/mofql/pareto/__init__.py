@@ -89,7 +89,13 @@ def nondominated_mask(points: Any) -> BoolArray:
 
 
 def nondominated(points: Any) -> FloatArray:
-    """ND(points): the non-dominated rows, in their input order, duplicates kept once."""
+    """ND(points): the non-dominated rows, in their input order, duplicates kept once.
+
+    Examples:
+        >>> nondominated([[1, 2], [2, 1], [1, 1], [2, 1]])
+        array([[1., 2.],
+               [2., 1.]])
+    """
     arr = as_points(points)
     mask: BoolArray = _mask(arr)
     return arr[mask]
@@ -111,6 +117,17 @@ def set_add(V: Any, W: Any) -> FloatArray:
     Returns:
         Array of shape (m*h, n); row ``i*h + j`` is ``V[i] + W[j]`` ("for each row of V, for
         each row of W"), the row order of the paper's example (24).
+
+    Examples:
+        The paper's example (24):
+
+        >>> set_add([[2, 3], [4, 6]], [[1, 2], [4, 3], [6, 1]])
+        array([[ 3.,  5.],
+               [ 6.,  6.],
+               [ 8.,  4.],
+               [ 5.,  8.],
+               [ 8.,  9.],
+               [10.,  7.]])
     """
     v, w = _pair(V, W)
     out: FloatArray = nd.set_add(v, w)
@@ -138,6 +155,12 @@ def hypervolume(points: Any, ref: Any) -> float:
     Notes:
         Two objectives: one sort and a sweep, O(m log m). More: a dimension sweep along the
         last objective with the non-dominated filter at every level, exact in any dimension.
+
+    Examples:
+        Two boxes of volume 6 that share a box of volume 2:
+
+        >>> hypervolume([[1, 2, 3], [3, 2, 1]], ref=[0, 0, 0])
+        10.0
     """
     arr = as_points(points)
     r = as_vector(ref, "ref", size=arr.shape[1])
