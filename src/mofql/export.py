@@ -17,7 +17,8 @@
 
 Numbers are written with 17 significant digits, so that an exported controller gives the same
 outputs as mofql's to the last bits of rounding. A Discrete action space's vote (the action
-with the largest summed firing strength) has no counterpart in FLL: that format refuses it.
+with the largest summed firing strength) has no counterpart in FLL, FIS or FCL, which refuse
+it; nor has a placed rule base's "the k nearest rules" in FIS or FCL (FLL's Highest k has).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from mofql.controllers import Controller
+from mofql.export_placed import placed_fll
 from mofql.files import atomic_write_text, read_json
 from mofql.fuzzy import CrispPartition, RuleBase
 from mofql.fuzzy import kernels as fuzzy_kernels
@@ -80,8 +82,10 @@ def _input_range(controller: Controller, i: int) -> tuple[float, float]:
 
 
 def to_fll(controller: Controller) -> str:
-    """The controller in the FuzzyLite Language."""
+    """The controller in the FuzzyLite Language (placed rules: :mod:`mofql.export_placed`)."""
     _no_vote(controller, "FLL")
+    if isinstance(controller.rule_base, PlacedRules):
+        return placed_fll(controller, controller.rule_base)
     lines = ["Engine: mofql_controller", f"description: {controller.label or 'mofql policy'}"]
     for i, name in enumerate(controller.input_names):
         lo, hi = _input_range(controller, i)
@@ -284,6 +288,14 @@ def _no_vote(controller: Controller, fmt: str) -> None:
         )
 
 
+def _no_placed(controller: Controller, fmt: str) -> None:
+    if isinstance(controller.rule_base, PlacedRules):
+        raise ValueError(
+            f"{fmt} cannot say that a state fires only its {controller.rule_base.fired} nearest "
+            "placed rules: export this controller as fll, json or python"
+        )
+
+
 def _fis_num(value: float) -> str:
     if value == float("inf"):
         return "inf"
@@ -311,6 +323,7 @@ def _fis_mfs(controller: Controller, i: int) -> list[tuple[str, str, list[float]
 def to_fis(controller: Controller) -> str:
     """The controller as a MATLAB Fuzzy Logic Toolbox ``.fis`` file (a Sugeno system)."""
     _no_vote(controller, "fis")
+    _no_placed(controller, "FIS")
     rb = controller.rule_grid("FIS")
     values = controller.action_values
     lines = ["[System]", "Name='mofql_controller'", "Type='sugeno'", "Version=2.0",
@@ -341,6 +354,7 @@ def to_fis(controller: Controller) -> str:
 def to_fcl(controller: Controller) -> str:
     """The controller in IEC 61131-7 Fuzzy Control Language."""
     _no_vote(controller, "fcl")
+    _no_placed(controller, "FCL")
     values = controller.action_values
     lines = ["FUNCTION_BLOCK mofql_controller", "", "VAR_INPUT"]
     lines += [f"    {name} : REAL;" for name in controller.input_names]

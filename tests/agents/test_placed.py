@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -14,11 +16,12 @@ from gymnasium import spaces
 
 from command_line import run_mofql
 from mofql import MOFQL
+from mofql.agents.controller import FuzzyPolicy
 from mofql.agents.presets import preset_config
 from mofql.agents.spaces import PLACED_BEYOND, agent_rule_base
 from mofql.controllers import Controller
 from mofql.experiments.specs import parse_partition
-from mofql.export import load_controller
+from mofql.export import load_controller, to_fcl, to_fis, to_fll
 from mofql.fuzzy import RuleBase
 from mofql.fuzzy.placed import Placed, PlacedRules, fire_placed
 from mofql.fuzzy.rulebases import rule_base_from_dict
@@ -216,9 +219,24 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     assert controller.rule_base.placed == agent.rule_base.placed
     for x in low + rng.random((300, 2)) * (high - low):
         np.testing.assert_array_equal(controller.output(x), policy.output(x))
-    refused = run_mofql("export", str(out), "--format", "fll")
-    assert refused.returncode != 0
-    assert "needs a grid rule base" in refused.stderr and "PlacedRules" in refused.stderr
+    # FLL says "the k nearest" by its Highest k activation: pyfuzzylite gives the same outputs.
+    fll = tmp_path / "placed_controller.fll"
+    assert run_mofql("export", str(out), "--format", "fll", "--out", str(fll)).returncode == 0
+    fl = pytest.importorskip("fuzzylite")
+    engine = fl.FllImporter().from_string(fll.read_text())
+    inputs = [engine.input_variable(name) for name in ("x0", "x1")]
+    for x in low + rng.random((100, 2)) * (high - low):
+        for variable, value in zip(inputs, x, strict=True):
+            variable.value = float(value)
+        engine.process()
+        got = np.asarray(engine.output_variables[0].value, dtype=float).reshape(-1)
+        np.testing.assert_allclose(got, policy.output(x), rtol=0, atol=1e-9)
+    for fmt in ("fis", "fcl"):
+        refused = run_mofql("export", str(out), "--format", fmt)
+        assert refused.returncode == 2, refused.stderr
+        assert "nearest placed rules: export this controller as fll, json or python" in (
+            refused.stderr
+        )
 
 
 def test_a_run_on_placed_rules_resumes_from_its_checkpoint_bit_for_bit(
@@ -274,3 +292,47 @@ def test_a_damaged_placed_controller_file_is_refused_saying_what_is_wrong(tmp_pa
         with pytest.raises(ValueError) as err:
             load_controller(path)
         assert words in str(err.value) and str(path) in str(err.value)
+
+
+FUZZYLITE = shutil.which("fuzzylite")
+
+
+def test_the_fll_of_placed_rules_fires_the_same_rules_in_fuzzylite(tmp_path: Path) -> None:
+    """Each placed rule is a product of Gaussians and ``Highest k`` keeps the k nearest: the
+    same outputs as mofql's controller in pyfuzzylite and, where it is installed, in
+    fuzzylite's own command line. The third input is one value, so each rule's term there is
+    its constant factor (the first rule's centre sits at the middle of every input)."""
+    fl = pytest.importorskip("fuzzylite")
+    rules = PlacedRules([0.0, -1.0, 2.0], [1.0, 1.0, 2.0], radius=0.15, fired=4, max_rules=500)
+    rng = np.random.default_rng(0)
+    for x in rng.random((400, 3)) * [1.0, 2.0, 0.0] + [0.0, -1.0, 2.0]:
+        _placing_fire(rules, x)
+    assert rules.placed > 10
+    policy = FuzzyPolicy(rules, rng.integers(0, 5, rules.n_rules),
+                         np.linspace(-1.0, 1.0, 5).reshape(5, 1), False)  # fmt: skip
+    controller = Controller.from_policy(policy, None)
+    text = to_fll(controller)
+    assert "activation: Highest 4" in text
+    xs = rng.random((300, 3)) * [1.4, 2.4, 0.0] + [-0.2, -1.2, 2.0]  # beyond the ends too
+    expected = np.array([controller.output(x)[0] for x in xs])
+    engine = fl.FllImporter().from_string(text)
+    inputs = [engine.input_variable(name) for name in controller.input_names]
+    got = []
+    for x in xs:  # one at a time: pyfuzzylite's Highest takes no arrays
+        for variable, value in zip(inputs, x, strict=True):
+            variable.value = float(value)
+        engine.process()
+        got.append(float(np.asarray(engine.output_variables[0].value).reshape(-1)[0]))
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+    if FUZZYLITE is not None:
+        path, data, out = tmp_path / "p.fll", tmp_path / "in.fld", tmp_path / "out.fld"
+        path.write_text(text)
+        np.savetxt(data, xs, fmt="%.17g")
+        proc = subprocess.run([FUZZYLITE, "-i", str(path), "-if", "fll", "-o", str(out), "-of",
+                               "fld", "-d", str(data), "-decimals", "17", "-dheader", "false",
+                               "-dinputs", "false"], capture_output=True, text=True)  # fmt: skip
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        np.testing.assert_allclose(np.loadtxt(out), expected, rtol=0, atol=1e-9)
+    for write in (to_fis, to_fcl):
+        with pytest.raises(ValueError, match="only its 4 nearest placed rules"):
+            write(controller)
