@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from mofql import export_fll as fll
 from mofql.controllers import Controller
-from mofql.export_placed import placed_fll
 from mofql.files import atomic_write_text, read_json
 from mofql.fuzzy import CrispPartition, RuleBase
 from mofql.fuzzy import kernels as fuzzy_kernels
@@ -82,26 +82,17 @@ def _input_range(controller: Controller, i: int) -> tuple[float, float]:
 
 
 def to_fll(controller: Controller) -> str:
-    """The controller in the FuzzyLite Language (placed rules: :mod:`mofql.export_placed`)."""
+    """The controller in the FuzzyLite Language (placed rules: :mod:`mofql.export_fll`)."""
     _no_vote(controller, "FLL")
     if isinstance(controller.rule_base, PlacedRules):
-        return placed_fll(controller, controller.rule_base)
+        return fll.placed_fll(controller, controller.rule_base)
     lines = ["Engine: mofql_controller", f"description: {controller.label or 'mofql policy'}"]
     for i, name in enumerate(controller.input_names):
         lo, hi = _input_range(controller, i)
         lines += [f"InputVariable: {name}", "  enabled: true", f"  range: {_num(lo)} {_num(hi)}",
                   "  lock-range: false"]  # fmt: skip
         lines += [f"  term: {term} {shape}" for term, shape in _term_shapes(controller, i)]
-    values = controller.action_values
-    for k, name in enumerate(controller.output_names):
-        lines += [f"OutputVariable: {name}", "  enabled: true",
-                  f"  range: {_num(values[:, k].min())} {_num(values[:, k].max())}",
-                  "  lock-range: false", "  aggregation: none",
-                  "  defuzzifier: WeightedAverage TakagiSugeno", "  default: nan",
-                  "  lock-previous: false"]  # fmt: skip
-        lines += [f"  term: a{a} Constant {_num(values[a, k])}" for a in range(len(values))]
-    lines += ["RuleBlock: rules", "  enabled: true", "  conjunction: AlgebraicProduct",
-              "  disjunction: none", "  implication: none", "  activation: General"]  # fmt: skip
+    lines += fll.output_lines(controller) + fll.rule_block_head("General")
     for rule, action in enumerate(controller.rule_actions):
         then = " and ".join(f"{name} is a{action}" for name in controller.output_names)
         lines.append(f"  rule: if {controller.antecedent(rule)} then {then}")

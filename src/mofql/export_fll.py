@@ -1,4 +1,5 @@
-"""The FuzzyLite Language export of a controller whose rules were placed where the agent went.
+"""The FuzzyLite Language: the parts of an engine every controller shares, and the export of a
+controller whose rules were placed where the agent went (:func:`placed_fll`).
 
 A placed rule fires with exp(-d^2 / (2 r^2)), d the RMS distance from its centre in units of
 the inputs' ranges (:mod:`mofql.fuzzy.placed`). That is the product over the inputs of one
@@ -34,6 +35,27 @@ def _num(value: float) -> str:
     return repr(float(value))
 
 
+def output_lines(controller: Controller) -> list[str]:
+    """The output variables: one constant term per action, weighted-average defuzzified."""
+    values = controller.action_values
+    lines = []
+    for k, name in enumerate(controller.output_names):
+        lines += [f"OutputVariable: {name}", "  enabled: true",
+                  f"  range: {_num(values[:, k].min())} {_num(values[:, k].max())}",
+                  "  lock-range: false", "  aggregation: none",
+                  "  defuzzifier: WeightedAverage TakagiSugeno", "  default: nan",
+                  "  lock-previous: false"]  # fmt: skip
+        lines += [f"  term: a{a} Constant {_num(values[a, k])}" for a in range(len(values))]
+    return lines
+
+
+def rule_block_head(activation: str) -> list[str]:
+    """The rule block's settings: product AND, and the rule activation ``activation``."""
+    return ["RuleBlock: rules", "  enabled: true", "  conjunction: AlgebraicProduct",
+            "  disjunction: none", "  implication: none",
+            f"  activation: {activation}"]  # fmt: skip
+
+
 def placed_fll(controller: Controller, rb: PlacedRules) -> str:
     """The controller with placed rules ``rb`` in the FuzzyLite Language."""
     n_inputs = rb.n_inputs
@@ -53,17 +75,7 @@ def placed_fll(controller: Controller, rb: PlacedRules) -> str:
             at = rb.grid.centres[: rb.placed, i]  # in range units
             lines += [f"  term: r{rule} Constant {_num(math.exp(-spread * at[rule] ** 2))}"
                       for rule in range(rb.placed)]  # fmt: skip
-    values = controller.action_values
-    for k, name in enumerate(controller.output_names):
-        lines += [f"OutputVariable: {name}", "  enabled: true",
-                  f"  range: {_num(values[:, k].min())} {_num(values[:, k].max())}",
-                  "  lock-range: false", "  aggregation: none",
-                  "  defuzzifier: WeightedAverage TakagiSugeno", "  default: nan",
-                  "  lock-previous: false"]  # fmt: skip
-        lines += [f"  term: a{a} Constant {_num(values[a, k])}" for a in range(len(values))]
-    lines += ["RuleBlock: rules", "  enabled: true", "  conjunction: AlgebraicProduct",
-              "  disjunction: none", "  implication: none",
-              f"  activation: Highest {rb.fired}"]  # fmt: skip
+    lines += output_lines(controller) + rule_block_head(f"Highest {rb.fired}")
     names = controller.input_names
     for rule in range(rb.placed):
         action = int(controller.rule_actions[rule])
