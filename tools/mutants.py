@@ -811,6 +811,22 @@ MUTANTS: list[tuple[str, str, str, str, str, bool]] = [
         "reading a policy out places rules as learning does",
         False,
     ),
+    (
+        "options.py",
+        "_targets_auto",
+        '    return "angle" if facts.placed and facts.n_objectives > 2 else "front"',
+        '    return "angle" if facts.placed else "front"',
+        "targets auto takes the lines on placed rules with two objectives too",
+        False,
+    ),
+    (
+        "options.py",
+        "_targets_auto",
+        '    return "angle" if facts.placed and facts.n_objectives > 2 else "front"',
+        '    return "angle" if facts.n_objectives > 2 else "front"',
+        "targets auto takes the lines on every table beyond two objectives",
+        False,
+    ),
 ]
 
 

@@ -67,13 +67,16 @@ class ArgumentNeededError(OptionError):
 @dataclass(frozen=True)
 class EnvFacts:
     """What "auto" resolves from: what is known of an environment (its declared properties,
-    :mod:`mofql.agents.environment`), its number of objectives, and whether the agent's rule
-    base is a crisp table (every input a crisp partition: one rule per discrete state)."""
+    :mod:`mofql.agents.environment`), its number of objectives, whether the agent's rule base
+    is a crisp table (every input a crisp partition: one rule per discrete state), and whether
+    its rules are placed where the agent goes (:mod:`mofql.fuzzy.placed`, the default beyond a
+    grid's size)."""
 
     deterministic: bool
     fixed_start: bool
     n_objectives: int
     crisp: bool = False
+    placed: bool = False
 
 
 @dataclass(frozen=True)
@@ -143,6 +146,15 @@ def _pairing_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
     return "matched" if facts.deterministic or facts.n_objectives != 2 else "rank"
 
 
+def _targets_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
+    # The whole front, but for more than two objectives on rules placed where the agent goes
+    # (7 or more continuous inputs): there each whole-front target is a sum over the fired
+    # rules' fronts by the n-objective set kernels, most of a step's cost, and the H lines of
+    # (22) learned as much at the same steps at 10 to 30 times the speed (docs/benchmarks.md).
+    # Two-objective fronts are summed by a sorted sweep, cheaply, and learned more there.
+    return "angle" if facts.placed and facts.n_objectives > 2 else "front"
+
+
 def _td_error_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
     # Blended with rank pairing (the noisy transitions above), and on a fuzzy table wherever the
     # pairing gives each target one vector: each rule's own error makes its vector the mean of
@@ -201,6 +213,9 @@ MOFQL_OPTIONS: dict[str, Option] = dict(
                 "angle": "the H global Q-functions of (22)",
                 "front": "beyond the paper: the next state's whole front, cut to K_max",
             },
+            auto=_targets_auto,
+            auto_doc="angle on rules placed where the agent goes with more than two "
+            "objectives, else front",
         ),
         "pairing": Option(
             "pairing", "--pairing", "TD pairing",

@@ -287,7 +287,7 @@ def test_presets_are_partial_configs_over_the_paper_defaults() -> None:
 
     assert preset_config("paper") == MOFQLConfig()
     front = preset_config("front", gamma=0.99)
-    assert front.gamma == 0.99 and front.targets == "front" and front.readout == "auto"
+    assert front.gamma == 0.99 and front.targets == "auto" and front.readout == "auto"
     assert all(getattr(front, k) == v for k, v in PRESETS["front"].items())
     assert preset_config("front", epsilon_end=None).epsilon_end is None  # overrides win
     many = preset_config("paper", n_objectives=6)

@@ -81,6 +81,21 @@ def test_auto_resolves_from_what_is_known_of_the_environment(
     assert MOFQL_OPTIONS["td_error"].resolve(AUTO, facts, {"pairing": "row"}) == "own"
 
 
+@pytest.mark.parametrize(
+    ("placed", "n_objectives", "targets"),
+    [(False, 2, "front"), (False, 3, "front"), (True, 2, "front"), (True, 3, "angle"),
+     (True, 4, "angle")],
+)  # fmt: skip
+def test_targets_auto_takes_the_lines_on_placed_rules_beyond_two_objectives(
+    placed: bool, n_objectives: int, targets: str
+) -> None:
+    for crisp, deterministic in ((False, True), (False, False), (True, True)):
+        facts = EnvFacts(deterministic=deterministic, fixed_start=True,
+                         n_objectives=n_objectives, crisp=crisp, placed=placed)  # fmt: skip
+        assert MOFQL_OPTIONS["targets"].resolve(AUTO, facts, {}) == targets
+        assert MOFQL_OPTIONS["targets"].resolve("front", facts, {}) == "front"
+
+
 def test_resolve_gives_the_config_the_agent_runs() -> None:
     given = MOFQLConfig(pairing=AUTO, td_error=AUTO, readout=AUTO, gamma=0.5)
     chain = resolve(given, TreasureChain(), crisp=True)  # fixed start, deterministic

@@ -22,7 +22,7 @@ from mofql.agents.spaces import PLACED_BEYOND, agent_rule_base
 from mofql.controllers import Controller
 from mofql.experiments.specs import parse_partition
 from mofql.export import load_controller, to_fcl, to_fis, to_fll
-from mofql.fuzzy import RuleBase
+from mofql.fuzzy import RuleBase, TriangularPartition
 from mofql.fuzzy.placed import Placed, PlacedRules, fire_placed
 from mofql.fuzzy.rulebases import rule_base_from_dict
 from mofql.pareto import hypervolume, nondominated_mask
@@ -131,7 +131,8 @@ def _front(agent: MOFQL) -> np.ndarray:
 def test_placed_rules_find_the_two_goals_at_least_as_well_as_the_grid(dims: int) -> None:
     # The front is {(gamma^4, 0), (0, gamma^4)}; at this budget neither rule base reaches both
     # corners, and the placed rules come closer (the same seed, so the same draws to begin).
-    config = preset_config("front", n_objectives=2, gamma=0.9, steps=5000)
+    # The same TD targets on both (auto gives the whole front with two objectives anyway).
+    config = preset_config("front", n_objectives=2, gamma=0.9, steps=5000, targets="front")
     fronts = {}
     for name, partitions in (("grid", None), ("placed", Placed())):
         agent = MOFQL(TwoGoals(dims), config, seed=1, partitions=partitions)
@@ -336,3 +337,21 @@ def test_the_fll_of_placed_rules_fires_the_same_rules_in_fuzzylite(tmp_path: Pat
     for write in (to_fis, to_fcl):
         with pytest.raises(ValueError, match="only its 4 nearest placed rules"):
             write(controller)
+
+
+def test_the_front_preset_takes_the_lines_on_placed_rules_beyond_two_objectives() -> None:
+    """targets "auto": the H lines where the rules are placed and there are more than two
+    objectives (minecart's 7 inputs and 3 objectives), the whole front on a grid of the same
+    environment and on placed rules with two objectives."""
+    gym = pytest.importorskip("gymnasium")
+    pytest.importorskip("mo_gymnasium")
+    env = gym.make("minecart-deterministic-v0")
+    config = preset_config("front", n_objectives=3, gamma=0.98)
+    assert config.targets == "auto"
+    placed = MOFQL(env, config, seed=0)
+    assert isinstance(placed.rule_base, PlacedRules) and placed.resolved.targets == "angle"
+    assert placed.scratch.q_star.shape[0] == placed.weights.shape[0]  # one target per line
+    grid = MOFQL(env, config, seed=0, partitions=[TriangularPartition.from_range(0.0, 1.0, 2)] * 7)
+    assert isinstance(grid.rule_base, RuleBase) and grid.resolved.targets == "front"
+    two = MOFQL(TwoGoals(2), preset_config("front", gamma=0.9), seed=0, partitions=Placed())
+    assert two.resolved.targets == "front"

@@ -150,7 +150,7 @@ class MOFQL(FuzzyAgent):
         # The update's scratch arrays for sets of k_max vectors. The targets of an update: the
         # H lines, or (front targets) up to K_max vectors.
         n_act, n_obj = self.action_values.shape[0], self.n_objectives
-        front = self.config.targets == "front"
+        front = self.resolved.targets == "front"
         h = k_max if front else self.weights.shape[0]
         per_row = k_max if self.resolved.pairing == "literal" else 1
         shapes = scratch_shapes(k_max, h, per_row, n_act, n_obj)
@@ -420,7 +420,8 @@ class MOFQL(FuzzyAgent):
         self, env: gym.Env[Any, Any], recorded: Mapping[str, Any] | None = None
     ) -> MOFQLConfig:
         # The config resolved for ``env`` and this agent's rule base and actions.
-        return resolve(self.config, env, recorded, crisp=self.crisp_table())
+        placed = isinstance(self.rule_base, PlacedRules)
+        return resolve(self.config, env, recorded, crisp=self.crisp_table(), placed=placed)
 
     def predict(self, obs: Any, policy: int = 0) -> Any:
         """The action of global policy ``policy`` (index into :meth:`global_policies`)."""

@@ -30,8 +30,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         # mixtures of continuations): on deterministic transitions the nearest, by each rule's
         # own error; on noisy ones the vector of its rank along the front (a noisy set does not
         # collapse onto one vector), by its error against the fired rules' blended vectors
-        # (docs/paper-notes.md).
-        "targets": "front",
+        # (docs/paper-notes.md). The whole front but on rules placed where the agent goes, whose
+        # many inputs make it cost most of a step ("auto").
+        "targets": "auto",
         "pairing": "auto",
         "td_error": "auto",
         # Each rule and action at its own pace: 1 at the first visit, then 1/sqrt(n); a crisp

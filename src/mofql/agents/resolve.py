@@ -15,14 +15,16 @@ from mofql.agents.spaces import reward_dimension
 from mofql.options import AUTO, MOFQL_OPTIONS, EnvFacts, OptionError
 
 
-def env_facts(env: gym.Env[Any, Any], *, crisp: bool = False) -> EnvFacts:
+def env_facts(env: gym.Env[Any, Any], *, crisp: bool = False, placed: bool = False) -> EnvFacts:
     """What "auto" options resolve from: ``env``'s declared properties and objectives, and
-    whether the rule base is a crisp table (``crisp``)."""
+    whether the rule base is a crisp table (``crisp``) or of rules placed where the agent goes
+    (``placed``)."""
     return EnvFacts(
         deterministic=is_deterministic(env),
         fixed_start=has_fixed_start(env),
         n_objectives=reward_dimension(env),
         crisp=crisp,
+        placed=placed,
     )
 
 
@@ -32,9 +34,10 @@ def resolve(
     recorded: Mapping[str, Any] | None = None,
     *,
     crisp: bool = False,
+    placed: bool = False,
 ) -> MOFQLConfig:
     """``config`` with each "auto" option replaced by its value for ``env`` (and a rule base
-    that is a crisp table where ``crisp``; K_max "auto" is
+    that is a crisp table where ``crisp``, of placed rules where ``placed``; K_max "auto" is
     :func:`~mofql.agents.qtables.auto_k_max`, by the number of objectives on a fuzzy table,
     where the sets start if they grow, :func:`sets_grow`), and the options ``env`` cannot
     take refused (:class:`~mofql.options.OptionError` naming the field): rank pairing beyond two
@@ -61,7 +64,7 @@ def resolve(
                              f"{config.K_max!r}")  # fmt: skip
         facts = None
     else:
-        facts = env_facts(env, crisp=crisp)
+        facts = env_facts(env, crisp=crisp, placed=placed)
         for name, option in MOFQL_OPTIONS.items():
             values[name] = option.resolve(values[name], facts, values)
         k_max = config.K_max if config.K_max != AUTO else auto_k_max(facts.n_objectives, crisp)
