@@ -30,8 +30,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         # mixtures of continuations): on deterministic transitions the nearest, by each rule's
         # own error; on noisy ones the vector of its rank along the front (a noisy set does not
         # collapse onto one vector), by its error against the fired rules' blended vectors
-        # (docs/paper-notes.md). The whole front but on rules placed where the agent goes, whose
-        # many inputs make it cost most of a step ("auto").
+        # (docs/paper-notes.md). The whole front, but the H lines of (22) on rules placed where
+        # the agent goes with more than two objectives, where summing the fired rules' fronts
+        # costs most of a step ("auto").
         "targets": "auto",
         "pairing": "auto",
         "td_error": "auto",
