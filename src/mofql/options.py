@@ -149,8 +149,9 @@ def _pairing_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
 def _targets_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
     # The whole front, but for more than two objectives on rules placed where the agent goes
     # (7 or more continuous inputs): there each whole-front target is a sum over the fired
-    # rules' fronts by the n-objective set kernels, most of a step's cost, and the H lines of
-    # (22) learned as much at the same steps at 10 to 30 times the speed (docs/benchmarks.md).
+    # rules' fronts by the n-objective set kernels, most of a step's cost; the H lines of (22)
+    # run 10 to 40 times faster, at a small cost in HV on one of the four rows measured
+    # (docs/benchmarks.md).
     # Two-objective fronts are summed by a sorted sweep, cheaply, and learned more there.
     return "angle" if facts.placed and facts.n_objectives > 2 else "front"
 
