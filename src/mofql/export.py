@@ -32,6 +32,7 @@ import numpy as np
 
 from mofql import export_fll as fll
 from mofql.controllers import Controller
+from mofql.export_fll import num as _num
 from mofql.files import atomic_write_text, read_json
 from mofql.fuzzy import CrispPartition, RuleBase
 from mofql.fuzzy import kernels as fuzzy_kernels
@@ -39,10 +40,6 @@ from mofql.fuzzy.placed import PlacedRules, fire_placed
 from mofql.kernels import step
 
 FORMATS = ("json", "python", "fll", "fis", "fcl")
-
-
-def _num(value: float) -> str:
-    return repr(float(value))
 
 
 def to_json(controller: Controller) -> str:

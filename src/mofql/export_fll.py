@@ -31,7 +31,8 @@ from mofql.controllers import Controller
 from mofql.fuzzy.placed import PlacedRules
 
 
-def _num(value: float) -> str:
+def num(value: float) -> str:
+    """A number as every export writes it: 17 significant digits (its ``repr``)."""
     return repr(float(value))
 
 
@@ -41,11 +42,11 @@ def output_lines(controller: Controller) -> list[str]:
     lines = []
     for k, name in enumerate(controller.output_names):
         lines += [f"OutputVariable: {name}", "  enabled: true",
-                  f"  range: {_num(values[:, k].min())} {_num(values[:, k].max())}",
+                  f"  range: {num(values[:, k].min())} {num(values[:, k].max())}",
                   "  lock-range: false", "  aggregation: none",
                   "  defuzzifier: WeightedAverage TakagiSugeno", "  default: nan",
                   "  lock-previous: false"]  # fmt: skip
-        lines += [f"  term: a{a} Constant {_num(values[a, k])}" for a in range(len(values))]
+        lines += [f"  term: a{a} Constant {num(values[a, k])}" for a in range(len(values))]
     return lines
 
 
@@ -65,15 +66,15 @@ def placed_fll(controller: Controller, rb: PlacedRules) -> str:
     lines = ["Engine: mofql_controller", f"description: {controller.label or 'mofql policy'}"]
     for i, name in enumerate(controller.input_names):
         lo, hi = float(rb.low[i]), float(rb.high[i])
-        lines += [f"InputVariable: {name}", "  enabled: true", f"  range: {_num(lo)} {_num(hi)}",
+        lines += [f"InputVariable: {name}", "  enabled: true", f"  range: {num(lo)} {num(hi)}",
                   "  lock-range: false"]  # fmt: skip
         if hi > lo:
             sd = width * (hi - lo)
-            lines += [f"  term: r{rule} Gaussian {_num(centres[rule, i])} {_num(sd)}"
+            lines += [f"  term: r{rule} Gaussian {num(centres[rule, i])} {num(sd)}"
                       for rule in range(rb.placed)]  # fmt: skip
         else:
             at = rb.grid.centres[: rb.placed, i]  # in range units
-            lines += [f"  term: r{rule} Constant {_num(math.exp(-spread * at[rule] ** 2))}"
+            lines += [f"  term: r{rule} Constant {num(math.exp(-spread * at[rule] ** 2))}"
                       for rule in range(rb.placed)]  # fmt: skip
     lines += output_lines(controller) + rule_block_head(f"Highest {rb.fired}")
     names = controller.input_names
