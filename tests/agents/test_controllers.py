@@ -8,7 +8,6 @@ import inspect
 import io
 import json
 import math
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 
 from command_line import run_mofql
+from fuzzylite_engines import FUZZYLITE, fuzzylite_outputs, one_at_a_time
 from mofql import MOFQL, MOFQLConfig, ReachAvoidEnv
 from mofql.agents.policy import FuzzyPolicy
 from mofql.controllers import Controller, format_rule_table, rule_table, visited_rules
@@ -237,11 +237,9 @@ def test_fll_evaluates_the_same_in_pyfuzzylite(game_agent: MOFQL) -> None:
         engine.process()
         np.testing.assert_allclose(np.asarray(out.value).reshape(-1), expected, rtol=0, atol=1e-9)
         # ... and one value at a time, as a controller in a loop would feed it.
-        for x, want in zip(xs[:40], expected[:40], strict=True):
-            for variable, v in zip(inputs, x, strict=True):
-                variable.value = float(v)
-            engine.process()
-            assert float(np.asarray(out.value).reshape(-1)[0]) == pytest.approx(want, abs=1e-9)
+        one_by_one = one_at_a_time(engine, controller.input_names, xs[:40])
+        for value, want in zip(one_by_one, expected[:40], strict=True):
+            assert value == pytest.approx(want, abs=1e-9)
 
 
 def test_fll_of_a_crisp_input(tmp_path: Path) -> None:
@@ -358,20 +356,6 @@ def test_evaluate_one_trade_off_or_a_sweep_of_them(game_run: Path, game_agent: M
         assert proc.returncode == 2 and "--sweep-angles takes N from 2 to 10,000" in proc.stderr
     proc = run_mofql("evaluate", str(game_run), "--angle", "-1")
     assert proc.returncode == 2 and "--angle must lie in [0, 90]" in proc.stderr
-
-
-FUZZYLITE = shutil.which("fuzzylite")
-
-
-def fuzzylite_outputs(path: Path, fmt: str, inputs: np.ndarray, tmp_path: Path) -> np.ndarray:
-    """fuzzylite's own command line (C++, version 6) evaluates the engine in ``path``."""
-    data, out = tmp_path / "inputs.fld", tmp_path / "outputs.fld"
-    np.savetxt(data, inputs, fmt="%.17g")
-    proc = subprocess.run([FUZZYLITE, "-i", str(path), "-if", fmt, "-o", str(out), "-of", "fld",
-                           "-d", str(data), "-decimals", "17", "-dheader", "false",
-                           "-dinputs", "false"], capture_output=True, text=True)  # fmt: skip
-    assert proc.returncode == 0 and "error" not in proc.stdout + proc.stderr, proc.stdout
-    return np.loadtxt(out).reshape(len(inputs), -1)
 
 
 @pytest.mark.parametrize("fmt", ["fis", "fcl"])

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +13,7 @@ import pytest
 from gymnasium import spaces
 
 from command_line import run_mofql
+from fuzzylite_engines import FUZZYLITE, fuzzylite_outputs, one_at_a_time
 from mofql import MOFQL
 from mofql.agents.controller import FuzzyPolicy
 from mofql.agents.presets import preset_config
@@ -225,13 +224,9 @@ def test_train_with_placed_rules_through_the_command_line(tmp_path: Path) -> Non
     assert run_mofql("export", str(out), "--format", "fll", "--out", str(fll)).returncode == 0
     fl = pytest.importorskip("fuzzylite")
     engine = fl.FllImporter().from_string(fll.read_text())
-    inputs = [engine.input_variable(name) for name in ("x0", "x1")]
-    for x in low + rng.random((100, 2)) * (high - low):
-        for variable, value in zip(inputs, x, strict=True):
-            variable.value = float(value)
-        engine.process()
-        got = np.asarray(engine.output_variables[0].value, dtype=float).reshape(-1)
-        np.testing.assert_allclose(got, policy.output(x), rtol=0, atol=1e-9)
+    xs = low + rng.random((100, 2)) * (high - low)
+    np.testing.assert_allclose(one_at_a_time(engine, ("x0", "x1"), xs),
+                               [policy.output(x)[0] for x in xs], rtol=0, atol=1e-9)  # fmt: skip
     for fmt in ("fis", "fcl"):
         refused = run_mofql("export", str(out), "--format", fmt)
         assert refused.returncode == 2, refused.stderr
@@ -295,9 +290,6 @@ def test_a_damaged_placed_controller_file_is_refused_saying_what_is_wrong(tmp_pa
         assert words in str(err.value) and str(path) in str(err.value)
 
 
-FUZZYLITE = shutil.which("fuzzylite")
-
-
 def test_the_fll_of_placed_rules_fires_the_same_rules_in_fuzzylite(tmp_path: Path) -> None:
     """Each placed rule is a product of Gaussians and ``Highest k`` keeps the k nearest: the
     same outputs as mofql's controller in pyfuzzylite and, where it is installed, in
@@ -317,23 +309,14 @@ def test_the_fll_of_placed_rules_fires_the_same_rules_in_fuzzylite(tmp_path: Pat
     xs = rng.random((300, 3)) * [1.4, 2.4, 0.0] + [-0.2, -1.2, 2.0]  # beyond the ends too
     expected = np.array([controller.output(x)[0] for x in xs])
     engine = fl.FllImporter().from_string(text)
-    inputs = [engine.input_variable(name) for name in controller.input_names]
-    got = []
-    for x in xs:  # one at a time: pyfuzzylite's Highest takes no arrays
-        for variable, value in zip(inputs, x, strict=True):
-            variable.value = float(value)
-        engine.process()
-        got.append(float(np.asarray(engine.output_variables[0].value).reshape(-1)[0]))
+    # One at a time: pyfuzzylite's Highest activation takes no arrays.
+    got = one_at_a_time(engine, controller.input_names, xs)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
     if FUZZYLITE is not None:
-        path, data, out = tmp_path / "p.fll", tmp_path / "in.fld", tmp_path / "out.fld"
+        path = tmp_path / "p.fll"
         path.write_text(text)
-        np.savetxt(data, xs, fmt="%.17g")
-        proc = subprocess.run([FUZZYLITE, "-i", str(path), "-if", "fll", "-o", str(out), "-of",
-                               "fld", "-d", str(data), "-decimals", "17", "-dheader", "false",
-                               "-dinputs", "false"], capture_output=True, text=True)  # fmt: skip
-        assert proc.returncode == 0, proc.stdout + proc.stderr
-        np.testing.assert_allclose(np.loadtxt(out), expected, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fuzzylite_outputs(path, "fll", xs, tmp_path)[:, 0], expected,
+                                   rtol=0, atol=1e-9)  # fmt: skip
     for write in (to_fis, to_fcl):
         with pytest.raises(ValueError, match="only its 4 nearest placed rules"):
             write(controller)
