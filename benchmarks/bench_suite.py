@@ -360,27 +360,41 @@ def method_cell(row: dict[str, Any], true_hv: float | None, n_truth: int | None)
     return text
 
 
+def read_rows(files: list[Path]) -> dict[str, dict[str, dict[str, Any]]]:
+    """The rows of ``--out`` files by env row name and method, a later file's replacing an
+    earlier one's."""
+    rows: dict[str, dict[str, dict[str, Any]]] = {}
+    for path in files:
+        for row in json.loads(path.read_text()):
+            rows.setdefault(row["env"], {})[row["method"]] = row
+    return rows
+
+
+def scored_truth(name: str) -> tuple[np.ndarray | None, float | None]:
+    """Suite row ``name``'s known front (None where none is listed) and its HV at the reference
+    the row is scored on (None where there is no front, or rewards unbounded below leave the
+    reference to the returns read out)."""
+    env_id, kwargs, gamma = SUITE[name]
+    env = make_env(env_id, **kwargs)
+    n = reward_dimension(env)
+    margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
+    ref = bound_reference(env, gamma, margin)
+    truth = known_front(env, gamma)
+    true_hv = hypervolume(truth, ref) if truth is not None and np.all(np.isfinite(ref)) else None
+    return truth, true_hv
+
+
 def summary(files: list[Path]) -> None:
     """One line per env of the rows in ``files`` (written by ``--out``): HV or HV ratio and the
     seeds that reached every known point, per method, and the training rates. The reference and
     the known front are recomputed as the rows were scored (bounded rewards only; an env scored
     on observed returns shows its HV)."""
-    rows: dict[str, dict[str, dict[str, Any]]] = {}
-    for path in files:
-        for row in json.loads(path.read_text()):
-            rows.setdefault(row["env"], {})[row["method"]] = row
+    rows = read_rows(files)
     print("| env | seeds | MOFQL defaults | weighted-sum FQL | PQL | steps/s MOFQL / FQL / PQL |")
     print("| --- | ---: | --- | --- | --- | --- |")
     for name, methods in rows.items():
-        env_id, kwargs, gamma = SUITE[name]
-        env = make_env(env_id, **kwargs)
-        n = reward_dimension(env)
-        margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
-        ref = bound_reference(env, gamma, margin)
-        truth = known_front(env, gamma)
-        true_hv = (
-            hypervolume(truth, ref) if truth is not None and np.all(np.isfinite(ref)) else None
-        )
+        gamma = SUITE[name][2]
+        truth, true_hv = scored_truth(name)
         n_truth = None if truth is None else len(truth)
         cells = [method_cell(methods[m], true_hv, n_truth) if m in methods else "" for m in METHODS]
         rates = []

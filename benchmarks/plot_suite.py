@@ -13,43 +13,12 @@ with a rate. A failed method is left out of its environment's bars.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from bench_suite import METHODS, SUITE, known_front
-
-from mofql import hypervolume
-from mofql.agents.policy import bound_reference
-from mofql.agents.presets import default_preset, preset_config
-from mofql.agents.spaces import reward_dimension
-from mofql.envs import make_env
-
-
-def read_rows(files: list[Path]) -> dict[str, dict[str, dict[str, Any]]]:
-    """env row name -> method -> row, later files replacing earlier rows."""
-    rows: dict[str, dict[str, dict[str, Any]]] = {}
-    for path in files:
-        for row in json.loads(path.read_text()):
-            rows.setdefault(row["env"], {})[row["method"]] = row
-    return rows
-
-
-def true_hypervolume(name: str) -> float | None:
-    """The known front's HV at the reference the suite scores ``name`` on, or None."""
-    env_id, kwargs, gamma = SUITE[name]
-    env = make_env(env_id, **kwargs)
-    truth = known_front(env, gamma)
-    if truth is None:
-        return None
-    margin = preset_config(
-        default_preset(env), n_objectives=reward_dimension(env), gamma=gamma
-    ).ref_margin
-    ref = bound_reference(env, gamma, margin)
-    return hypervolume(truth, ref) if np.all(np.isfinite(ref)) else None
+from bench_suite import METHODS, SUITE, read_rows, scored_truth
 
 
 def max_rate(rates: dict[str, dict[str, float]]) -> float:
@@ -77,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ratios: dict[str, dict[str, float]] = {}
     for name, methods in rows.items():
-        true_hv = true_hypervolume(name)
+        _, true_hv = scored_truth(name)
         if true_hv:
             ratios[name] = {
                 m: 100 * float(np.mean(r["hv"])) / true_hv for m, r in methods.items() if r["hv"]
