@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -408,7 +409,25 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     plots = summary.get("plots")
     if isinstance(plots, str):
         print(f"plots {plots}")
+    diverged = divergence_text(summary.get("value_check"))
+    if diverged:
+        print(diverged, file=sys.stderr)
     return 0
+
+
+def divergence_text(check: dict[str, Any] | None) -> str:
+    """The warning for Q-vectors outside the possible returns (summary.json's
+    ``value_check``), or "" when there are none or the range is not known."""
+    if not check or not check["outside"]:
+        return ""
+    bounds = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(check["low"], check["high"],
+                                                              strict=True))  # fmt: skip
+    return (
+        f"warning: {check['outside']:,} of {check['vectors']:,} learned Q-vectors lie outside "
+        f"the returns the environment can give ({bounds}): the TD updates diverged, and the "
+        "read-out is not to be trusted; the own TD error (--td-error own) keeps every vector "
+        "inside with any pairing but literal"
+    )
 
 
 COMMANDS = {"train": run_train}

@@ -30,6 +30,7 @@ from mofql.agents.policy import (
     observed_reference,
     scored,
 )
+from mofql.agents.value_range import check_values
 from mofql.envs import ReachAvoidEnv
 from mofql.experiments import checkpoint
 from mofql.experiments.figures import draw_run_plots, write_front
@@ -423,6 +424,7 @@ def _write_results(
     agent.save(folder / "model")
     steps = [int(row["steps"]) for row in rows]
     seconds = [float(row["seconds"]) for row in rows]
+    check = check_values(agent)
     summary: dict[str, Any] = {
         "hypervolume": evaluation.hypervolume,
         "reference_point": evaluation.ref.tolist(),
@@ -455,6 +457,9 @@ def _write_results(
         "q_table": _table_summary(agent),
         # The rule base: its kind, its rules (a placed one's pool) and the most one state fires.
         "rule_base": _rules_summary(agent),
+        # The Q-vectors against the returns the environment can give (null where the reward
+        # space is unbounded): a vector outside them means the TD updates diverged.
+        "value_check": None if check is None else check.to_dict(),
         # The first epoch also compiles (or loads) the kernels: the rate leaves it out.
         "first_epoch_seconds": seconds[0] if seconds else math.nan,
         "steps_per_second": _rate(steps, seconds),
