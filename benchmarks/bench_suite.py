@@ -108,7 +108,8 @@ def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, scal
     ref = np.zeros(reward_dimension(agent.env))
     returns = np.asarray(agent.evaluate(ref=ref, episodes=episodes).returns, dtype=float)
     return {"returns": returns, "steps": summary["env_steps"], "rate": summary["steps_per_second"],
-            "wall": summary["wall_seconds"], "agent": agent}  # fmt: skip
+            "wall": summary["wall_seconds"], "agent": agent,
+            "value_check": summary["value_check"]}  # fmt: skip
 
 
 def ws_config(gamma: float, steps: int, n_weights: int) -> FQLConfig:
@@ -329,6 +330,10 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
         done = [r for r in rs if "returns" in r]
         failed = [r["error"] for r in rs if "error" in r]
         notes = failed + [r["note"] for r in done if "note" in r]
+        # MOFQL's learned values that ran past every possible return (mofql train warns).
+        diverged = sum(bool((r.get("value_check") or {}).get("diverged")) for r in done)
+        if diverged:
+            notes.append(f"values diverged in {diverged} of {len(done)} seeds")
         points = [front_points(r["returns"]) for r in done]
         hv = np.array([hypervolume(p, ref) if len(p) else 0.0 for p in points])
         if changes and method == METHODS[0]:
@@ -339,6 +344,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
                "eum": eums(points, peer, n),
                "reached": [reached(p, truth) for p in points] if truth is not None else None,
                "rate": [r["rate"] for r in done], "wall": [r["wall"] for r in done],
+               "value_check": [r.get("value_check") for r in done],
                "note": notes[0] if notes else ""}  # fmt: skip
         rows.append(row)
         print("| " + " | ".join(cells(row, hv, true_hv, truth)) + " |", flush=True)

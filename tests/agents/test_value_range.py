@@ -13,7 +13,7 @@ import pytest
 
 from command_line import run_mofql
 from mofql import MOFQL, MOFQLConfig
-from mofql.agents.value_range import TOLERANCE, check_values, return_range
+from mofql.agents.value_range import DIVERGED, TOLERANCE, check_values, return_range
 from mofql.cli.train import divergence_text
 from toy_envs import ChainEnv, LineEnv, Tank
 
@@ -74,16 +74,31 @@ def test_the_own_td_error_keeps_the_games_vectors_inside(game_run: Path, game_ag
     assert recorded["worst"] == 0.0
 
 
-def test_the_warning_names_how_many_vectors_and_the_range() -> None:
+def test_the_warning_is_for_divergence_and_names_how_many_vectors_and_the_range() -> None:
     assert divergence_text(None) == ""  # no range known
-    none_out = {"vectors": 10, "outside": 0, "worst": 0.0, "low": [0.0], "high": [1.0]}
-    assert divergence_text(none_out) == ""
+    inside = {"vectors": 10, "outside": 0, "worst": 0.0, "diverged": False, "low": [0.0],
+              "high": [1.0]}  # fmt: skip
+    assert divergence_text(inside) == ""
+    # A blended rule's vector a little outside (as on the mountain cars) is no divergence.
+    assert divergence_text({**inside, "outside": 3, "worst": 0.36, "diverged": False}) == ""
     text = divergence_text(
-        {"vectors": 62517, "outside": 633, "worst": 611.6, "low": [0.0, -50.0], "high": [75.0, 0.0]}
-    )
+        {"vectors": 62517, "outside": 633, "worst": 611.6, "diverged": True,
+         "low": [0.0, -50.0], "high": [75.0, 0.0]}
+    )  # fmt: skip
     assert text.startswith("warning: 633 of 62,517 learned Q-vectors lie outside")
-    assert "([0, 75], [-50, 0])" in text and "--td-error own" in text
-    assert "\n" not in text
+    assert "([0, 75], [-50, 0]), up to 612 times the range" in text
+    assert "diverged" in text and "--td-error own" in text and "\n" not in text
+
+
+def test_more_than_a_range_width_outside_is_divergence() -> None:
+    agent = MOFQL(LineEnv(), MOFQLConfig(gamma=0.5, H=3, K_max=4), seed=0)
+    agent.q_sets[0, 0, 0] = [0.2 + 0.4 * DIVERGED * 0.99, 0.0]  # just under a width out
+    check = check_values(agent)
+    assert check is not None and check.outside == 1 and not check.diverged
+    assert check.to_dict()["diverged"] is False
+    agent.q_sets[0, 0, 0] = [0.2 + 0.4 * DIVERGED * 1.01, 0.0]
+    check = check_values(agent)
+    assert check is not None and check.diverged and check.to_dict()["diverged"] is True
 
 
 @pytest.mark.slow
@@ -105,6 +120,6 @@ def test_the_blended_error_diverges_on_the_deterministic_minecart_and_the_own_do
         assert done.returncode == 0, done.stderr
         checks[td_error] = (json.loads((out / "summary.json").read_text())["value_check"], done)
     blended, done = checks["auto"]
-    assert blended["outside"] > 0 and "the TD updates diverged" in done.stderr
+    assert blended["diverged"] and "the TD updates diverged" in done.stderr
     own, done = checks["own"]
     assert own["outside"] == 0 and "warning:" not in done.stderr

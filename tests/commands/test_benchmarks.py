@@ -162,6 +162,8 @@ def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
     assert set(rows) == {(e, m) for e in envs.split(",") for m in bench_suite.METHODS}
     dst = rows["deep-sea-treasure-concave-v0", "MOFQL defaults"]
     assert dst["failed"] == 0 and len(dst["hv"]) == 1 and dst["reached"][0] >= 1
+    # A crisp table's values stay within the possible returns (the own TD error's bound).
+    assert dst["value_check"][0]["outside"] == 0 and not dst["value_check"][0]["diverged"]
     # PQL needs its own venv; weighted-sum FQL's dense table cannot hold four-room, so the same
     # crisp states are learned in a dict: each says so.
     assert (

@@ -8,9 +8,11 @@ firing strengths sum to 1 and the step phi alpha is at most 1), so it never leav
 so do the pairings that move each vector towards a target (all but the literal one, whose
 q_i + phi alpha (target - q_k) is no such combination). The blended TD error (FQL's error
 (9), per objective) moves each fired rule's vector by the error of the rules' blended vector,
-which is no such combination either: where it diverges, the values grow past every possible
-return. A vector outside the range proves that the updates diverged (docs/paper-notes.md,
-"Values outside the possible returns").
+which is no such combination either. A rule's vector is then not a return on its own (the
+blend of the fired rules' vectors is the prediction), and it may lie a little outside the
+range; where the updates diverge, the values grow past it without bound. A vector farther
+outside than the range is wide (:data:`DIVERGED`) is taken for divergence
+(docs/paper-notes.md, "Values outside the possible returns").
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 from mofql._validation import FloatArray
 from mofql.agents.spaces import reward_space
 
-__all__ = ["ValueCheck", "check_values", "return_range"]
+__all__ = ["DIVERGED", "ValueCheck", "check_values", "return_range"]
 
 
 @dataclass(frozen=True)
@@ -45,10 +47,16 @@ class ValueCheck:
     outside: int
     worst: float
 
+    @property
+    def diverged(self) -> bool:
+        """Whether some vector lies more than :data:`DIVERGED` range widths outside."""
+        return self.worst > DIVERGED
+
     def to_dict(self) -> dict[str, Any]:
         """The check as summary.json records it."""
         return {"vectors": self.vectors, "outside": self.outside, "worst": self.worst,
-                "low": self.low.tolist(), "high": self.high.tolist()}  # fmt: skip
+                "diverged": self.diverged, "low": self.low.tolist(),
+                "high": self.high.tolist()}  # fmt: skip
 
 
 def return_range(env: gym.Env[Any, Any], gamma: float) -> tuple[FloatArray, FloatArray] | None:
@@ -65,8 +73,11 @@ def return_range(env: gym.Env[Any, Any], gamma: float) -> tuple[FloatArray, Floa
 
 
 #: A vector counts as outside when it passes the range by more than this share of the
-#: range's width (so that rounding at a bound is not taken for divergence).
+#: range's width (so that rounding at a bound is not counted).
 TOLERANCE = 1e-9
+#: A vector this many range widths outside means the updates diverged. The blended TD error's
+#: own excursions stay well below it where it learns (docs/benchmarks.md has the figures).
+DIVERGED = 1.0
 
 
 def check_values(agent: Any) -> ValueCheck | None:

@@ -416,17 +416,18 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
 
 def divergence_text(check: dict[str, Any] | None) -> str:
-    """The warning for Q-vectors outside the possible returns (summary.json's
-    ``value_check``), or "" when there are none or the range is not known."""
-    if not check or not check["outside"]:
+    """The warning for Q-vectors that diverged (summary.json's ``value_check``), or "" when
+    none did or the range of returns is not known."""
+    if not check or not check["diverged"]:
         return ""
     bounds = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(check["low"], check["high"],
                                                               strict=True))  # fmt: skip
     return (
         f"warning: {check['outside']:,} of {check['vectors']:,} learned Q-vectors lie outside "
-        f"the returns the environment can give ({bounds}): the TD updates diverged, and the "
-        "read-out is not to be trusted; the own TD error (--td-error own) keeps every vector "
-        "inside with any pairing but literal"
+        f"the returns the environment can give ({bounds}), up to {check['worst']:.3g} times "
+        "the range: the TD updates diverged, and policies read out of them are unlikely to be "
+        "good (their returns are measured all the same); the own TD error (--td-error own) "
+        "keeps every vector inside with any pairing but literal"
     )
 
 
