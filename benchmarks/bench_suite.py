@@ -97,10 +97,11 @@ def run_mofql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, scal
     preset = default_preset(env)
     given = {"n_objectives": reward_dimension(env), "gamma": gamma, **changes}
     config = preset_config(preset, **given)
+    # The budget scaled, a budget given by --set (steps=N) included.
     if config.steps is not None:
-        config = preset_config(preset, **given, steps=max(1, int(config.steps * scale)))
+        config = preset_config(preset, **{**given, "steps": max(1, int(config.steps * scale))})
     else:
-        config = preset_config(preset, **given, epochs=max(1, int(config.epochs * scale)))
+        config = preset_config(preset, **{**given, "epochs": max(1, int(config.epochs * scale))})
     with tempfile.TemporaryDirectory() as out:
         summary = train_run(Path(out) / "run", config, seed=seed, env=env, plots=False)
         agent = MOFQL.load(Path(out) / "run" / "model", env=make_env(env_id, **kwargs))

@@ -188,6 +188,20 @@ def test_the_suite_benchmark_prints_a_table_per_env_and_says_what_could_not_run(
     assert any(line.startswith("| four-room-v0 (gamma 0.99) | 1 | ") for line in lines)
 
 
+def test_a_budget_set_for_the_suite_is_the_one_run_and_scaled_as_the_defaults_are(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import bench_suite
+
+    # --set steps=N replaces the preset's budget (it once collided with it), and --scale
+    # multiplies it as it does the default one.
+    for scale, steps in ((1.0, 300), (0.5, 150)):
+        run = bench_suite.run_mofql("deep-sea-treasure-concave-v0", {}, 0.99, 0, scale, 1,
+                                    {"steps": 300})  # fmt: skip
+        assert run["steps"] == steps
+
+
 def test_the_suite_benchmark_names_an_env_it_cannot_make_in_one_line(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
