@@ -10,7 +10,7 @@ q_i + phi alpha (target - q_k) is no such combination). The blended TD error (FQ
 (9), per objective) moves each fired rule's vector by the error of the rules' blended vector,
 which is no such combination either. A rule's vector is then not a return on its own (the
 blend of the fired rules' vectors is the prediction), and it may lie a little outside the
-range; where the updates diverge, the values grow past it without bound. A vector farther
+range; where the updates diverge, the values run far past it. A vector farther
 outside than the range is wide (:data:`DIVERGED`) is taken for divergence
 (docs/paper-notes.md, "Values outside the possible returns").
 """
