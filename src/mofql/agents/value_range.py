@@ -1,18 +1,18 @@
 """Whether the learned Q-vectors stayed inside the returns the environment can give.
 
 With a bounded reward space, every discounted return of objective i lies in
-[min(low_i, 0) / (1 - gamma), max(high_i, 0) / (1 - gamma)] (the 0 for an episode that ends
-at once), and so does every true Q-vector. The own TD error (25) moves a vector to a convex
-combination of itself and a target r + gamma q*, whose q* blends vectors of that range (the
-firing strengths sum to 1 and the step phi alpha is at most 1), so it never leaves the range;
-so do the pairings that move each vector towards a target (all but the literal one, whose
-q_i + phi alpha (target - q_k) is no such combination). The blended TD error (FQL's error
-(9), per objective) moves each fired rule's vector by the error of the rules' blended vector,
-which is no such combination either. A rule's vector is then not a return on its own (the
-blend of the fired rules' vectors is the prediction), and it may lie a little outside the
-range; where the updates diverge, the values run far past it. A vector farther
-outside than the range is wide (:data:`DIVERGED`) is taken for divergence
-(docs/paper-notes.md, "Values outside the possible returns").
+[min(low_i, 0) / (1 - gamma), max(high_i, 0) / (1 - gamma)], and so does every true Q-vector
+(the 0 because every set starts as {0} and the targets past a terminal state are 0). The own TD
+error (25) moves a vector to a convex combination of itself and a target r + gamma q*, whose q*
+blends vectors of that range (the firing strengths sum to 1 and the step phi alpha is at most
+1), so it never leaves the range; so do the pairings that move each vector towards a target (all
+but the literal one, whose q_i + phi alpha (target - q_k) is no such combination). The blended
+TD error (FQL's error (9), per objective) moves each fired rule's vector by the error of the
+rules' blended vector, which is no such combination either. A rule's vector is then not a return
+on its own (the blend of the fired rules' vectors is the prediction), and it may lie a little
+outside the range; where the updates diverge, the values run far past it. A vector farther
+outside than the range is wide (:data:`DIVERGED`) is taken for divergence (docs/paper-notes.md,
+"Values outside the possible returns").
 """
 
 from __future__ import annotations
