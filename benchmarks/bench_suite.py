@@ -219,6 +219,14 @@ def run_pql(env_id: str, kwargs: dict[str, Any], gamma: float, seed: int, steps:
             "wall": time.perf_counter() - started}  # fmt: skip
 
 
+def scoring(env: Any, gamma: float) -> tuple[float, np.ndarray, np.ndarray | None]:
+    """What a row is scored by: the reference margin of the env's default preset, the bound
+    reference (NaN where a reward has no lower bound) and the known front (None if none)."""
+    n = reward_dimension(env)
+    margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
+    return margin, bound_reference(env, gamma, margin), known_front(env, gamma)
+
+
 def known_front(env: Any, gamma: float) -> np.ndarray | None:
     try:
         return np.asarray(env.unwrapped.pareto_front(gamma=gamma), dtype=float)
@@ -282,9 +290,7 @@ def suite_row(name: str, seeds: int | None, scale: float, peer: str | None,
     # fixed start, else by the mean of the same EPISODES seeded episodes.
     episodes = EPISODES if varies else 1
     n = reward_dimension(env)
-    margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
-    bound = bound_reference(env, gamma, margin)  # NaN where a reward has no lower bound
-    truth = known_front(env, gamma)
+    margin, bound, truth = scoring(env, gamma)
     runs: dict[str, list[dict[str, Any]]] = {m: [] for m in methods}
     for seed in range(n_seeds):
         try:
@@ -382,11 +388,7 @@ def scored_truth(name: str) -> tuple[np.ndarray | None, float | None]:
     the row is scored on (None where there is no front, or rewards unbounded below leave the
     reference to the returns read out)."""
     env_id, kwargs, gamma = SUITE[name]
-    env = make_env(env_id, **kwargs)
-    n = reward_dimension(env)
-    margin = preset_config(default_preset(env), n_objectives=n, gamma=gamma).ref_margin
-    ref = bound_reference(env, gamma, margin)
-    truth = known_front(env, gamma)
+    _, ref, truth = scoring(make_env(env_id, **kwargs), gamma)
     true_hv = hypervolume(truth, ref) if truth is not None and np.all(np.isfinite(ref)) else None
     return truth, true_hv
 
