@@ -148,10 +148,9 @@ def _pairing_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
 
 def _targets_auto(facts: EnvFacts, config: Mapping[str, str]) -> str:
     # The whole front, but for more than two objectives on rules placed where the agent goes
-    # (7 or more continuous inputs): there each whole-front target is a sum over the fired
-    # rules' fronts by the n-objective set kernels, most of a step's cost; the H lines of (22)
-    # run 10 to 40 times faster, at a small cost in HV on one of the four rows measured
-    # (docs/benchmarks.md).
+    # (the default where a grid would be too large): there each whole-front target is a sum
+    # over the fired rules' fronts by the n-objective set kernels, most of a step's cost, and
+    # the H lines of (22) cost a fraction of it (docs/benchmarks.md has the speeds and HVs).
     # Two-objective fronts are summed by a sorted sweep, cheaply, and learned more there.
     return "angle" if facts.placed and facts.n_objectives > 2 else "front"
 
